@@ -1,0 +1,2 @@
+//! Readers and writers of animated-mesh files.
+#![forbid(unsafe_code)]

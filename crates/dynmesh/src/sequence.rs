@@ -1,0 +1,470 @@
+//! The data model: one fixed connectivity plus F frames of V positions.
+//!
+//! Faces are kept exactly as given (triangles and polygons, `u32` indices, in input
+//! order, including degenerate and duplicate faces). Prediction works on triangles: a
+//! polygon `(v0, v1, ..., vk)` is split into the fan `(v0, v1, v2), (v0, v2, v3), ...,
+//! (v0, v(k-1), vk)`; see [`Connectivity::triangles`].
+
+use std::fmt;
+
+/// Polygon faces over vertex indices, stored flat (as given: order, winding and
+/// repeated indices are all kept).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Connectivity {
+    /// `face_starts[i]..face_starts[i + 1]` indexes `corners` for face `i`; its length is
+    /// `face_count() + 1`.
+    face_starts: Vec<u32>,
+    corners: Vec<u32>,
+}
+
+impl Connectivity {
+    /// An empty face list.
+    pub fn new() -> Self {
+        Connectivity {
+            face_starts: vec![0],
+            corners: Vec::new(),
+        }
+    }
+
+    /// A face list made of triangles.
+    pub fn from_triangles(triangles: &[[u32; 3]]) -> Self {
+        let mut c = Connectivity::with_capacity(triangles.len(), triangles.len() * 3);
+        for t in triangles {
+            c.push_face(t);
+        }
+        c
+    }
+
+    /// A face list made of polygons of any size.
+    pub fn from_polygons<F: AsRef<[u32]>>(faces: &[F]) -> Self {
+        let mut c = Connectivity::new();
+        for f in faces {
+            c.push_face(f.as_ref());
+        }
+        c
+    }
+
+    /// An empty face list with room for `faces` faces and `corners` indices.
+    pub fn with_capacity(faces: usize, corners: usize) -> Self {
+        let mut face_starts = Vec::with_capacity(faces + 1);
+        face_starts.push(0);
+        Connectivity {
+            face_starts,
+            corners: Vec::with_capacity(corners),
+        }
+    }
+
+    /// Appends one face. Its indices are checked by [`Sequence::new`], not here.
+    ///
+    /// # Panics
+    /// When the total number of corners would exceed `u32::MAX` (a caller limit, not
+    /// reachable from the file readers, which bound their counts first).
+    pub fn push_face(&mut self, face: &[u32]) {
+        self.corners.extend_from_slice(face);
+        let end = u32::try_from(self.corners.len()).expect("more than u32::MAX face corners");
+        self.face_starts.push(end);
+    }
+
+    /// Number of faces.
+    pub fn face_count(&self) -> usize {
+        self.face_starts.len() - 1
+    }
+
+    /// Total number of face corners (sum of face sizes).
+    pub fn corner_count(&self) -> usize {
+        self.corners.len()
+    }
+
+    /// The vertex indices of face `i`.
+    ///
+    /// # Panics
+    /// When `i >= face_count()`.
+    pub fn face(&self, i: usize) -> &[u32] {
+        &self.corners[self.face_starts[i] as usize..self.face_starts[i + 1] as usize]
+    }
+
+    /// Iterates the faces in order.
+    pub fn faces(&self) -> impl ExactSizeIterator<Item = &[u32]> + '_ {
+        self.face_starts
+            .windows(2)
+            .map(move |w| &self.corners[w[0] as usize..w[1] as usize])
+    }
+
+    /// All corners of all faces, concatenated.
+    pub fn corners(&self) -> &[u32] {
+        &self.corners
+    }
+
+    /// The sizes of the faces, in order.
+    pub fn face_sizes(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
+        self.face_starts.windows(2).map(|w| w[1] - w[0])
+    }
+
+    /// True when every face is a triangle.
+    pub fn is_triangle_mesh(&self) -> bool {
+        self.face_sizes().all(|s| s == 3)
+    }
+
+    /// Number of triangles of the fan triangulation: `sum(size - 2)` over faces of at
+    /// least three corners.
+    pub fn triangle_count(&self) -> usize {
+        self.face_sizes()
+            .map(|s| (s as usize).saturating_sub(2))
+            .sum()
+    }
+
+    /// The fan triangulation used for prediction: face `(v0, v1, ..., vk)` becomes
+    /// `(v0, v(i), v(i+1))` for `i = 1..k`, in face order. Triangles keep their winding.
+    /// Faces with fewer than three corners give no triangle.
+    pub fn triangles(&self) -> Vec<[u32; 3]> {
+        let mut out = Vec::with_capacity(self.triangle_count());
+        for f in self.faces() {
+            for i in 1..f.len().saturating_sub(1) {
+                out.push([f[0], f[i], f[i + 1]]);
+            }
+        }
+        out
+    }
+
+    /// The largest vertex index used, if any face exists.
+    pub fn max_index(&self) -> Option<u32> {
+        self.corners.iter().copied().max()
+    }
+}
+
+/// Optional timing of the frames, as point caches carry it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// The time (in frames of the host application) of the first frame.
+    pub start: f32,
+    /// Frames of the host application between two stored frames (PC2 "sample rate").
+    pub step: f32,
+}
+
+/// Why a sequence is not valid.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SequenceError {
+    /// The sequence has no frames.
+    NoFrames,
+    /// The sequence has no vertices.
+    NoVertices,
+    /// A frame holds a different number of vertices than the first one.
+    FrameVertexCount {
+        /// The frame (from 0).
+        frame: usize,
+        /// The vertex count of frame 0.
+        expected: usize,
+        /// The vertex count of this frame.
+        got: usize,
+    },
+    /// The flat position buffer is not `frames * vertices * 3` long.
+    PositionBufferLength {
+        /// Its length.
+        got: usize,
+        /// The vertex count it was paired with.
+        vertices: usize,
+    },
+    /// A face refers to a vertex that does not exist.
+    IndexOutOfRange {
+        /// The face (from 0).
+        face: usize,
+        /// The index it holds.
+        index: u32,
+        /// The number of vertices.
+        vertices: usize,
+    },
+    /// A face has fewer than three corners.
+    FaceTooSmall {
+        /// The face (from 0).
+        face: usize,
+        /// Its number of corners.
+        corners: usize,
+    },
+    /// A coordinate is NaN or infinite.
+    NonFinite {
+        /// The frame (from 0).
+        frame: usize,
+        /// The vertex (from 0).
+        vertex: usize,
+    },
+    /// More vertices than a `u32` index can address.
+    TooManyVertices(usize),
+}
+
+impl fmt::Display for SequenceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SequenceError::NoFrames => write!(f, "the sequence has no frames"),
+            SequenceError::NoVertices => write!(f, "the sequence has no vertices"),
+            SequenceError::FrameVertexCount {
+                frame,
+                expected,
+                got,
+            } => write!(
+                f,
+                "frame {frame} has {got} vertices, but frame 0 has {expected}"
+            ),
+            SequenceError::PositionBufferLength { got, vertices } => write!(
+                f,
+                "position buffer of {got} floats is not a whole number of frames of {vertices} vertices"
+            ),
+            SequenceError::IndexOutOfRange {
+                face,
+                index,
+                vertices,
+            } => write!(
+                f,
+                "face {face} refers to vertex {index}, but there are only {vertices} vertices"
+            ),
+            SequenceError::FaceTooSmall { face, corners } => {
+                write!(f, "face {face} has {corners} corners; a face needs at least 3")
+            }
+            SequenceError::NonFinite { frame, vertex } => {
+                write!(f, "frame {frame}, vertex {vertex}: coordinate is not finite")
+            }
+            SequenceError::TooManyVertices(n) => {
+                write!(f, "{n} vertices do not fit 32-bit indices")
+            }
+        }
+    }
+}
+
+impl std::error::Error for SequenceError {}
+
+/// An animated mesh: one connectivity and `frame_count` frames of `vertex_count`
+/// positions, stored frame after frame as `x, y, z` `f32` triples.
+///
+/// A `Sequence` is always valid: see [`Sequence::new`] for what is checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sequence {
+    vertex_count: usize,
+    connectivity: Connectivity,
+    positions: Vec<f32>,
+    timing: Option<Timing>,
+}
+
+impl Sequence {
+    /// Builds a sequence from a flat buffer of `frames * vertex_count * 3` floats.
+    ///
+    /// Checks: at least one frame and one vertex; the buffer length; every face has at
+    /// least three corners and indices below `vertex_count`; every coordinate is finite.
+    /// Degenerate faces (repeated indices), duplicate faces and vertices in no face are
+    /// legal and kept.
+    pub fn new(
+        vertex_count: usize,
+        connectivity: Connectivity,
+        positions: Vec<f32>,
+    ) -> Result<Self, SequenceError> {
+        if vertex_count == 0 {
+            return Err(SequenceError::NoVertices);
+        }
+        if vertex_count > u32::MAX as usize {
+            return Err(SequenceError::TooManyVertices(vertex_count));
+        }
+        if positions.is_empty() {
+            return Err(SequenceError::NoFrames);
+        }
+        if positions.len() % (vertex_count * 3) != 0 {
+            return Err(SequenceError::PositionBufferLength {
+                got: positions.len(),
+                vertices: vertex_count,
+            });
+        }
+        validate_faces(&connectivity, vertex_count)?;
+        if let Some(i) = positions.iter().position(|c| !c.is_finite()) {
+            return Err(SequenceError::NonFinite {
+                frame: i / (vertex_count * 3),
+                vertex: (i / 3) % vertex_count,
+            });
+        }
+        Ok(Sequence {
+            vertex_count,
+            connectivity,
+            positions,
+            timing: None,
+        })
+    }
+
+    /// Builds a sequence from separate frames, each `vertex_count * 3` floats; the
+    /// vertex count is that of the first frame. Same checks as [`Sequence::new`], and
+    /// every frame must have as many vertices as the first.
+    pub fn from_frames<P: AsRef<[f32]>>(
+        connectivity: Connectivity,
+        frames: &[P],
+    ) -> Result<Self, SequenceError> {
+        let first = frames.first().ok_or(SequenceError::NoFrames)?.as_ref();
+        let expected = first.len() / 3;
+        let mut positions = Vec::with_capacity(first.len() * frames.len());
+        for (i, fr) in frames.iter().enumerate() {
+            let fr = fr.as_ref();
+            if fr.len() != first.len() || fr.len() % 3 != 0 {
+                return Err(SequenceError::FrameVertexCount {
+                    frame: i,
+                    expected,
+                    got: fr.len() / 3,
+                });
+            }
+            positions.extend_from_slice(fr);
+        }
+        Sequence::new(expected, connectivity, positions)
+    }
+
+    /// Attaches frame timing (kept by the container and the point-cache writers).
+    pub fn with_timing(mut self, timing: Option<Timing>) -> Self {
+        self.timing = timing;
+        self
+    }
+
+    /// Frame timing, when the source had one.
+    pub fn timing(&self) -> Option<Timing> {
+        self.timing
+    }
+
+    /// Number of vertices per frame.
+    pub fn vertex_count(&self) -> usize {
+        self.vertex_count
+    }
+
+    /// Number of frames.
+    pub fn frame_count(&self) -> usize {
+        self.positions.len() / (self.vertex_count * 3)
+    }
+
+    /// The faces.
+    pub fn connectivity(&self) -> &Connectivity {
+        &self.connectivity
+    }
+
+    /// Frame `f` as `vertex_count * 3` floats.
+    ///
+    /// # Panics
+    /// When `f >= frame_count()`.
+    pub fn frame(&self, f: usize) -> &[f32] {
+        let n = self.vertex_count * 3;
+        &self.positions[f * n..(f + 1) * n]
+    }
+
+    /// Iterates the frames in order.
+    pub fn frames(&self) -> impl ExactSizeIterator<Item = &[f32]> + '_ {
+        self.positions.chunks_exact(self.vertex_count * 3)
+    }
+
+    /// All positions, frame after frame.
+    pub fn positions(&self) -> &[f32] {
+        &self.positions
+    }
+
+    /// Takes the parts apart: vertex count, connectivity, positions.
+    pub fn into_parts(self) -> (usize, Connectivity, Vec<f32>) {
+        (self.vertex_count, self.connectivity, self.positions)
+    }
+
+    /// The axis-aligned bounding box over all frames: `(min, max)`.
+    pub fn bounding_box(&self) -> ([f32; 3], [f32; 3]) {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in self.positions.chunks_exact(3) {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        (lo, hi)
+    }
+}
+
+/// Checks face sizes and index ranges.
+pub(crate) fn validate_faces(c: &Connectivity, vertex_count: usize) -> Result<(), SequenceError> {
+    for (i, f) in c.faces().enumerate() {
+        if f.len() < 3 {
+            return Err(SequenceError::FaceTooSmall {
+                face: i,
+                corners: f.len(),
+            });
+        }
+        if let Some(&bad) = f.iter().find(|&&v| v as usize >= vertex_count) {
+            return Err(SequenceError::IndexOutOfRange {
+                face: i,
+                index: bad,
+                vertices: vertex_count,
+            });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad() -> Connectivity {
+        Connectivity::from_polygons(&[vec![0u32, 1, 2, 3]])
+    }
+
+    #[test]
+    fn fan_triangulation_keeps_winding() {
+        let c = Connectivity::from_polygons(&[vec![0u32, 1, 2, 3, 4], vec![4, 3, 2]]);
+        assert_eq!(
+            c.triangles(),
+            vec![[0, 1, 2], [0, 2, 3], [0, 3, 4], [4, 3, 2]]
+        );
+        assert_eq!(c.triangle_count(), 4);
+        assert!(!c.is_triangle_mesh());
+    }
+
+    #[test]
+    fn validation_names_the_problem() {
+        let p = vec![0.0f32; 12];
+        assert_eq!(
+            Sequence::new(0, quad(), vec![]).unwrap_err(),
+            SequenceError::NoVertices
+        );
+        assert_eq!(
+            Sequence::new(4, quad(), vec![]).unwrap_err(),
+            SequenceError::NoFrames
+        );
+        assert_eq!(
+            Sequence::new(3, quad(), vec![0.0; 9]).unwrap_err(),
+            SequenceError::IndexOutOfRange {
+                face: 0,
+                index: 3,
+                vertices: 3
+            }
+        );
+        let small = Connectivity::from_polygons(&[vec![0u32, 1]]);
+        assert_eq!(
+            Sequence::new(4, small, p.clone()).unwrap_err(),
+            SequenceError::FaceTooSmall {
+                face: 0,
+                corners: 2
+            }
+        );
+        let mut bad = [p.clone(), p.clone()].concat();
+        bad[12 + 7] = f32::NAN;
+        assert_eq!(
+            Sequence::new(4, quad(), bad).unwrap_err(),
+            SequenceError::NonFinite {
+                frame: 1,
+                vertex: 2
+            }
+        );
+        let err = Sequence::from_frames(quad(), &[p.clone(), vec![0.0; 9]]).unwrap_err();
+        assert_eq!(
+            err,
+            SequenceError::FrameVertexCount {
+                frame: 1,
+                expected: 4,
+                got: 3
+            }
+        );
+    }
+
+    #[test]
+    fn degenerate_and_unreferenced_are_legal() {
+        let c = Connectivity::from_polygons(&[vec![0u32, 0, 1], vec![0, 1, 2], vec![0, 1, 2]]);
+        let s = Sequence::new(5, c.clone(), vec![1.0; 15 * 2]).unwrap();
+        assert_eq!(s.frame_count(), 2);
+        assert_eq!(s.connectivity(), &c);
+    }
+}
