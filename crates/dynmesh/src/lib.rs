@@ -11,6 +11,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod entropy;
 pub mod sequence;
 pub mod topology;
 
