@@ -3,17 +3,53 @@
 //! An animated mesh is a [`Sequence`]: one fixed [`Connectivity`] and F frames of V
 //! positions. The codec follows Stefanoski and Ostermann (2006): the connectivity is
 //! stored once; each frame's vertices are visited in a breadth-first region-growing
-//! order, predicted from already decoded vertices of this frame and the previous one,
-//! and the quantised residuals are entropy coded.
+//! order ([`traversal`]), predicted from already decoded vertices of this frame and the
+//! previous one ([`predict`]), quantised in a closed loop ([`quant`]) and entropy coded
+//! ([`entropy`]). The container is specified in `spec/README.md`.
+//!
+//! ```
+//! use dynmesh::{decode, encode, Connectivity, DecodeOptions, EncodeOptions, Quantisation, Sequence};
+//! let faces = Connectivity::from_triangles(&[[0, 1, 2], [0, 2, 3]]);
+//! let frame0 = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0];
+//! let frame1 = frame0.map(|c| c + 0.25);
+//! let seq = Sequence::from_frames(faces, &[frame0, frame1]).unwrap();
+//! let options = EncodeOptions { quantisation: Quantisation::Step(0.001), ..Default::default() };
+//! let bytes = encode(&seq, &options).unwrap();
+//! let back = decode(&bytes, &DecodeOptions::default()).unwrap();
+//! for (a, b) in seq.positions().iter().zip(back.positions()) {
+//!     assert!((a - b).abs() <= 0.0005 + 1e-6);
+//! }
+//! ```
 //!
 //! This crate does no file I/O; readers and writers for OBJ, OFF, PLY, PC2 and MDD live
 //! in `dynmesh-io`.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod decoder;
+pub mod encoder;
 pub mod entropy;
+pub mod error;
+pub mod format;
+mod frame;
+pub mod limits;
+pub mod metrics;
+pub mod predict;
+pub mod quant;
+mod residuals;
 pub mod sequence;
 pub mod topology;
+pub mod traversal;
 
+pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder};
+pub use encoder::{
+    encode, encode_with_stats, EncodeOptions, EncodeStats, PredictorChoice, Quantisation,
+};
+pub use error::{DecodeError, EncodeError};
+pub use format::header::{Coding, Header};
+pub use limits::Limits;
+pub use metrics::{bpvf, distortion, Distortion};
+pub use predict::Predictor;
 pub use sequence::{Connectivity, Sequence, SequenceError, Timing};
 pub use topology::TopologyReport;
+pub use traversal::Traversal;

@@ -265,7 +265,7 @@ impl Sequence {
         if positions.is_empty() {
             return Err(SequenceError::NoFrames);
         }
-        if positions.len() % (vertex_count * 3) != 0 {
+        if !positions.len().is_multiple_of(vertex_count * 3) {
             return Err(SequenceError::PositionBufferLength {
                 got: positions.len(),
                 vertices: vertex_count,
@@ -298,7 +298,7 @@ impl Sequence {
         let mut positions = Vec::with_capacity(first.len() * frames.len());
         for (i, fr) in frames.iter().enumerate() {
             let fr = fr.as_ref();
-            if fr.len() != first.len() || fr.len() % 3 != 0 {
+            if fr.len() != first.len() || !fr.len().is_multiple_of(3) {
                 return Err(SequenceError::FrameVertexCount {
                     frame: i,
                     expected,

@@ -1,0 +1,325 @@
+//! The encoder: options, the one-shot [`encode`], and what it reports.
+
+use crate::error::EncodeError;
+use crate::format::chunk::{self, write_chunk};
+use crate::format::header::{Coding, Header, TraversalKind};
+use crate::format::{connectivity, BITSTREAM_VERSION, SIGNATURE};
+use crate::frame::{self, FrameParams, FrameState};
+use crate::predict::Predictor;
+use crate::quant;
+use crate::residuals::{self, Histograms};
+use crate::sequence::Sequence;
+use crate::traversal::Traversal;
+
+/// How coordinates are quantised.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Quantisation {
+    /// An absolute step `Δ`: every coordinate is decoded within `Δ/2`.
+    Step(f64),
+    /// `Δ` = the diagonal of the whole sequence's bounding box / `2^bits` (1..=30).
+    Bits(u32),
+    /// No loss: frames are stored as raw `f32`.
+    Lossless,
+}
+
+/// Which predictor codes the frames after the first.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PredictorChoice {
+    /// The same predictor for every frame (a spatial one is used for frame 0 too).
+    Fixed(Predictor),
+    /// For every frame, each predictor of the set is tried and the one giving the
+    /// fewest bytes is kept (the paper's combined predictor generalised).
+    Auto(Vec<Predictor>),
+}
+
+/// Encoder settings. The defaults: 12 bits, `auto` over angle and mvavg (the paper's
+/// set), parallelogram for the first frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EncodeOptions {
+    /// Quantisation.
+    pub quantisation: Quantisation,
+    /// Predictor of frames 1.. (and of frame 0 when spatial).
+    pub predictor: PredictorChoice,
+    /// Spatial predictor of frame 0 (parallelogram or average).
+    pub spatial_predictor: Predictor,
+}
+
+impl Default for EncodeOptions {
+    fn default() -> Self {
+        EncodeOptions {
+            quantisation: Quantisation::Bits(12),
+            predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+            spatial_predictor: Predictor::Parallelogram,
+        }
+    }
+}
+
+/// What the encoder produced, part by part.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EncodeStats {
+    /// Bytes of the whole stream.
+    pub bytes: usize,
+    /// Bytes of signature, version, `HEAD` and `DEND`.
+    pub bytes_header: usize,
+    /// Bytes of the `CONN` chunk.
+    pub bytes_connectivity: usize,
+    /// Bytes of all `FRAM` chunks.
+    pub bytes_frames: usize,
+    /// The quantisation step used (0 for lossless).
+    pub step: f64,
+    /// How many frames each predictor coded, by predictor (frame 0 included).
+    pub predictor_counts: Vec<(Predictor, usize)>,
+    /// Bits of range-coded residual data (frame payloads less their fixed fields).
+    pub residual_bits: u64,
+    /// The order-0 entropy, in bits, of the coded residual symbols, taken per frame and
+    /// axis (each frame's own symbol frequencies), plus the escape bits: what an ideal
+    /// order-0 coder told each frame's statistics in advance would spend.
+    pub residual_entropy_bits: f64,
+}
+
+/// Encodes a sequence into a stream.
+pub fn encode(seq: &Sequence, options: &EncodeOptions) -> Result<Vec<u8>, EncodeError> {
+    encode_with_stats(seq, options).map(|(b, _)| b)
+}
+
+fn check_counts(seq: &Sequence) -> Result<(u32, u32, u32, u32), EncodeError> {
+    let c = seq.connectivity();
+    let too = |what: &str| EncodeError::TooLarge(format!("{what} exceed 2^32 - 1"));
+    Ok((
+        u32::try_from(seq.vertex_count()).map_err(|_| too("vertices"))?,
+        u32::try_from(seq.frame_count()).map_err(|_| too("frames"))?,
+        u32::try_from(c.face_count()).map_err(|_| too("faces"))?,
+        u32::try_from(c.corner_count()).map_err(|_| too("face corners"))?,
+    ))
+}
+
+/// Encodes a sequence and reports what went where.
+pub fn encode_with_stats(
+    seq: &Sequence,
+    options: &EncodeOptions,
+) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
+    let (vertex_count, frame_count, face_count, corner_count) = check_counts(seq)?;
+    if !options.spatial_predictor.is_spatial() {
+        return Err(EncodeError::InvalidOption(format!(
+            "the first-frame predictor must be spatial (parallelogram or average), not {}",
+            options.spatial_predictor.name()
+        )));
+    }
+    let (bbox_min, bbox_max) = seq.bounding_box();
+    let diagonal = (0..3)
+        .map(|k| {
+            let d = f64::from(bbox_max[k]) - f64::from(bbox_min[k]);
+            d * d
+        })
+        .sum::<f64>()
+        .sqrt();
+    let (coding, step) = match options.quantisation {
+        Quantisation::Lossless => (Coding::Raw, 0.0),
+        Quantisation::Step(s) => {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(EncodeError::InvalidStep(s));
+            }
+            (Coding::Predictive, s)
+        }
+        Quantisation::Bits(b) => {
+            if !(1..=30).contains(&b) {
+                return Err(EncodeError::InvalidOption(format!(
+                    "bits must be 1 to 30, not {b}"
+                )));
+            }
+            // a sequence that does not move or has one point: any positive step is exact
+            let d = if diagonal > 0.0 { diagonal } else { 1.0 };
+            (Coding::Predictive, quant::step_for_bits(d, b))
+        }
+    };
+    let (spatial, candidates) = match &options.predictor {
+        PredictorChoice::Fixed(p) if p.is_spatial() => (*p, vec![*p]),
+        PredictorChoice::Fixed(p) => (options.spatial_predictor, vec![*p]),
+        PredictorChoice::Auto(set) => {
+            if set.is_empty() {
+                return Err(EncodeError::InvalidOption(
+                    "auto needs at least one predictor".into(),
+                ));
+            }
+            let mut s = set.clone();
+            s.sort();
+            s.dedup();
+            (options.spatial_predictor, s)
+        }
+    };
+    let header = Header {
+        vertex_count,
+        frame_count,
+        face_count,
+        corner_count,
+        coding,
+        traversal: TraversalKind::RegionGrowing,
+        timing: seq.timing(),
+        step,
+        origin: if coding == Coding::Raw {
+            [0.0; 3]
+        } else {
+            bbox_min
+        },
+        spatial_predictor: spatial,
+        predictor_set: candidates.clone(),
+    };
+
+    let mut out = Vec::new();
+    out.extend_from_slice(&SIGNATURE);
+    out.extend_from_slice(&BITSTREAM_VERSION.to_le_bytes());
+    write_chunk(&mut out, chunk::HEAD, &header.write());
+    let mut stats = EncodeStats {
+        step,
+        bytes_header: out.len() + chunk::OVERHEAD,
+        ..EncodeStats::default()
+    };
+    let conn_start = out.len();
+    write_chunk(
+        &mut out,
+        chunk::CONN,
+        &connectivity::write(seq.connectivity()),
+    );
+    stats.bytes_connectivity = out.len() - conn_start;
+    let frames_start = out.len();
+
+    match coding {
+        Coding::Raw => {
+            let mut payload = Vec::with_capacity(seq.vertex_count() * 12);
+            for f in seq.frames() {
+                payload.clear();
+                for c in f {
+                    payload.extend_from_slice(&c.to_le_bytes());
+                }
+                write_chunk(&mut out, chunk::FRAM, &payload);
+            }
+        }
+        Coding::Predictive => {
+            let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
+            let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
+            for (f, input) in seq.frames().enumerate() {
+                let payload =
+                    enc.encode_frame(input)
+                        .map_err(|vertex| EncodeError::StepTooSmall {
+                            step,
+                            frame: f,
+                            vertex,
+                        })?;
+                write_chunk(&mut out, chunk::FRAM, &payload);
+            }
+            stats.residual_bits = enc.residual_bits;
+            stats.residual_entropy_bits = enc.entropy_bits();
+            stats.predictor_counts = enc.counts.into_iter().filter(|c| c.1 > 0).collect();
+        }
+    }
+    if coding == Coding::Raw {
+        stats.predictor_counts = Vec::new();
+    }
+    stats.bytes_frames = out.len() - frames_start;
+    write_chunk(&mut out, chunk::DEND, &[]);
+    stats.bytes = out.len();
+    Ok((out, stats))
+}
+
+/// Codes frames one after the other, keeping the reconstruction and model state.
+struct FrameEncoder<'t> {
+    traversal: &'t Traversal,
+    step: f64,
+    origin: [f64; 3],
+    spatial: Predictor,
+    candidates: Vec<Predictor>,
+    state: FrameState,
+    hist: Histograms,
+    residuals: Vec<i32>,
+    /// a scratch reconstruction per candidate
+    trial: Vec<f64>,
+    counts: Vec<(Predictor, usize)>,
+    entropy_bits: f64,
+    raw_bits: u64,
+    residual_bits: u64,
+}
+
+impl<'t> FrameEncoder<'t> {
+    fn new(
+        traversal: &'t Traversal,
+        step: f64,
+        origin: [f32; 3],
+        spatial: Predictor,
+        candidates: Vec<Predictor>,
+    ) -> Self {
+        let n = traversal.order().len();
+        FrameEncoder {
+            traversal,
+            step,
+            origin: origin.map(f64::from),
+            spatial,
+            candidates,
+            state: FrameState::new(n),
+            hist: [[0; 8]; 3],
+            residuals: Vec::with_capacity(n * 3),
+            trial: vec![0.0; n * 3],
+            counts: Predictor::ALL.iter().map(|&p| (p, 0)).collect(),
+            entropy_bits: 0.0,
+            raw_bits: 0,
+            residual_bits: 0,
+        }
+    }
+
+    /// Codes one frame; `Err(vertex)` when a residual is out of range.
+    fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, usize> {
+        let choices: Vec<Predictor> = if self.state.has_prev {
+            self.candidates.clone()
+        } else {
+            vec![self.spatial]
+        };
+        let mut best: Option<(Predictor, Vec<u8>, Histograms, u64)> = None;
+        for &p in &choices {
+            let params = FrameParams {
+                predictor: p,
+                step: self.step,
+                origin: self.origin,
+            };
+            frame::quantise_frame(
+                &params,
+                self.traversal,
+                input,
+                &self.state.prev,
+                &mut self.trial,
+                &mut self.residuals,
+            )?;
+            let (payload, hist, coded) = residuals::encode(&self.residuals, &self.hist);
+            if best.as_ref().is_none_or(|b| payload.len() < b.1.len()) {
+                best = Some((p, payload, hist, coded.raw_bits));
+                std::mem::swap(&mut self.state.cur, &mut self.trial);
+            }
+        }
+        let Some((p, payload, hist, raw_bits)) = best else {
+            return Err(0);
+        };
+        self.hist = hist;
+        self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();
+        self.raw_bits += raw_bits;
+        self.residual_bits += (payload.len() as u64 - 3) * 8;
+        if let Some(c) = self.counts.iter_mut().find(|c| c.0 == p) {
+            c.1 += 1;
+        }
+        self.state.advance();
+        let mut out = Vec::with_capacity(payload.len() + 1);
+        out.push(p.id());
+        out.extend_from_slice(&payload);
+        Ok(out)
+    }
+
+    fn entropy_bits(&self) -> f64 {
+        self.entropy_bits + self.raw_bits as f64
+    }
+}
+
+/// `-sum(n_s log2(n_s / n))` over a histogram.
+fn order0_bits(h: &[u32]) -> f64 {
+    let n: f64 = h.iter().map(|&c| f64::from(c)).sum();
+    h.iter()
+        .filter(|&&c| c > 0)
+        .map(|&c| -f64::from(c) * (f64::from(c) / n).log2())
+        .sum()
+}

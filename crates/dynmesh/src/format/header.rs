@@ -1,0 +1,202 @@
+//! The `HEAD` chunk: counts, coding mode, quantisation and prediction parameters.
+
+use super::bytes::{ByteReader, ByteWriter};
+use crate::error::DecodeError;
+use crate::predict::Predictor;
+use crate::sequence::Timing;
+
+/// How frame payloads are coded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coding {
+    /// Lossless: every frame stores its `f32` coordinates as they are.
+    Raw = 0,
+    /// Predictive: quantised prediction residuals, entropy coded.
+    Predictive = 1,
+}
+
+/// The traversal that orders the vertices (only one so far).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TraversalKind {
+    /// Breadth-first region growing (paper section 2), seeds in triangle order.
+    RegionGrowing = 0,
+}
+
+/// Length of the `HEAD` payload in bitstream version 1.
+pub const HEAD_LEN: usize = 52;
+
+/// The decoded `HEAD` chunk.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Header {
+    /// Vertices per frame.
+    pub vertex_count: u32,
+    /// Frames.
+    pub frame_count: u32,
+    /// Faces.
+    pub face_count: u32,
+    /// Face corners (sum of face sizes).
+    pub corner_count: u32,
+    /// Frame payload coding.
+    pub coding: Coding,
+    /// Vertex order.
+    pub traversal: TraversalKind,
+    /// Frame timing, if the source had one.
+    pub timing: Option<Timing>,
+    /// Quantisation step (predictive coding; 0 for raw).
+    pub step: f64,
+    /// The prediction of a region's first vertex in a spatially coded frame.
+    pub origin: [f32; 3],
+    /// Predictor of frame 0 (always spatial).
+    pub spatial_predictor: Predictor,
+    /// Predictors frames may name (a frame's predictor must be in this set).
+    pub predictor_set: Vec<Predictor>,
+}
+
+const FLAG_TIMING: u8 = 1;
+
+impl Header {
+    /// Serialises to the `HEAD` payload.
+    pub fn write(&self) -> Vec<u8> {
+        let mut w = ByteWriter::default();
+        w.u32(self.vertex_count);
+        w.u32(self.frame_count);
+        w.u32(self.face_count);
+        w.u32(self.corner_count);
+        w.u8(self.coding as u8);
+        w.u8(if self.timing.is_some() {
+            FLAG_TIMING
+        } else {
+            0
+        });
+        w.u8(self.traversal as u8);
+        w.u8(match self.coding {
+            Coding::Raw => 0,
+            Coding::Predictive => self.spatial_predictor.id(),
+        });
+        let mut set = 0u8;
+        if self.coding == Coding::Predictive {
+            for p in &self.predictor_set {
+                set |= 1 << p.id();
+            }
+        }
+        w.u8(set);
+        w.u8(0);
+        w.u16(0);
+        let t = self.timing.unwrap_or(Timing {
+            start: 0.0,
+            step: 0.0,
+        });
+        w.f32(t.start);
+        w.f32(t.step);
+        w.f64(self.step);
+        for c in self.origin {
+            w.f32(c);
+        }
+        debug_assert_eq!(w.bytes.len(), HEAD_LEN);
+        w.bytes
+    }
+
+    /// Parses and validates a `HEAD` payload starting at stream offset `offset`.
+    pub fn read(payload: &[u8], offset: usize) -> Result<Header, DecodeError> {
+        let bad = |what: String, at: usize| DecodeError::Format {
+            what,
+            offset: offset + at,
+        };
+        if payload.len() != HEAD_LEN {
+            return Err(bad(
+                format!(
+                    "HEAD is {} bytes long; version 1 requires {HEAD_LEN}",
+                    payload.len()
+                ),
+                0,
+            ));
+        }
+        let mut r = ByteReader::new(payload, offset, "HEAD");
+        let vertex_count = r.u32()?;
+        let frame_count = r.u32()?;
+        let face_count = r.u32()?;
+        let corner_count = r.u32()?;
+        let coding = match r.u8()? {
+            0 => Coding::Raw,
+            1 => Coding::Predictive,
+            c => return Err(bad(format!("unknown coding {c}"), 16)),
+        };
+        let flags = r.u8()?;
+        if flags & !FLAG_TIMING != 0 {
+            return Err(bad(format!("unknown flags 0x{flags:02x}"), 17));
+        }
+        let traversal = match r.u8()? {
+            0 => TraversalKind::RegionGrowing,
+            t => return Err(bad(format!("unknown traversal {t}"), 18)),
+        };
+        let spatial_id = r.u8()?;
+        let set_bits = r.u8()?;
+        let reserved = (r.u8()?, r.u16()?);
+        if reserved != (0, 0) {
+            return Err(bad("reserved bytes are not zero".into(), 21));
+        }
+        let start = r.f32()?;
+        let tstep = r.f32()?;
+        let step = r.f64()?;
+        let origin = [r.f32()?, r.f32()?, r.f32()?];
+        if vertex_count == 0 {
+            return Err(bad("vertex_count is 0".into(), 0));
+        }
+        if frame_count == 0 {
+            return Err(bad("frame_count is 0".into(), 4));
+        }
+        let timing = if flags & FLAG_TIMING != 0 {
+            if !start.is_finite() || !tstep.is_finite() {
+                return Err(bad("timing is not finite".into(), 24));
+            }
+            Some(Timing { start, step: tstep })
+        } else {
+            None
+        };
+        let (spatial_predictor, predictor_set) = match coding {
+            Coding::Raw => {
+                if spatial_id != 0 || set_bits != 0 || step != 0.0 {
+                    return Err(bad("raw coding with prediction parameters set".into(), 19));
+                }
+                (Predictor::Parallelogram, Vec::new())
+            }
+            Coding::Predictive => {
+                let sp = Predictor::from_id(spatial_id)
+                    .filter(|p| p.is_spatial())
+                    .ok_or_else(|| {
+                        bad(format!("spatial_predictor {spatial_id} is not spatial"), 19)
+                    })?;
+                let set: Vec<Predictor> = Predictor::ALL
+                    .into_iter()
+                    .filter(|p| set_bits & (1 << p.id()) != 0)
+                    .collect();
+                let known = set.iter().fold(0u8, |m, p| m | 1 << p.id());
+                if set.is_empty() || known != set_bits {
+                    return Err(bad(
+                        format!("predictor_set 0x{set_bits:02x} is invalid"),
+                        20,
+                    ));
+                }
+                if !(step.is_finite() && step > 0.0) {
+                    return Err(bad(format!("step {step} is not positive and finite"), 32));
+                }
+                if !origin.iter().all(|c| c.is_finite()) {
+                    return Err(bad("origin is not finite".into(), 40));
+                }
+                (sp, set)
+            }
+        };
+        Ok(Header {
+            vertex_count,
+            frame_count,
+            face_count,
+            corner_count,
+            coding,
+            traversal,
+            timing,
+            step,
+            origin,
+            spatial_predictor,
+            predictor_set,
+        })
+    }
+}

@@ -1,0 +1,26 @@
+//! The container (spec `spec/README.md`): signature, bitstream version, then chunks
+//! `HEAD`, `CONN`, one `FRAM` per frame, and `DEND`, each with a CRC-32.
+//!
+//! One file per part of the specification: [`chunk`] (framing and checksums),
+//! [`header`] (`HEAD`), [`connectivity`] (`CONN`); frame payloads are written by the
+//! encoder and read by the decoder.
+
+pub mod bytes;
+pub mod chunk;
+pub mod connectivity;
+pub mod crc32;
+pub mod header;
+
+/// The first eight bytes of every stream: `0x89 'D' 'M' 'C' CR LF SUB LF`. Like PNG's,
+/// the signature detects transfers that mangle line endings or strip the high bit.
+pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
+
+/// The bitstream version this library writes, and the newest it reads. It changes
+/// whenever what an existing stream decodes to would change; it is independent of the
+/// crate version.
+pub const BITSTREAM_VERSION: u16 = 1;
+
+/// True when `bytes` starts like a dynmesh stream (signature only).
+pub fn is_dynmesh(bytes: &[u8]) -> bool {
+    bytes.starts_with(&SIGNATURE)
+}

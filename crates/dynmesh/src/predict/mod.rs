@@ -1,0 +1,165 @@
+//! Vertex predictors (paper section 2.1; spec `spec/README.md`, section "Prediction").
+//!
+//! Every prediction is computed in `f64` from *reconstructed* positions: `cur` holds the
+//! vertices of the current frame decoded so far, `prev` the whole previous frame. Only
+//! IEEE basic operations and square root are used, in the fixed order written here, so
+//! encoder and decoder compute bit-identical predictions on every platform.
+//!
+//! Spatial predictors use the current frame only; temporal ones the previous frame too.
+//! A vertex whose stencil is not a full gate falls back as follows (spatial / temporal):
+//! - [`Stencil::Start`]: the header's origin / the vertex's previous position;
+//! - [`Stencil::Edge`] `{a}`: `a` / `a`'s motion added to the previous position;
+//! - [`Stencil::Pair`] `{a, b}`: the midpoint / the midpoint's motion added to the
+//!   previous position (motion-vector averaging over `a`, `b`).
+
+mod angle;
+mod linear;
+
+use crate::traversal::Stencil;
+
+/// A prediction rule, with the id the bitstream uses for it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[repr(u8)]
+pub enum Predictor {
+    /// `a + b - c`: completes the parallelogram of the supporting triangle.
+    Parallelogram = 1,
+    /// The mean of the neighbours already coded in this frame.
+    Average = 2,
+    /// Dynapack's extended Lorenzo predictor: `para(f) - para(f-1) + p(f-1)`.
+    Elp = 3,
+    /// Yang et al.'s motion-vector averaging: `avg(f) - avg(f-1) + p(f-1)`.
+    Mvavg = 4,
+    /// The paper's non-linear angle-preserving predictor (its Fig. 2).
+    Angle = 5,
+}
+
+impl Predictor {
+    /// Every predictor, by id.
+    pub const ALL: [Predictor; 5] = [
+        Predictor::Parallelogram,
+        Predictor::Average,
+        Predictor::Elp,
+        Predictor::Mvavg,
+        Predictor::Angle,
+    ];
+
+    /// The bitstream id.
+    pub fn id(self) -> u8 {
+        self as u8
+    }
+
+    /// The predictor with bitstream id `id`.
+    pub fn from_id(id: u8) -> Option<Predictor> {
+        Predictor::ALL.into_iter().find(|p| p.id() == id)
+    }
+
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Predictor::Parallelogram => "parallelogram",
+            Predictor::Average => "average",
+            Predictor::Elp => "elp",
+            Predictor::Mvavg => "mvavg",
+            Predictor::Angle => "angle",
+        }
+    }
+
+    /// Parses a name as [`Predictor::name`] gives it.
+    pub fn from_name(name: &str) -> Option<Predictor> {
+        Predictor::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// True when the predictor uses only the current frame.
+    pub fn is_spatial(self) -> bool {
+        matches!(self, Predictor::Parallelogram | Predictor::Average)
+    }
+}
+
+/// What a prediction may read: the frames and the vertex's support.
+pub(crate) struct Support<'a> {
+    /// The vertex being predicted.
+    pub vertex: u32,
+    /// Its stencil.
+    pub stencil: Stencil,
+    /// Its neighbours coded before it.
+    pub neighbours: &'a [u32],
+}
+
+#[inline]
+pub(crate) fn at(frame: &[f64], v: u32) -> [f64; 3] {
+    let i = v as usize * 3;
+    [frame[i], frame[i + 1], frame[i + 2]]
+}
+
+#[inline]
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+#[inline]
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// `a - b + c`, evaluated as `(a - b) + c`.
+#[inline]
+fn motion(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> [f64; 3] {
+    add(sub(a, b), c)
+}
+
+/// Predicts a vertex of the first frame (or of a frame coded with a spatial predictor).
+/// `predictor` must be spatial.
+pub(crate) fn predict_spatial(
+    predictor: Predictor,
+    s: &Support<'_>,
+    cur: &[f64],
+    origin: [f64; 3],
+) -> [f64; 3] {
+    match s.stencil {
+        Stencil::Start => origin,
+        Stencil::Edge { a } => at(cur, a),
+        Stencil::Pair { a, b } => linear::midpoint(at(cur, a), at(cur, b)),
+        Stencil::Gate { a, b, c } => match predictor {
+            Predictor::Average => linear::average(cur, s.neighbours),
+            _ => linear::parallelogram(at(cur, a), at(cur, b), at(cur, c)),
+        },
+    }
+}
+
+/// Predicts a vertex from the current and the previous frame. `predictor` must be
+/// temporal.
+pub(crate) fn predict_temporal(
+    predictor: Predictor,
+    s: &Support<'_>,
+    prev: &[f64],
+    cur: &[f64],
+) -> [f64; 3] {
+    let v_prev = at(prev, s.vertex);
+    match s.stencil {
+        Stencil::Start => v_prev,
+        Stencil::Edge { a } => motion(at(cur, a), at(prev, a), v_prev),
+        Stencil::Pair { a, b } => motion(
+            linear::midpoint(at(cur, a), at(cur, b)),
+            linear::midpoint(at(prev, a), at(prev, b)),
+            v_prev,
+        ),
+        Stencil::Gate { a, b, c } => match predictor {
+            Predictor::Mvavg => motion(
+                linear::average(cur, s.neighbours),
+                linear::average(prev, s.neighbours),
+                v_prev,
+            ),
+            Predictor::Angle => angle::predict(
+                [at(prev, a), at(prev, b), at(prev, c), v_prev],
+                [at(cur, a), at(cur, b), at(cur, c)],
+            ),
+            _ => linear::elp(
+                [at(prev, a), at(prev, b), at(prev, c), v_prev],
+                [at(cur, a), at(cur, b), at(cur, c)],
+            ),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,152 @@
+use super::*;
+
+fn rotate(p: [f64; 3], axis: [f64; 3], angle: f64, t: [f64; 3]) -> [f64; 3] {
+    // Rodrigues' formula about a unit axis
+    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+    let k = [axis[0] / n, axis[1] / n, axis[2] / n];
+    let (s, c) = angle.sin_cos();
+    let kxp = [
+        k[1] * p[2] - k[2] * p[1],
+        k[2] * p[0] - k[0] * p[2],
+        k[0] * p[1] - k[1] * p[0],
+    ];
+    let kdp = k[0] * p[0] + k[1] * p[1] + k[2] * p[2];
+    let mut out = [0.0; 3];
+    for i in 0..3 {
+        out[i] = p[i] * c + kxp[i] * s + k[i] * kdp * (1.0 - c) + t[i];
+    }
+    out
+}
+
+fn close(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
+    (0..3).all(|i| (a[i] - b[i]).abs() <= tol)
+}
+
+#[test]
+fn angle_is_exact_under_rigid_motion() {
+    let quads = [
+        [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.3, 0.8, 0.1],
+            [0.6, -0.7, 0.4],
+        ],
+        [
+            [2.0, 1.0, -1.0],
+            [2.5, 3.0, -0.5],
+            [0.1, 2.0, 0.0],
+            [3.0, 2.0, 1.0],
+        ],
+    ];
+    let motions = [
+        ([0.0, 0.0, 1.0], 0.7, [1.0, -2.0, 0.5]),
+        ([1.0, 2.0, -0.5], 2.9, [-10.0, 0.1, 3.0]),
+        ([0.3, -1.0, 0.2], -1.3, [0.0, 0.0, 0.0]),
+    ];
+    for q in quads {
+        for (axis, ang, t) in motions {
+            let moved: Vec<[f64; 3]> = q.iter().map(|&p| rotate(p, axis, ang, t)).collect();
+            let pred = angle::predict(q, [moved[0], moved[1], moved[2]]);
+            assert!(close(pred, moved[3], 1e-12), "{pred:?} vs {:?}", moved[3]);
+        }
+    }
+}
+
+#[test]
+fn angle_falls_back_on_degenerate_triangles() {
+    // collinear supporting triangle: falls back to elp, which is exact for translation
+    let prev = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [2.0, 0.0, 0.0],
+        [0.5, 1.0, 0.0],
+    ];
+    let t = [0.25, -0.5, 2.0];
+    let cur = [add(prev[0], t), add(prev[1], t), add(prev[2], t)];
+    let p = angle::predict(prev, cur);
+    assert!(close(p, add(prev[3], t), 1e-15));
+    // zero-length gate edge in the new frame
+    let cur = [[0.0; 3], [0.0; 3], [1.0, 1.0, 1.0]];
+    assert!(angle::predict(prev, cur).iter().all(|c| c.is_finite()));
+}
+
+/// A planar grid under an affine map, as a flat f64 frame, `n x n` vertices.
+fn affine_grid(n: u32, m: [[f64; 3]; 3], t: [f64; 3]) -> Vec<f64> {
+    let mut out = Vec::new();
+    for y in 0..n {
+        for x in 0..n {
+            let (u, v) = (x as f64 * 0.5, y as f64 * 0.25);
+            for r in 0..3 {
+                out.push(m[r][0] * u + m[r][1] * v + m[r][2] + t[r]);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn parallelogram_and_elp_are_exact_on_affine_grids() {
+    let n = 4;
+    let f0 = affine_grid(
+        n,
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        [0.0; 3],
+    );
+    let f1 = affine_grid(
+        n,
+        [[1.5, 0.25, 0.0], [0.5, 1.0, 0.0], [0.125, -0.5, 1.0]],
+        [2.0, 1.0, -3.0],
+    );
+    // vertex 5 = (1,1) through gate (1,0)-(0,1)... use the cell: c = 0 (0,0), a = 1 (1,0), b = 4 (0,1), v = 5 (1,1)
+    let s = Support {
+        vertex: 5,
+        stencil: Stencil::Gate { a: 1, b: 4, c: 0 },
+        neighbours: &[1, 4],
+    };
+    let expect = at(&f1, 5);
+    let p = predict_spatial(Predictor::Parallelogram, &s, &f1, [0.0; 3]);
+    assert!(close(p, expect, 1e-12));
+    let p = predict_temporal(Predictor::Elp, &s, &f0, &f1);
+    assert!(close(p, expect, 1e-12));
+}
+
+#[test]
+fn mvavg_is_exact_under_translation() {
+    let f0: Vec<f64> = (0..30).map(|i| ((i * 7919) % 31) as f64 * 0.1).collect();
+    let t = [0.5, -1.25, 3.0];
+    let f1: Vec<f64> = f0.iter().enumerate().map(|(i, x)| x + t[i % 3]).collect();
+    let s = Support {
+        vertex: 9,
+        stencil: Stencil::Gate { a: 1, b: 2, c: 3 },
+        neighbours: &[1, 2, 5, 7],
+    };
+    let p = predict_temporal(Predictor::Mvavg, &s, &f0, &f1);
+    assert!(close(p, at(&f1, 9), 1e-12));
+    for stencil in [
+        Stencil::Start,
+        Stencil::Edge { a: 4 },
+        Stencil::Pair { a: 4, b: 6 },
+    ] {
+        let s = Support { stencil, ..s };
+        for pr in [Predictor::Mvavg, Predictor::Elp, Predictor::Angle] {
+            assert!(close(
+                predict_temporal(pr, &s, &f0, &f1),
+                if stencil == Stencil::Start {
+                    at(&f0, 9)
+                } else {
+                    at(&f1, 9)
+                },
+                1e-12
+            ));
+        }
+    }
+}
+
+#[test]
+fn names_and_ids_round_trip() {
+    for p in Predictor::ALL {
+        assert_eq!(Predictor::from_id(p.id()), Some(p));
+        assert_eq!(Predictor::from_name(p.name()), Some(p));
+    }
+    assert_eq!(Predictor::from_id(0), None);
+}

@@ -1,0 +1,56 @@
+//! Uniform scalar quantisation of prediction residuals (paper section 2.2).
+//!
+//! `q(d) = floor(d / step + 1/2)` and `r(i) = i * step`, in `f64`. The quantiser runs in
+//! a closed loop: the encoder reconstructs each vertex exactly as the decoder will, and
+//! later predictions read only reconstructions, so the error of every coordinate is at
+//! most `step / 2` (before the final rounding of the output to `f32`).
+
+/// The largest residual magnitude a stream may carry, in steps. The encoder refuses a
+/// step that would need more; the decoder never produces more.
+pub const MAX_RESIDUAL: i64 = (1 << 30) - 1;
+
+/// Quantises a residual: `floor(d / step + 0.5)`, or `None` beyond [`MAX_RESIDUAL`]
+/// (and for non-finite input).
+#[inline]
+pub fn quantise(d: f64, step: f64) -> Option<i32> {
+    let q = (d / step + 0.5).floor();
+    if q.abs() <= MAX_RESIDUAL as f64 {
+        Some(q as i32)
+    } else {
+        None
+    }
+}
+
+/// Reconstructs a coordinate from its prediction and quantised residual:
+/// `pred + i * step`.
+#[inline]
+pub fn reconstruct(pred: f64, i: i32, step: f64) -> f64 {
+    pred + f64::from(i) * step
+}
+
+/// The step for `bits` bits of precision: the bounding-box diagonal divided by
+/// `2^bits`.
+pub fn step_for_bits(diagonal: f64, bits: u32) -> f64 {
+    diagonal / f64::from(bits).exp2()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rounds_half_up_and_bounds_error() {
+        assert_eq!(quantise(0.5, 1.0), Some(1));
+        assert_eq!(quantise(-0.5, 1.0), Some(0));
+        assert_eq!(quantise(-0.51, 1.0), Some(-1));
+        assert_eq!(quantise(1e300, 1.0), None);
+        assert_eq!(quantise(f64::NAN, 1.0), None);
+        let step = 0.013;
+        for k in 0..1000 {
+            let d = (k as f64 - 500.0) * 0.00731;
+            let i = quantise(d, step).unwrap();
+            assert!((reconstruct(0.0, i, step) - d).abs() <= step / 2.0 + 1e-15);
+        }
+        assert_eq!(step_for_bits(8.0, 3), 1.0);
+    }
+}

@@ -1,0 +1,353 @@
+//! Breadth-first region growing over the connectivity (paper section 2; spec
+//! `spec/README.md`, section "Traversal").
+//!
+//! The traversal depends on the connectivity only, so it is computed once per sequence
+//! and reused for every frame, by the encoder and the decoder alike. It yields the order
+//! in which vertices are coded and, for each, its prediction [`Stencil`].
+//!
+//! Algorithm, over the fan triangulation of the faces with degenerate triangles (a
+//! repeated index) removed:
+//! 1. Seeds: scan the triangles in index order; the first triangle not yet in a region
+//!    seeds a new region. Its vertices, in the triangle's corner order, are coded on
+//!    the spot when not coded yet, with a seed stencil ([`Stencil::Start`],
+//!    [`Stencil::Edge`] or [`Stencil::Pair`], from the vertices of that triangle coded
+//!    before). Its three edges are pushed on a FIFO, in corner order.
+//! 2. Growing: pop an edge `(a, b)` with its inner triangle `(a, b, c)` (the region
+//!    triangle that pushed it). Every triangle on that edge that is not in a region yet
+//!    (in increasing triangle index; more than one on a non-manifold edge) joins the
+//!    region; its third vertex `v`, when not coded yet, is coded with the gate stencil
+//!    [`Stencil::Gate`]`{ a, b, c }`; its two other edges are pushed.
+//! 3. When the FIFO is empty, go back to 1. One region therefore covers one
+//!    edge-connected component; components that only touch at a vertex are separate
+//!    regions and the shared vertex is coded in the first.
+//! 4. Vertices in no (non-degenerate) triangle are coded last, in index order, with
+//!    [`Stencil::Start`].
+//!
+//! With every vertex goes the list of its neighbours (over triangle edges) that were
+//! coded before it: the support of the averaging predictors.
+
+use crate::sequence::Connectivity;
+
+/// How one vertex is predicted: which already coded vertices it may use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stencil {
+    /// No coded vertex to predict from: the first vertex of a region, or a vertex in no
+    /// triangle.
+    Start,
+    /// One coded vertex `a` of the seed triangle.
+    Edge {
+        /// The coded vertex.
+        a: u32,
+    },
+    /// Two coded vertices `a`, `b` of the seed triangle, with no triangle around them yet.
+    Pair {
+        /// First coded vertex.
+        a: u32,
+        /// Second coded vertex.
+        b: u32,
+    },
+    /// Reached through the gate edge `(a, b)` of the region triangle `(a, b, c)`.
+    Gate {
+        /// Gate edge, first vertex (v').
+        a: u32,
+        /// Gate edge, second vertex (v'').
+        b: u32,
+        /// The vertex opposite the gate in the supporting triangle (v''').
+        c: u32,
+    },
+}
+
+/// The coding order of a connectivity and each vertex's prediction support.
+#[derive(Clone, Debug)]
+pub struct Traversal {
+    order: Vec<u32>,
+    stencils: Vec<Stencil>,
+    /// `neighbour_starts[i]..neighbour_starts[i + 1]` indexes `neighbours` for the i-th
+    /// coded vertex.
+    neighbour_starts: Vec<u32>,
+    neighbours: Vec<u32>,
+    regions: usize,
+}
+
+impl Traversal {
+    /// Computes the traversal of `connectivity` over `vertex_count` vertices, in time
+    /// linear in the number of corners (plus a sort of the edges).
+    ///
+    /// The faces must have been validated (indices below `vertex_count`).
+    pub fn new(connectivity: &Connectivity, vertex_count: usize) -> Traversal {
+        let triangles: Vec<[u32; 3]> = connectivity
+            .triangles()
+            .into_iter()
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .collect();
+        let edges = EdgeTable::new(&triangles);
+        let adjacency = Adjacency::new(&triangles, vertex_count);
+
+        let mut t = Traversal {
+            order: Vec::with_capacity(vertex_count),
+            stencils: Vec::with_capacity(vertex_count),
+            neighbour_starts: Vec::with_capacity(vertex_count + 1),
+            neighbours: Vec::new(),
+            regions: 0,
+        };
+        t.neighbour_starts.push(0);
+        let mut coded = vec![false; vertex_count];
+        let mut in_region = vec![false; triangles.len()];
+        // FIFO entries: (triangle, side); side k is the edge (corner k, corner k+1)
+        let mut fifo: std::collections::VecDeque<(u32, u8)> = std::collections::VecDeque::new();
+
+        for seed in 0..triangles.len() {
+            if in_region[seed] {
+                continue;
+            }
+            t.regions += 1;
+            in_region[seed] = true;
+            let tri = triangles[seed];
+            for k in 0..3 {
+                let v = tri[k];
+                if coded[v as usize] {
+                    continue;
+                }
+                let before: Vec<u32> = tri[..k]
+                    .iter()
+                    .copied()
+                    .filter(|&u| coded[u as usize])
+                    .collect();
+                let stencil = match before.as_slice() {
+                    [] => Stencil::Start,
+                    [a] => Stencil::Edge { a: *a },
+                    [a, b, ..] => Stencil::Pair { a: *a, b: *b },
+                };
+                t.code(v, stencil, &adjacency, &mut coded);
+            }
+            for k in 0..3u8 {
+                fifo.push_back((seed as u32, k));
+            }
+            while let Some((inner, side)) = fifo.pop_front() {
+                let it = triangles[inner as usize];
+                let a = it[side as usize];
+                let b = it[(side as usize + 1) % 3];
+                let c = it[(side as usize + 2) % 3];
+                for &next in edges.triangles_on(a, b) {
+                    if in_region[next as usize] {
+                        continue;
+                    }
+                    in_region[next as usize] = true;
+                    let nt = triangles[next as usize];
+                    // the corner of `next` that is not on the gate edge
+                    let apex = (0..3).find(|&k| nt[k] != a && nt[k] != b).unwrap_or(0);
+                    let v = nt[apex];
+                    if !coded[v as usize] {
+                        t.code(v, Stencil::Gate { a, b, c }, &adjacency, &mut coded);
+                    }
+                    // the two sides that touch the apex, in corner order
+                    fifo.push_back((next, ((apex + 2) % 3) as u8));
+                    fifo.push_back((next, apex as u8));
+                }
+            }
+        }
+        for v in 0..vertex_count {
+            if !coded[v] {
+                t.code(v as u32, Stencil::Start, &adjacency, &mut coded);
+            }
+        }
+        t
+    }
+
+    fn code(&mut self, v: u32, stencil: Stencil, adjacency: &Adjacency, coded: &mut [bool]) {
+        for &n in adjacency.neighbours(v) {
+            if coded[n as usize] {
+                self.neighbours.push(n);
+            }
+        }
+        coded[v as usize] = true;
+        self.order.push(v);
+        self.stencils.push(stencil);
+        self.neighbour_starts.push(self.neighbours.len() as u32);
+    }
+
+    /// Vertices in coding order; every vertex appears exactly once.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// The stencil of the i-th coded vertex.
+    pub fn stencils(&self) -> &[Stencil] {
+        &self.stencils
+    }
+
+    /// The neighbours of the i-th coded vertex that were coded before it.
+    pub fn coded_neighbours(&self, i: usize) -> &[u32] {
+        &self.neighbours[self.neighbour_starts[i] as usize..self.neighbour_starts[i + 1] as usize]
+    }
+
+    /// Number of regions grown (edge-connected components of the triangles).
+    pub fn regions(&self) -> usize {
+        self.regions
+    }
+}
+
+/// Triangles incident to each undirected edge, sorted by triangle index.
+struct EdgeTable {
+    /// Sorted `(min, max, triangle)`.
+    entries: Vec<(u32, u32, u32)>,
+}
+
+impl EdgeTable {
+    fn new(triangles: &[[u32; 3]]) -> Self {
+        let mut entries = Vec::with_capacity(triangles.len() * 3);
+        for (i, t) in triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                entries.push((a.min(b), a.max(b), i as u32));
+            }
+        }
+        entries.sort_unstable();
+        entries.dedup();
+        EdgeTable { entries }
+    }
+
+    /// Triangles on edge `(a, b)` in increasing index; each is a `&u32` into the table.
+    fn triangles_on(&self, a: u32, b: u32) -> impl Iterator<Item = &u32> + '_ {
+        let key = (a.min(b), a.max(b));
+        let start = self.entries.partition_point(|e| (e.0, e.1) < key);
+        self.entries[start..]
+            .iter()
+            .take_while(move |e| (e.0, e.1) == key)
+            .map(|e| &e.2)
+    }
+}
+
+/// Vertex neighbours over triangle edges, sorted and without repeats.
+struct Adjacency {
+    starts: Vec<u32>,
+    list: Vec<u32>,
+}
+
+impl Adjacency {
+    fn new(triangles: &[[u32; 3]], vertex_count: usize) -> Self {
+        let mut degree = vec![0u32; vertex_count + 1];
+        for t in triangles {
+            for &v in t {
+                degree[v as usize] += 2;
+            }
+        }
+        let mut starts = vec![0u32; vertex_count + 1];
+        for v in 0..vertex_count {
+            starts[v + 1] = starts[v] + degree[v];
+        }
+        let mut fill = starts.clone();
+        let mut list = vec![0u32; starts[vertex_count] as usize];
+        for t in triangles {
+            for k in 0..3 {
+                let v = t[k] as usize;
+                for n in [t[(k + 1) % 3], t[(k + 2) % 3]] {
+                    list[fill[v] as usize] = n;
+                    fill[v] += 1;
+                }
+            }
+        }
+        // sort and dedup each vertex's slice, compacting in place
+        let mut out_starts = vec![0u32; vertex_count + 1];
+        let mut w = 0usize;
+        for v in 0..vertex_count {
+            let (s, e) = (starts[v] as usize, starts[v + 1] as usize);
+            let mut slice = list[s..e].to_vec();
+            slice.sort_unstable();
+            slice.dedup();
+            for n in slice {
+                list[w] = n;
+                w += 1;
+            }
+            out_starts[v + 1] = w as u32;
+        }
+        list.truncate(w);
+        Adjacency {
+            starts: out_starts,
+            list,
+        }
+    }
+
+    fn neighbours(&self, v: u32) -> &[u32] {
+        &self.list[self.starts[v as usize] as usize..self.starts[v as usize + 1] as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check_permutation(t: &Traversal, n: usize) {
+        let mut seen = vec![false; n];
+        for &v in t.order() {
+            assert!(!seen[v as usize], "vertex {v} visited twice");
+            seen[v as usize] = true;
+        }
+        assert!(seen.iter().all(|&s| s), "a vertex was not visited");
+        assert_eq!(t.stencils().len(), n);
+    }
+
+    fn check_stencils_use_coded_vertices(t: &Traversal, n: usize) {
+        let mut pos = vec![usize::MAX; n];
+        for (i, &v) in t.order().iter().enumerate() {
+            pos[v as usize] = i;
+        }
+        for (i, s) in t.stencils().iter().enumerate() {
+            let refs: Vec<u32> = match *s {
+                Stencil::Start => vec![],
+                Stencil::Edge { a } => vec![a],
+                Stencil::Pair { a, b } => vec![a, b],
+                Stencil::Gate { a, b, c } => vec![a, b, c],
+            };
+            for r in refs.iter().chain(t.coded_neighbours(i)) {
+                assert!(pos[*r as usize] < i, "stencil of step {i} uses uncoded {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn grid_is_grown_from_one_seed() {
+        // 3x3 vertex grid, 8 triangles
+        let mut tris = Vec::new();
+        for y in 0..2u32 {
+            for x in 0..2u32 {
+                let v = y * 3 + x;
+                tris.push([v, v + 1, v + 4]);
+                tris.push([v, v + 4, v + 3]);
+            }
+        }
+        let c = Connectivity::from_triangles(&tris);
+        let t = Traversal::new(&c, 9);
+        check_permutation(&t, 9);
+        check_stencils_use_coded_vertices(&t, 9);
+        assert_eq!(t.regions(), 1);
+        assert_eq!(&t.order()[..3], &[0, 1, 4]);
+        assert_eq!(t.stencils()[0], Stencil::Start);
+        assert_eq!(t.stencils()[1], Stencil::Edge { a: 0 });
+        assert_eq!(t.stencils()[2], Stencil::Pair { a: 0, b: 1 });
+        assert!(t.stencils()[3..]
+            .iter()
+            .all(|s| matches!(s, Stencil::Gate { .. })));
+    }
+
+    #[test]
+    fn awkward_connectivity_visits_every_vertex_once() {
+        // fin (non-manifold edge 0-1), two components touching at vertex 2, a degenerate
+        // triangle, a duplicate, a quad, and vertices 11, 12 in no face
+        let c = Connectivity::from_polygons(&[
+            vec![0u32, 1, 2],
+            vec![1, 0, 3],
+            vec![0, 1, 4],
+            vec![2, 5, 6],
+            vec![7, 7, 8],
+            vec![0, 1, 2],
+            vec![6, 5, 9, 10],
+        ]);
+        let t = Traversal::new(&c, 13);
+        check_permutation(&t, 13);
+        check_stencils_use_coded_vertices(&t, 13);
+        assert_eq!(t.regions(), 2);
+        let last: Vec<u32> = t.order()[t.order().len() - 4..].to_vec();
+        assert_eq!(last, vec![7, 8, 11, 12]);
+    }
+}
