@@ -240,7 +240,6 @@ impl<'a> Decoder<'a> {
         let predictor = Predictor::from_id(id).filter(|p| {
             if f == 0 {
                 *p == self.header.spatial_predictor
-                    || (p.is_spatial() && self.header.predictor_set.contains(p))
             } else {
                 self.header.predictor_set.contains(p)
             }
