@@ -98,6 +98,15 @@ pub fn encode_with_stats(
     seq: &Sequence,
     options: &EncodeOptions,
 ) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
+    encode_with_progress(seq, options, &mut |_| {})
+}
+
+/// [`encode_with_stats`], calling `progress(frames_done)` after every frame.
+pub fn encode_with_progress(
+    seq: &Sequence,
+    options: &EncodeOptions,
+    progress: &mut dyn FnMut(usize),
+) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
     let (vertex_count, frame_count, face_count, corner_count) = check_counts(seq)?;
     if !options.spatial_predictor.is_spatial() {
         return Err(EncodeError::InvalidOption(format!(
@@ -186,12 +195,13 @@ pub fn encode_with_stats(
     match coding {
         Coding::Raw => {
             let mut payload = Vec::with_capacity(seq.vertex_count() * 12);
-            for f in seq.frames() {
+            for (i, f) in seq.frames().enumerate() {
                 payload.clear();
                 for c in f {
                     payload.extend_from_slice(&c.to_le_bytes());
                 }
                 write_chunk(&mut out, chunk::FRAM, &payload);
+                progress(i + 1);
             }
         }
         Coding::Predictive => {
@@ -206,6 +216,7 @@ pub fn encode_with_stats(
                             vertex,
                         })?;
                 write_chunk(&mut out, chunk::FRAM, &payload);
+                progress(f + 1);
             }
             stats.residual_bits = enc.residual_bits;
             stats.residual_entropy_bits = enc.entropy_bits();

@@ -1,0 +1,230 @@
+//! The subcommands.
+
+use std::path::Path;
+use std::time::Instant;
+
+use dynmesh::{Coding, DecodeOptions, Decoder, Sequence, TopologyReport};
+use serde_json::{json, Map, Value};
+
+use crate::input::{self, decode_bytes, encode_options, encode_sequence, is_dmc, read_file};
+use crate::{CodecArgs, FormatArgs, InputArgs};
+
+/// `dynmesh info`.
+pub fn info(args: &InputArgs, as_json: bool) -> Result<(), String> {
+    let mut out = Map::new();
+    out.insert("input".into(), json!(args.input.display().to_string()));
+    let seq = if is_dmc(&args.input) {
+        let bytes = read_file(&args.input)?;
+        out.insert("dmc".into(), dmc_sections(&bytes, &args.input)?);
+        decode_bytes(&bytes, &args.input)?
+    } else {
+        input::load(args)?
+    };
+    let topo = TopologyReport::compute(seq.connectivity(), seq.vertex_count());
+    let (lo, hi) = seq.bounding_box();
+    let diag = (0..3)
+        .map(|k| (f64::from(hi[k]) - f64::from(lo[k])).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let fields = [
+        ("vertices", topo.vertices),
+        ("frames", seq.frame_count()),
+        ("faces", topo.faces),
+        ("triangles", topo.triangles),
+        ("polygons", topo.polygons),
+        ("edges", topo.edges),
+        ("boundary_edges", topo.boundary_edges),
+        ("non_manifold_edges", topo.non_manifold_edges),
+        ("components", topo.components),
+        ("unreferenced_vertices", topo.unreferenced_vertices),
+        ("degenerate_faces", topo.degenerate_faces),
+        ("duplicate_faces", topo.duplicate_faces),
+    ];
+    for (k, v) in fields {
+        out.insert(k.into(), json!(v));
+    }
+    out.insert("bbox_min".into(), json!(lo));
+    out.insert("bbox_max".into(), json!(hi));
+    out.insert("bbox_diagonal".into(), json!(diag));
+    if let Some(t) = seq.timing() {
+        out.insert("timing".into(), json!({"start": t.start, "step": t.step}));
+    }
+    if as_json {
+        println!("{}", Value::Object(out));
+        return Ok(());
+    }
+    println!("{}", args.input.display());
+    for (k, v) in fields {
+        println!("  {:<22} {v}", k.replace('_', " "));
+    }
+    println!("  {:<22} {:?}", "bbox min", lo);
+    println!("  {:<22} {:?}", "bbox max", hi);
+    println!("  {:<22} {diag}", "bbox diagonal");
+    if let Some(t) = seq.timing() {
+        println!("  {:<22} start {} step {}", "timing", t.start, t.step);
+    }
+    if let Some(Value::Object(d)) = out.get("dmc") {
+        println!("  stream:");
+        for (k, v) in d {
+            println!("    {k:<20} {v}");
+        }
+    }
+    Ok(())
+}
+
+/// The header and section sizes of a stream, for `info`.
+fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
+    let named = |e: dynmesh::DecodeError| format!("{}: {e}", path.display());
+    let (version, chunks) = dynmesh::inspect(bytes).map_err(named)?;
+    let dec = Decoder::new(bytes, &DecodeOptions::default()).map_err(named)?;
+    let h = dec.header();
+    let mut frame_sizes: Vec<usize> = chunks
+        .iter()
+        .filter(|c| c.kind == "FRAM")
+        .map(|c| c.bytes)
+        .collect();
+    let frames_total: usize = frame_sizes.iter().sum();
+    frame_sizes.sort_unstable();
+    let size_of = |kind: &str| {
+        chunks
+            .iter()
+            .filter(|c| c.kind == kind)
+            .map(|c| c.bytes)
+            .sum::<usize>()
+    };
+    let mut m = Map::new();
+    m.insert("bitstream_version".into(), json!(version));
+    m.insert("bytes".into(), json!(bytes.len()));
+    m.insert(
+        "coding".into(),
+        json!(match h.coding {
+            Coding::Raw => "raw",
+            Coding::Predictive => "predictive",
+        }),
+    );
+    if h.coding == Coding::Predictive {
+        m.insert("step".into(), json!(h.step));
+        m.insert("spatial_predictor".into(), json!(h.spatial_predictor.name()));
+        let set: Vec<&str> = h.predictor_set.iter().map(|p| p.name()).collect();
+        m.insert("predictor_set".into(), json!(set));
+    }
+    m.insert("bytes_signature_and_head".into(), json!(10 + size_of("HEAD")));
+    m.insert("bytes_connectivity".into(), json!(size_of("CONN")));
+    m.insert("bytes_frames".into(), json!(frames_total));
+    m.insert("bytes_end".into(), json!(size_of("DEND")));
+    if let (Some(min), Some(max)) = (frame_sizes.first(), frame_sizes.last()) {
+        m.insert(
+            "frame_bytes_min_median_max".into(),
+            json!([min, frame_sizes[frame_sizes.len() / 2], max]),
+        );
+    }
+    Ok(Value::Object(m))
+}
+
+/// `dynmesh convert`.
+pub fn convert(args: &InputArgs, output: &Path, format: &FormatArgs) -> Result<(), String> {
+    let seq = input::load(args)?;
+    input::write_output(&seq, output, format)?;
+    eprintln!(
+        "wrote {} ({} frames of {} vertices)",
+        output.display(),
+        seq.frame_count(),
+        seq.vertex_count()
+    );
+    Ok(())
+}
+
+/// `dynmesh encode`.
+pub fn encode(args: &InputArgs, output: &Path, codec: &CodecArgs) -> Result<(), String> {
+    let options = encode_options(codec)?;
+    let seq = input::load(args)?;
+    let (bytes, stats) = encode_sequence(&seq, &options)?;
+    std::fs::write(output, &bytes).map_err(|e| format!("{}: {e}", output.display()))?;
+    let bpvf = dynmesh::bpvf(bytes.len(), seq.vertex_count(), seq.frame_count());
+    eprintln!(
+        "wrote {}: {} bytes ({:.3} bpvf, {:.1}x smaller than float32), step {}",
+        output.display(),
+        bytes.len(),
+        bpvf,
+        raw_bytes(&seq) as f64 / bytes.len() as f64,
+        stats.step
+    );
+    Ok(())
+}
+
+fn raw_bytes(seq: &Sequence) -> usize {
+    seq.vertex_count() * seq.frame_count() * 12
+}
+
+/// `dynmesh decode`.
+pub fn decode(input: &Path, output: &Path, format: &FormatArgs) -> Result<(), String> {
+    let bytes = read_file(input)?;
+    let seq = decode_bytes(&bytes, input)?;
+    input::write_output(&seq, output, format)?;
+    eprintln!(
+        "wrote {} ({} frames of {} vertices)",
+        output.display(),
+        seq.frame_count(),
+        seq.vertex_count()
+    );
+    Ok(())
+}
+
+/// `dynmesh eval`.
+pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), String> {
+    let options = encode_options(codec)?;
+    let seq = input::load(args)?;
+    let t = Instant::now();
+    let (bytes, stats) = encode_sequence(&seq, &options)?;
+    let encode_seconds = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let decoded =
+        dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(|e| format!("decode: {e}"))?;
+    let decode_seconds = t.elapsed().as_secs_f64();
+    let d = dynmesh::distortion(&seq, &decoded).ok_or("decoded sequence has other counts")?;
+    let (v, f) = (seq.vertex_count(), seq.frame_count());
+    let vf = (v * f) as f64;
+    let mut counts = Map::new();
+    for (p, n) in &stats.predictor_counts {
+        counts.insert(p.name().into(), json!(n));
+    }
+    let overhead = if stats.residual_entropy_bits > 0.0 {
+        stats.residual_bits as f64 / stats.residual_entropy_bits - 1.0
+    } else {
+        0.0
+    };
+    let report = json!({
+        "vertices": v,
+        "frames": f,
+        "triangles": seq.connectivity().triangle_count(),
+        "bytes": stats.bytes,
+        "bytes_connectivity": stats.bytes_connectivity,
+        "bytes_frames": stats.bytes_frames,
+        "bpvf": dynmesh::bpvf(stats.bytes, v, f),
+        "bpvf_geometry": dynmesh::bpvf(stats.bytes_frames, v, f),
+        "kg": d.kg,
+        "kg_temporal": d.kg_temporal,
+        "max_error": d.max_error,
+        "max_error_rel": d.max_error_rel,
+        "rmse_rel": d.rmse_rel,
+        "step": stats.step,
+        "encode_seconds": encode_seconds,
+        "decode_seconds": decode_seconds,
+        "encode_vertex_frames_per_second": vf / encode_seconds.max(1e-12),
+        "decode_vertex_frames_per_second": vf / decode_seconds.max(1e-12),
+        "predictor_counts": Value::Object(counts),
+        "residual_bits": stats.residual_bits,
+        "residual_entropy_bits": stats.residual_entropy_bits,
+        "coder_overhead": overhead,
+    });
+    if as_json {
+        println!("{report}");
+        return Ok(());
+    }
+    if let Value::Object(m) = report {
+        for (k, v) in m {
+            println!("{k:<32} {v}");
+        }
+    }
+    Ok(())
+}

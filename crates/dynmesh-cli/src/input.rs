@@ -1,0 +1,146 @@
+//! Reading inputs (any format, or a .dmc stream) and writing outputs, with progress.
+
+use std::path::Path;
+
+use dynmesh::{
+    DecodeOptions, Decoder, EncodeOptions, Predictor, PredictorChoice, Quantisation, Sequence,
+};
+use dynmesh_io::{OutputFormat, ReadOptions};
+
+use crate::progress::Progress;
+use crate::{CodecArgs, FormatArgs, InputArgs};
+
+/// True when `path` names a .dmc stream.
+pub fn is_dmc(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("dmc"))
+}
+
+/// Reads the input, decoding it when it is a .dmc stream.
+pub fn load(input: &InputArgs) -> Result<Sequence, String> {
+    if is_dmc(&input.input) {
+        let bytes = read_file(&input.input)?;
+        return decode_bytes(&bytes, &input.input);
+    }
+    let opts = ReadOptions {
+        mesh: input.mesh.clone(),
+        ..ReadOptions::default()
+    };
+    dynmesh_io::read_sequence(&input.input, &opts).map_err(|e| e.to_string())
+}
+
+/// Reads a whole file, naming it in the error.
+pub fn read_file(path: &Path) -> Result<Vec<u8>, String> {
+    std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Decodes a stream frame by frame, with a progress bar.
+pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Sequence, String> {
+    let named = |e: dynmesh::DecodeError| format!("{}: {e}", path.display());
+    let mut dec = Decoder::new(bytes, &DecodeOptions::default()).map_err(named)?;
+    let header = dec.header().clone();
+    let n = dec.frame_len();
+    let frames = header.frame_count as usize;
+    let total = (n as u64).saturating_mul(frames as u64).saturating_mul(4);
+    let limit = DecodeOptions::default().limits.max_output_bytes;
+    if total > limit {
+        return Err(format!(
+            "{}: decoded positions would take {total} bytes, over the limit of {limit}",
+            path.display()
+        ));
+    }
+    let mut positions = vec![0.0f32; n * frames];
+    let mut progress = Progress::new("decoding frames", frames as u64);
+    for (i, frame) in positions.chunks_exact_mut(n).enumerate() {
+        dec.next_frame_into(frame).map_err(named)?;
+        progress.set(i as u64 + 1);
+    }
+    let mut end = vec![0.0f32; n];
+    if dec.next_frame_into(&mut end).map_err(named)? {
+        return Err(format!("{}: more frames than the header says", path.display()));
+    }
+    let conn = dec.connectivity().clone();
+    Sequence::new(header.vertex_count as usize, conn, positions)
+        .map(|s| s.with_timing(header.timing))
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The encoder options the flags ask for.
+pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
+    let quantisation = if c.lossless {
+        Quantisation::Lossless
+    } else if let Some(s) = c.step {
+        Quantisation::Step(s)
+    } else {
+        Quantisation::Bits(c.bits.unwrap_or(12))
+    };
+    let parse = |name: &str| {
+        Predictor::from_name(name.trim()).ok_or_else(|| {
+            format!(
+                "unknown predictor '{name}': expected one of parallelogram, average, elp, mvavg, angle"
+            )
+        })
+    };
+    let predictor = if c.predictor == "auto" {
+        let set = c
+            .predictors
+            .iter()
+            .map(|p| parse(p))
+            .collect::<Result<Vec<_>, _>>()?;
+        PredictorChoice::Auto(set)
+    } else {
+        PredictorChoice::Fixed(parse(&c.predictor).map_err(|e| e.replace("expected", "expected auto or"))?)
+    };
+    let spatial_predictor = parse(&c.spatial)?;
+    if !spatial_predictor.is_spatial() {
+        return Err(format!(
+            "--spatial must be parallelogram or average, not {}",
+            c.spatial
+        ));
+    }
+    Ok(EncodeOptions {
+        quantisation,
+        predictor,
+        spatial_predictor,
+    })
+}
+
+/// Encodes with a progress bar.
+pub fn encode_sequence(
+    seq: &Sequence,
+    options: &EncodeOptions,
+) -> Result<(Vec<u8>, dynmesh::EncodeStats), String> {
+    let mut progress = Progress::new("encoding frames", seq.frame_count() as u64);
+    dynmesh::encode_with_progress(seq, options, &mut |done| progress.set(done as u64))
+        .map_err(|e| e.to_string())
+}
+
+/// Writes a sequence to `output`: a .dmc (lossless) or any format of `dynmesh-io`.
+pub fn write_output(seq: &Sequence, output: &Path, format: &FormatArgs) -> Result<(), String> {
+    let explicit = match format.format.as_deref() {
+        Some("dmc") => None,
+        Some(name) => Some(OutputFormat::parse(name).ok_or_else(|| {
+            format!("unknown output format '{name}': expected obj, off, ply, ply-ascii, pc2, mdd or dmc")
+        })?),
+        None => None,
+    };
+    if explicit.is_none() && (format.format.as_deref() == Some("dmc") || is_dmc(output)) {
+        let opts = EncodeOptions {
+            quantisation: Quantisation::Lossless,
+            ..EncodeOptions::default()
+        };
+        let (bytes, _) = encode_sequence(seq, &opts)?;
+        return std::fs::write(output, bytes).map_err(|e| format!("{}: {e}", output.display()));
+    }
+    let format = match explicit {
+        Some(f) => f,
+        None => OutputFormat::from_path(output).ok_or_else(|| {
+            format!(
+                "cannot tell the output format from {}: give a .pc2, .mdd or .dmc file, a directory, or --format",
+                output.display()
+            )
+        })?,
+    };
+    dynmesh_io::write_sequence(output, seq, format).map_err(|e| e.to_string())
+}
