@@ -104,11 +104,17 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
     );
     if h.coding == Coding::Predictive {
         m.insert("step".into(), json!(h.step));
-        m.insert("spatial_predictor".into(), json!(h.spatial_predictor.name()));
+        m.insert(
+            "spatial_predictor".into(),
+            json!(h.spatial_predictor.name()),
+        );
         let set: Vec<&str> = h.predictor_set.iter().map(|p| p.name()).collect();
         m.insert("predictor_set".into(), json!(set));
     }
-    m.insert("bytes_signature_and_head".into(), json!(10 + size_of("HEAD")));
+    m.insert(
+        "bytes_signature_and_head".into(),
+        json!(10 + size_of("HEAD")),
+    );
     m.insert("bytes_connectivity".into(), json!(size_of("CONN")));
     m.insert("bytes_frames".into(), json!(frames_total));
     m.insert("bytes_end".into(), json!(size_of("DEND")));

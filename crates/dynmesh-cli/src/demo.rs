@@ -66,7 +66,8 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
             ..EncodeOptions::default()
         };
         let t = Instant::now();
-        let (bytes, stats) = dynmesh::encode_with_stats(&seq, &options).map_err(|e| e.to_string())?;
+        let (bytes, stats) =
+            dynmesh::encode_with_stats(&seq, &options).map_err(|e| e.to_string())?;
         let te = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
         let back = dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(|e| e.to_string())?;

@@ -58,7 +58,10 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Sequence, String> {
     }
     let mut end = vec![0.0f32; n];
     if dec.next_frame_into(&mut end).map_err(named)? {
-        return Err(format!("{}: more frames than the header says", path.display()));
+        return Err(format!(
+            "{}: more frames than the header says",
+            path.display()
+        ));
     }
     let conn = dec.connectivity().clone();
     Sequence::new(header.vertex_count as usize, conn, positions)
@@ -90,7 +93,9 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
             .collect::<Result<Vec<_>, _>>()?;
         PredictorChoice::Auto(set)
     } else {
-        PredictorChoice::Fixed(parse(&c.predictor).map_err(|e| e.replace("expected", "expected auto or"))?)
+        PredictorChoice::Fixed(
+            parse(&c.predictor).map_err(|e| e.replace("expected", "expected auto or"))?,
+        )
     };
     let spatial_predictor = parse(&c.spatial)?;
     if !spatial_predictor.is_spatial() {

@@ -18,8 +18,7 @@ impl Progress {
     /// Progress over `total` units named `what` (e.g. "encoding frames").
     pub fn new(what: &str, total: u64) -> Self {
         let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
-        if let Ok(style) =
-            ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta} left)")
+        if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta} left)")
         {
             bar.set_style(style.progress_chars("=> "));
         }

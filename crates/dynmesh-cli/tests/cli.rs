@@ -1,0 +1,166 @@
+//! The `dynmesh` binary, driven as a user would.
+
+mod common;
+
+use std::path::PathBuf;
+
+use assert_cmd::Command;
+
+fn dynmesh() -> Command {
+    Command::cargo_bin("dynmesh").unwrap()
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dynmesh-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn json_of(out: &[u8]) -> serde_json::Value {
+    serde_json::from_slice(out).expect("valid JSON")
+}
+
+#[test]
+fn demo_runs_and_prints_a_table() {
+    let dir = temp_dir("demo");
+    let pc2 = dir.join("tube.pc2");
+    let out = dynmesh()
+        .args(["demo", "--write"])
+        .arg(&pc2)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let text = String::from_utf8(out).unwrap();
+    assert!(text.contains("bpvf"), "{text}");
+    assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("12 ")).count(), 1);
+    // what it wrote reads back
+    let info = dynmesh().arg("info").arg(&pc2).arg("--json").assert().success();
+    let v = json_of(&info.get_output().stdout);
+    assert_eq!(v["vertices"], 2048);
+    assert_eq!(v["frames"], 120);
+}
+
+#[test]
+fn convert_encode_decode_round_trip_through_every_format() {
+    let dir = temp_dir("formats");
+    let pc2 = dir.join("tube.pc2");
+    dynmesh().args(["demo", "--write"]).arg(&pc2).assert().success();
+    let info0 = json_of(&dynmesh().arg("info").arg(&pc2).arg("--json").output().unwrap().stdout);
+    for (out, format) in [
+        ("obj_frames", Some("obj")),
+        ("off_frames", Some("off")),
+        ("ply_frames", Some("ply")),
+        ("copy.mdd", None),
+        ("copy.dmc", None),
+    ] {
+        let target = dir.join(out);
+        let mut cmd = dynmesh();
+        cmd.arg("convert").arg(&pc2).arg(&target);
+        if let Some(f) = format {
+            cmd.args(["--format", f]);
+        }
+        cmd.assert().success();
+        let mut info = dynmesh();
+        info.arg("info").arg(&target).arg("--json");
+        if out.ends_with(".mdd") {
+            info.arg("--mesh").arg(dir.join("copy.obj"));
+        }
+        let v = json_of(&info.output().unwrap().stdout);
+        for k in ["vertices", "frames", "faces", "edges", "bbox_min", "bbox_max"] {
+            assert_eq!(v[k], info0[k], "{out}: {k}");
+        }
+    }
+    // lossy encode, then decode to frames
+    let dmc = dir.join("lossy.dmc");
+    dynmesh()
+        .args(["encode"])
+        .arg(&pc2)
+        .arg("-o")
+        .arg(&dmc)
+        .args(["--bits", "10", "--predictor", "mvavg"])
+        .assert()
+        .success();
+    let info = json_of(&dynmesh().arg("info").arg(&dmc).arg("--json").output().unwrap().stdout);
+    assert_eq!(info["dmc"]["coding"], "predictive");
+    assert_eq!(info["dmc"]["predictor_set"][0], "mvavg");
+    dynmesh()
+        .arg("decode")
+        .arg(&dmc)
+        .arg("-o")
+        .arg(dir.join("decoded"))
+        .assert()
+        .success();
+    assert_eq!(std::fs::read_dir(dir.join("decoded")).unwrap().count(), 120);
+}
+
+#[test]
+fn bad_input_gives_one_line_errors() {
+    let dir = temp_dir("errors");
+    let bad = dir.join("bad.dmc");
+    std::fs::write(&bad, b"\x89DMC\r\n\x1a\n\x01\x00HEAD").unwrap();
+    let obj = dir.join("broken.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
+    let cases: Vec<Vec<String>> = vec![
+        vec!["info".into(), bad.display().to_string()],
+        vec!["info".into(), obj.display().to_string()],
+        vec!["info".into(), dir.join("missing.pc2").display().to_string()],
+        vec!["decode".into(), bad.display().to_string(), "-o".into(), dir.join("x").display().to_string()],
+        vec!["eval".into(), obj.display().to_string(), "--predictor".into(), "bogus".into()],
+        vec!["eval".into(), obj.display().to_string(), "--step".into(), "0".into()],
+    ];
+    for args in cases {
+        let out = dynmesh().args(&args).output().unwrap();
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.starts_with("dynmesh: error: "), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    let out = dynmesh().arg("info").arg(&obj).output().unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("broken.obj:4"), "names file and line: {err}");
+}
+
+#[test]
+fn chicken_info_and_eval_with_every_predictor() {
+    let Some(chicken) = common::dataset("chicken_crossing") else {
+        return;
+    };
+    let v = json_of(&dynmesh().arg("info").arg(&chicken).arg("--json").output().unwrap().stdout);
+    assert_eq!(v["vertices"], 3030);
+    assert_eq!(v["frames"], 400);
+    assert_eq!(v["triangles"], 5664);
+    assert_eq!(v["components"], 41);
+    if !common::heavy_tests_enabled("chicken eval") {
+        return;
+    }
+    for p in ["auto", "angle", "mvavg", "elp", "parallelogram", "average"] {
+        let out = dynmesh()
+            .arg("eval")
+            .arg(&chicken)
+            .args(["--bits", "12", "--json", "--predictor", p])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{p}: {}", String::from_utf8_lossy(&out.stderr));
+        let r = json_of(&out.stdout);
+        for k in [
+            "vertices", "frames", "triangles", "bytes", "bytes_connectivity", "bpvf",
+            "bpvf_geometry", "kg", "kg_temporal", "max_error", "max_error_rel", "rmse_rel",
+            "step", "encode_seconds", "decode_seconds", "predictor_counts",
+        ] {
+            assert!(!r[k].is_null(), "{p}: field {k} missing");
+        }
+        let step = r["step"].as_f64().unwrap();
+        assert!(r["max_error"].as_f64().unwrap() <= step / 2.0 * 1.0001, "{p}");
+        let counts: u64 = r["predictor_counts"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|c| c.as_u64().unwrap())
+            .sum();
+        assert_eq!(counts, 400, "{p}: every frame counted once");
+    }
+}

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Runs every check and test of the workspace; the README's test command and what CI runs.
+# Dataset tests read ../shared/datasets (beside the repository): without it they say so and
+# skip, except under CI=true, where a missing dataset is a failure. They run in the release
+# pass (they are heavy); the debug pass keeps overflow checks on for everything else.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+command -v cargo >/dev/null || { echo "cargo not found: install Rust (stable 1.95) with rustup" >&2; exit 1; }
+echo "== cargo fmt --check"
+cargo fmt --all --check
+echo "== cargo clippy"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+echo "== cargo test (debug)"
+cargo test --workspace --locked
+echo "== cargo test (release, with the dataset tests)"
+cargo test --workspace --release --locked
