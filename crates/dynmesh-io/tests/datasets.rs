@@ -63,18 +63,39 @@ struct Meta {
     polygon_sizes: BTreeMap<usize, usize>,
 }
 
+/// A number after `key` in `text` (the first occurrence).
+fn number_after(text: &str, key: &str) -> Option<usize> {
+    let rest = &text[text.find(key)? + key.len()..];
+    let rest = rest.trim_start_matches([' ', ':']);
+    let end = rest
+        .find(|c: char| !c.is_ascii_digit())
+        .unwrap_or(rest.len());
+    rest[..end].parse().ok()
+}
+
+/// The counts of a `meta.json` (pretty-printed with one space per level; top-level
+/// keys sit at the start of a line after one space). Parsed by hand to keep the
+/// workspace lock file free of test-only crates.
 fn meta(dir: &Path) -> Meta {
     let text = std::fs::read_to_string(dir.join("meta.json")).expect("meta.json");
-    let v: serde_json::Value = serde_json::from_str(&text).expect("meta.json parses");
-    let num = |k: &str| v[k].as_u64().unwrap_or_else(|| panic!("meta.json {k}")) as usize;
-    let polygon_sizes = v["topology_frame0"]["polygon_sizes"]
-        .as_object()
-        .map(|m| {
-            m.iter()
-                .map(|(k, n)| (k.parse().unwrap(), n.as_u64().unwrap() as usize))
-                .collect()
-        })
-        .unwrap_or_default();
+    let num = |k: &str| {
+        number_after(&text, &format!("\n \"{k}\":"))
+            .unwrap_or_else(|| panic!("{}: meta.json has no number {k}", dir.display()))
+    };
+    let mut polygon_sizes = BTreeMap::new();
+    if let Some(start) = text.find("\"polygon_sizes\": {") {
+        let body = &text[start + 18..];
+        let body = &body[..body.find('}').unwrap_or(body.len())];
+        for pair in body.split(',') {
+            if let Some((k, v)) = pair.split_once(':') {
+                let k = k.trim().trim_matches('"').parse::<usize>();
+                let v = v.trim().parse::<usize>();
+                if let (Ok(k), Ok(v)) = (k, v) {
+                    polygon_sizes.insert(k, v);
+                }
+            }
+        }
+    }
     Meta {
         vertices: num("vertices"),
         frames: num("frames"),
@@ -153,7 +174,8 @@ fn check(name: &str, sub: &str, formats: &[OutputFormat]) {
         (m.faces, m.polygon_sizes)
     };
     assert_eq!(seq.connectivity().face_count(), faces, "{name} faces");
-    if !polygon_sizes.is_empty() {
+    assert!(!polygon_sizes.is_empty(), "{name}: meta.json polygon_sizes");
+    {
         let mut sizes = BTreeMap::new();
         for s in seq.connectivity().face_sizes() {
             *sizes.entry(s as usize).or_insert(0usize) += 1;
