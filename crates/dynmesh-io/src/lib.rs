@@ -230,3 +230,69 @@ pub(crate) mod test_util {
         assert_eq!(ba, bb);
     }
 }
+
+#[cfg(test)]
+mod robustness {
+    //! Mutated and truncated files of every format: errors, never panics.
+    use super::*;
+    use crate::test_util::tricky_sequence;
+
+    /// A small deterministic generator (xorshift).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+    }
+
+    #[test]
+    fn mutated_inputs_never_panic() {
+        let s = tricky_sequence();
+        let (f, c) = (s.frame(0), s.connectivity());
+        let p = Path::new("fuzz");
+        let mut obj_text = String::new();
+        obj::format_obj(&mut obj_text, f, c);
+        let mut off_text = String::new();
+        off::format_off(&mut off_text, f, c);
+        type Parser = fn(&[u8], &Path) -> Result<(), IoError>;
+        let cases: Vec<(Vec<u8>, Parser)> = vec![
+            (obj_text.into_bytes(), |b, p| obj::parse_obj(b, p).map(drop)),
+            (off_text.into_bytes(), |b, p| off::parse_off(b, p).map(drop)),
+            (ply::ply_bytes(f, c, true), |b, p| {
+                ply::parse_ply(b, p).map(drop)
+            }),
+            (ply::ply_bytes(f, c, false), |b, p| {
+                ply::parse_ply(b, p).map(drop)
+            }),
+            (pc2::pc2_bytes(&s).unwrap(), |b, p| {
+                pc2::parse_pc2(b, p).map(drop)
+            }),
+            (mdd::mdd_bytes(&s).unwrap(), |b, p| {
+                mdd::parse_mdd(b, p).map(drop)
+            }),
+        ];
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        for (good, parse) in &cases {
+            assert!(parse(good, p).is_ok());
+            for cut in 0..good.len() {
+                let _ = parse(&good[..cut], p);
+            }
+            for _ in 0..2000 {
+                let mut b = good.clone();
+                for _ in 0..1 + rng.next() % 4 {
+                    let i = (rng.next() % b.len() as u64) as usize;
+                    b[i] = match rng.next() % 4 {
+                        0 => rng.next() as u8,
+                        1 => b'9',
+                        2 => 0xff,
+                        _ => b' ',
+                    };
+                }
+                let _ = parse(&b, p);
+            }
+        }
+    }
+}

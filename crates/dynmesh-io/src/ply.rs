@@ -19,7 +19,7 @@ use std::path::Path;
 
 use dynmesh::Connectivity;
 
-use crate::error::{read_file, write_file, ErrorKind, IoError};
+use crate::error::{read_file, write_file, ErrorKind, IoError, Location};
 use crate::{parse_i64, push_face_checked, MeshFrame};
 
 /// Reads one PLY file.
@@ -238,6 +238,8 @@ trait Body {
     fn value(&mut self, s: Scalar) -> Result<f64, IoError>;
     /// Where the next value is, as an error location.
     fn here(&self, e: IoError) -> IoError;
+    /// Where the next value is.
+    fn loc(&self) -> Location;
     fn remaining(&self) -> usize;
     fn end_record(&mut self) {}
 }
@@ -281,6 +283,10 @@ impl Body for Binary<'_> {
 
     fn here(&self, e: IoError) -> IoError {
         e.at_byte(self.pos as u64)
+    }
+
+    fn loc(&self) -> Location {
+        Location::Byte(self.pos as u64)
     }
 
     fn remaining(&self) -> usize {
@@ -348,6 +354,10 @@ impl Body for Ascii<'_> {
         e.at_line(self.line)
     }
 
+    fn loc(&self) -> Location {
+        Location::Line(self.line)
+    }
+
     fn remaining(&self) -> usize {
         self.bytes.len().saturating_sub(self.pos)
     }
@@ -379,9 +389,9 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<MeshFrame, IoError> {
     }
 }
 
-fn read_body(
+fn read_body<R: Body>(
     h: &Header,
-    r: &mut dyn Body,
+    r: &mut R,
     path: &Path,
     binary: bool,
 ) -> Result<MeshFrame, IoError> {
@@ -390,7 +400,7 @@ fn read_body(
     let mut have_vertices = false;
     let mut vertex_count: u64 = 0;
     // Largest index seen and the error location where it was read.
-    let mut max_ref: Option<(f64, IoError)> = None;
+    let mut max_ref: Option<(f64, Location)> = None;
     let mut face: Vec<u32> = Vec::with_capacity(8);
 
     for el in &h.elements {
@@ -464,14 +474,21 @@ fn read_body(
         if is_face {
             conn = Connectivity::with_capacity(el.count as usize, el.count as usize * 3);
         }
+        // role[pi]: which coordinate property pi is, if any.
+        let mut role: Vec<Option<usize>> = vec![None; el.props.len()];
+        if let Some(idx) = xyz {
+            for (k, &i) in idx.iter().enumerate() {
+                role[i] = Some(k);
+            }
+        }
         let mut v3 = [0f32; 3];
         for _ in 0..el.count {
             for (pi, p) in el.props.iter().enumerate() {
                 match p.kind {
                     Kind::Scalar(s) => {
                         let v = r.value(s)?;
-                        if let Some(idx) = xyz {
-                            if let Some(k) = idx.iter().position(|&i| i == pi) {
+                        if xyz.is_some() {
+                            if let Some(k) = role[pi] {
                                 let x = v as f32;
                                 if !x.is_finite() {
                                     return Err(r.here(IoError::new(
@@ -515,11 +532,8 @@ fn read_body(
                                         format!("bad vertex index {v}"),
                                     )));
                                 }
-                                if max_ref.as_ref().is_none_or(|(m, _)| v > *m) {
-                                    max_ref = Some((
-                                        v,
-                                        r.here(IoError::new(ErrorKind::IndexOutOfRange, path, "")),
-                                    ));
+                                if max_ref.is_none_or(|(m, _)| v > m) {
+                                    max_ref = Some((v, r.loc()));
                                 }
                                 face.push(v as u32);
                             }
@@ -552,17 +566,16 @@ fn read_body(
     if !have_vertices {
         return Err(IoError::new(ErrorKind::Syntax, path, "no vertex element"));
     }
-    if let Some((m, e)) = max_ref {
+    if let Some((m, loc)) = max_ref {
         if m >= vertex_count as f64 {
-            let loc = e.location();
             let e = IoError::new(
                 ErrorKind::IndexOutOfRange,
                 path,
                 format!("face index {m} out of range ({vertex_count} vertices)"),
             );
             return Err(match loc {
-                crate::Location::Line(l) => e.at_line(l),
-                crate::Location::Byte(b) => e.at_byte(b),
+                Location::Line(l) => e.at_line(l),
+                Location::Byte(b) => e.at_byte(b),
                 _ => e,
             });
         }
