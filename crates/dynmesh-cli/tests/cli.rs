@@ -35,9 +35,19 @@ fn demo_runs_and_prints_a_table() {
         .clone();
     let text = String::from_utf8(out).unwrap();
     assert!(text.contains("bpvf"), "{text}");
-    assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("12 ")).count(), 1);
+    assert_eq!(
+        text.lines()
+            .filter(|l| l.trim_start().starts_with("12 "))
+            .count(),
+        1
+    );
     // what it wrote reads back
-    let info = dynmesh().arg("info").arg(&pc2).arg("--json").assert().success();
+    let info = dynmesh()
+        .arg("info")
+        .arg(&pc2)
+        .arg("--json")
+        .assert()
+        .success();
     let v = json_of(&info.get_output().stdout);
     assert_eq!(v["vertices"], 2048);
     assert_eq!(v["frames"], 120);
@@ -47,8 +57,20 @@ fn demo_runs_and_prints_a_table() {
 fn convert_encode_decode_round_trip_through_every_format() {
     let dir = temp_dir("formats");
     let pc2 = dir.join("tube.pc2");
-    dynmesh().args(["demo", "--write"]).arg(&pc2).assert().success();
-    let info0 = json_of(&dynmesh().arg("info").arg(&pc2).arg("--json").output().unwrap().stdout);
+    dynmesh()
+        .args(["demo", "--write"])
+        .arg(&pc2)
+        .assert()
+        .success();
+    let info0 = json_of(
+        &dynmesh()
+            .arg("info")
+            .arg(&pc2)
+            .arg("--json")
+            .output()
+            .unwrap()
+            .stdout,
+    );
     for (out, format) in [
         ("obj_frames", Some("obj")),
         ("off_frames", Some("off")),
@@ -69,7 +91,9 @@ fn convert_encode_decode_round_trip_through_every_format() {
             info.arg("--mesh").arg(dir.join("copy.obj"));
         }
         let v = json_of(&info.output().unwrap().stdout);
-        for k in ["vertices", "frames", "faces", "edges", "bbox_min", "bbox_max"] {
+        for k in [
+            "vertices", "frames", "faces", "edges", "bbox_min", "bbox_max",
+        ] {
             assert_eq!(v[k], info0[k], "{out}: {k}");
         }
     }
@@ -83,7 +107,15 @@ fn convert_encode_decode_round_trip_through_every_format() {
         .args(["--bits", "10", "--predictor", "mvavg"])
         .assert()
         .success();
-    let info = json_of(&dynmesh().arg("info").arg(&dmc).arg("--json").output().unwrap().stdout);
+    let info = json_of(
+        &dynmesh()
+            .arg("info")
+            .arg(&dmc)
+            .arg("--json")
+            .output()
+            .unwrap()
+            .stdout,
+    );
     assert_eq!(info["dmc"]["coding"], "predictive");
     assert_eq!(info["dmc"]["predictor_set"][0], "mvavg");
     dynmesh()
@@ -107,9 +139,24 @@ fn bad_input_gives_one_line_errors() {
         vec!["info".into(), bad.display().to_string()],
         vec!["info".into(), obj.display().to_string()],
         vec!["info".into(), dir.join("missing.pc2").display().to_string()],
-        vec!["decode".into(), bad.display().to_string(), "-o".into(), dir.join("x").display().to_string()],
-        vec!["eval".into(), obj.display().to_string(), "--predictor".into(), "bogus".into()],
-        vec!["eval".into(), obj.display().to_string(), "--step".into(), "0".into()],
+        vec![
+            "decode".into(),
+            bad.display().to_string(),
+            "-o".into(),
+            dir.join("x").display().to_string(),
+        ],
+        vec![
+            "eval".into(),
+            obj.display().to_string(),
+            "--predictor".into(),
+            "bogus".into(),
+        ],
+        vec![
+            "eval".into(),
+            obj.display().to_string(),
+            "--step".into(),
+            "0".into(),
+        ],
     ];
     for args in cases {
         let out = dynmesh().args(&args).output().unwrap();
@@ -129,7 +176,15 @@ fn chicken_info_and_eval_with_every_predictor() {
     let Some(chicken) = common::dataset("chicken_crossing") else {
         return;
     };
-    let v = json_of(&dynmesh().arg("info").arg(&chicken).arg("--json").output().unwrap().stdout);
+    let v = json_of(
+        &dynmesh()
+            .arg("info")
+            .arg(&chicken)
+            .arg("--json")
+            .output()
+            .unwrap()
+            .stdout,
+    );
     assert_eq!(v["vertices"], 3030);
     assert_eq!(v["frames"], 400);
     assert_eq!(v["triangles"], 5664);
@@ -144,17 +199,37 @@ fn chicken_info_and_eval_with_every_predictor() {
             .args(["--bits", "12", "--json", "--predictor", p])
             .output()
             .unwrap();
-        assert!(out.status.success(), "{p}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{p}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let r = json_of(&out.stdout);
         for k in [
-            "vertices", "frames", "triangles", "bytes", "bytes_connectivity", "bpvf",
-            "bpvf_geometry", "kg", "kg_temporal", "max_error", "max_error_rel", "rmse_rel",
-            "step", "encode_seconds", "decode_seconds", "predictor_counts",
+            "vertices",
+            "frames",
+            "triangles",
+            "bytes",
+            "bytes_connectivity",
+            "bpvf",
+            "bpvf_geometry",
+            "kg",
+            "kg_temporal",
+            "max_error",
+            "max_error_rel",
+            "rmse_rel",
+            "step",
+            "encode_seconds",
+            "decode_seconds",
+            "predictor_counts",
         ] {
             assert!(!r[k].is_null(), "{p}: field {k} missing");
         }
         let step = r["step"].as_f64().unwrap();
-        assert!(r["max_error"].as_f64().unwrap() <= step / 2.0 * 1.0001, "{p}");
+        assert!(
+            r["max_error"].as_f64().unwrap() <= step / 2.0 * 1.0001,
+            "{p}"
+        );
         let counts: u64 = r["predictor_counts"]
             .as_object()
             .unwrap()

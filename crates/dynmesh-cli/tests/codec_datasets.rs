@@ -11,8 +11,14 @@ use dynmesh::{
 use dynmesh_io::{read_sequence, ReadOptions};
 
 fn choices() -> Vec<PredictorChoice> {
-    let mut c: Vec<PredictorChoice> = Predictor::ALL.iter().map(|&p| PredictorChoice::Fixed(p)).collect();
-    c.push(PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]));
+    let mut c: Vec<PredictorChoice> = Predictor::ALL
+        .iter()
+        .map(|&p| PredictorChoice::Fixed(p))
+        .collect();
+    c.push(PredictorChoice::Auto(vec![
+        Predictor::Angle,
+        Predictor::Mvavg,
+    ]));
     c
 }
 
@@ -24,7 +30,11 @@ fn load(rel: &str) -> Option<Sequence> {
 /// Asserts the error bound coordinate by coordinate: `step/2` plus the rounding of the
 /// output to f32 (half an ulp of the value) plus f64 slack.
 fn assert_within_bound(name: &str, what: &str, orig: &Sequence, dec: &Sequence, step: f64) {
-    assert_eq!(orig.connectivity(), dec.connectivity(), "{name} {what}: faces differ");
+    assert_eq!(
+        orig.connectivity(),
+        dec.connectivity(),
+        "{name} {what}: faces differ"
+    );
     assert_eq!(orig.frame_count(), dec.frame_count());
     let mut worst = 0.0f64;
     for (i, (&a, &b)) in orig.positions().iter().zip(dec.positions()).enumerate() {
@@ -36,7 +46,10 @@ fn assert_within_bound(name: &str, what: &str, orig: &Sequence, dec: &Sequence, 
         );
         worst = worst.max(err / step);
     }
-    assert!(worst <= 0.5 + 1e-3, "{name} {what}: worst error {worst} steps");
+    assert!(
+        worst <= 0.5 + 1e-3,
+        "{name} {what}: worst error {worst} steps"
+    );
 }
 
 #[test]
@@ -59,7 +72,10 @@ fn every_predictor_round_trips_within_half_a_step() {
                 let back = decode(&bytes, &DecodeOptions::default()).unwrap();
                 assert_within_bound(name, &what, &seq, &back, stats.step);
                 let d = distortion(&seq, &back).unwrap();
-                assert!(d.max_error <= stats.step / 2.0 * 1.001 + 1e-6, "{name} {what}");
+                assert!(
+                    d.max_error <= stats.step / 2.0 * 1.001 + 1e-6,
+                    "{name} {what}"
+                );
             }
         }
         // an absolute step, too
@@ -70,7 +86,11 @@ fn every_predictor_round_trips_within_half_a_step() {
         let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
         assert_within_bound(name, "step 1e-3", &seq, &back, stats.step);
-        eprintln!("{name}: ok ({} vertices, {} frames)", seq.vertex_count(), seq.frame_count());
+        eprintln!(
+            "{name}: ok ({} vertices, {} frames)",
+            seq.vertex_count(),
+            seq.frame_count()
+        );
     }
 }
 
@@ -111,7 +131,10 @@ fn traversal_visits_every_vertex_once_on_awkward_meshes() {
         for &v in t.order() {
             seen[v as usize] += 1;
         }
-        assert!(seen.iter().all(|&n| n == 1), "{rel}: a vertex is not visited exactly once");
+        assert!(
+            seen.iter().all(|&n| n == 1),
+            "{rel}: a vertex is not visited exactly once"
+        );
         let topo = TopologyReport::compute(seq.connectivity(), seq.vertex_count());
         if let Some(r) = regions {
             assert_eq!(t.regions(), r, "{rel}");
@@ -128,7 +151,9 @@ fn auto_is_no_worse_than_its_members_on_the_chicken() {
     if !common::heavy_tests_enabled("auto_is_no_worse_than_its_members_on_the_chicken") {
         return;
     }
-    let Some(seq) = load("chicken_crossing") else { return };
+    let Some(seq) = load("chicken_crossing") else {
+        return;
+    };
     let size = |predictor| {
         let options = EncodeOptions {
             quantisation: Quantisation::Bits(12),
@@ -137,7 +162,10 @@ fn auto_is_no_worse_than_its_members_on_the_chicken() {
         };
         encode_with_stats(&seq, &options).unwrap().1
     };
-    let auto = size(PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]));
+    let auto = size(PredictorChoice::Auto(vec![
+        Predictor::Angle,
+        Predictor::Mvavg,
+    ]));
     let angle = size(PredictorChoice::Fixed(Predictor::Angle));
     let mvavg = size(PredictorChoice::Fixed(Predictor::Mvavg));
     let elp = size(PredictorChoice::Fixed(Predictor::Elp));

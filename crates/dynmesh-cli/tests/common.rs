@@ -41,7 +41,9 @@ pub fn dataset(rel: &str) -> Option<PathBuf> {
 /// True when heavy dataset tests should run: release builds, or when asked for.
 pub fn heavy_tests_enabled(test: &str) -> bool {
     if cfg!(debug_assertions) && std::env::var("DYNMESH_DATASET_TESTS_DEBUG").is_err() {
-        eprintln!("{test}: dataset test skipped in a debug build (it runs in `cargo test --release`)");
+        eprintln!(
+            "{test}: dataset test skipped in a debug build (it runs in `cargo test --release`)"
+        );
         return false;
     }
     true
