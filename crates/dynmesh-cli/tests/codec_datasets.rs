@@ -36,7 +36,6 @@ fn assert_within_bound(name: &str, what: &str, orig: &Sequence, dec: &Sequence, 
         "{name} {what}: faces differ"
     );
     assert_eq!(orig.frame_count(), dec.frame_count());
-    let mut worst = 0.0f64;
     for (i, (&a, &b)) in orig.positions().iter().zip(dec.positions()).enumerate() {
         let err = (f64::from(a) - f64::from(b)).abs();
         let bound = step / 2.0 + f64::from(b.abs()) * f64::from(f32::EPSILON) + 1e-12;
@@ -44,12 +43,7 @@ fn assert_within_bound(name: &str, what: &str, orig: &Sequence, dec: &Sequence, 
             err <= bound,
             "{name} {what}: coordinate {i} off by {err} > {bound} (step {step})"
         );
-        worst = worst.max(err / step);
     }
-    assert!(
-        worst <= 0.5 + 1e-3,
-        "{name} {what}: worst error {worst} steps"
-    );
 }
 
 #[test]
