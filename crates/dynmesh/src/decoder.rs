@@ -29,6 +29,9 @@ const MIN_PREDICTIVE_FRAME: u64 = chunk::OVERHEAD as u64 + 4;
 
 /// Decodes a stream frame by frame, holding two frames of state (`O(V)`).
 ///
+/// [`Decoder::new`] reads everything up to the first frame; a stream cut short later
+/// still yields every complete frame before the cut, then a truncation error.
+///
 /// ```
 /// # use dynmesh::*;
 /// let c = Connectivity::from_triangles(&[[0, 1, 2]]);
@@ -91,22 +94,6 @@ impl<'a> Decoder<'a> {
             header.corner_count.into(),
             limits.max_corners,
         )?;
-        let remaining = r.remaining() as u64;
-        let min_frame = match header.coding {
-            Coding::Raw => chunk::OVERHEAD as u64 + 12 * u64::from(header.vertex_count),
-            Coding::Predictive => MIN_PREDICTIVE_FRAME,
-        };
-        let min_total = min_frame
-            .saturating_mul(header.frame_count.into())
-            .saturating_add(2 * chunk::OVERHEAD as u64)
-            .saturating_add(u64::from(header.face_count) + u64::from(header.corner_count));
-        if min_total > remaining {
-            return Err(DecodeError::LimitExceeded {
-                what: "bytes the header's counts need",
-                value: min_total,
-                limit: remaining,
-            });
-        }
         let conn = expect_chunk(&mut r, chunk::CONN)?;
         let connectivity = connectivity::read(
             conn.payload,
@@ -327,6 +314,21 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
     let h = dec.header().clone();
     let total = u64::from(h.vertex_count) * u64::from(h.frame_count) * 12;
     check_limit("decoded bytes", total, options.limits.max_output_bytes)?;
+    // the frames must fit the bytes left, or the output is not allocated
+    let min_frame = match h.coding {
+        Coding::Raw => chunk::OVERHEAD as u64 + 12 * u64::from(h.vertex_count),
+        Coding::Predictive => MIN_PREDICTIVE_FRAME,
+    };
+    let needed = min_frame
+        .saturating_mul(h.frame_count.into())
+        .saturating_add(chunk::OVERHEAD as u64);
+    let remaining = dec.reader.remaining() as u64;
+    if needed > remaining {
+        return Err(DecodeError::Truncated {
+            what: "the frames the header announces",
+            offset: bytes.len(),
+        });
+    }
     let n = dec.frame_len();
     let mut positions = vec![0.0f32; n * h.frame_count as usize];
     for f in positions.chunks_exact_mut(n) {
