@@ -1,0 +1,762 @@
+//! Golden streams: small `.dmc` files in `testdata/golden/v1/` whose decoded output is
+//! pinned forever by `testdata/golden/v1/manifest.json`. A decoder change that alters
+//! what an existing file decodes to breaks these tests: that is a bitstream change and
+//! needs a new bitstream version, not new hashes.
+//!
+//! # The hash
+//!
+//! 64-bit FNV-1a (offset basis `0xcbf29ce484222325`, prime `0x100000001b3`, each byte
+//! XORed in, then multiplied, wrapping) over this byte string, every integer a `u32`
+//! little-endian:
+//!
+//! 1. `vertex_count`, `frame_count`, `face_count`;
+//! 2. for every face in order: its size, then its vertex indices in order;
+//! 3. every decoded coordinate as the little-endian bytes of its `f32` bit pattern,
+//!    frame after frame, vertex after vertex, `x y z`.
+//!
+//! It is written in the manifest as 16 lowercase hex digits.
+//!
+//! # The manifest
+//!
+//! A flat JSON file: `{"files": [{"name": ..., "hash": ..., "comment": ...}, ...]}`,
+//! parsed here by hand (strings, arrays and objects; no escapes other than `\"` and
+//! `\\`).
+//!
+//! # Adding a golden file
+//!
+//! Add a case to [`cases`] with a new name, then run
+//! `cargo test -p dynmesh --test golden -- --ignored golden_generate_missing_files`. The
+//! generator writes only files that do not exist yet and appends their manifest
+//! entries; it never rewrites an existing file or entry. Commit both. See
+//! `testdata/README.md`.
+
+use std::fs;
+use std::path::PathBuf;
+
+use dynmesh::{
+    decode, encode, Connectivity, DecodeOptions, Decoder, EncodeOptions, Predictor,
+    PredictorChoice, Quantisation, Sequence, Timing,
+};
+
+fn golden_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../testdata/golden/v1")
+}
+
+// ---------------------------------------------------------------------------------
+// the hash
+
+struct Fnv1a(u64);
+
+impl Fnv1a {
+    fn new() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+    fn bytes(&mut self, b: &[u8]) {
+        for &x in b {
+            self.0 ^= u64::from(x);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    fn u32(&mut self, v: u32) {
+        self.bytes(&v.to_le_bytes());
+    }
+}
+
+fn hash_parts(vertices: usize, faces: &Connectivity, frames: &[&[f32]]) -> String {
+    let mut h = Fnv1a::new();
+    h.u32(vertices as u32);
+    h.u32(frames.len() as u32);
+    h.u32(faces.face_count() as u32);
+    for f in faces.faces() {
+        h.u32(f.len() as u32);
+        for &i in f {
+            h.u32(i);
+        }
+    }
+    for fr in frames {
+        for &c in *fr {
+            h.u32(c.to_bits());
+        }
+    }
+    format!("{:016x}", h.0)
+}
+
+fn hash_sequence(s: &Sequence) -> String {
+    let frames: Vec<&[f32]> = s.frames().collect();
+    hash_parts(s.vertex_count(), s.connectivity(), &frames)
+}
+
+#[test]
+fn fnv1a_matches_reference_vectors() {
+    let mut h = Fnv1a::new();
+    assert_eq!(h.0, 0xcbf2_9ce4_8422_2325);
+    h.bytes(b"a");
+    assert_eq!(h.0, 0xaf63_dc4c_8601_ec8c);
+    let mut h = Fnv1a::new();
+    h.bytes(b"foobar");
+    assert_eq!(h.0, 0x8594_4171_f739_67e8);
+}
+
+// ---------------------------------------------------------------------------------
+// the inputs: self-contained (no shared fixtures) and computed with + - * / only, so
+// that they are the same on every platform and forever
+
+struct Case {
+    name: &'static str,
+    comment: &'static str,
+    seq: Sequence,
+    options: EncodeOptions,
+}
+
+/// xorshift64, giving coordinates on a 1/1024 grid in [-1, 1).
+struct Rng(u64);
+
+impl Rng {
+    fn coord(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 40) % 2048) as f32 / 1024.0 - 1.0
+    }
+}
+
+/// Rotation by the 3-4-5 angle (cos 0.8, sin 0.6) `k` times about z, then x.
+fn rotate(p: [f32; 3], k: usize) -> [f32; 3] {
+    let mut q = p.map(f64::from);
+    for _ in 0..k {
+        q = [0.8 * q[0] - 0.6 * q[1], 0.6 * q[0] + 0.8 * q[1], q[2]];
+        q = [q[0], 0.8 * q[1] - 0.6 * q[2], 0.6 * q[1] + 0.8 * q[2]];
+    }
+    q.map(|c| c as f32)
+}
+
+fn frames_of(
+    rest: &[f32],
+    count: usize,
+    f: impl Fn(usize, usize, [f32; 3]) -> [f32; 3],
+) -> Vec<Vec<f32>> {
+    (0..count)
+        .map(|t| {
+            rest.chunks_exact(3)
+                .enumerate()
+                .flat_map(|(v, p)| f(t, v, [p[0], p[1], p[2]]))
+                .collect()
+        })
+        .collect()
+}
+
+fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
+    EncodeOptions {
+        quantisation: q,
+        predictor: p,
+        ..EncodeOptions::default()
+    }
+}
+
+fn cases() -> Vec<Case> {
+    let mut out = Vec::new();
+
+    // 1. tetrahedron, 2 frames, rigid motion, angle
+    let tetra = Connectivity::from_triangles(&[[0, 1, 2], [0, 3, 1], [1, 3, 2], [2, 3, 0]]);
+    let rest = [
+        0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0,
+    ];
+    let frames = frames_of(&rest, 2, |t, _, p| {
+        let r = rotate(p, t);
+        [r[0] + 0.25 * t as f32, r[1], r[2] - 0.125 * t as f32]
+    });
+    out.push(Case {
+        name: "tetra_angle.dmc",
+        comment: "tetrahedron, 2 frames of rigid motion, Fixed(Angle), Bits(10)",
+        seq: Sequence::from_frames(tetra, &frames).unwrap(),
+        options: opts(
+            Quantisation::Bits(10),
+            PredictorChoice::Fixed(Predictor::Angle),
+        ),
+    });
+
+    // 2. 6x5 grid with bumps, 5 frames of wobble, auto over angle and mvavg
+    let (w, h) = (6u32, 5u32);
+    let mut tris = Vec::new();
+    for y in 0..h - 1 {
+        for x in 0..w - 1 {
+            let v = y * w + x;
+            tris.push([v, v + 1, v + w + 1]);
+            tris.push([v, v + w + 1, v + w]);
+        }
+    }
+    let mut rng = Rng(0x1234_5678_9ABC_DEF1);
+    let mut rest = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            rest.extend([x as f32 / 5.0, y as f32 / 4.0, rng.coord() / 8.0]);
+        }
+    }
+    let noise: Vec<f32> = (0..rest.len() * 5).map(|_| rng.coord() / 32.0).collect();
+    // frames 1-2 rotate (angle wins), frames 3-4 only jitter (mvavg wins)
+    let frames = frames_of(&rest, 5, |t, v, p| {
+        let r = rotate(p, t.min(2));
+        let n = &noise[(t * rest.len() + v * 3)..];
+        [r[0] + n[0], r[1] + n[1], r[2] + n[2]]
+    });
+    out.push(Case {
+        name: "grid_auto.dmc",
+        comment:
+            "6x5 bumpy grid, 2 frames rotating and 2 jittering, Auto([Angle, Mvavg]), Bits(12)",
+        seq: Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap(),
+        options: opts(
+            Quantisation::Bits(12),
+            PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        ),
+    });
+
+    // 3. polygons, degenerate and duplicate faces, unreferenced vertices, mvavg
+    let faces: Vec<Vec<u32>> = vec![
+        vec![0, 1, 2, 3],
+        vec![1, 4, 5, 6, 2],
+        vec![2, 6, 7, 8, 9, 3],
+        vec![0, 1, 2, 3],
+        vec![4, 4, 5],
+        vec![10, 10, 10],
+        vec![7, 8, 7, 11],
+        vec![12, 13, 14],
+        vec![13, 12, 15],
+        vec![12, 13, 16],
+    ];
+    let mut rng = Rng(0xFEED_F00D_1234_5679);
+    let rest: Vec<f32> = (0..20 * 3).map(|_| rng.coord()).collect();
+    let frames = frames_of(&rest, 3, |t, v, p| {
+        let s = (t * (v % 3)) as f32 / 16.0;
+        [p[0] + s, p[1] - s / 2.0, p[2] + t as f32 / 8.0]
+    });
+    out.push(Case {
+        name: "polygons_mvavg.dmc",
+        comment: "quad/pentagon/hexagon, duplicate, degenerate and non-manifold faces, \
+                  vertices 17-19 unreferenced, 3 frames, Fixed(Mvavg), Step(0.001)",
+        seq: Sequence::from_frames(Connectivity::from_polygons(&faces), &frames).unwrap(),
+        options: opts(
+            Quantisation::Step(0.001),
+            PredictorChoice::Fixed(Predictor::Mvavg),
+        ),
+    });
+
+    // 4. lossless octahedron with timing
+    let octa = Connectivity::from_triangles(&[
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ]);
+    let rest = [
+        1.0f32, 0., 0., -1., 0., 0., 0., 1., 0., 0., -1., 0., 0., 0., 1., 0., 0., -1.,
+    ];
+    let frames = frames_of(&rest, 3, |t, _, p| {
+        let r = rotate(p, t);
+        [r[0] * 1.1, r[1] / 3.0, r[2] + 1.0e-7 * t as f32]
+    });
+    out.push(Case {
+        name: "octa_lossless.dmc",
+        comment: "octahedron, 3 frames, Lossless, timing start 24 step 0.5",
+        seq: Sequence::from_frames(octa, &frames)
+            .unwrap()
+            .with_timing(Some(Timing {
+                start: 24.0,
+                step: 0.5,
+            })),
+        options: opts(
+            Quantisation::Lossless,
+            PredictorChoice::Fixed(Predictor::Angle),
+        ),
+    });
+
+    // 5. a fin (four triangles on one edge) and a bowtie touch, parallelogram throughout
+    let fin = Connectivity::from_triangles(&[
+        [0, 1, 2],
+        [1, 0, 3],
+        [0, 1, 4],
+        [1, 0, 5],
+        [2, 6, 7],
+        [2, 7, 8],
+    ]);
+    let mut rng = Rng(0x0DDB_A11C_AFE5_0001);
+    let rest: Vec<f32> = (0..9 * 3).map(|_| rng.coord()).collect();
+    let frames = frames_of(&rest, 3, |t, v, p| {
+        let d = ((v * 7 + t * 3) % 5) as f32 / 64.0;
+        [p[0] + d, p[1], p[2] - d]
+    });
+    out.push(Case {
+        name: "fin_parallelogram.dmc",
+        comment:
+            "non-manifold fin plus a vertex-touching fan, 3 frames, Fixed(Parallelogram), Bits(8)",
+        seq: Sequence::from_frames(fin, &frames).unwrap(),
+        options: opts(
+            Quantisation::Bits(8),
+            PredictorChoice::Fixed(Predictor::Parallelogram),
+        ),
+    });
+
+    // 6. many small components and a 3x3 patch, ELP with the averaging first frame;
+    //    one frame is coded with Average too (auto set {average, elp})
+    let mut tris = vec![[0u32, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]];
+    tris.extend([[3, 4, 7], [3, 7, 6], [4, 5, 8], [4, 8, 7]]);
+    for k in 0..4u32 {
+        tris.push([9 + 3 * k, 10 + 3 * k, 11 + 3 * k]);
+    }
+    let mut rng = Rng(0xABCD_EF01_2345_6789);
+    let rest: Vec<f32> = (0..21 * 3).map(|_| rng.coord()).collect();
+    let fresh: Vec<f32> = (0..21 * 3).map(|_| rng.coord()).collect();
+    // frames 1-2 move affinely (elp wins), frame 3 is unrelated to frame 2 (average wins)
+    let frames = frames_of(&rest, 4, |t, v, p| {
+        if t == 3 {
+            return [fresh[3 * v], fresh[3 * v + 1], fresh[3 * v + 2]];
+        }
+        let a = t as f32 / 4.0;
+        [
+            p[0] * (1.0 + a),
+            p[1] + a * p[0],
+            p[2] + ((v % 4) as f32) * a / 16.0,
+        ]
+    });
+    out.push(Case {
+        name: "components_elp_average.dmc",
+        comment:
+            "3x3 patch and four lone triangles, 3 frames of affine motion and one unrelated frame, \
+                  Auto([Average, Elp]) with spatial_predictor Average, Step(0.0005)",
+        seq: Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap(),
+        options: EncodeOptions {
+            quantisation: Quantisation::Step(0.0005),
+            predictor: PredictorChoice::Auto(vec![Predictor::Average, Predictor::Elp]),
+            spatial_predictor: Predictor::Average,
+        },
+    });
+    out
+}
+
+// ---------------------------------------------------------------------------------
+// the manifest: a tiny JSON reader (objects, arrays, strings; numbers, true, false and
+// null are skipped as opaque tokens)
+
+#[derive(Debug, Clone, PartialEq)]
+enum Json {
+    Str(String),
+    Arr(Vec<Json>),
+    Obj(Vec<(String, Json)>),
+    Other(String),
+}
+
+impl Json {
+    fn get(&self, key: &str) -> Option<&Json> {
+        match self {
+            Json::Obj(fields) => fields.iter().find(|f| f.0 == key).map(|f| &f.1),
+            _ => None,
+        }
+    }
+    fn str(&self) -> Option<&str> {
+        match self {
+            Json::Str(s) => Some(s),
+            _ => None,
+        }
+    }
+}
+
+struct Parser<'a> {
+    s: &'a [u8],
+    i: usize,
+}
+
+impl Parser<'_> {
+    fn ws(&mut self) {
+        while self.i < self.s.len() && self.s[self.i].is_ascii_whitespace() {
+            self.i += 1;
+        }
+    }
+    fn eat(&mut self, c: u8) -> Result<(), String> {
+        self.ws();
+        if self.s.get(self.i) == Some(&c) {
+            self.i += 1;
+            Ok(())
+        } else {
+            Err(format!("expected '{}' at byte {}", c as char, self.i))
+        }
+    }
+    fn peek(&mut self) -> Option<u8> {
+        self.ws();
+        self.s.get(self.i).copied()
+    }
+    fn string(&mut self) -> Result<String, String> {
+        self.eat(b'"')?;
+        let mut out = Vec::new();
+        loop {
+            match self.s.get(self.i) {
+                None => return Err("unterminated string".into()),
+                Some(b'"') => {
+                    self.i += 1;
+                    return String::from_utf8(out).map_err(|e| e.to_string());
+                }
+                Some(b'\\') => {
+                    match self.s.get(self.i + 1) {
+                        Some(&c @ (b'"' | b'\\')) => out.push(c),
+                        _ => return Err(format!("unsupported escape at byte {}", self.i)),
+                    }
+                    self.i += 2;
+                }
+                Some(&c) => {
+                    out.push(c);
+                    self.i += 1;
+                }
+            }
+        }
+    }
+    fn value(&mut self) -> Result<Json, String> {
+        match self.peek() {
+            Some(b'"') => self.string().map(Json::Str),
+            Some(b'[') => {
+                self.i += 1;
+                let mut items = Vec::new();
+                if self.peek() == Some(b']') {
+                    self.i += 1;
+                    return Ok(Json::Arr(items));
+                }
+                loop {
+                    items.push(self.value()?);
+                    if self.peek() == Some(b',') {
+                        self.i += 1;
+                    } else {
+                        self.eat(b']')?;
+                        return Ok(Json::Arr(items));
+                    }
+                }
+            }
+            Some(b'{') => {
+                self.i += 1;
+                let mut fields = Vec::new();
+                if self.peek() == Some(b'}') {
+                    self.i += 1;
+                    return Ok(Json::Obj(fields));
+                }
+                loop {
+                    let k = self.string()?;
+                    self.eat(b':')?;
+                    fields.push((k, self.value()?));
+                    if self.peek() == Some(b',') {
+                        self.i += 1;
+                    } else {
+                        self.eat(b'}')?;
+                        return Ok(Json::Obj(fields));
+                    }
+                }
+            }
+            Some(_) => {
+                let start = self.i;
+                while self.i < self.s.len() && !b",]} \t\r\n".contains(&self.s[self.i]) {
+                    self.i += 1;
+                }
+                if start == self.i {
+                    return Err(format!(
+                        "unexpected '{}' at byte {start}",
+                        self.s[start] as char
+                    ));
+                }
+                Ok(Json::Other(
+                    String::from_utf8_lossy(&self.s[start..self.i]).into_owned(),
+                ))
+            }
+            None => Err("unexpected end".into()),
+        }
+    }
+}
+
+fn parse_json(text: &str) -> Result<Json, String> {
+    let mut p = Parser {
+        s: text.as_bytes(),
+        i: 0,
+    };
+    let v = p.value()?;
+    p.ws();
+    if p.i != p.s.len() {
+        return Err(format!("trailing data at byte {}", p.i));
+    }
+    Ok(v)
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct Entry {
+    name: String,
+    hash: String,
+    comment: String,
+}
+
+fn read_manifest() -> Vec<Entry> {
+    let path = golden_dir().join("manifest.json");
+    let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let json = parse_json(&text).unwrap_or_else(|e| panic!("manifest.json: {e}"));
+    let Some(Json::Arr(files)) = json.get("files") else {
+        panic!("manifest.json has no \"files\" array");
+    };
+    files
+        .iter()
+        .map(|f| {
+            let field = |k: &str| {
+                f.get(k)
+                    .and_then(Json::str)
+                    .unwrap_or_else(|| panic!("manifest entry {f:?} lacks string \"{k}\""))
+                    .to_string()
+            };
+            Entry {
+                name: field("name"),
+                hash: field("hash"),
+                comment: field("comment"),
+            }
+        })
+        .collect()
+}
+
+fn escape(s: &str) -> String {
+    s.replace('\\', "\\\\").replace('"', "\\\"")
+}
+
+fn write_manifest(entries: &[Entry]) -> String {
+    let mut out = String::from("{\n  \"files\": [\n");
+    for (i, e) in entries.iter().enumerate() {
+        out.push_str(&format!(
+            "    {{ \"name\": \"{}\", \"hash\": \"{}\", \"comment\": \"{}\" }}{}\n",
+            escape(&e.name),
+            escape(&e.hash),
+            escape(&e.comment),
+            if i + 1 < entries.len() { "," } else { "" }
+        ));
+    }
+    out.push_str("  ]\n}\n");
+    out
+}
+
+#[test]
+fn manifest_parser_reads_what_the_generator_writes() {
+    let entries = vec![
+        Entry {
+            name: "a.dmc".into(),
+            hash: "0123456789abcdef".into(),
+            comment: "with \"quotes\" and \\ backslash".into(),
+        },
+        Entry {
+            name: "b.dmc".into(),
+            hash: "fedcba9876543210".into(),
+            comment: String::new(),
+        },
+    ];
+    let text = write_manifest(&entries);
+    let json = parse_json(&text).unwrap();
+    let Some(Json::Arr(files)) = json.get("files") else {
+        panic!()
+    };
+    assert_eq!(files.len(), 2);
+    assert_eq!(
+        files[0].get("comment").and_then(Json::str),
+        Some(entries[0].comment.as_str())
+    );
+    assert!(parse_json("{\"files\": [1, 2,]}").is_err());
+    assert!(parse_json("{\"x\": \"\\n\"}").is_err());
+}
+
+// ---------------------------------------------------------------------------------
+// the tests
+
+#[test]
+fn golden_streams_decode_to_pinned_hashes() {
+    let entries = read_manifest();
+    assert!(
+        entries.len() >= 4,
+        "the manifest lists {} files",
+        entries.len()
+    );
+    for e in &entries {
+        assert_eq!(e.hash.len(), 16, "{}: hash {:?}", e.name, e.hash);
+        assert!(!e.comment.is_empty(), "{}: empty comment", e.name);
+        let bytes =
+            fs::read(golden_dir().join(&e.name)).unwrap_or_else(|err| panic!("{}: {err}", e.name));
+        let seq = decode(&bytes, &DecodeOptions::default())
+            .unwrap_or_else(|err| panic!("{}: no longer decodes: {err}", e.name));
+        let got = hash_sequence(&seq);
+        assert_eq!(
+            got, e.hash,
+            "{}: decodes to different data than when it was pinned: a decoder change broke \
+             bitstream compatibility (do NOT update the hash; fix the decoder, or bump the \
+             bitstream version)",
+            e.name
+        );
+
+        // the streaming decoder agrees
+        let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+        let mut frames = Vec::new();
+        let mut buf = vec![0.0f32; dec.frame_len()];
+        while dec.next_frame_into(&mut buf).unwrap() {
+            frames.push(buf.clone());
+        }
+        let refs: Vec<&[f32]> = frames.iter().map(Vec::as_slice).collect();
+        let streamed = hash_parts(
+            dec.header().vertex_count as usize,
+            dec.connectivity(),
+            &refs,
+        );
+        assert_eq!(streamed, e.hash, "{}: streaming decoder", e.name);
+    }
+}
+
+#[test]
+fn golden_directory_holds_only_listed_files() {
+    let listed: Vec<String> = read_manifest().into_iter().map(|e| e.name).collect();
+    let mut seen = std::collections::HashSet::new();
+    for n in &listed {
+        assert!(seen.insert(n.clone()), "{n} listed twice");
+    }
+    for entry in fs::read_dir(golden_dir()).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        if name.ends_with(".dmc") {
+            assert!(listed.contains(&name), "{name} is not in manifest.json");
+        }
+    }
+}
+
+#[test]
+fn golden_streams_match_their_generated_inputs() {
+    // what the files decode to is close to what they were made from: checks the pinned
+    // data is right, not only unchanged (independent of the encoder version)
+    let entries = read_manifest();
+    for case in cases() {
+        let Some(e) = entries.iter().find(|e| e.name == case.name) else {
+            continue;
+        };
+        let bytes = fs::read(golden_dir().join(&e.name)).unwrap();
+        let back = decode(&bytes, &DecodeOptions::default()).unwrap();
+        assert_eq!(back.connectivity(), case.seq.connectivity(), "{}", e.name);
+        assert_eq!(back.frame_count(), case.seq.frame_count(), "{}", e.name);
+        assert_eq!(back.timing(), case.seq.timing(), "{}", e.name);
+        let step = Decoder::new(&bytes, &DecodeOptions::default())
+            .unwrap()
+            .header()
+            .step;
+        for (&a, &b) in case.seq.positions().iter().zip(back.positions()) {
+            let tol = step / 2.0 + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
+            assert!(
+                (f64::from(a) - f64::from(b)).abs() <= tol,
+                "{}: {b} vs {a}",
+                e.name
+            );
+        }
+    }
+}
+
+#[test]
+fn golden_every_case_has_a_file() {
+    let listed: Vec<String> = read_manifest().into_iter().map(|e| e.name).collect();
+    for case in cases() {
+        assert!(
+            listed.iter().any(|n| n == case.name),
+            "golden case {} has no file yet: run `cargo test -p dynmesh --test golden -- \
+             --ignored golden_generate_missing_files` and commit the result",
+            case.name
+        );
+    }
+}
+
+#[test]
+fn golden_reencoding_is_byte_identical() {
+    let mut changed = Vec::new();
+    for case in cases() {
+        let path = golden_dir().join(case.name);
+        let Ok(stored) = fs::read(&path) else {
+            continue;
+        };
+        let now = encode(&case.seq, &case.options).unwrap();
+        if now != stored {
+            changed.push(format!(
+                "{} ({} bytes stored, {} bytes now)",
+                case.name,
+                stored.len(),
+                now.len()
+            ));
+        }
+    }
+    assert!(
+        changed.is_empty(),
+        "the encoder no longer reproduces these golden files byte for byte: {changed:?}.\n\
+         This is allowed (the encoder may change; only what existing files DECODE to is \
+         pinned), but it means the encoder changed. Do not regenerate or edit the existing \
+         files or their hashes. If the new output should be pinned as well, add new cases \
+         under NEW names in tests/golden.rs and run the generator \
+         (`cargo test -p dynmesh --test golden -- --ignored golden_generate_missing_files`); \
+         then relax this test for the old names."
+    );
+}
+
+/// Writes golden files that do not exist yet and appends their manifest entries. Never
+/// rewrites an existing file or entry.
+#[test]
+#[ignore = "generator: run by hand to add new golden files"]
+fn golden_generate_missing_files() {
+    let dir = golden_dir();
+    fs::create_dir_all(&dir).unwrap();
+    let manifest = dir.join("manifest.json");
+    let mut entries = if manifest.exists() {
+        read_manifest()
+    } else {
+        Vec::new()
+    };
+    for case in cases() {
+        let path = dir.join(case.name);
+        let listed = entries.iter().any(|e| e.name == case.name);
+        match (path.exists(), listed) {
+            (true, true) => continue,
+            (true, false) | (false, true) => panic!(
+                "{}: file and manifest disagree (one exists without the other); fix by hand",
+                case.name
+            ),
+            (false, false) => {}
+        }
+        let bytes = encode(&case.seq, &case.options).unwrap();
+        let back = decode(&bytes, &DecodeOptions::default()).unwrap();
+        fs::write(&path, &bytes).unwrap();
+        entries.push(Entry {
+            name: case.name.to_string(),
+            hash: hash_sequence(&back),
+            comment: case.comment.to_string(),
+        });
+        println!("wrote {} ({} bytes)", path.display(), bytes.len());
+    }
+    fs::write(&manifest, write_manifest(&entries)).unwrap();
+}
+#[test]
+fn golden_streams_use_the_predictors_they_claim() {
+    // per-frame predictors as stored in the files (pinned with them)
+    use Predictor::{Angle, Average, Elp, Mvavg, Parallelogram};
+    let expect: [(&str, &[Predictor]); 5] = [
+        ("tetra_angle.dmc", &[Parallelogram, Angle]),
+        (
+            "grid_auto.dmc",
+            &[Parallelogram, Angle, Angle, Mvavg, Mvavg],
+        ),
+        ("polygons_mvavg.dmc", &[Parallelogram, Mvavg, Mvavg]),
+        ("fin_parallelogram.dmc", &[Parallelogram; 3]),
+        ("components_elp_average.dmc", &[Average, Elp, Elp, Average]),
+    ];
+    for (name, predictors) in expect {
+        let bytes = fs::read(golden_dir().join(name)).unwrap();
+        let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+        let mut buf = vec![0.0f32; dec.frame_len()];
+        let mut got = Vec::new();
+        while dec.next_frame_into(&mut buf).unwrap() {
+            got.push(dec.last_predictor().unwrap());
+        }
+        assert_eq!(got, predictors, "{name}");
+    }
+    let bytes = fs::read(golden_dir().join("octa_lossless.dmc")).unwrap();
+    let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+    let mut buf = vec![0.0f32; dec.frame_len()];
+    while dec.next_frame_into(&mut buf).unwrap() {
+        assert_eq!(dec.last_predictor(), None);
+    }
+}

@@ -1,0 +1,989 @@
+//! Malformed and hostile streams: every one gives an `Err`, none panics, none decodes to
+//! different data. Fields are rewritten with valid CRC-32s (computed here, IEEE:
+//! polynomial 0xEDB88320 reflected, initial value and final XOR 0xFFFFFFFF) so that the
+//! checks behind the checksum are reached.
+//!
+//! Stream layout (bitstream version 1): 8-byte signature, `u16` version, then chunks
+//! `type[4] | len u32 | payload | crc32 u32` (the CRC covers type and payload): `HEAD`
+//! (52 bytes), `CONN`, one `FRAM` per frame, `DEND` (empty).
+
+mod common;
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::{Duration, Instant};
+
+use common::{animate, Motion, Rng};
+use dynmesh::{
+    decode, encode, inspect, Connectivity, DecodeError, DecodeOptions, Decoder, EncodeOptions,
+    Limits, Predictor, PredictorChoice, Quantisation, Sequence,
+};
+
+// ---------------------------------------------------------------------------------
+// stream surgery
+
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    c ^ 0xFFFF_FFFF
+}
+
+#[test]
+fn test_crc32_is_the_ieee_one() {
+    assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
+}
+
+const PREFIX: usize = 10;
+
+#[derive(Clone, Debug)]
+struct Chunk {
+    kind: [u8; 4],
+    payload: Vec<u8>,
+}
+
+/// Splits a well-formed stream into its prefix (signature and version) and chunks.
+fn split(bytes: &[u8]) -> (Vec<u8>, Vec<Chunk>) {
+    let mut chunks = Vec::new();
+    let mut at = PREFIX;
+    while at < bytes.len() {
+        let kind: [u8; 4] = bytes[at..at + 4].try_into().unwrap();
+        let len = u32::from_le_bytes(bytes[at + 4..at + 8].try_into().unwrap()) as usize;
+        let payload = bytes[at + 8..at + 8 + len].to_vec();
+        let crc = u32::from_le_bytes(bytes[at + 8 + len..at + 12 + len].try_into().unwrap());
+        assert_eq!(crc, crc32(&[&kind[..], &payload].concat()), "fixture CRC");
+        chunks.push(Chunk { kind, payload });
+        at += 12 + len;
+    }
+    (bytes[..PREFIX].to_vec(), chunks)
+}
+
+fn chunk_bytes(kind: [u8; 4], payload: &[u8]) -> Vec<u8> {
+    let mut out = kind.to_vec();
+    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    out.extend_from_slice(payload);
+    out.extend_from_slice(&crc32(&[&kind[..], payload].concat()).to_le_bytes());
+    out
+}
+
+/// Reassembles a stream, with freshly computed CRCs.
+fn join(prefix: &[u8], chunks: &[Chunk]) -> Vec<u8> {
+    let mut out = prefix.to_vec();
+    for c in chunks {
+        out.extend_from_slice(&chunk_bytes(c.kind, &c.payload));
+    }
+    out
+}
+
+/// `bytes` with the payload of chunk `index` changed by `f` (CRC recomputed).
+fn rewrite(bytes: &[u8], index: usize, f: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
+    let (prefix, mut chunks) = split(bytes);
+    f(&mut chunks[index].payload);
+    join(&prefix, &chunks)
+}
+
+/// A named change to a chunk payload.
+type Edit = Box<dyn Fn(&mut Vec<u8>)>;
+
+const HEAD: usize = 0;
+const CONN: usize = 1;
+
+// ---------------------------------------------------------------------------------
+// fixtures
+
+fn tetra_seq(frames: usize) -> Sequence {
+    animate(&common::tetrahedron(), Motion::Rigid, frames, 3)
+}
+
+fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
+    EncodeOptions {
+        quantisation: q,
+        predictor: p,
+        ..EncodeOptions::default()
+    }
+}
+
+/// A small predictive stream: a tetrahedron, 3 frames, `Fixed(Angle)`.
+fn small_stream() -> Vec<u8> {
+    encode(
+        &tetra_seq(3),
+        &opts(
+            Quantisation::Bits(8),
+            PredictorChoice::Fixed(Predictor::Angle),
+        ),
+    )
+    .unwrap()
+}
+
+/// A small raw (lossless) stream.
+fn small_raw_stream() -> Vec<u8> {
+    encode(
+        &tetra_seq(3),
+        &opts(
+            Quantisation::Lossless,
+            PredictorChoice::Fixed(Predictor::Angle),
+        ),
+    )
+    .unwrap()
+}
+
+/// A larger stream: a bumpy grid with awkward extra faces, 6 frames, auto.
+fn larger_stream() -> Vec<u8> {
+    let mut rng = Rng::new(77);
+    let mut mesh = common::grid(8, 8, 0.1, &mut rng);
+    let mut faces: Vec<Vec<u32>> = mesh.faces.faces().map(<[u32]>::to_vec).collect();
+    faces.push(vec![0, 1, 9, 8]);
+    faces.push(vec![3, 3, 4]);
+    mesh.faces = Connectivity::from_polygons(&faces);
+    let seq = animate(&mesh, Motion::Wobble, 6, 4);
+    encode(
+        &seq,
+        &opts(
+            Quantisation::Bits(12),
+            PredictorChoice::Auto(Predictor::ALL.to_vec()),
+        ),
+    )
+    .unwrap()
+}
+
+fn dopts() -> DecodeOptions {
+    DecodeOptions::default()
+}
+
+/// Decodes without letting a panic escape; a panic fails the test with `what`.
+fn try_decode(bytes: &[u8], what: &str) -> Result<Sequence, DecodeError> {
+    match catch_unwind(|| decode(bytes, &dopts())) {
+        Ok(r) => r,
+        Err(_) => panic!("decode panicked: {what}"),
+    }
+}
+
+/// Streams every frame it can: the frames before the first error, and the error.
+fn try_stream(bytes: &[u8], what: &str) -> (Vec<Vec<f32>>, Option<DecodeError>) {
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        let mut frames = Vec::new();
+        let mut dec = match Decoder::new(bytes, &dopts()) {
+            Ok(d) => d,
+            Err(e) => return (frames, Some(e)),
+        };
+        let mut buf = vec![0.0f32; dec.frame_len()];
+        loop {
+            match dec.next_frame_into(&mut buf) {
+                Ok(true) => frames.push(buf.clone()),
+                Ok(false) => return (frames, None),
+                Err(e) => return (frames, Some(e)),
+            }
+        }
+    }));
+    r.unwrap_or_else(|_| panic!("streaming decoder panicked: {what}"))
+}
+
+fn same_sequence(a: &Sequence, b: &Sequence) -> bool {
+    a.vertex_count() == b.vertex_count()
+        && a.connectivity() == b.connectivity()
+        && a.timing() == b.timing()
+        && a.positions().len() == b.positions().len()
+        && a.positions()
+            .iter()
+            .zip(b.positions())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+fn same_frame(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+fn assert_format_error(bytes: &[u8], what: &str) {
+    match try_decode(bytes, what) {
+        Err(DecodeError::Format { .. }) => {}
+        other => panic!("{what}: expected a Format error, got {other:?}"),
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// signature and version
+
+#[test]
+fn decode_rejects_empty_input() {
+    assert!(matches!(
+        try_decode(&[], "empty"),
+        Err(DecodeError::Truncated { .. })
+    ));
+    assert!(Decoder::new(&[], &dopts()).is_err());
+    assert!(inspect(&[]).is_err());
+}
+
+#[test]
+fn decode_rejects_bad_magic() {
+    let good = small_stream();
+    for i in 0..8 {
+        let mut b = good.clone();
+        b[i] ^= 0x20;
+        assert_eq!(
+            try_decode(&b, "magic").unwrap_err(),
+            DecodeError::NotDynmesh
+        );
+        assert_eq!(inspect(&b).unwrap_err(), DecodeError::NotDynmesh);
+    }
+    assert_eq!(
+        try_decode(b"PK\x03\x04 not a mesh at all", "zip").unwrap_err(),
+        DecodeError::NotDynmesh
+    );
+    // a CR LF -> LF mangled transfer
+    let mut mangled = good[..4].to_vec();
+    mangled.extend_from_slice(&good[5..]);
+    assert_eq!(
+        try_decode(&mangled, "crlf").unwrap_err(),
+        DecodeError::NotDynmesh
+    );
+}
+
+#[test]
+fn decode_rejects_truncated_signature() {
+    let good = small_stream();
+    for n in 1..8 {
+        assert!(
+            matches!(
+                try_decode(&good[..n], "sig"),
+                Err(DecodeError::Truncated { .. })
+            ),
+            "{n} bytes"
+        );
+    }
+    // signature only, and signature plus half a version
+    for n in [8, 9] {
+        assert!(matches!(
+            try_decode(&good[..n], "version"),
+            Err(DecodeError::Truncated { .. })
+        ));
+    }
+}
+
+#[test]
+fn decode_rejects_unsupported_versions() {
+    let good = small_stream();
+    for v in [0u16, 2, 3, 0x100, u16::MAX] {
+        let mut b = good.clone();
+        b[8..10].copy_from_slice(&v.to_le_bytes());
+        assert_eq!(
+            try_decode(&b, "version").unwrap_err(),
+            DecodeError::UnsupportedVersion { found: v, max: 1 },
+            "version {v}"
+        );
+        assert!(Decoder::new(&b, &dopts()).is_err());
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// truncation, bit flips, trailing data
+
+/// Offset just past the end of each chunk.
+fn chunk_ends(bytes: &[u8]) -> Vec<(String, usize)> {
+    inspect(bytes)
+        .unwrap()
+        .1
+        .into_iter()
+        .map(|c| (c.kind, c.offset + c.bytes))
+        .collect()
+}
+
+fn check_every_truncation(good: &[u8]) {
+    let full = decode(good, &dopts()).unwrap();
+    for cut in 0..good.len() {
+        let bytes = &good[..cut];
+        assert!(
+            try_decode(bytes, &format!("cut {cut}")).is_err(),
+            "cut {cut}"
+        );
+        let (frames, err) = try_stream(bytes, &format!("cut {cut}"));
+        assert!(
+            err.is_some(),
+            "cut {cut}: streaming decoder did not report an error"
+        );
+        assert!(frames.len() <= full.frame_count());
+        for (f, fr) in frames.iter().enumerate() {
+            assert!(
+                same_frame(fr, full.frame(f)),
+                "cut {cut}: frame {f} differs"
+            );
+        }
+    }
+}
+
+#[test]
+fn decode_rejects_truncation_at_every_offset() {
+    check_every_truncation(&small_stream());
+    check_every_truncation(&small_raw_stream());
+}
+
+fn check_streaming_yields_complete_frames(good: &[u8]) {
+    let ends = chunk_ends(good);
+    let conn_end = ends[1].1;
+    for cut in conn_end..good.len() {
+        let complete = ends
+            .iter()
+            .filter(|(k, end)| k == "FRAM" && *end <= cut)
+            .count();
+        let (frames, err) = try_stream(&good[..cut], &format!("cut {cut}"));
+        assert!(err.is_some(), "cut {cut}");
+        assert_eq!(
+            frames.len(),
+            complete,
+            "cut at byte {cut} of {}: {complete} frames are complete before it, the streaming decoder yielded {} and then {:?}",
+            good.len(),
+            frames.len(),
+            err
+        );
+    }
+}
+
+#[test]
+#[ignore = "BUG: Decoder::new (decoder.rs, the min_total check) refuses a stream cut inside its frames with LimitExceeded \"bytes the header's counts need\" before yielding a single frame, instead of yielding the complete frames before the cut and then an error"]
+fn streaming_decoder_yields_complete_frames_before_a_cut() {
+    check_streaming_yields_complete_frames(&small_raw_stream());
+    check_streaming_yields_complete_frames(&small_stream());
+    check_streaming_yields_complete_frames(&larger_stream());
+}
+
+fn check_flip(good: &[u8], original: &Sequence, bytes: &[u8], what: &str) {
+    if let Ok(s) = try_decode(bytes, what) {
+        assert!(
+            same_sequence(&s, original),
+            "{what}: decoded to different data"
+        );
+    }
+    let (frames, _) = try_stream(bytes, what);
+    for (f, fr) in frames.iter().enumerate() {
+        assert!(f < original.frame_count(), "{what}: extra frame");
+        assert!(
+            same_frame(fr, original.frame(f)),
+            "{what}: streamed frame {f} differs"
+        );
+    }
+    let _ = good;
+}
+
+#[test]
+fn decode_never_returns_different_data_after_any_single_bit_flip() {
+    for good in [small_stream(), small_raw_stream()] {
+        let original = decode(&good, &dopts()).unwrap();
+        for byte in 0..good.len() {
+            for bit in 0..8 {
+                let mut b = good.clone();
+                b[byte] ^= 1 << bit;
+                let what = format!("flip byte {byte} bit {bit}");
+                check_flip(&good, &original, &b, &what);
+                assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
+            }
+        }
+    }
+}
+
+#[test]
+fn decode_survives_random_bit_flips_of_a_larger_stream() {
+    let good = larger_stream();
+    let original = decode(&good, &dopts()).unwrap();
+    let mut rng = Rng::new(2024);
+    for trial in 0..2000 {
+        let mut b = good.clone();
+        let flips = 1 + rng.below(4);
+        let mut at = Vec::new();
+        for _ in 0..flips {
+            let i = rng.below(b.len() as u64 * 8);
+            b[(i / 8) as usize] ^= 1 << (i % 8);
+            at.push(i);
+        }
+        check_flip(&good, &original, &b, &format!("trial {trial}: bits {at:?}"));
+    }
+}
+
+#[test]
+fn decode_rejects_trailing_bytes_after_dend() {
+    let good = small_stream();
+    for extra in [&[0u8][..], b"\n", &[0xFF; 16], &chunk_bytes(*b"DEND", &[])] {
+        let mut b = good.clone();
+        b.extend_from_slice(extra);
+        assert_format_error(&b, "trailing bytes");
+        let (frames, err) = try_stream(&b, "trailing");
+        assert_eq!(frames.len(), 3);
+        assert!(matches!(err, Some(DecodeError::Format { .. })), "{err:?}");
+    }
+}
+
+#[test]
+fn decode_rejects_dend_with_payload_and_missing_dend() {
+    let good = small_stream();
+    let (prefix, mut chunks) = split(&good);
+    let n = chunks.len();
+    chunks[n - 1].payload = vec![0];
+    assert_format_error(&join(&prefix, &chunks), "DEND payload");
+    chunks.pop();
+    assert!(matches!(
+        try_decode(&join(&prefix, &chunks), "no DEND"),
+        Err(DecodeError::Truncated { .. })
+    ));
+}
+
+#[test]
+fn decode_rejects_chunks_out_of_order_or_unknown() {
+    let good = small_stream();
+    let (prefix, chunks) = split(&good);
+    // swap HEAD and CONN
+    let mut c = chunks.clone();
+    c.swap(0, 1);
+    assert!(try_decode(&join(&prefix, &c), "swap").is_err());
+    // an unknown chunk between frames
+    let mut c = chunks.clone();
+    c.insert(
+        3,
+        Chunk {
+            kind: *b"XTRA",
+            payload: vec![1, 2, 3],
+        },
+    );
+    assert_format_error(&join(&prefix, &c), "unknown chunk");
+    // a frame missing (frame_count says 3)
+    let mut c = chunks.clone();
+    c.remove(3);
+    assert_format_error(&join(&prefix, &c), "missing frame");
+    // a frame too many
+    let mut c = chunks;
+    c.insert(3, c[3].clone());
+    assert_format_error(&join(&prefix, &c), "extra frame");
+}
+
+#[test]
+fn decode_rejects_chunk_length_beyond_the_stream() {
+    let mut b = small_stream();
+    // HEAD's length field
+    b[14..18].copy_from_slice(&u32::MAX.to_le_bytes());
+    assert!(matches!(
+        try_decode(&b, "len"),
+        Err(DecodeError::Truncated { .. })
+    ));
+    assert!(inspect(&b).is_err());
+}
+
+// ---------------------------------------------------------------------------------
+// hostile headers
+
+fn set_u32(p: &mut [u8], at: usize, v: u32) {
+    p[at..at + 4].copy_from_slice(&v.to_le_bytes());
+}
+
+/// A hand-made predictive stream whose HEAD claims `vertices` vertices and one frame,
+/// with no faces: an empty CONN, one FRAM of four bytes (predictor id and three Rice
+/// parameters, no range-coded data) and DEND; 114 bytes.
+fn tiny_stream_claiming(vertices: u32) -> Vec<u8> {
+    let mut head = vec![0u8; 52];
+    set_u32(&mut head, 0, vertices);
+    set_u32(&mut head, 4, 1);
+    head[16] = 1; // predictive
+    head[19] = Predictor::Parallelogram.id();
+    head[20] = 1 << Predictor::Mvavg.id();
+    head[32..40].copy_from_slice(&0.01f64.to_le_bytes());
+    let mut out = encode_prefix();
+    out.extend_from_slice(&chunk_bytes(*b"HEAD", &head));
+    out.extend_from_slice(&chunk_bytes(*b"CONN", &[]));
+    let fram = [Predictor::Parallelogram.id(), 0, 0, 0];
+    out.extend_from_slice(&chunk_bytes(*b"FRAM", &fram));
+    out.extend_from_slice(&chunk_bytes(*b"DEND", &[]));
+    out
+}
+
+fn encode_prefix() -> Vec<u8> {
+    small_stream()[..PREFIX].to_vec()
+}
+
+#[test]
+fn decode_refuses_huge_vertex_count_quickly() {
+    // signature, version, HEAD, an empty CONN and the first bytes of a FRAM
+    let mut b = tiny_stream_claiming(u32::MAX);
+    b.truncate(100);
+    let t = Instant::now();
+    let r = try_decode(&b, "2^32-1 vertices");
+    let streaming = Decoder::new(&b, &dopts()).map(|_| ());
+    let elapsed = t.elapsed();
+    assert!(
+        matches!(
+            r,
+            Err(DecodeError::LimitExceeded {
+                what: "vertex_count",
+                ..
+            })
+        ),
+        "{r:?}"
+    );
+    assert!(matches!(streaming, Err(DecodeError::LimitExceeded { .. })));
+    // a sanity bound, not a performance test: nothing of that size was allocated
+    assert!(elapsed < Duration::from_millis(50), "took {elapsed:?}");
+}
+
+#[test]
+fn decode_of_a_tiny_stream_claiming_many_vertices_fails_cleanly() {
+    // 2^16 vertices and one 16-byte frame: within the limits, but the residual data
+    // runs out; must be an error, not a panic or a success
+    let b = tiny_stream_claiming(1 << 16);
+    assert!(try_decode(&b, "2^16 vertices").is_err());
+    let (frames, err) = try_stream(&b, "2^16 vertices");
+    assert!(frames.is_empty() && err.is_some());
+}
+
+#[test]
+fn decode_rejects_frame_count_beyond_what_the_bytes_hold() {
+    let good = small_stream();
+    for frames in [4u32, 1000, 1 << 20, u32::MAX] {
+        let b = rewrite(&good, HEAD, |p| set_u32(p, 4, frames));
+        let r = try_decode(&b, "frame_count");
+        assert!(r.is_err(), "frame_count {frames}: {r:?}");
+        if frames >= 1000 {
+            assert!(
+                matches!(r, Err(DecodeError::LimitExceeded { .. })),
+                "frame_count {frames}: {r:?}"
+            );
+        }
+    }
+    // fewer frames than stored: the fourth chunk is a FRAM where DEND belongs
+    let b = rewrite(&good, HEAD, |p| set_u32(p, 4, 2));
+    assert_format_error(&b, "frame_count 2");
+}
+
+#[test]
+fn decode_rejects_head_fields_with_valid_crc() {
+    let good = small_stream();
+    assert!(try_decode(&good, "fixture").is_ok());
+    let cases: Vec<(&str, Edit)> = vec![
+        ("vertex_count 0", Box::new(|p| set_u32(p, 0, 0))),
+        ("frame_count 0", Box::new(|p| set_u32(p, 4, 0))),
+        ("coding 2", Box::new(|p| p[16] = 2)),
+        ("coding 255", Box::new(|p| p[16] = 255)),
+        ("unknown flag", Box::new(|p| p[17] = 2)),
+        ("traversal 1", Box::new(|p| p[18] = 1)),
+        ("spatial predictor 0", Box::new(|p| p[19] = 0)),
+        ("spatial predictor elp", Box::new(|p| p[19] = 3)),
+        ("spatial predictor 9", Box::new(|p| p[19] = 9)),
+        ("predictor set 0", Box::new(|p| p[20] = 0)),
+        ("predictor set bit 0", Box::new(|p| p[20] |= 1)),
+        ("predictor set bit 6", Box::new(|p| p[20] |= 1 << 6)),
+        ("predictor set bit 7", Box::new(|p| p[20] |= 1 << 7)),
+        ("reserved byte 21", Box::new(|p| p[21] = 1)),
+        ("reserved byte 22", Box::new(|p| p[22] = 0x80)),
+        ("reserved byte 23", Box::new(|p| p[23] = 1)),
+        (
+            "step NaN",
+            Box::new(|p| p[32..40].copy_from_slice(&f64::NAN.to_le_bytes())),
+        ),
+        (
+            "step 0",
+            Box::new(|p| p[32..40].copy_from_slice(&0.0f64.to_le_bytes())),
+        ),
+        (
+            "step negative",
+            Box::new(|p| p[32..40].copy_from_slice(&(-0.01f64).to_le_bytes())),
+        ),
+        (
+            "step infinite",
+            Box::new(|p| p[32..40].copy_from_slice(&f64::INFINITY.to_le_bytes())),
+        ),
+        (
+            "origin NaN",
+            Box::new(|p| p[44..48].copy_from_slice(&f32::NAN.to_le_bytes())),
+        ),
+        (
+            "timing NaN",
+            Box::new(|p| {
+                p[17] = 1;
+                p[24..28].copy_from_slice(&f32::NAN.to_le_bytes());
+            }),
+        ),
+        ("HEAD one byte short", Box::new(|p| p.truncate(51))),
+        ("HEAD one byte long", Box::new(|p| p.push(0))),
+        ("HEAD empty", Box::new(|p| p.clear())),
+    ];
+    for (what, f) in &cases {
+        let b = rewrite(&good, HEAD, f);
+        assert_format_error(&b, what);
+        assert!(Decoder::new(&b, &dopts()).is_err(), "{what}");
+    }
+}
+
+#[test]
+fn decode_rejects_prediction_fields_in_a_raw_header() {
+    let good = small_raw_stream();
+    assert!(try_decode(&good, "fixture").is_ok());
+    let cases: Vec<(&str, Edit)> = vec![
+        ("spatial id", Box::new(|p| p[19] = 1)),
+        ("predictor set", Box::new(|p| p[20] = 1 << 5)),
+        (
+            "step",
+            Box::new(|p| p[32..40].copy_from_slice(&0.5f64.to_le_bytes())),
+        ),
+    ];
+    for (what, f) in &cases {
+        assert_format_error(&rewrite(&good, HEAD, f), what);
+    }
+}
+
+#[test]
+fn decode_rejects_non_finite_raw_coordinates() {
+    let good = small_raw_stream();
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let b = rewrite(&good, 3, |p| p[4..8].copy_from_slice(&bad.to_le_bytes()));
+        assert_format_error(&b, "raw NaN");
+        let (frames, err) = try_stream(&b, "raw NaN");
+        assert_eq!(frames.len(), 1, "frame 0 is fine");
+        assert!(err.is_some());
+    }
+    // a raw frame of the wrong size
+    for (what, b) in [
+        ("raw short", rewrite(&good, 2, |p| p.truncate(p.len() - 1))),
+        ("raw long", rewrite(&good, 2, |p| p.extend([0; 4]))),
+    ] {
+        let r = try_decode(&b, what);
+        assert!(
+            matches!(
+                r,
+                Err(DecodeError::Format { .. } | DecodeError::LimitExceeded { .. })
+            ),
+            "{what}: {r:?}"
+        );
+    }
+}
+
+#[test]
+fn decode_rejects_a_step_that_overflows_to_infinity() {
+    // a valid CRC over a step of f64::MAX: the first non-zero residual overflows
+    let good = small_stream();
+    let b = rewrite(&good, HEAD, |p| {
+        p[32..40].copy_from_slice(&f64::MAX.to_le_bytes())
+    });
+    assert!(try_decode(&b, "huge step").is_err());
+    let b = rewrite(&good, HEAD, |p| {
+        p[40..44].copy_from_slice(&f32::MAX.to_le_bytes())
+    });
+    // an origin at f32::MAX plus residuals is beyond f32 (or decodes: no panic)
+    let _ = try_decode(&b, "origin max");
+}
+
+// ---------------------------------------------------------------------------------
+// CONN and FRAM with valid CRCs
+
+fn varint(out: &mut Vec<u8>, mut v: u64) {
+    loop {
+        let b = (v & 0x7F) as u8;
+        v >>= 7;
+        if v == 0 {
+            out.push(b);
+            return;
+        }
+        out.push(b | 0x80);
+    }
+}
+
+/// The CONN payload of `faces`: `varint(size - 3)` per face, then every corner as
+/// `varint(zigzag(index - previous))`, previous starting at 0. Indices are `i64` so
+/// that negative ones can be written.
+fn conn_payload(faces: &[Vec<i64>]) -> Vec<u8> {
+    let mut out = Vec::new();
+    for f in faces {
+        varint(&mut out, f.len() as u64 - 3);
+    }
+    let mut prev = 0i64;
+    for f in faces {
+        for &i in f {
+            let d = i - prev;
+            varint(&mut out, ((d << 1) ^ (d >> 63)) as u64);
+            prev = i;
+        }
+    }
+    out
+}
+
+#[test]
+fn test_conn_writer_matches_the_encoder() {
+    let good = small_stream();
+    let (_, chunks) = split(&good);
+    let faces: Vec<Vec<i64>> = common::tetrahedron()
+        .faces
+        .faces()
+        .map(|f| f.iter().map(|&i| i64::from(i)).collect())
+        .collect();
+    assert_eq!(chunks[CONN].payload, conn_payload(&faces));
+}
+
+#[test]
+fn decode_rejects_conn_with_out_of_range_indices() {
+    let good = small_stream();
+    for (what, faces) in [
+        (
+            "index = vertex_count",
+            vec![
+                vec![0i64, 1, 2],
+                vec![0, 3, 1],
+                vec![1, 3, 2],
+                vec![2, 4, 0],
+            ],
+        ),
+        (
+            "index u32::MAX",
+            vec![
+                vec![0, 1, 2],
+                vec![0, 3, 1],
+                vec![1, 3, 2],
+                vec![2, 3, 0xFFFF_FFFF],
+            ],
+        ),
+        (
+            "negative index",
+            vec![vec![0, 1, 2], vec![0, 3, 1], vec![1, 3, 2], vec![2, -1, 0]],
+        ),
+    ] {
+        let b = rewrite(&good, CONN, |p| *p = conn_payload(&faces));
+        assert_format_error(&b, what);
+    }
+}
+
+#[test]
+fn decode_rejects_conn_inconsistent_with_head() {
+    let good = small_stream();
+    let tetra = vec![
+        vec![0i64, 1, 2],
+        vec![0, 3, 1],
+        vec![1, 3, 2],
+        vec![2, 3, 0],
+    ];
+    let cases: Vec<(&str, Vec<u8>)> = vec![
+        ("trailing byte", {
+            let mut p = conn_payload(&tetra);
+            p.push(0);
+            p
+        }),
+        ("a quad: too many corners", {
+            let mut f = tetra.clone();
+            f[3].push(1);
+            conn_payload(&f)
+        }),
+        ("three faces", conn_payload(&tetra[..3])),
+        ("empty", vec![]),
+        ("overlong varint", {
+            let mut p = conn_payload(&tetra);
+            p[0] = 0x80;
+            p.splice(1..1, [0x80u8; 10]);
+            p
+        }),
+        ("face size varint 2^64-1", {
+            let mut p = vec![0xFF; 9];
+            p.push(0x01);
+            p.extend_from_slice(&conn_payload(&tetra)[1..]);
+            p
+        }),
+    ];
+    for (what, payload) in cases {
+        let b = rewrite(&good, CONN, |p| *p = payload);
+        let r = try_decode(&b, what);
+        assert!(
+            matches!(
+                r,
+                Err(DecodeError::Format { .. } | DecodeError::Truncated { .. })
+            ),
+            "{what}: {r:?}"
+        );
+    }
+}
+
+#[test]
+fn decode_rejects_frame_naming_a_predictor_outside_the_header_set() {
+    let good = small_stream(); // set {angle}, spatial parallelogram
+    for (frame, id) in [
+        (1usize, Predictor::Mvavg.id()),
+        (1, Predictor::Elp.id()),
+        (1, Predictor::Average.id()),
+        (1, 0),
+        (1, 6),
+        (1, 255),
+        (0, Predictor::Angle.id()),
+        (0, Predictor::Average.id()),
+        (0, 0),
+        (2, Predictor::Parallelogram.id()),
+    ] {
+        let b = rewrite(&good, 2 + frame, |p| p[0] = id);
+        let what = format!("frame {frame} predictor id {id}");
+        assert_format_error(&b, &what);
+        let (frames, err) = try_stream(&b, &what);
+        assert_eq!(frames.len(), frame, "{what}");
+        assert!(matches!(err, Some(DecodeError::Format { .. })), "{what}");
+    }
+}
+
+#[test]
+fn decode_rejects_bad_frame_payloads() {
+    let good = small_stream();
+    let cases: Vec<(&str, Edit)> = vec![
+        ("empty", Box::new(|p| p.clear())),
+        ("id only", Box::new(|p| p.truncate(1))),
+        ("no range data", Box::new(|p| p.truncate(4))),
+        ("rice parameter 200", Box::new(|p| p[1] = 200)),
+        ("trailing garbage", Box::new(|p| p.extend([0x55; 8]))),
+    ];
+    for (what, f) in &cases {
+        let b = rewrite(&good, 3, f);
+        let r = try_decode(&b, what);
+        assert!(r.is_err(), "{what}: {r:?}");
+        let (frames, err) = try_stream(&b, what);
+        assert_eq!(frames.len(), 1, "{what}: frame 0 is intact");
+        assert!(err.is_some(), "{what}");
+    }
+}
+
+#[test]
+fn decode_survives_random_payloads_with_valid_crcs() {
+    // what the checksum cannot catch: random CONN and FRAM payloads, correctly framed
+    let good = larger_stream();
+    let (prefix, chunks) = split(&good);
+    let mut rng = Rng::new(31337);
+    for trial in 0..600 {
+        let mut c = chunks.clone();
+        let target = 1 + rng.below(c.len() as u64 - 2) as usize;
+        let len = match rng.below(3) {
+            0 => c[target].payload.len(),
+            1 => rng.below(16) as usize,
+            _ => rng.below(2 * c[target].payload.len() as u64 + 1) as usize,
+        };
+        let keep = rng.below(len as u64 + 1) as usize;
+        let mut p: Vec<u8> = c[target].payload.iter().copied().take(keep).collect();
+        while p.len() < len {
+            p.push(rng.next_u64() as u8);
+        }
+        c[target].payload = p;
+        let b = join(&prefix, &c);
+        let what = format!("trial {trial}: chunk {target}");
+        // anything may come out, but no panic and the streaming decoder agrees
+        let one = try_decode(&b, &what);
+        let (frames, err) = try_stream(&b, &what);
+        match one {
+            Ok(s) => {
+                assert!(err.is_none(), "{what}: decode ok, streaming {err:?}");
+                assert_eq!(frames.len(), s.frame_count());
+                for (f, fr) in frames.iter().enumerate() {
+                    assert!(same_frame(fr, s.frame(f)), "{what}");
+                }
+            }
+            Err(_) => assert!(err.is_some(), "{what}: decode failed, streaming succeeded"),
+        }
+    }
+}
+
+#[test]
+fn decode_rejects_random_garbage_after_a_valid_head() {
+    let good = small_stream();
+    let head_end = chunk_ends(&good)[0].1;
+    let mut rng = Rng::new(99);
+    for trial in 0..500 {
+        let mut b = good[..head_end].to_vec();
+        let n = rng.below(300) as usize;
+        b.extend((0..n).map(|_| rng.next_u64() as u8));
+        assert!(
+            try_decode(&b, &format!("garbage {trial}")).is_err(),
+            "garbage trial {trial} decoded"
+        );
+        let _ = try_stream(&b, &format!("garbage {trial}"));
+        let _ = catch_unwind(|| inspect(&b)).expect("inspect panicked");
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// limits and API misuse
+
+#[test]
+fn decode_refuses_streams_over_the_limits() {
+    let good = larger_stream();
+    let h = Decoder::new(&good, &dopts()).unwrap().header().clone();
+    let base = Limits::default();
+    let cases = [
+        (
+            "vertex_count",
+            Limits {
+                max_vertices: u64::from(h.vertex_count) - 1,
+                ..base
+            },
+        ),
+        (
+            "frame_count",
+            Limits {
+                max_frames: u64::from(h.frame_count) - 1,
+                ..base
+            },
+        ),
+        (
+            "face_count",
+            Limits {
+                max_faces: u64::from(h.face_count) - 1,
+                ..base
+            },
+        ),
+        (
+            "corner_count",
+            Limits {
+                max_corners: u64::from(h.corner_count) - 1,
+                ..base
+            },
+        ),
+        (
+            "decoded bytes",
+            Limits {
+                max_output_bytes: u64::from(h.vertex_count) * u64::from(h.frame_count) * 12 - 1,
+                ..base
+            },
+        ),
+    ];
+    for (what, limits) in cases {
+        let o = DecodeOptions { limits };
+        match decode(&good, &o) {
+            Err(DecodeError::LimitExceeded { what: w, .. }) => assert_eq!(w, what),
+            other => panic!("{what}: {other:?}"),
+        }
+    }
+    // exactly at the limits is fine
+    let exact = Limits {
+        max_vertices: h.vertex_count.into(),
+        max_frames: h.frame_count.into(),
+        max_faces: h.face_count.into(),
+        max_corners: h.corner_count.into(),
+        max_output_bytes: u64::from(h.vertex_count) * u64::from(h.frame_count) * 12,
+    };
+    assert!(decode(&good, &DecodeOptions { limits: exact }).is_ok());
+    // and a small-mesh server setting refuses it in the streaming decoder too
+    let small = DecodeOptions {
+        limits: Limits {
+            max_vertices: 16,
+            ..base
+        },
+    };
+    assert!(matches!(
+        Decoder::new(&good, &small),
+        Err(DecodeError::LimitExceeded { .. })
+    ));
+}
+
+#[test]
+fn next_frame_into_rejects_a_wrong_buffer_size() {
+    let good = small_stream();
+    let mut dec = Decoder::new(&good, &dopts()).unwrap();
+    for n in [0usize, dec.frame_len() - 1, dec.frame_len() + 1] {
+        let mut buf = vec![0.0f32; n];
+        assert!(matches!(
+            dec.next_frame_into(&mut buf),
+            Err(DecodeError::Usage(_))
+        ));
+    }
+    // and the decoder still works afterwards
+    let mut buf = vec![0.0f32; dec.frame_len()];
+    assert!(dec.next_frame_into(&mut buf).unwrap());
+}
