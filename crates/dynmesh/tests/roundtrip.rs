@@ -7,8 +7,8 @@ mod common;
 
 use common::{animate, awkward_meshes, extent, predictor_choices, Mesh, Motion, Rng, MOTIONS};
 use dynmesh::{
-    decode, encode, encode_with_stats, inspect, Connectivity, DecodeOptions, Decoder, EncodeError,
-    EncodeOptions, Predictor, PredictorChoice, Quantisation, Sequence, Timing,
+    decode, distortion, encode, encode_with_stats, inspect, Connectivity, DecodeOptions, Decoder,
+    EncodeError, EncodeOptions, Predictor, PredictorChoice, Quantisation, Sequence, Timing,
 };
 
 fn options(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
@@ -587,4 +587,92 @@ fn encode_accepts_a_still_single_point_with_bits() {
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
         assert_eq!(back.positions(), seq.positions());
     }
+}
+
+#[test]
+#[ignore = "BUG: with coordinates near f32::MAX the encoder writes a stream its own decoder rejects (\"frame 0 decodes to a non-finite coordinate\"): a reconstruction pred + q*step beyond f32::MAX is never checked in frame::quantise_frame"]
+fn encode_never_writes_a_stream_it_cannot_decode() {
+    let faces = Connectivity::from_triangles(&[[0, 1, 2]]);
+    let frame = vec![
+        f32::MAX,
+        0.0,
+        -f32::MAX,
+        -f32::MAX,
+        f32::MAX,
+        1.0,
+        0.0,
+        0.0,
+        f32::MAX,
+    ];
+    let seq = Sequence::from_frames(faces, &[frame.clone(), frame]).unwrap();
+    for q in [
+        Quantisation::Bits(4),
+        Quantisation::Bits(12),
+        Quantisation::Step(1e37),
+        Quantisation::Step(3e38),
+    ] {
+        for p in predictor_choices() {
+            // refusing is fine; writing an undecodable stream is not
+            if encode(&seq, &options(q, p.clone())).is_ok() {
+                check_roundtrip(&seq, &options(q, p.clone()), &format!("{q:?} {p:?}"));
+            }
+        }
+    }
+}
+
+#[test]
+fn encode_with_30_bits_round_trips_or_says_step_too_small() {
+    let mut rng = Rng::new(30);
+    let meshes = [
+        common::grid(5, 5, 0.3, &mut rng),
+        common::point_cloud(&mut rng),
+        common::kitchen_sink(&mut rng),
+    ];
+    let mut ok = 0;
+    for mesh in &meshes {
+        for motion in [Motion::Rigid, Motion::Wobble] {
+            let seq = animate(mesh, motion, 3, 8);
+            for p in predictor_choices() {
+                let o = options(Quantisation::Bits(30), p.clone());
+                match encode(&seq, &o) {
+                    Ok(_) => {
+                        check_roundtrip(&seq, &o, &format!("{} {motion:?} {p:?}", mesh.name));
+                        ok += 1;
+                    }
+                    Err(EncodeError::StepTooSmall { .. }) => {}
+                    Err(e) => panic!("{} {motion:?} {p:?}: {e}", mesh.name),
+                }
+            }
+        }
+    }
+    assert!(ok > 0, "30 bits never worked");
+}
+
+#[test]
+fn distortion_of_a_round_trip_is_within_half_a_step() {
+    let mut rng = Rng::new(40);
+    let seq = animate(&common::grid(9, 9, 0.2, &mut rng), Motion::Wobble, 5, 1);
+    let step = 1e-3;
+    let bytes = encode(
+        &seq,
+        &options(
+            Quantisation::Step(step),
+            PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        ),
+    )
+    .unwrap();
+    let back = decode(&bytes, &DecodeOptions::default()).unwrap();
+    let d = distortion(&seq, &back).unwrap();
+    assert!(d.max_error <= step / 2.0 + 1e-6, "{d:?}");
+    assert!(d.kg > 0.0 && d.kg < 1.0, "{d:?}");
+    let (lo, hi) = seq.bounding_box();
+    let diag = (0..3)
+        .map(|k| (f64::from(hi[k]) - f64::from(lo[k])).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(d.max_error_rel <= (3.0f64).sqrt() * (step / 2.0 + 1e-6) / diag);
+    assert!(d.rmse_rel <= d.max_error_rel);
+    assert_eq!(distortion(&seq, &seq).unwrap().max_error, 0.0);
+    let one = animate(&common::grid(9, 9, 0.2, &mut rng), Motion::OneFrame, 1, 1);
+    assert!(distortion(&seq, &one).is_none(), "frame counts differ");
 }
