@@ -4,7 +4,7 @@ use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
 use crate::format::header::{Coding, Header, TraversalKind};
 use crate::format::{connectivity, BITSTREAM_VERSION, SIGNATURE};
-use crate::frame::{self, FrameParams, FrameState};
+use crate::frame::{self, FrameParams, FrameState, QuantiseError};
 use crate::predict::Predictor;
 use crate::quant;
 use crate::residuals::{self, Histograms};
@@ -208,13 +208,18 @@ pub fn encode_with_progress(
             let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
             for (f, input) in seq.frames().enumerate() {
-                let payload =
-                    enc.encode_frame(input)
-                        .map_err(|vertex| EncodeError::StepTooSmall {
-                            step,
-                            frame: f,
-                            vertex,
-                        })?;
+                let payload = enc.encode_frame(input).map_err(|e| match e {
+                    QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {
+                        step,
+                        frame: f,
+                        vertex,
+                    },
+                    QuantiseError::Overflow(vertex) => EncodeError::OutOfRange {
+                        step,
+                        frame: f,
+                        vertex,
+                    },
+                })?;
                 write_chunk(&mut out, chunk::FRAM, &payload);
                 progress(f + 1);
             }
@@ -276,8 +281,8 @@ impl<'t> FrameEncoder<'t> {
         }
     }
 
-    /// Codes one frame; `Err(vertex)` when a residual is out of range.
-    fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, usize> {
+    /// Codes one frame, or says which vertex the step does not work for.
+    fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, QuantiseError> {
         let choices: Vec<Predictor> = if self.state.has_prev {
             self.candidates.clone()
         } else {
@@ -305,7 +310,7 @@ impl<'t> FrameEncoder<'t> {
             }
         }
         let Some((p, payload, hist, raw_bits)) = best else {
-            return Err(0);
+            return Err(QuantiseError::ResidualRange(0));
         };
         self.hist = hist;
         self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();

@@ -101,6 +101,16 @@ pub enum EncodeError {
         /// The vertex.
         vertex: usize,
     },
+    /// The step is so large that a reconstructed coordinate would leave the `f32`
+    /// range (coordinates near `f32::MAX`).
+    OutOfRange {
+        /// The step.
+        step: f64,
+        /// The frame (from 0).
+        frame: usize,
+        /// The vertex.
+        vertex: usize,
+    },
     /// An option value is out of range or inconsistent.
     InvalidOption(String),
     /// The sequence is larger than the format can describe.
@@ -121,6 +131,14 @@ impl fmt::Display for EncodeError {
             } => write!(
                 f,
                 "quantisation step {step} is too small: frame {frame}, vertex {vertex} needs a residual beyond 2^30 steps (use a larger step or fewer bits)"
+            ),
+            EncodeError::OutOfRange {
+                step,
+                frame,
+                vertex,
+            } => write!(
+                f,
+                "quantisation step {step} is too coarse for coordinates this large: frame {frame}, vertex {vertex} would be reconstructed beyond the float32 range (use a smaller step or --lossless)"
             ),
             EncodeError::InvalidOption(s) => write!(f, "invalid option: {s}"),
             EncodeError::TooLarge(s) => write!(f, "sequence too large: {s}"),

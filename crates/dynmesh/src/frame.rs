@@ -59,9 +59,18 @@ fn predict_one(
     }
 }
 
+/// Why a frame cannot be quantised with the chosen step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum QuantiseError {
+    /// A residual of this vertex exceeds [`quant::MAX_RESIDUAL`] steps.
+    ResidualRange(usize),
+    /// A reconstruction of this vertex falls outside the `f32` range.
+    Overflow(usize),
+}
+
 /// Encoder side: predicts, quantises and reconstructs every vertex of `input` into
-/// `cur`; returns the residuals in coding order (x, y, z per vertex), or the coding
-/// step and vertex where a residual is out of range.
+/// `cur`; returns the residuals in coding order (x, y, z per vertex), or the vertex
+/// where the step does not work.
 pub(crate) fn quantise_frame(
     params: &FrameParams,
     traversal: &Traversal,
@@ -69,16 +78,22 @@ pub(crate) fn quantise_frame(
     prev: &[f64],
     cur: &mut [f64],
     residuals: &mut Vec<i32>,
-) -> Result<(), usize> {
+) -> Result<(), QuantiseError> {
     residuals.clear();
     for (i, &v) in traversal.order().iter().enumerate() {
         let pred = predict_one(params, traversal, i, prev, cur);
         let base = v as usize * 3;
         for k in 0..3 {
             let d = f64::from(input[base + k]) - pred[k];
-            let q = quant::quantise(d, params.step).ok_or(v as usize)?;
+            let q =
+                quant::quantise(d, params.step).ok_or(QuantiseError::ResidualRange(v as usize))?;
+            let r = quant::reconstruct(pred[k], q, params.step);
+            // the decoder outputs f32 and rejects non-finite values
+            if !(r as f32).is_finite() {
+                return Err(QuantiseError::Overflow(v as usize));
+            }
             residuals.push(q);
-            cur[base + k] = quant::reconstruct(pred[k], q, params.step);
+            cur[base + k] = r;
         }
     }
     Ok(())

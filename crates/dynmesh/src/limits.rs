@@ -4,7 +4,8 @@
 /// protect a server decoding files from strangers; raise them for trusted input.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Limits {
-    /// Most vertices per frame. Default: 2^24.
+    /// Most vertices per frame. Default: 2^22 (the decoder's state is about 100 bytes a
+    /// vertex, so the default caps it near 400 MiB).
     pub max_vertices: u64,
     /// Most frames. Default: 2^22.
     pub max_frames: u64,
@@ -20,7 +21,7 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Limits {
-            max_vertices: 1 << 24,
+            max_vertices: 1 << 22,
             max_frames: 1 << 22,
             max_faces: 1 << 26,
             max_corners: 1 << 28,

@@ -345,7 +345,6 @@ fn check_streaming_yields_complete_frames(good: &[u8]) {
 }
 
 #[test]
-#[ignore = "BUG: Decoder::new (decoder.rs, the min_total check) refuses a stream cut inside its frames with LimitExceeded \"bytes the header's counts need\" before yielding a single frame, instead of yielding the complete frames before the cut and then an error"]
 fn streaming_decoder_yields_complete_frames_before_a_cut() {
     check_streaming_yields_complete_frames(&small_raw_stream());
     check_streaming_yields_complete_frames(&small_stream());
@@ -544,8 +543,12 @@ fn decode_rejects_frame_count_beyond_what_the_bytes_hold() {
         let r = try_decode(&b, "frame_count");
         assert!(r.is_err(), "frame_count {frames}: {r:?}");
         if frames >= 1000 {
+            // refused before the output is allocated
             assert!(
-                matches!(r, Err(DecodeError::LimitExceeded { .. })),
+                matches!(
+                    r,
+                    Err(DecodeError::Truncated { .. } | DecodeError::LimitExceeded { .. })
+                ),
                 "frame_count {frames}: {r:?}"
             );
         }
@@ -650,7 +653,7 @@ fn decode_rejects_non_finite_raw_coordinates() {
         assert!(
             matches!(
                 r,
-                Err(DecodeError::Format { .. } | DecodeError::LimitExceeded { .. })
+                Err(DecodeError::Format { .. } | DecodeError::Truncated { .. })
             ),
             "{what}: {r:?}"
         );

@@ -590,7 +590,6 @@ fn encode_accepts_a_still_single_point_with_bits() {
 }
 
 #[test]
-#[ignore = "BUG: with coordinates near f32::MAX the encoder writes a stream its own decoder rejects (\"frame 0 decodes to a non-finite coordinate\"): a reconstruction pred + q*step beyond f32::MAX is never checked in frame::quantise_frame"]
 fn encode_never_writes_a_stream_it_cannot_decode() {
     let faces = Connectivity::from_triangles(&[[0, 1, 2]]);
     let frame = vec![
