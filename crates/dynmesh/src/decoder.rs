@@ -1,8 +1,15 @@
-//! The decoder: the streaming [`Decoder`], the one-shot [`decode`], and [`inspect`].
+//! The decoder: the slice [`Decoder`], the push-style [`StreamDecoder`], the one-shot
+//! [`decode`], and [`inspect`].
 //!
-//! Safe on untrusted input: every count is checked against [`Limits`] and against what
-//! the remaining bytes could hold before anything is allocated; every chunk's CRC-32 is
-//! verified; no input makes it panic.
+//! Both decoders run the same [`Parser`]: it takes the unconsumed front of the input,
+//! consumes one unit (signature and version, or one whole chunk) and reports what it
+//! found, so feeding the bytes whole or in any split gives the same frames and the same
+//! errors.
+//!
+//! Safe on untrusted input: every count is checked against [`Limits`] before anything is
+//! allocated, a chunk may not claim more bytes than its contents can need (so a push
+//! decoder never buffers without bound), every chunk's CRC-32 is verified, and no input
+//! makes it panic.
 
 use crate::error::DecodeError;
 use crate::format::bytes::ByteReader;
@@ -27,25 +34,35 @@ pub struct DecodeOptions {
 /// Rice parameters.
 const MIN_PREDICTIVE_FRAME: u64 = chunk::OVERHEAD as u64 + 4;
 
-/// Decodes a stream frame by frame, holding two frames of state (`O(V)`).
-///
-/// [`Decoder::new`] reads everything up to the first frame; a stream cut short later
-/// still yields every complete frame before the cut, then a truncation error.
-///
-/// ```
-/// # use dynmesh::*;
-/// let c = Connectivity::from_triangles(&[[0, 1, 2]]);
-/// let seq = Sequence::new(3, c, vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]).unwrap();
-/// let bytes = encode(&seq, &EncodeOptions::default()).unwrap();
-/// let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-/// let mut frame = vec![0.0f32; dec.frame_len()];
-/// while dec.next_frame_into(&mut frame).unwrap() {
-///     // use the frame
-/// }
-/// ```
+/// Signature and version.
+const PREAMBLE: usize = SIGNATURE.len() + 2;
+
+/// Where the parser is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stage {
+    Preamble,
+    Head,
+    Conn,
+    Frames,
+    End,
+    Done,
+}
+
+/// What one parser step found.
+enum Event {
+    /// More input is needed (and more may come).
+    NeedData,
+    /// A unit was consumed; no frame yet.
+    Progress,
+    /// A frame was decoded into the output buffer.
+    Frame,
+    /// The stream ended properly.
+    End,
+}
+
+/// The state after `HEAD` and `CONN`: everything frames need.
 #[derive(Debug)]
-pub struct Decoder<'a> {
-    reader: ByteReader<'a>,
+struct FrameDecoder {
     header: Header,
     connectivity: Connectivity,
     traversal: Option<Traversal>,
@@ -54,101 +71,269 @@ pub struct Decoder<'a> {
     residuals: Vec<i32>,
     frames_decoded: u32,
     last_predictor: Option<Predictor>,
-    finished: bool,
 }
 
-impl<'a> Decoder<'a> {
-    /// Reads the signature, version, `HEAD` and `CONN` chunks and prepares to decode
-    /// frames.
-    pub fn new(bytes: &'a [u8], options: &DecodeOptions) -> Result<Self, DecodeError> {
-        let limits = options.limits;
-        if !bytes.starts_with(&SIGNATURE) {
-            if SIGNATURE.starts_with(bytes) {
-                return Err(DecodeError::Truncated {
-                    what: "the signature",
-                    offset: bytes.len(),
-                });
+/// The chunk-by-chunk state machine shared by both decoders.
+#[derive(Debug)]
+struct Parser {
+    stage: Stage,
+    /// Absolute stream offset of the next unconsumed byte.
+    offset: usize,
+    limits: Limits,
+    header: Option<Header>,
+    frames: Option<FrameDecoder>,
+}
+
+impl Parser {
+    fn new(options: &DecodeOptions) -> Self {
+        Parser {
+            stage: Stage::Preamble,
+            offset: 0,
+            limits: options.limits,
+            header: None,
+            frames: None,
+        }
+    }
+
+    /// The largest payload the next chunk may have.
+    fn max_payload(&self) -> u64 {
+        let h = self.header.as_ref();
+        match (self.stage, h) {
+            (Stage::Head, _) => 1 << 10,
+            (Stage::Conn, Some(h)) => {
+                // a varint of a face size or corner delta takes at most 10 bytes
+                10 * (u64::from(h.face_count) + u64::from(h.corner_count))
             }
+            (Stage::Frames, Some(h)) => match h.coding {
+                Coding::Raw => 12 * u64::from(h.vertex_count),
+                // per residual: a 16-bit symbol, a sign, and a Rice code of at most
+                // 24 + 32 + 24 bits, so 97 bits; rounded up to 13 bytes
+                Coding::Predictive => 4 + 39 * u64::from(h.vertex_count) + 16,
+            },
+            _ => 0,
+        }
+    }
+
+    /// Consumes at most one unit from the front of `data` (which starts at
+    /// `self.offset`); returns what it found and how many bytes it consumed. `at_end`
+    /// says no more input will follow `data`. `out` receives a frame (`None` before the
+    /// header is known).
+    fn step(
+        &mut self,
+        data: &[u8],
+        at_end: bool,
+        out: Option<&mut [f32]>,
+    ) -> Result<(Event, usize), DecodeError> {
+        match self.stage {
+            Stage::Preamble => self.preamble(data, at_end),
+            Stage::Done => {
+                if data.is_empty() {
+                    Ok((Event::End, 0))
+                } else {
+                    Err(DecodeError::Format {
+                        what: "data after DEND".into(),
+                        offset: self.offset,
+                    })
+                }
+            }
+            stage => {
+                let kind = match stage {
+                    Stage::Head => chunk::HEAD,
+                    Stage::Conn => chunk::CONN,
+                    Stage::Frames => chunk::FRAM,
+                    _ => chunk::DEND,
+                };
+                let Some((c, used)) =
+                    take_chunk(data, self.offset, kind, self.max_payload(), at_end)?
+                else {
+                    return Ok((Event::NeedData, 0));
+                };
+                let event = self.on_chunk(&c, out)?;
+                self.offset += used;
+                Ok((event, used))
+            }
+        }
+    }
+
+    fn preamble(&mut self, data: &[u8], at_end: bool) -> Result<(Event, usize), DecodeError> {
+        let n = data.len().min(SIGNATURE.len());
+        if data[..n] != SIGNATURE[..n] {
             return Err(DecodeError::NotDynmesh);
         }
-        let mut r = ByteReader::new(bytes, 0, "the stream");
-        r.take(SIGNATURE.len())?;
-        let version = r.u16()?;
+        if data.len() < PREAMBLE {
+            if at_end {
+                return Err(DecodeError::Truncated {
+                    what: if data.len() < SIGNATURE.len() {
+                        "the signature"
+                    } else {
+                        "the bitstream version"
+                    },
+                    offset: self.offset + data.len(),
+                });
+            }
+            return Ok((Event::NeedData, 0));
+        }
+        let version = u16::from_le_bytes([data[SIGNATURE.len()], data[SIGNATURE.len() + 1]]);
         if version == 0 || version > BITSTREAM_VERSION {
             return Err(DecodeError::UnsupportedVersion {
                 found: version,
                 max: BITSTREAM_VERSION,
             });
         }
-        let head = expect_chunk(&mut r, chunk::HEAD)?;
-        let header = Header::read(head.payload, head.payload_offset())?;
-        check_limit(
-            "vertex_count",
-            header.vertex_count.into(),
-            limits.max_vertices,
-        )?;
-        check_limit("frame_count", header.frame_count.into(), limits.max_frames)?;
-        check_limit("face_count", header.face_count.into(), limits.max_faces)?;
-        check_limit(
-            "corner_count",
-            header.corner_count.into(),
-            limits.max_corners,
-        )?;
-        let conn = expect_chunk(&mut r, chunk::CONN)?;
-        let connectivity = connectivity::read(
-            conn.payload,
-            conn.payload_offset(),
-            header.face_count,
-            header.corner_count,
-            header.vertex_count,
-        )?;
-        let v = header.vertex_count as usize;
-        let traversal = match header.coding {
-            Coding::Raw => None,
-            Coding::Predictive => Some(Traversal::new(&connectivity, v)),
-        };
-        Ok(Decoder {
-            reader: r,
-            state: FrameState::new(if traversal.is_some() { v } else { 0 }),
-            header,
-            connectivity,
-            traversal,
-            hist: [[0; 8]; 3],
-            residuals: Vec::new(),
-            frames_decoded: 0,
-            last_predictor: None,
-            finished: false,
-        })
+        self.stage = Stage::Head;
+        self.offset += PREAMBLE;
+        Ok((Event::Progress, PREAMBLE))
     }
 
-    /// The stream's header.
-    pub fn header(&self) -> &Header {
-        &self.header
+    fn on_chunk(&mut self, c: &Chunk<'_>, out: Option<&mut [f32]>) -> Result<Event, DecodeError> {
+        match self.stage {
+            Stage::Head => {
+                let header = Header::read(c.payload, c.payload_offset())?;
+                let limits = self.limits;
+                check_limit(
+                    "vertex_count",
+                    header.vertex_count.into(),
+                    limits.max_vertices,
+                )?;
+                check_limit("frame_count", header.frame_count.into(), limits.max_frames)?;
+                check_limit("face_count", header.face_count.into(), limits.max_faces)?;
+                check_limit(
+                    "corner_count",
+                    header.corner_count.into(),
+                    limits.max_corners,
+                )?;
+                self.header = Some(header);
+                self.stage = Stage::Conn;
+                Ok(Event::Progress)
+            }
+            Stage::Conn => {
+                let Some(header) = self.header.clone() else {
+                    return Err(DecodeError::Usage("CONN before HEAD".into()));
+                };
+                let connectivity = connectivity::read(
+                    c.payload,
+                    c.payload_offset(),
+                    header.face_count,
+                    header.corner_count,
+                    header.vertex_count,
+                )?;
+                let v = header.vertex_count as usize;
+                let traversal = match header.coding {
+                    Coding::Raw => None,
+                    Coding::Predictive => Some(Traversal::new(&connectivity, v)),
+                };
+                self.frames = Some(FrameDecoder {
+                    state: FrameState::new(if traversal.is_some() { v } else { 0 }),
+                    header,
+                    connectivity,
+                    traversal,
+                    hist: [[0; 8]; 3],
+                    residuals: Vec::new(),
+                    frames_decoded: 0,
+                    last_predictor: None,
+                });
+                self.stage = Stage::Frames;
+                Ok(Event::Progress)
+            }
+            Stage::Frames => {
+                let (Some(fd), Some(out)) = (self.frames.as_mut(), out) else {
+                    return Err(DecodeError::Usage("no output buffer for a frame".into()));
+                };
+                fd.decode_frame(c, out)?;
+                if fd.frames_decoded == fd.header.frame_count {
+                    self.stage = Stage::End;
+                }
+                Ok(Event::Frame)
+            }
+            _ => {
+                if !c.payload.is_empty() {
+                    return Err(DecodeError::Format {
+                        what: "DEND has a payload".into(),
+                        offset: c.offset,
+                    });
+                }
+                self.stage = Stage::Done;
+                Ok(Event::End)
+            }
+        }
     }
 
-    /// The faces.
-    pub fn connectivity(&self) -> &Connectivity {
-        &self.connectivity
+    /// True once frames can be decoded (header and connectivity read).
+    fn ready(&self) -> bool {
+        self.frames.is_some()
     }
 
-    /// Floats per frame: `vertex_count * 3`.
-    pub fn frame_len(&self) -> usize {
+    /// True when a frame chunk is expected next (not the end).
+    fn wants_frame(&self) -> bool {
+        self.stage == Stage::Frames
+    }
+}
+
+/// Extracts the next chunk of `kind` from the front of `data` (at stream offset
+/// `offset`), verifying its length bound and CRC; `None` when more data is needed.
+fn take_chunk<'a>(
+    data: &'a [u8],
+    offset: usize,
+    kind: [u8; 4],
+    max_payload: u64,
+    at_end: bool,
+) -> Result<Option<(Chunk<'a>, usize)>, DecodeError> {
+    let what = match kind {
+        chunk::HEAD => "the HEAD chunk",
+        chunk::CONN => "the CONN chunk",
+        chunk::FRAM => "a FRAM chunk",
+        _ => "the DEND chunk",
+    };
+    let need_more = |have: usize| {
+        if at_end {
+            Err(DecodeError::Truncated {
+                what,
+                offset: offset + have,
+            })
+        } else {
+            Ok(None)
+        }
+    };
+    if data.len() >= 4 && data[..4] != kind {
+        let mut found = [0u8; 4];
+        found.copy_from_slice(&data[..4]);
+        return Err(DecodeError::Format {
+            what: format!(
+                "expected chunk {}, found {}",
+                chunk::kind_name(kind),
+                chunk::kind_name(found)
+            ),
+            offset,
+        });
+    }
+    if data.len() < 8 {
+        return need_more(data.len());
+    }
+    let len = u32::from_le_bytes([data[4], data[5], data[6], data[7]]);
+    if u64::from(len) > max_payload {
+        return Err(DecodeError::Format {
+            what: format!(
+                "chunk {} claims {len} bytes; at most {max_payload} are possible here",
+                chunk::kind_name(kind)
+            ),
+            offset,
+        });
+    }
+    let total = chunk::OVERHEAD + len as usize;
+    if data.len() < total {
+        return need_more(data.len());
+    }
+    let mut r = ByteReader::new(&data[..total], offset, what);
+    let c = read_chunk(&mut r)?;
+    Ok(Some((c, total)))
+}
+
+impl FrameDecoder {
+    fn frame_len(&self) -> usize {
         self.header.vertex_count as usize * 3
     }
 
-    /// Frames decoded so far.
-    pub fn frames_decoded(&self) -> usize {
-        self.frames_decoded as usize
-    }
-
-    /// The predictor of the frame decoded last (None for raw streams).
-    pub fn last_predictor(&self) -> Option<Predictor> {
-        self.last_predictor
-    }
-
-    /// Decodes the next frame into `out` (`frame_len()` floats) and returns `true`, or
-    /// returns `false` when every frame has been decoded and the stream ended properly.
-    pub fn next_frame_into(&mut self, out: &mut [f32]) -> Result<bool, DecodeError> {
+    fn decode_frame(&mut self, fram: &Chunk<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
         if out.len() != self.frame_len() {
             return Err(DecodeError::Usage(format!(
                 "output buffer holds {} floats; a frame needs {}",
@@ -156,32 +341,12 @@ impl<'a> Decoder<'a> {
                 self.frame_len()
             )));
         }
-        if self.frames_decoded == self.header.frame_count {
-            if !self.finished {
-                let end = expect_chunk(&mut self.reader, chunk::DEND)?;
-                if !end.payload.is_empty() {
-                    return Err(DecodeError::Format {
-                        what: "DEND has a payload".into(),
-                        offset: end.offset,
-                    });
-                }
-                if self.reader.remaining() != 0 {
-                    return Err(DecodeError::Format {
-                        what: format!("{} bytes after DEND", self.reader.remaining()),
-                        offset: self.reader.offset(),
-                    });
-                }
-                self.finished = true;
-            }
-            return Ok(false);
-        }
-        let fram = expect_chunk(&mut self.reader, chunk::FRAM)?;
-        match &self.traversal {
-            None => self.decode_raw(&fram, out)?,
-            Some(_) => self.decode_predictive(&fram, out)?,
+        match self.header.coding {
+            Coding::Raw => self.decode_raw(fram, out)?,
+            Coding::Predictive => self.decode_predictive(fram, out)?,
         }
         self.frames_decoded += 1;
-        Ok(true)
+        Ok(())
     }
 
     fn decode_raw(&mut self, fram: &Chunk<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
@@ -242,7 +407,7 @@ impl<'a> Decoder<'a> {
         self.hist = residuals::decode(
             payload,
             at + 1,
-            self.frame_len(),
+            self.header.vertex_count as usize * 3,
             &self.hist,
             &mut self.residuals,
         )?;
@@ -281,34 +446,254 @@ fn check_limit(what: &'static str, value: u64, limit: u64) -> Result<(), DecodeE
     Ok(())
 }
 
-fn expect_chunk<'a>(r: &mut ByteReader<'a>, kind: [u8; 4]) -> Result<Chunk<'a>, DecodeError> {
-    if r.remaining() == 0 {
-        return Err(DecodeError::Truncated {
-            what: match kind {
-                chunk::HEAD => "the HEAD chunk",
-                chunk::CONN => "the CONN chunk",
-                chunk::FRAM => "a FRAM chunk",
-                _ => "the DEND chunk",
-            },
-            offset: r.offset(),
-        });
+/// Decodes a stream held in memory, frame by frame, holding two frames of state
+/// (`O(V)`).
+///
+/// [`Decoder::new`] reads everything up to the first frame; a stream cut short later
+/// still yields every complete frame before the cut, then a truncation error.
+///
+/// ```
+/// # use dynmesh::*;
+/// let c = Connectivity::from_triangles(&[[0, 1, 2]]);
+/// let seq = Sequence::new(3, c, vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]).unwrap();
+/// let bytes = encode(&seq, &EncodeOptions::default()).unwrap();
+/// let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+/// let mut frame = vec![0.0f32; dec.frame_len()];
+/// while dec.next_frame_into(&mut frame).unwrap() {
+///     // use the frame
+/// }
+/// ```
+#[derive(Debug)]
+pub struct Decoder<'a> {
+    data: &'a [u8],
+    pos: usize,
+    parser: Parser,
+}
+
+impl<'a> Decoder<'a> {
+    /// Reads the signature, version, `HEAD` and `CONN` chunks and prepares to decode
+    /// frames.
+    pub fn new(bytes: &'a [u8], options: &DecodeOptions) -> Result<Self, DecodeError> {
+        let mut d = Decoder {
+            data: bytes,
+            pos: 0,
+            parser: Parser::new(options),
+        };
+        while !d.parser.ready() {
+            let (_, used) = d.parser.step(&bytes[d.pos..], true, None)?;
+            d.pos += used;
+        }
+        Ok(d)
     }
-    let c = read_chunk(r)?;
-    if c.kind != kind {
-        return Err(DecodeError::Format {
-            what: format!(
-                "expected chunk {}, found {}",
-                chunk::kind_name(kind),
-                c.name()
-            ),
-            offset: c.offset,
-        });
+
+    fn frames(&self) -> &FrameDecoder {
+        // `new` only returns once the parser is ready
+        match &self.parser.frames {
+            Some(f) => f,
+            None => unreachable!("Decoder::new returned before the connectivity"),
+        }
     }
-    Ok(c)
+
+    /// The stream's header.
+    pub fn header(&self) -> &Header {
+        &self.frames().header
+    }
+
+    /// The faces.
+    pub fn connectivity(&self) -> &Connectivity {
+        &self.frames().connectivity
+    }
+
+    /// Floats per frame: `vertex_count * 3`.
+    pub fn frame_len(&self) -> usize {
+        self.frames().frame_len()
+    }
+
+    /// Frames decoded so far.
+    pub fn frames_decoded(&self) -> usize {
+        self.frames().frames_decoded as usize
+    }
+
+    /// The predictor of the frame decoded last (None for raw streams).
+    pub fn last_predictor(&self) -> Option<Predictor> {
+        self.frames().last_predictor
+    }
+
+    /// Bytes of input not consumed yet.
+    pub fn remaining(&self) -> usize {
+        self.data.len() - self.pos
+    }
+
+    /// Decodes the next frame into `out` (`frame_len()` floats) and returns `true`, or
+    /// returns `false` when every frame has been decoded and the stream ended properly
+    /// (the `DEND` chunk, and nothing after it).
+    pub fn next_frame_into(&mut self, out: &mut [f32]) -> Result<bool, DecodeError> {
+        if out.len() != self.frame_len() {
+            return Err(DecodeError::Usage(format!(
+                "output buffer holds {} floats; a frame needs {}",
+                out.len(),
+                self.frame_len()
+            )));
+        }
+        loop {
+            let (event, used) = self
+                .parser
+                .step(&self.data[self.pos..], true, Some(&mut *out))?;
+            self.pos += used;
+            match event {
+                Event::Frame => return Ok(true),
+                Event::End => {
+                    // nothing may follow DEND
+                    self.parser.step(&self.data[self.pos..], true, None)?;
+                    return Ok(false);
+                }
+                Event::Progress => {}
+                Event::NeedData => {
+                    return Err(DecodeError::Truncated {
+                        what: "the stream",
+                        offset: self.data.len(),
+                    })
+                }
+            }
+        }
+    }
+}
+
+/// What [`StreamDecoder::poll`] has for the caller.
+#[derive(Debug, PartialEq)]
+pub enum Poll<'a> {
+    /// The next frame, `vertex_count * 3` floats.
+    Frame(&'a [f32]),
+    /// Nothing yet: push more bytes (or call [`StreamDecoder::finish_input`]).
+    NeedMoreData,
+    /// The stream ended properly; no more frames.
+    End,
+}
+
+/// A push decoder: bytes arrive in pieces of any size ([`StreamDecoder::push`]), frames
+/// come out as soon as their chunk is complete ([`StreamDecoder::poll`]). It gives the
+/// same frames and errors as [`Decoder`] on the same bytes, however they are split.
+///
+/// It buffers at most one chunk plus what was pushed beyond it, and a chunk may not
+/// claim more bytes than its contents can need.
+///
+/// ```
+/// # use dynmesh::*;
+/// # let c = Connectivity::from_triangles(&[[0, 1, 2]]);
+/// # let seq = Sequence::new(3, c, vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]).unwrap();
+/// # let bytes = encode(&seq, &EncodeOptions::default()).unwrap();
+/// let mut dec = StreamDecoder::new(&DecodeOptions::default());
+/// let mut frames = 0;
+/// for piece in bytes.chunks(7) {
+///     dec.push(piece);
+///     while let Poll::Frame(_frame) = dec.poll().unwrap() {
+///         frames += 1;
+///     }
+/// }
+/// dec.finish_input();
+/// assert_eq!(dec.poll().unwrap(), Poll::End);
+/// assert_eq!(frames, 1);
+/// ```
+#[derive(Debug)]
+pub struct StreamDecoder {
+    buf: Vec<u8>,
+    start: usize,
+    at_end: bool,
+    frame: Vec<f32>,
+    parser: Parser,
+    failed: Option<DecodeError>,
+}
+
+impl StreamDecoder {
+    /// A decoder waiting for its first bytes.
+    pub fn new(options: &DecodeOptions) -> Self {
+        StreamDecoder {
+            buf: Vec::new(),
+            start: 0,
+            at_end: false,
+            frame: Vec::new(),
+            parser: Parser::new(options),
+            failed: None,
+        }
+    }
+
+    /// Appends input.
+    pub fn push(&mut self, bytes: &[u8]) {
+        if self.start > 0 && self.start * 2 >= self.buf.len() {
+            self.buf.drain(..self.start);
+            self.start = 0;
+        }
+        self.buf.extend_from_slice(bytes);
+    }
+
+    /// Declares that no more input will come: a stream that is not complete is then a
+    /// truncation error.
+    pub fn finish_input(&mut self) {
+        self.at_end = true;
+    }
+
+    /// The header, once it has arrived (with the connectivity).
+    pub fn header(&self) -> Option<&Header> {
+        self.parser.frames.as_ref().map(|f| &f.header)
+    }
+
+    /// The faces, once they have arrived.
+    pub fn connectivity(&self) -> Option<&Connectivity> {
+        self.parser.frames.as_ref().map(|f| &f.connectivity)
+    }
+
+    /// Frames decoded so far.
+    pub fn frames_decoded(&self) -> usize {
+        self.parser
+            .frames
+            .as_ref()
+            .map_or(0, |f| f.frames_decoded as usize)
+    }
+
+    /// Decodes as far as the input allows: the next frame, a request for more data,
+    /// or the end. After an error every later call returns the same error.
+    pub fn poll(&mut self) -> Result<Poll<'_>, DecodeError> {
+        if let Some(e) = &self.failed {
+            return Err(e.clone());
+        }
+        loop {
+            if self.parser.ready() && self.frame.is_empty() {
+                let n = self.parser.frames.as_ref().map_or(0, |f| f.frame_len());
+                self.frame = vec![0.0; n];
+            }
+            let out = if self.parser.wants_frame() {
+                Some(self.frame.as_mut_slice())
+            } else {
+                None
+            };
+            let step = self.parser.step(&self.buf[self.start..], self.at_end, out);
+            let (event, used) = match step {
+                Ok(s) => s,
+                Err(e) => {
+                    self.failed = Some(e.clone());
+                    return Err(e);
+                }
+            };
+            self.start += used;
+            match event {
+                Event::Progress => {}
+                Event::Frame => return Ok(Poll::Frame(&self.frame)),
+                Event::NeedData => return Ok(Poll::NeedMoreData),
+                Event::End => {
+                    // nothing may follow DEND
+                    if let Err(e) = self.parser.step(&self.buf[self.start..], true, None) {
+                        self.failed = Some(e.clone());
+                        return Err(e);
+                    }
+                    return Ok(Poll::End);
+                }
+            }
+        }
+    }
 }
 
 /// Decodes a whole stream into a [`Sequence`]. The output size is checked against
-/// `options.limits.max_output_bytes` first.
+/// `options.limits.max_output_bytes`, and against what the bytes can hold, first.
 pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeError> {
     let mut dec = Decoder::new(bytes, options)?;
     let h = dec.header().clone();
@@ -322,8 +707,7 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
     let needed = min_frame
         .saturating_mul(h.frame_count.into())
         .saturating_add(chunk::OVERHEAD as u64);
-    let remaining = dec.reader.remaining() as u64;
-    if needed > remaining {
+    if needed > dec.remaining() as u64 {
         return Err(DecodeError::Truncated {
             what: "the frames the header announces",
             offset: bytes.len(),
@@ -342,7 +726,7 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
             "more frames than the header says".into(),
         ));
     }
-    let connectivity = dec.connectivity.clone();
+    let connectivity = dec.connectivity().clone();
     Sequence::new(h.vertex_count as usize, connectivity, positions)
         .map(|s| s.with_timing(h.timing))
         .map_err(|e| DecodeError::Format {

@@ -41,7 +41,7 @@ pub mod sequence;
 pub mod topology;
 pub mod traversal;
 
-pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder};
+pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder, Poll, StreamDecoder};
 pub use encoder::{
     encode, encode_with_progress, encode_with_stats, EncodeOptions, EncodeStats, PredictorChoice,
     Quantisation,

@@ -463,9 +463,10 @@ fn decode_rejects_chunk_length_beyond_the_stream() {
     let mut b = small_stream();
     // HEAD's length field
     b[14..18].copy_from_slice(&u32::MAX.to_le_bytes());
+    // refused from the length field alone: more than a HEAD can be, or than is left
     assert!(matches!(
         try_decode(&b, "len"),
-        Err(DecodeError::Truncated { .. })
+        Err(DecodeError::Truncated { .. } | DecodeError::Format { .. })
     ));
     assert!(inspect(&b).is_err());
 }

@@ -1,0 +1,143 @@
+//! The push decoder (`StreamDecoder`) gives exactly what the slice decoder (`Decoder`)
+//! gives, however the bytes are split: the same frames, and the same error at the same
+//! place (image-png's `buf_independent` property).
+
+mod common;
+
+use common::{animate, awkward_meshes, Motion, Rng};
+use dynmesh::{
+    encode, DecodeError, DecodeOptions, Decoder, EncodeOptions, Poll, Predictor, PredictorChoice,
+    Quantisation, StreamDecoder,
+};
+
+/// Frames and final error of the slice decoder.
+fn whole(bytes: &[u8]) -> (Vec<Vec<f32>>, Option<DecodeError>) {
+    let mut frames = Vec::new();
+    let mut dec = match Decoder::new(bytes, &DecodeOptions::default()) {
+        Ok(d) => d,
+        Err(e) => return (frames, Some(e)),
+    };
+    let mut buf = vec![0.0f32; dec.frame_len()];
+    loop {
+        match dec.next_frame_into(&mut buf) {
+            Ok(true) => frames.push(buf.clone()),
+            Ok(false) => return (frames, None),
+            Err(e) => return (frames, Some(e)),
+        }
+    }
+}
+
+/// Frames and final error of the push decoder fed `bytes` in pieces of the sizes
+/// `split` gives.
+fn pushed(bytes: &[u8], mut split: impl FnMut() -> usize) -> (Vec<Vec<f32>>, Option<DecodeError>) {
+    let mut frames = Vec::new();
+    let mut dec = StreamDecoder::new(&DecodeOptions::default());
+    let mut pos = 0;
+    loop {
+        loop {
+            match dec.poll() {
+                Ok(Poll::Frame(f)) => frames.push(f.to_vec()),
+                Ok(Poll::NeedMoreData) => break,
+                Ok(Poll::End) => {
+                    if pos < bytes.len() {
+                        // bytes after the end: push them so the decoder can object
+                        dec.push(&bytes[pos..]);
+                        pos = bytes.len();
+                        continue;
+                    }
+                    return (frames, None);
+                }
+                Err(e) => return (frames, Some(e)),
+            }
+        }
+        if pos == bytes.len() {
+            dec.finish_input();
+            continue;
+        }
+        let n = split().clamp(1, bytes.len() - pos);
+        dec.push(&bytes[pos..pos + n]);
+        pos += n;
+    }
+}
+
+fn streams() -> Vec<Vec<u8>> {
+    let mut out = Vec::new();
+    for (i, mesh) in awkward_meshes().iter().enumerate().take(6) {
+        let seq = animate(mesh, Motion::Wobble, 4, i as u64);
+        for q in [Quantisation::Bits(10), Quantisation::Lossless] {
+            let o = EncodeOptions {
+                quantisation: q,
+                predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+                ..EncodeOptions::default()
+            };
+            out.push(encode(&seq, &o).unwrap());
+        }
+    }
+    out
+}
+
+#[test]
+fn push_decoder_matches_whole_decode_for_every_split() {
+    let mut rng = Rng::new(11);
+    for bytes in streams() {
+        let expect = whole(&bytes);
+        assert!(expect.1.is_none());
+        assert_eq!(pushed(&bytes, || 1), expect, "one byte at a time");
+        assert_eq!(pushed(&bytes, || bytes.len()), expect, "all at once");
+        for _ in 0..20 {
+            let got = pushed(&bytes, || 1 + rng.below(40) as usize);
+            assert_eq!(got, expect, "random split");
+        }
+    }
+}
+
+#[test]
+fn push_decoder_matches_whole_decode_on_cut_and_corrupt_streams() {
+    let mut rng = Rng::new(12);
+    let bytes = streams().swap_remove(0);
+    for cut in 0..bytes.len() {
+        let part = &bytes[..cut];
+        let expect = whole(part);
+        assert!(expect.1.is_some(), "cut at {cut} decoded cleanly");
+        assert_eq!(
+            pushed(part, || 1),
+            expect,
+            "cut at {cut}, one byte at a time"
+        );
+        assert_eq!(
+            pushed(part, || 1 + rng.below(30) as usize),
+            expect,
+            "cut at {cut}"
+        );
+    }
+    for _ in 0..300 {
+        let mut b = bytes.clone();
+        let bit = rng.below(b.len() as u64 * 8) as usize;
+        b[bit / 8] ^= 1 << (bit % 8);
+        let expect = whole(&b);
+        assert_eq!(
+            pushed(&b, || 1 + rng.below(30) as usize),
+            expect,
+            "bit {bit}"
+        );
+    }
+    let mut b = bytes.clone();
+    b.extend_from_slice(b"junk");
+    let expect = whole(&b);
+    assert!(expect.1.is_some());
+    assert_eq!(pushed(&b, || 3), expect, "trailing bytes");
+}
+
+#[test]
+fn push_decoder_refuses_a_huge_chunk_claim_without_buffering_it() {
+    let bytes = streams().swap_remove(0);
+    // the CONN chunk starts after signature (8), version (2) and HEAD (12 + 52)
+    let conn = 8 + 2 + 12 + 52;
+    let mut b = bytes[..conn + 8].to_vec();
+    b[conn + 4..conn + 8].copy_from_slice(&u32::MAX.to_le_bytes());
+    let mut dec = StreamDecoder::new(&DecodeOptions::default());
+    dec.push(&b);
+    assert!(matches!(dec.poll(), Err(DecodeError::Format { .. })));
+    // and it keeps saying so
+    assert!(dec.poll().is_err());
+}
