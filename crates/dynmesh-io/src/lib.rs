@@ -30,6 +30,19 @@
 //! the test data sets in a fraction of a second (frames of a directory are parsed on
 //! several threads with [`std::thread::scope`]).
 #![forbid(unsafe_code)]
+// no input may make the library panic: no unwrap, expect, panic or unreachable outside
+// tests (the fuzz targets check the rest)
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented
+    )
+)]
 #![deny(missing_docs)]
 
 pub mod detect;

@@ -178,7 +178,7 @@ fn check(name: &str, sub: &str, formats: &[OutputFormat]) {
     {
         let mut sizes = BTreeMap::new();
         for s in seq.connectivity().face_sizes() {
-            *sizes.entry(s as usize).or_insert(0usize) += 1;
+            *sizes.entry(s).or_insert(0usize) += 1;
         }
         assert_eq!(sizes, polygon_sizes, "{name} polygon sizes");
     }

@@ -468,55 +468,65 @@ pub struct Decoder<'a> {
     data: &'a [u8],
     pos: usize,
     parser: Parser,
+    /// a copy of the header, so that it can be handed out without an `Option`
+    header: Header,
+    /// what [`Decoder::connectivity`] would return if the parser had none (it always
+    /// has one after [`Decoder::new`]; this keeps the accessor free of panics)
+    no_faces: Connectivity,
 }
 
 impl<'a> Decoder<'a> {
     /// Reads the signature, version, `HEAD` and `CONN` chunks and prepares to decode
     /// frames.
     pub fn new(bytes: &'a [u8], options: &DecodeOptions) -> Result<Self, DecodeError> {
-        let mut d = Decoder {
-            data: bytes,
-            pos: 0,
-            parser: Parser::new(options),
+        let mut parser = Parser::new(options);
+        let mut pos = 0;
+        while !parser.ready() {
+            let (_, used) = parser.step(&bytes[pos..], true, None)?;
+            pos += used;
+        }
+        let header = match &parser.frames {
+            Some(f) => f.header.clone(),
+            None => return Err(DecodeError::Usage("no header".into())),
         };
-        while !d.parser.ready() {
-            let (_, used) = d.parser.step(&bytes[d.pos..], true, None)?;
-            d.pos += used;
-        }
-        Ok(d)
-    }
-
-    fn frames(&self) -> &FrameDecoder {
-        // `new` only returns once the parser is ready
-        match &self.parser.frames {
-            Some(f) => f,
-            None => unreachable!("Decoder::new returned before the connectivity"),
-        }
+        Ok(Decoder {
+            data: bytes,
+            pos,
+            parser,
+            header,
+            no_faces: Connectivity::new(),
+        })
     }
 
     /// The stream's header.
     pub fn header(&self) -> &Header {
-        &self.frames().header
+        &self.header
     }
 
     /// The faces.
     pub fn connectivity(&self) -> &Connectivity {
-        &self.frames().connectivity
+        self.parser
+            .frames
+            .as_ref()
+            .map_or(&self.no_faces, |f| &f.connectivity)
     }
 
     /// Floats per frame: `vertex_count * 3`.
     pub fn frame_len(&self) -> usize {
-        self.frames().frame_len()
+        self.header.vertex_count as usize * 3
     }
 
     /// Frames decoded so far.
     pub fn frames_decoded(&self) -> usize {
-        self.frames().frames_decoded as usize
+        self.parser
+            .frames
+            .as_ref()
+            .map_or(0, |f| f.frames_decoded as usize)
     }
 
     /// The predictor of the frame decoded last (None for raw streams).
     pub fn last_predictor(&self) -> Option<Predictor> {
-        self.frames().last_predictor
+        self.parser.frames.as_ref().and_then(|f| f.last_predictor)
     }
 
     /// Bytes of input not consumed yet.

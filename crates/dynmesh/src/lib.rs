@@ -24,6 +24,19 @@
 //! This crate does no file I/O; readers and writers for OBJ, OFF, PLY, PC2 and MDD live
 //! in `dynmesh-io`.
 #![forbid(unsafe_code)]
+// no input may make the library panic: no unwrap, expect, panic or unreachable outside
+// tests (the fuzz targets check the rest)
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented
+    )
+)]
 #![deny(missing_docs)]
 
 pub mod decoder;

@@ -13,7 +13,7 @@ use std::fmt;
 pub struct Connectivity {
     /// `face_starts[i]..face_starts[i + 1]` indexes `corners` for face `i`; its length is
     /// `face_count() + 1`.
-    face_starts: Vec<u32>,
+    face_starts: Vec<usize>,
     corners: Vec<u32>,
 }
 
@@ -55,14 +55,9 @@ impl Connectivity {
     }
 
     /// Appends one face. Its indices are checked by [`Sequence::new`], not here.
-    ///
-    /// # Panics
-    /// When the total number of corners would exceed `u32::MAX` (a caller limit, not
-    /// reachable from the file readers, which bound their counts first).
     pub fn push_face(&mut self, face: &[u32]) {
         self.corners.extend_from_slice(face);
-        let end = u32::try_from(self.corners.len()).expect("more than u32::MAX face corners");
-        self.face_starts.push(end);
+        self.face_starts.push(self.corners.len());
     }
 
     /// Number of faces.
@@ -80,14 +75,14 @@ impl Connectivity {
     /// # Panics
     /// When `i >= face_count()`.
     pub fn face(&self, i: usize) -> &[u32] {
-        &self.corners[self.face_starts[i] as usize..self.face_starts[i + 1] as usize]
+        &self.corners[self.face_starts[i]..self.face_starts[i + 1]]
     }
 
     /// Iterates the faces in order.
     pub fn faces(&self) -> impl ExactSizeIterator<Item = &[u32]> + '_ {
         self.face_starts
             .windows(2)
-            .map(move |w| &self.corners[w[0] as usize..w[1] as usize])
+            .map(move |w| &self.corners[w[0]..w[1]])
     }
 
     /// All corners of all faces, concatenated.
@@ -96,7 +91,7 @@ impl Connectivity {
     }
 
     /// The sizes of the faces, in order.
-    pub fn face_sizes(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
+    pub fn face_sizes(&self) -> impl ExactSizeIterator<Item = usize> + '_ {
         self.face_starts.windows(2).map(|w| w[1] - w[0])
     }
 
@@ -108,9 +103,7 @@ impl Connectivity {
     /// Number of triangles of the fan triangulation: `sum(size - 2)` over faces of at
     /// least three corners.
     pub fn triangle_count(&self) -> usize {
-        self.face_sizes()
-            .map(|s| (s as usize).saturating_sub(2))
-            .sum()
+        self.face_sizes().map(|s| s.saturating_sub(2)).sum()
     }
 
     /// The fan triangulation used for prediction: face `(v0, v1, ..., vk)` becomes

@@ -10,7 +10,7 @@ use crate::sequence::Connectivity;
 pub fn write(c: &Connectivity) -> Vec<u8> {
     let mut w = ByteWriter::default();
     for s in c.face_sizes() {
-        w.varint(u64::from(s.saturating_sub(3)));
+        w.varint(s.saturating_sub(3) as u64);
     }
     let mut prev: i64 = 0;
     for &i in c.corners() {

@@ -1,0 +1,22 @@
+//! Arbitrary bytes into the one-shot decoder: an error or a valid sequence, never a
+//! panic, a hang or an unbounded allocation.
+#![no_main]
+
+use dynmesh::{decode, DecodeOptions, Limits};
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    // small caps keep each execution fast; the checks are the same at any size
+    let options = DecodeOptions {
+        limits: Limits {
+            max_vertices: 1 << 16,
+            max_frames: 1 << 12,
+            max_faces: 1 << 18,
+            max_corners: 1 << 20,
+            max_output_bytes: 1 << 26,
+        },
+    };
+    if let Ok(seq) = decode(data, &options) {
+        assert!(seq.positions().iter().all(|c| c.is_finite()));
+    }
+});

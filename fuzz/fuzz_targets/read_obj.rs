@@ -1,0 +1,8 @@
+//! Arbitrary bytes as a .obj file: an error naming the file, or a mesh; never a panic.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let _ = dynmesh_io::obj::parse_obj(data, std::path::Path::new("fuzz.obj"));
+});

@@ -1,0 +1,62 @@
+//! Arbitrary small meshes and motions encode, and decode within step/2 (or are refused
+//! with an error, never a panic).
+#![no_main]
+
+use arbitrary::Arbitrary;
+use dynmesh::{
+    decode, encode_with_stats, Connectivity, DecodeOptions, EncodeOptions, Predictor,
+    PredictorChoice, Quantisation, Sequence,
+};
+use libfuzzer_sys::fuzz_target;
+
+#[derive(Arbitrary, Debug)]
+struct Input {
+    vertices: u8,
+    faces: Vec<Vec<u8>>,
+    coords: Vec<f32>,
+    frames: u8,
+    bits: u8,
+    predictor: u8,
+}
+
+fuzz_target!(|input: Input| {
+    let v = usize::from(input.vertices % 64) + 1;
+    let frames = usize::from(input.frames % 6) + 1;
+    let faces: Vec<Vec<u32>> = input
+        .faces
+        .iter()
+        .take(100)
+        .filter(|f| f.len() >= 3)
+        .map(|f| f.iter().take(8).map(|&i| u32::from(i) % v as u32).collect())
+        .collect();
+    let coords: Vec<f32> = input.coords.iter().copied().filter(|c| c.is_finite()).collect();
+    if coords.is_empty() {
+        return;
+    }
+    let positions: Vec<f32> = (0..v * 3 * frames).map(|i| coords[i % coords.len()]).collect();
+    let Ok(seq) = Sequence::new(v, Connectivity::from_polygons(&faces), positions) else {
+        return;
+    };
+    let predictor = match input.predictor % 7 {
+        6 => PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        p => PredictorChoice::Fixed(Predictor::ALL[usize::from(p) % 5]),
+    };
+    let options = EncodeOptions {
+        quantisation: Quantisation::Bits(u32::from(input.bits % 30) + 1),
+        predictor,
+        ..EncodeOptions::default()
+    };
+    let Ok((bytes, stats)) = encode_with_stats(&seq, &options) else {
+        return;
+    };
+    let back = decode(&bytes, &DecodeOptions::default()).expect("the encoder's own stream decodes");
+    assert_eq!(back.connectivity(), seq.connectivity());
+    for (&a, &b) in seq.positions().iter().zip(back.positions()) {
+        // step/2, plus the rounding to f32: relative for normal values, one subnormal
+        // spacing (2^-149) near zero
+        let bound = stats.step / 2.0
+            + f64::from(b.abs()) * f64::from(f32::EPSILON) * 2.0
+            + f64::from(f32::from_bits(1));
+        assert!((f64::from(a) - f64::from(b)).abs() <= bound, "{a} vs {b}, step {}", stats.step);
+    }
+});
