@@ -9,11 +9,11 @@ fuzz_target!(|data: &[u8]| {
     // small caps keep each execution fast; the checks are the same at any size
     let options = DecodeOptions {
         limits: Limits {
-            max_vertices: 1 << 16,
-            max_frames: 1 << 12,
-            max_faces: 1 << 18,
-            max_corners: 1 << 20,
-            max_output_bytes: 1 << 26,
+            max_vertices: 1 << 12,
+            max_frames: 1 << 10,
+            max_faces: 1 << 14,
+            max_corners: 1 << 16,
+            max_output_bytes: 1 << 24,
         },
     };
     if let Ok(seq) = decode(data, &options) {

@@ -8,11 +8,11 @@ use libfuzzer_sys::fuzz_target;
 fn options() -> DecodeOptions {
     DecodeOptions {
         limits: Limits {
-            max_vertices: 1 << 16,
-            max_frames: 1 << 12,
-            max_faces: 1 << 18,
-            max_corners: 1 << 20,
-            max_output_bytes: 1 << 26,
+            max_vertices: 1 << 12,
+            max_frames: 1 << 10,
+            max_faces: 1 << 14,
+            max_corners: 1 << 16,
+            max_output_bytes: 1 << 24,
         },
     }
 }
