@@ -8,14 +8,19 @@
 //! - any other directory: per-frame OBJ, OFF or PLY files (see [`crate::frames_dir`]);
 //! - a `.pc2` or `.mdd` file: faces from [`ReadOptions::mesh`] (OBJ, OFF or PLY) or
 //!   else from `NAME.obj` beside it ([`ErrorKind::MissingMesh`] when there is neither);
-//! - a single `.obj`, `.off` or `.ply` file: a one-frame sequence.
+//! - a single `.obj`, `.off` or `.ply` file: a one-frame sequence;
+//! - a `.gltf` or `.glb` file: animation clip 0 baked at its key rate, all meshes of the
+//!   default scene merged, vertices welded ([`crate::gltf::bake`] with default
+//!   [`crate::gltf::BakeOptions`]; call it directly for other clips, meshes or rates, and
+//!   to keep what is needed to write glTF with the source's UVs and materials).
 //!
 //! Anything else (for example the `.dmc` container, which the command-line tool reads
 //! itself) is [`ErrorKind::UnknownFormat`], so a caller can branch on it.
 //!
 //! # Outputs
 //! [`OutputFormat::from_path`] guesses from the path: `.pc2` and `.mdd` are point
-//! caches (the OBJ with the faces is written beside them); a path ending in `/`, an
+//! caches (the OBJ with the faces is written beside them); `.glb` and `.gltf` are glTF
+//! (geometry only, see [`crate::gltf::write_gltf`] to keep a glTF source's attributes); a path ending in `/`, an
 //! existing directory, or a path without extension is a directory of OBJ frames by
 //! default. The command-line tool lets the user choose the frame format with a flag
 //! such as `--format obj|off|ply|ply-ascii`, turned into an [`OutputFormat`] with
@@ -61,6 +66,8 @@ pub enum InputKind {
     },
     /// A single mesh file: a one-frame sequence.
     SingleFile(FrameFormat),
+    /// A glTF 2.0 file (`.gltf` or `.glb`).
+    Gltf,
 }
 
 fn ext_lower(p: &Path) -> Option<String> {
@@ -125,6 +132,8 @@ pub fn detect_input(path: &Path, opts: &ReadOptions) -> Result<InputKind, IoErro
                 ),
             )),
         }
+    } else if crate::gltf::is_gltf_path(path) {
+        Ok(InputKind::Gltf)
     } else if let Some(k) = cache_kind(path, opts)? {
         Ok(k)
     } else if let Some(f) = FrameFormat::from_path(path) {
@@ -133,7 +142,7 @@ pub fn detect_input(path: &Path, opts: &ReadOptions) -> Result<InputKind, IoErro
         Err(IoError::new(
             ErrorKind::UnknownFormat,
             path,
-            "unknown input format: expected a directory of .obj/.off/.ply frames, a .pc2 or .mdd point cache, or a single .obj/.off/.ply file",
+            "unknown input format: expected a directory of .obj/.off/.ply frames, a .pc2 or .mdd point cache, a .gltf/.glb, or a single .obj/.off/.ply file",
         ))
     }
 }
@@ -145,6 +154,13 @@ pub fn read_sequence(path: &Path, opts: &ReadOptions) -> Result<Sequence, IoErro
         InputKind::Pc2 { cache, mesh } => pc2::read_pc2(&cache, Some(&mesh)),
         InputKind::Mdd { cache, mesh } => mdd::read_mdd(&cache, Some(&mesh)),
         InputKind::SingleFile(f) => f.read(path)?.into_sequence(path),
+        InputKind::Gltf => {
+            let bake = crate::gltf::BakeOptions {
+                threads: opts.threads,
+                ..Default::default()
+            };
+            Ok(crate::gltf::read_gltf_clip(path, &bake)?.sequence)
+        }
     }
 }
 
@@ -177,6 +193,12 @@ pub enum OutputFormat {
     Pc2,
     /// `NAME.mdd` plus `NAME.obj` (frame 0 and the faces) beside it.
     Mdd,
+    /// glTF 2.0: frame 0 as the mesh, later frames as morph targets stepped by a weights
+    /// animation; GLB when `binary`, else `.gltf` JSON with the buffer embedded.
+    Gltf {
+        /// GLB rather than JSON.
+        binary: bool,
+    },
 }
 
 impl OutputFormat {
@@ -194,13 +216,15 @@ impl OutputFormat {
         match ext_lower(path).as_deref() {
             Some("pc2") => Some(OutputFormat::Pc2),
             Some("mdd") => Some(OutputFormat::Mdd),
+            Some("glb") => Some(OutputFormat::Gltf { binary: true }),
+            Some("gltf") => Some(OutputFormat::Gltf { binary: false }),
             None if path.extension().is_none() => Some(OutputFormat::ObjDir),
             _ => None,
         }
     }
 
     /// Parses a format name (case-insensitive): `obj`, `off`, `ply` (binary
-    /// little-endian), `ply-binary`, `ply-ascii`, `pc2`, `mdd`.
+    /// little-endian), `ply-binary`, `ply-ascii`, `pc2`, `mdd`, `glb`, `gltf`.
     pub fn parse(name: &str) -> Option<OutputFormat> {
         Some(match name.to_ascii_lowercase().as_str() {
             "obj" => OutputFormat::ObjDir,
@@ -209,13 +233,18 @@ impl OutputFormat {
             "ply-ascii" => OutputFormat::PlyDir { binary: false },
             "pc2" => OutputFormat::Pc2,
             "mdd" => OutputFormat::Mdd,
+            "glb" => OutputFormat::Gltf { binary: true },
+            "gltf" => OutputFormat::Gltf { binary: false },
             _ => return None,
         })
     }
 
     /// True for the directory formats.
     pub fn is_directory(self) -> bool {
-        !matches!(self, OutputFormat::Pc2 | OutputFormat::Mdd)
+        !matches!(
+            self,
+            OutputFormat::Pc2 | OutputFormat::Mdd | OutputFormat::Gltf { .. }
+        )
     }
 }
 
@@ -230,6 +259,10 @@ pub fn write_sequence(path: &Path, seq: &Sequence, format: OutputFormat) -> Resu
         }
         OutputFormat::Pc2 => pc2::write_pc2(path, seq),
         OutputFormat::Mdd => mdd::write_mdd(path, seq),
+        OutputFormat::Gltf { binary } => {
+            let bytes = crate::gltf::gltf_bytes(seq, None, binary, path)?;
+            crate::error::write_file(path, &bytes)
+        }
     }
 }
 
@@ -267,7 +300,15 @@ mod tests {
             Some(OutputFormat::PlyDir { binary: false })
         );
         assert_eq!(OutputFormat::parse("off"), Some(OutputFormat::OffDir));
-        assert_eq!(OutputFormat::parse("gltf"), None);
+        assert_eq!(
+            OutputFormat::parse("gltf"),
+            Some(OutputFormat::Gltf { binary: false })
+        );
+        assert_eq!(
+            OutputFormat::from_path(Path::new("a.GLB")),
+            Some(OutputFormat::Gltf { binary: true })
+        );
+        assert_eq!(OutputFormat::parse("fbx"), None);
         assert!(OutputFormat::ObjDir.is_directory());
         assert!(!OutputFormat::Pc2.is_directory());
     }

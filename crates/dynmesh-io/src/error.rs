@@ -46,6 +46,10 @@ pub enum ErrorKind {
     InvalidSequence,
     /// A directory writer would leave stale frame files behind.
     StaleFrames,
+    /// A glTF file has no animation clip (or not the one asked for).
+    NoAnimation,
+    /// A glTF file has no mesh in its scene (or not the one asked for).
+    NoMesh,
 }
 
 /// Where in a file an error is.

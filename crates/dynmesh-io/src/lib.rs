@@ -12,6 +12,7 @@
 //! | Point Cache 2 `.pc2` + mesh (`NAME.obj` beside it) | yes | yes, writes the OBJ too ([`OutputFormat::Pc2`]) | [`pc2`] |
 //! | LightWave MDD `.mdd` + mesh | yes | yes, writes the OBJ too ([`OutputFormat::Mdd`]) | [`mdd`] |
 //! | a single `.obj`/`.off`/`.ply` (one frame) | yes | no | [`obj`], [`off`], [`ply`] |
+//! | glTF 2.0 `.gltf` / `.glb` (skinned, morph-target and node animation) | yes, one clip baked ([`gltf::bake`]) | yes, frames as morph targets ([`OutputFormat::Gltf`], [`gltf::write_gltf`]) | [`mod@gltf`] |
 //!
 //! [`read_sequence`] detects the input kind (see [`detect`]); [`write_sequence`] writes
 //! one of the [`OutputFormat`]s. Every failure is an [`IoError`] naming the file and the
@@ -22,7 +23,9 @@
 //! every text format reads back bit-identical positions.
 //!
 //! # Parsers
-//! All parsers are hand-written over byte slices (no parser crate): `tobj` reshapes the
+//! glTF documents are parsed by the `gltf` crate (JSON, validation, GLB container);
+//! buffers and accessors are read by [`mod@gltf`] itself with every bound checked. The other
+//! parsers are hand-written over byte slices (no parser crate): `tobj` reshapes the
 //! data (it can triangulate, merges index streams) and drops line numbers from its
 //! errors, and `ply-rs` builds a dynamic property map per element, which is slow and
 //! would hide byte offsets. The hand-written parsers keep face order, winding and
@@ -35,6 +38,7 @@
 pub mod detect;
 pub mod error;
 pub mod frames_dir;
+pub mod gltf;
 pub mod mdd;
 pub mod obj;
 pub mod off;
