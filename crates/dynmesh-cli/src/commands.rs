@@ -17,6 +17,18 @@ pub fn info(args: &InputArgs, as_json: bool) -> Result<(), String> {
         let bytes = read_file(&args.input)?;
         out.insert("dmc".into(), dmc_sections(&bytes, &args.input)?);
         decode_bytes(&bytes, &args.input)?
+    } else if dynmesh_io::gltf::is_gltf_path(&args.input) {
+        let file = dynmesh_io::gltf::GltfFile::open(&args.input).map_err(|e| e.to_string())?;
+        out.insert("gltf".into(), gltf_summary(&file)?);
+        let clip =
+            dynmesh_io::gltf::bake(&file, &input::bake_options(args)).map_err(|e| e.to_string())?;
+        out.insert(
+            "baked".into(),
+            json!({"clip": clip.clip_index, "clip_name": clip.clip_name,
+                   "unwelded_vertices": clip.unwelded_vertex_count(),
+                   "seconds": clip.times.last().unwrap_or(&0.0) - clip.times[0]}),
+        );
+        clip.sequence
     } else {
         input::load(args)?
     };
@@ -63,6 +75,9 @@ pub fn info(args: &InputArgs, as_json: bool) -> Result<(), String> {
     if let Some(t) = seq.timing() {
         println!("  {:<22} start {} step {}", "timing", t.start, t.step);
     }
+    if let Some(g) = out.get("gltf") {
+        print_gltf(g, &out["baked"]);
+    }
     if let Some(Value::Object(d)) = out.get("dmc") {
         println!("  stream:");
         for (k, v) in d {
@@ -70,6 +85,78 @@ pub fn info(args: &InputArgs, as_json: bool) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// Clips, meshes, skins and morph targets of a glTF file, for `info`.
+fn gltf_summary(file: &dynmesh_io::gltf::GltfFile) -> Result<Value, String> {
+    let s = dynmesh_io::gltf::summary(file).map_err(|e| e.to_string())?;
+    let clips: Vec<Value> = s
+        .clips
+        .iter()
+        .map(|c| {
+            json!({"name": c.name, "duration": c.duration, "keys": c.keys,
+                   "channels": c.channels, "interpolations": c.interpolations})
+        })
+        .collect();
+    let meshes: Vec<Value> = s
+        .meshes
+        .iter()
+        .map(|m| {
+            let prims: Vec<Value> = m
+                .primitives
+                .iter()
+                .map(|&(v, t, mt)| json!({"vertices": v, "triangles": t, "morph_targets": mt}))
+                .collect();
+            json!({"name": m.name, "primitives": prims})
+        })
+        .collect();
+    let skins: Vec<Value> = s
+        .skins
+        .iter()
+        .map(|(n, j)| json!({"name": n, "joints": j}))
+        .collect();
+    Ok(json!({"clips": clips, "meshes": meshes, "skins": skins}))
+}
+
+fn print_gltf(g: &Value, baked: &Value) {
+    let name = |v: &Value| v.as_str().unwrap_or("").to_string();
+    println!("  glTF clips:");
+    for (i, c) in g["clips"].as_array().into_iter().flatten().enumerate() {
+        println!(
+            "    {i:>3} {:<24} {:>8.3} s {:>6} keys {:>4} channels {}",
+            name(&c["name"]),
+            c["duration"].as_f64().unwrap_or(0.0),
+            c["keys"],
+            c["channels"],
+            c["interpolations"]
+        );
+    }
+    println!("  glTF meshes:");
+    for (i, m) in g["meshes"].as_array().into_iter().flatten().enumerate() {
+        for (p, pr) in m["primitives"].as_array().into_iter().flatten().enumerate() {
+            println!(
+                "    {i:>3}:{p:<3} {:<20} {:>7} vertices {:>7} triangles {:>3} morph targets",
+                name(&m["name"]),
+                pr["vertices"],
+                pr["triangles"],
+                pr["morph_targets"]
+            );
+        }
+    }
+    for (i, s) in g["skins"].as_array().into_iter().flatten().enumerate() {
+        println!(
+            "  glTF skin {i}: {} joints {}",
+            s["joints"],
+            name(&s["name"])
+        );
+    }
+    println!(
+        "  baked clip {} '{}': {} vertices before welding, {:.3} s",
+        baked["clip"],
+        name(&baked["clip_name"]),
+        baked["unwelded_vertices"],
+        baked["seconds"].as_f64().unwrap_or(0.0)
+    );
 }
 
 /// The header and section sizes of a stream, for `info`.
@@ -129,8 +216,8 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
 
 /// `dynmesh convert`.
 pub fn convert(args: &InputArgs, output: &Path, format: &FormatArgs) -> Result<(), String> {
-    let seq = input::load(args)?;
-    input::write_output(&seq, output, format)?;
+    let (seq, clip) = input::load_full(args)?;
+    input::write_output_with(&seq, clip.as_ref(), output, format)?;
     eprintln!(
         "wrote {} ({} frames of {} vertices)",
         output.display(),

@@ -1,12 +1,26 @@
-//! `dynmesh demo`: compresses an animation generated in code (a twisting, waving tube)
-//! at a few precisions and prints what it costs. Needs no input file.
+//! `dynmesh demo`: bakes the clips of the embedded glTF Fox (the Khronos sample model;
+//! see `assets/fox/LICENSE.md`), compresses each at a few precisions, decodes, prints
+//! what it costs, and writes one decoded clip as glTF. Needs no input file.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use dynmesh::{Connectivity, DecodeOptions, EncodeOptions, Quantisation, Sequence};
+use dynmesh_io::gltf::{BakeOptions, GltfFile};
 
-/// A tube of `rings x segments` vertices that bends, twists and travels over `frames`.
+use crate::input::write_output_with;
+use crate::FormatArgs;
+
+/// The Fox of the Khronos glTF sample models: model CC0 1.0 by PixelMannen, rigging and
+/// animation CC-BY 4.0 by @tomkranis (notice in `assets/fox/LICENSE.md`).
+pub const FOX_GLB: &[u8] = include_bytes!("../../../assets/fox/Fox.glb");
+
+/// The precisions the demo compresses at (`--bits`).
+pub const DEMO_BITS: [u32; 4] = [8, 10, 12, 14];
+
+/// A tube of `rings x segments` vertices that bends, twists and travels over `frames`
+/// (the demo's animation before the Fox; kept as a generated test sequence).
+#[allow(dead_code)]
 pub fn tube(rings: u32, segments: u32, frames: u32) -> Sequence {
     let mut faces = Vec::new();
     for r in 0..rings - 1 {
@@ -44,55 +58,102 @@ pub fn tube(rings: u32, segments: u32, frames: u32) -> Sequence {
     .expect("the generated tube is valid")
 }
 
-/// Runs the demo; writes the 12-bit decoding to `write` when given.
+/// Runs the demo; writes the 12-bit decoding of the first clip to `write` (default: a
+/// file in the system temp dir) and prints the path.
 pub fn run(write: Option<&Path>) -> Result<(), String> {
-    let seq = tube(64, 32, 120);
-    let raw = seq.vertex_count() * seq.frame_count() * 12;
+    let file = GltfFile::from_bytes(FOX_GLB, Path::new("Fox.glb (embedded)"))
+        .map_err(|e| e.to_string())?;
+    let clips = dynmesh_io::gltf::summary(&file)
+        .map_err(|e| e.to_string())?
+        .clips;
     println!(
-        "dynmesh demo: a twisting tube, {} vertices, {} triangles, {} frames ({} bytes as float32)",
-        seq.vertex_count(),
-        seq.connectivity().triangle_count(),
-        seq.frame_count(),
-        raw
+        "dynmesh demo: the glTF sample Fox (model CC0 by PixelMannen, rigging and animation CC-BY 4.0 by tomkranis),"
     );
     println!(
-        "{:>6} {:>10} {:>8} {:>7} {:>9} {:>10} {:>11} {:>10} {:>10}",
-        "bits", "bytes", "ratio", "bpvf", "kg", "max error", "step/2", "encode ms", "decode ms"
+        "{} clips baked at their key rate (skinned, 24 joints); vertices on UV seams welded for coding",
+        clips.len()
     );
-    let mut written = None;
-    for bits in [8u32, 10, 12, 14, 16] {
-        let options = EncodeOptions {
-            quantisation: Quantisation::Bits(bits),
-            ..EncodeOptions::default()
-        };
-        let t = Instant::now();
-        let (bytes, stats) =
-            dynmesh::encode_with_stats(&seq, &options).map_err(|e| e.to_string())?;
-        let te = t.elapsed().as_secs_f64() * 1e3;
-        let t = Instant::now();
-        let back = dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(|e| e.to_string())?;
-        let td = t.elapsed().as_secs_f64() * 1e3;
-        let d = dynmesh::distortion(&seq, &back).ok_or("decoded counts differ")?;
-        println!(
-            "{:>6} {:>10} {:>7.1}x {:>7.3} {:>9.4} {:>10.3e} {:>11.3e} {:>10.1} {:>10.1}",
-            bits,
-            bytes.len(),
-            raw as f64 / bytes.len() as f64,
-            dynmesh::bpvf(bytes.len(), seq.vertex_count(), seq.frame_count()),
-            d.kg,
-            d.max_error,
-            stats.step / 2.0,
-            te,
-            td
-        );
-        if bits == 12 {
-            written = Some(back);
+    println!(
+        "{:<8} {:>4} {:>6} {:>8} {:>9} {:>8} {:>7} {:>7} {:>7} {:>9} {:>10} {:>9} {:>9}",
+        "clip",
+        "bits",
+        "frames",
+        "vertices",
+        "raw bytes",
+        "bytes",
+        "ratio",
+        "bpvf",
+        "kg",
+        "max error",
+        "step/2",
+        "encode ms",
+        "decode ms"
+    );
+    let mut decoded = None;
+    let mut keep = None;
+    for (i, info) in clips.iter().enumerate() {
+        let clip = dynmesh_io::gltf::bake(
+            &file,
+            &BakeOptions {
+                clip: Some(i.to_string()),
+                ..BakeOptions::default()
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        let seq = &clip.sequence;
+        let raw = seq.vertex_count() * seq.frame_count() * 12;
+        for bits in DEMO_BITS {
+            let options = EncodeOptions {
+                quantisation: Quantisation::Bits(bits),
+                ..EncodeOptions::default()
+            };
+            let t = Instant::now();
+            let (bytes, stats) =
+                dynmesh::encode_with_stats(seq, &options).map_err(|e| e.to_string())?;
+            let te = t.elapsed().as_secs_f64() * 1e3;
+            let t = Instant::now();
+            let back =
+                dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(|e| e.to_string())?;
+            let td = t.elapsed().as_secs_f64() * 1e3;
+            let d = dynmesh::distortion(seq, &back).ok_or("decoded counts differ")?;
+            println!(
+                "{:<8} {:>4} {:>6} {:>8} {:>9} {:>8} {:>6.1}x {:>7.3} {:>7.4} {:>9.3e} {:>10.3e} {:>9.2} {:>9.2}",
+                info.name.as_deref().unwrap_or("?"),
+                bits,
+                seq.frame_count(),
+                seq.vertex_count(),
+                raw,
+                bytes.len(),
+                raw as f64 / bytes.len() as f64,
+                dynmesh::bpvf(bytes.len(), seq.vertex_count(), seq.frame_count()),
+                d.kg,
+                d.max_error,
+                stats.step / 2.0,
+                te,
+                td
+            );
+            if i == 0 && bits == 12 {
+                decoded = Some(back);
+            }
+        }
+        if i == 0 {
+            keep = decoded.take().map(|b| (b, clip));
         }
     }
-    if let (Some(path), Some(back)) = (write, written) {
-        dynmesh_io::write_sequence(path, &back, dynmesh_io::OutputFormat::Pc2)
-            .map_err(|e| e.to_string())?;
-        println!("wrote the 12-bit decoding to {}", path.display());
-    }
+    let Some((back, clip)) = keep else {
+        return Ok(());
+    };
+    let path: PathBuf = match write {
+        Some(p) => p.to_path_buf(),
+        None => std::env::temp_dir().join("dynmesh-demo-fox.glb"),
+    };
+    write_output_with(&back, Some(&clip), &path, &FormatArgs { format: None })?;
+    println!(
+        "wrote the 12-bit decoding of clip '{}' ({} vertices split again from {}, UVs and material kept) to {}",
+        clip.clip_name,
+        clip.unwelded_vertex_count(),
+        back.vertex_count(),
+        path.display()
+    );
     Ok(())
 }

@@ -5,6 +5,7 @@ use std::path::Path;
 use dynmesh::{
     DecodeOptions, Decoder, EncodeOptions, Predictor, PredictorChoice, Quantisation, Sequence,
 };
+use dynmesh_io::gltf::{is_gltf_path, BakeOptions, BakedClip};
 use dynmesh_io::{OutputFormat, ReadOptions};
 
 use crate::progress::Progress;
@@ -19,6 +20,42 @@ pub fn is_dmc(path: &Path) -> bool {
 
 /// Reads the input, decoding it when it is a .dmc stream.
 pub fn load(input: &InputArgs) -> Result<Sequence, String> {
+    load_full(input).map(|(s, _)| s)
+}
+
+/// The bake options the flags ask for.
+pub fn bake_options(input: &InputArgs) -> BakeOptions {
+    BakeOptions {
+        clip: input.gltf.clip.clone(),
+        mesh: input
+            .mesh
+            .as_ref()
+            .map(|m| m.to_string_lossy().into_owned()),
+        fps: input.gltf.fps,
+        at_keys: input.gltf.at_keys,
+        ..BakeOptions::default()
+    }
+}
+
+/// Reads the input; for a glTF also returns the baked clip (to write glTF with the
+/// source's attributes).
+pub fn load_full(input: &InputArgs) -> Result<(Sequence, Option<BakedClip>), String> {
+    if is_gltf_path(&input.input) {
+        let clip = dynmesh_io::gltf::read_gltf_clip(&input.input, &bake_options(input))
+            .map_err(|e| e.to_string())?;
+        return Ok((clip.sequence.clone(), Some(clip)));
+    }
+    let g = &input.gltf;
+    if g.clip.is_some() || g.fps.is_some() || g.at_keys {
+        return Err(format!(
+            "{}: --clip, --fps and --at-keys apply to .gltf/.glb inputs only",
+            input.input.display()
+        ));
+    }
+    load_plain(input).map(|s| (s, None))
+}
+
+fn load_plain(input: &InputArgs) -> Result<Sequence, String> {
     if is_dmc(&input.input) {
         let bytes = read_file(&input.input)?;
         return decode_bytes(&bytes, &input.input);
@@ -123,10 +160,21 @@ pub fn encode_sequence(
 
 /// Writes a sequence to `output`: a .dmc (lossless) or any format of `dynmesh-io`.
 pub fn write_output(seq: &Sequence, output: &Path, format: &FormatArgs) -> Result<(), String> {
+    write_output_with(seq, None, output, format)
+}
+
+/// [`write_output`]; glTF output keeps the attributes and materials of `clip`, the glTF
+/// bake `seq` comes from (or is a decoding of).
+pub fn write_output_with(
+    seq: &Sequence,
+    clip: Option<&BakedClip>,
+    output: &Path,
+    format: &FormatArgs,
+) -> Result<(), String> {
     let explicit = match format.format.as_deref() {
         Some("dmc") => None,
         Some(name) => Some(OutputFormat::parse(name).ok_or_else(|| {
-            format!("unknown output format '{name}': expected obj, off, ply, ply-ascii, pc2, mdd or dmc")
+            format!("unknown output format '{name}': expected obj, off, ply, ply-ascii, pc2, mdd, glb, gltf or dmc")
         })?),
         None => None,
     };
@@ -142,10 +190,15 @@ pub fn write_output(seq: &Sequence, output: &Path, format: &FormatArgs) -> Resul
         Some(f) => f,
         None => OutputFormat::from_path(output).ok_or_else(|| {
             format!(
-                "cannot tell the output format from {}: give a .pc2, .mdd or .dmc file, a directory, or --format",
+                "cannot tell the output format from {}: give a .pc2, .mdd, .glb, .gltf or .dmc file, a directory, or --format",
                 output.display()
             )
         })?,
     };
+    if let (OutputFormat::Gltf { binary }, Some(clip)) = (format, clip) {
+        let bytes = dynmesh_io::gltf::gltf_bytes(seq, Some(clip), binary, output)
+            .map_err(|e| e.to_string())?;
+        return std::fs::write(output, bytes).map_err(|e| format!("{}: {e}", output.display()));
+    }
     dynmesh_io::write_sequence(output, seq, format).map_err(|e| e.to_string())
 }

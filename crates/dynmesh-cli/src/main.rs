@@ -30,11 +30,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Convert between formats (OBJ/OFF/PLY frame directories, PC2, MDD, .dmc lossless).
+    /// Convert between formats (OBJ/OFF/PLY frame directories, PC2, MDD, glTF, .dmc lossless).
     Convert {
         #[command(flatten)]
         input: InputArgs,
-        /// The output path: a .pc2, .mdd or .dmc file, or a directory for frames.
+        /// The output path: a .pc2, .mdd, .glb, .gltf or .dmc file, or a directory for frames.
         output: PathBuf,
         #[command(flatten)]
         format: FormatArgs,
@@ -53,7 +53,7 @@ enum Command {
     Decode {
         /// The .dmc file.
         input: PathBuf,
-        /// Where to write: a .pc2 or .mdd file, or a directory for frames.
+        /// Where to write: a .pc2, .mdd, .glb or .gltf file (geometry only), or a directory for frames.
         #[arg(short, long)]
         output: PathBuf,
         #[command(flatten)]
@@ -69,9 +69,10 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Compress a small animation generated in code at a few precisions and print a table.
+    /// Compress the clips of the embedded glTF Fox at a few precisions and print a table.
     Demo {
-        /// Also write the decoded animation (12 bits) as PC2 + OBJ to this path.
+        /// Where to write the decoded Survey clip (12 bits): .glb/.gltf (with UVs and
+        /// material), or any output format. Default: dynmesh-demo-fox.glb in the temp dir.
         #[arg(long)]
         write: Option<PathBuf>,
     },
@@ -81,18 +82,35 @@ enum Command {
 #[derive(Args, Debug)]
 pub struct InputArgs {
     /// A directory of OBJ/OFF/PLY frames, a folder holding NAME.pc2 + NAME.obj, a .pc2,
-    /// an .mdd, a single mesh file, or a .dmc stream.
+    /// an .mdd, a .gltf/.glb, a single mesh file, or a .dmc stream.
     pub input: PathBuf,
-    /// The mesh giving the faces of a .pc2 or .mdd point cache (default: NAME.obj beside it).
+    /// The mesh giving the faces of a .pc2 or .mdd point cache (default: NAME.obj beside it);
+    /// for glTF the mesh to bake, NAME|INDEX[:PRIMITIVE] (default: all meshes of the scene).
     #[arg(long)]
     pub mesh: Option<PathBuf>,
+    #[command(flatten)]
+    pub gltf: GltfArgs,
+}
+
+/// How a glTF input is baked.
+#[derive(Args, Debug)]
+pub struct GltfArgs {
+    /// glTF: the animation clip to bake, NAME or INDEX (default 0).
+    #[arg(long)]
+    pub clip: Option<String>,
+    /// glTF: frames per second (default: the clip's key rate when its keys are uniform, else 30).
+    #[arg(long, conflicts_with = "at_keys")]
+    pub fps: Option<f64>,
+    /// glTF: one frame at every key time of the clip.
+    #[arg(long)]
+    pub at_keys: bool,
 }
 
 /// The frame format of a directory output.
 #[derive(Args, Debug)]
 pub struct FormatArgs {
-    /// Output format: obj, off, ply (binary little-endian), ply-ascii, pc2, mdd.
-    /// Default: from the output path (.pc2, .mdd, .dmc; otherwise a directory of OBJ frames).
+    /// Output format: obj, off, ply (binary little-endian), ply-ascii, pc2, mdd, glb, gltf.
+    /// Default: from the output path (.pc2, .mdd, .glb, .gltf, .dmc; otherwise a directory of OBJ frames).
     #[arg(long)]
     pub format: Option<String>,
 }

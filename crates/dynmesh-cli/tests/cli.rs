@@ -24,39 +24,202 @@ fn json_of(out: &[u8]) -> serde_json::Value {
 #[test]
 fn demo_runs_and_prints_a_table() {
     let dir = temp_dir("demo");
-    let pc2 = dir.join("tube.pc2");
+    let glb = dir.join("fox.glb");
     let out = dynmesh()
         .args(["demo", "--write"])
-        .arg(&pc2)
+        .arg(&glb)
         .assert()
         .success()
         .get_output()
         .stdout
         .clone();
     let text = String::from_utf8(out).unwrap();
-    assert!(text.contains("bpvf"), "{text}");
-    assert_eq!(
-        text.lines()
-            .filter(|l| l.trim_start().starts_with("12 "))
-            .count(),
-        1
+    for col in [
+        "clip",
+        "frames",
+        "vertices",
+        "raw bytes",
+        "ratio",
+        "bpvf",
+        "kg",
+        "max error",
+    ] {
+        assert!(text.contains(col), "{col}: {text}");
+    }
+    // one row per clip and precision: Survey (83 frames), Walk (18), Run (35), 290 vertices
+    for (clip, frames) in [("Survey", "83"), ("Walk", "18"), ("Run", "35")] {
+        for bits in ["8", "10", "12", "14"] {
+            let rows = text
+                .lines()
+                .filter(|l| {
+                    let t: Vec<&str> = l.split_whitespace().collect();
+                    t.len() >= 4 && t[0] == clip && t[1] == bits && t[2] == frames && t[3] == "290"
+                })
+                .count();
+            assert_eq!(rows, 1, "{clip} {bits}: {text}");
+        }
+    }
+    assert!(
+        text.contains(&glb.display().to_string()),
+        "prints the path: {text}"
     );
-    // what it wrote reads back
+    // what it wrote is a glTF that bakes back to the same counts
     let info = dynmesh()
         .arg("info")
-        .arg(&pc2)
+        .arg(&glb)
         .arg("--json")
         .assert()
         .success();
     let v = json_of(&info.get_output().stdout);
-    assert_eq!(v["vertices"], 2048);
-    assert_eq!(v["frames"], 120);
+    assert_eq!(v["vertices"], 290);
+    assert_eq!(v["frames"], 83);
+    assert_eq!(v["baked"]["unwelded_vertices"], 1728);
+    assert_eq!(v["gltf"]["meshes"][0]["primitives"][0]["morph_targets"], 82);
+}
+
+#[test]
+fn gltf_info_convert_encode_decode() {
+    let dir = temp_dir("gltf");
+    let fox = common::fox();
+    let out = dynmesh().arg("info").arg(&fox).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for s in [
+        "Survey",
+        "Walk",
+        "Run",
+        "fox1",
+        "1728 vertices",
+        "24 joints",
+    ] {
+        assert!(text.contains(s), "{s}: {text}");
+    }
+    let v = json_of(
+        &dynmesh()
+            .arg("info")
+            .arg(&fox)
+            .args(["--clip", "Walk", "--fps", "48", "--json"])
+            .output()
+            .unwrap()
+            .stdout,
+    );
+    assert_eq!(v["frames"], 35);
+    assert_eq!(v["baked"]["clip_name"], "Walk");
+    let v = json_of(
+        &dynmesh()
+            .arg("info")
+            .arg(&fox)
+            .args(["--clip", "2", "--at-keys", "--mesh", "fox1", "--json"])
+            .output()
+            .unwrap()
+            .stdout,
+    );
+    assert_eq!(v["frames"], 25);
+    // convert to glTF keeps the split vertices; to PC2 writes the welded mesh
+    let walk = dir.join("walk.gltf");
+    dynmesh()
+        .arg("convert")
+        .arg(&fox)
+        .arg(&walk)
+        .args(["--clip", "Walk"])
+        .assert()
+        .success();
+    let v = json_of(
+        &dynmesh()
+            .arg("info")
+            .arg(&walk)
+            .arg("--json")
+            .output()
+            .unwrap()
+            .stdout,
+    );
+    assert_eq!(
+        (v["vertices"].as_u64(), v["frames"].as_u64()),
+        (Some(290), Some(18))
+    );
+    assert_eq!(v["baked"]["unwelded_vertices"], 1728);
+    dynmesh()
+        .arg("convert")
+        .arg(&fox)
+        .arg(dir.join("fox.pc2"))
+        .assert()
+        .success();
+    // encode a glTF, decode the stream to glTF (geometry only)
+    let dmc = dir.join("fox.dmc");
+    dynmesh()
+        .arg("encode")
+        .arg(&fox)
+        .arg("-o")
+        .arg(&dmc)
+        .assert()
+        .success();
+    let back = dir.join("back.glb");
+    dynmesh()
+        .arg("decode")
+        .arg(&dmc)
+        .arg("-o")
+        .arg(&back)
+        .assert()
+        .success();
+    let v = json_of(
+        &dynmesh()
+            .arg("info")
+            .arg(&back)
+            .arg("--json")
+            .output()
+            .unwrap()
+            .stdout,
+    );
+    assert_eq!(
+        (v["vertices"].as_u64(), v["frames"].as_u64()),
+        (Some(290), Some(83))
+    );
+    let r = json_of(
+        &dynmesh()
+            .arg("eval")
+            .arg(&fox)
+            .args(["--clip", "Run", "--json"])
+            .output()
+            .unwrap()
+            .stdout,
+    );
+    assert_eq!(r["frames"], 35);
+    // errors name the file
+    let bad = dir.join("static.gltf");
+    std::fs::write(
+        &bad,
+        r#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[]}]}"#,
+    )
+    .unwrap();
+    let out = dynmesh().arg("info").arg(&bad).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.contains("static.gltf") && err.contains("no animation"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1);
+    let out = dynmesh()
+        .arg("info")
+        .arg(&fox)
+        .args(["--clip", "Jump"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("'Survey'"), "lists the clips: {err}");
+    let out = dynmesh()
+        .arg("info")
+        .arg(dir.join("fox.pc2"))
+        .args(["--clip", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
 }
 
 #[test]
 fn convert_encode_decode_round_trip_through_every_format() {
     let dir = temp_dir("formats");
-    let pc2 = dir.join("tube.pc2");
+    let pc2 = dir.join("fox.pc2");
     dynmesh()
         .args(["demo", "--write"])
         .arg(&pc2)
@@ -125,7 +288,7 @@ fn convert_encode_decode_round_trip_through_every_format() {
         .arg(dir.join("decoded"))
         .assert()
         .success();
-    assert_eq!(std::fs::read_dir(dir.join("decoded")).unwrap().count(), 120);
+    assert_eq!(std::fs::read_dir(dir.join("decoded")).unwrap().count(), 83);
 }
 
 #[test]

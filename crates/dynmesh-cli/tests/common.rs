@@ -7,6 +7,12 @@ pub fn datasets_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets")
 }
 
+/// The embedded demo's Fox, in the repository.
+#[allow(dead_code)] // used by cli.rs, not by codec_datasets.rs
+pub fn fox() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/fox/Fox.glb")
+}
+
 /// The per-frame sequences of the shared data: (name, path below `datasets/`).
 #[allow(dead_code)] // used by codec_datasets.rs, not by cli.rs
 pub const SEQUENCES: &[(&str, &str)] = &[

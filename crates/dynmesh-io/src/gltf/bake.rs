@@ -239,13 +239,16 @@ struct Rest {
     s: [f64; 3],
 }
 
+/// Per vertex `starts[v]..starts[v + 1]` indexes the `(joint slot, weight)` list.
+type Influences = (Vec<u32>, Vec<(u32, f64)>);
+
 /// A primitive ready to bake.
 struct Prim {
     node: usize,
     base: Vec<f64>,
     targets: Vec<Vec<f64>>,
     /// `(starts, (joint slot, weight))` per vertex, when skinned.
-    influences: Option<(Vec<u32>, Vec<(u32, f64)>)>,
+    influences: Option<Influences>,
     skin: Option<usize>,
 }
 
