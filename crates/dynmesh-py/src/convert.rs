@@ -75,9 +75,10 @@ pub fn positions_from(
         let r = a
             .try_readonly()
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        // as_slice also accepts Fortran order, whose memory order is not the logical one
         let flat = match r.as_slice() {
-            Ok(s) => s.to_vec(),
-            Err(_) => r.as_array().iter().copied().collect(),
+            Ok(s) if a.is_c_contiguous() => s.to_vec(),
+            _ => r.as_array().iter().copied().collect(),
         };
         return Ok((frames, vertices, flat));
     }
@@ -86,8 +87,8 @@ pub fn positions_from(
             .try_readonly()
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let flat: Vec<f32> = match r.as_slice() {
-            Ok(s) => s.iter().map(|&x| x as f32).collect(),
-            Err(_) => r.as_array().iter().map(|&x| x as f32).collect(),
+            Ok(s) if a.is_c_contiguous() => s.iter().map(|&x| x as f32).collect(),
+            _ => r.as_array().iter().map(|&x| x as f32).collect(),
         };
         return Ok((frames, vertices, flat));
     }

@@ -1,0 +1,30 @@
+"""Real data from ../shared/datasets (skipped when absent, a failure under CI=true)."""
+
+import numpy as np
+
+import dynmesh
+
+from conftest import dataset
+
+
+def test_chicken_crossing_bits_12():
+    positions, faces = dynmesh.read(dataset("chicken_crossing"))
+    assert positions.shape == (400, 3030, 3)
+    assert faces.dtype == np.uint32 and faces.shape[1] == 3
+    data = dynmesh.encode(positions, faces, bits=12)
+    back, back_faces = dynmesh.decode(data)
+    np.testing.assert_array_equal(back_faces, faces)
+    step = dynmesh.Decoder(data).step
+    lo, hi = positions.reshape(-1, 3).min(0), positions.reshape(-1, 3).max(0)
+    diag = float(np.linalg.norm(hi.astype(np.float64) - lo))
+    assert abs(step - diag / 4096) <= 1e-9 * diag
+    err = np.abs(back.astype(np.float64) - positions).max()
+    assert err <= step / 2 + np.abs(positions).max() * np.finfo(np.float32).eps * 2
+    bpvf = len(data) * 8 / (400 * 3030)
+    assert 3.0 < bpvf < 4.0  # README: 3.72 bpvf for auto (angle + mvavg) at 12 bits
+    # the streaming decoder gives the same frames
+    dec = dynmesh.Decoder(data)
+    for f, frame in enumerate(dec):
+        if f % 97 == 0:
+            np.testing.assert_array_equal(frame, back[f])
+    assert dec.frames_decoded == 400
