@@ -14,3 +14,5 @@ echo "== cargo test (debug)"
 cargo test --workspace --locked
 echo "== cargo test (release, with the dataset tests)"
 cargo test --workspace --release --locked
+echo "== Python package (scripts/test-python.sh)"
+bash scripts/test-python.sh

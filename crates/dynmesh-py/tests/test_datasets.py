@@ -20,8 +20,12 @@ def test_chicken_crossing_bits_12():
     assert abs(step - diag / 4096) <= 1e-9 * diag
     err = np.abs(back.astype(np.float64) - positions).max()
     assert err <= step / 2 + np.abs(positions).max() * np.finfo(np.float32).eps * 2
-    bpvf = len(data) * 8 / (400 * 3030)
-    assert 3.0 < bpvf < 4.0  # README: 3.72 bpvf for auto (angle + mvavg) at 12 bits
+    # the README's "Results so far" row for auto (angle + mvavg) at 12 bits
+    r = dynmesh.evaluate(positions, faces, bits=12)
+    assert r["bytes"] == len(data)
+    assert round(r["bpvf"], 2) == 3.72 and round(r["bpvf_geometry"], 2) == 3.56
+    assert round(r["kg"], 3) == 0.351 and round(r["kg_temporal"], 4) == 0.0563
+    assert r["max_error"] == err
     # the streaming decoder gives the same frames
     dec = dynmesh.Decoder(data)
     for f, frame in enumerate(dec):
