@@ -124,7 +124,8 @@ def plot_rd(
     ``results`` are :func:`evaluate` dicts (for instance from :func:`sweep`); they are
     grouped into one curve per ``"predictor"`` key (results without one form a curve
     labelled ``"dynmesh"``), each sorted by ``x``. ``x`` and ``y`` name any numeric
-    key: by default the KG error against bits per vertex per frame. When ``ax`` is
+    key: by default the KG error (log scale when positive) against bits per vertex per
+    frame. When ``ax`` is
     None a new figure is made with ``matplotlib.pyplot``.
 
     matplotlib is imported only here; install it with ``pip install dynmesh[plot]``.
@@ -151,6 +152,9 @@ def plot_rd(
     for label, points in curves.items():
         points.sort()
         ax.plot([p[0] for p in points], [p[1] for p in points], marker="o", label=label)
+    # errors span decades: a log scale reads better when every value is positive
+    if all(p[0] > 0 for pts in curves.values() for p in pts):
+        ax.set_xscale("log")
     ax.set_xlabel(_LABELS.get(x, x))
     ax.set_ylabel(_LABELS.get(y, y))
     ax.set_title("dynmesh rate-distortion")
