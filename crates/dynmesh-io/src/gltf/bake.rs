@@ -288,11 +288,13 @@ fn select_clip(file: &GltfFile, clip: Option<&str>) -> Result<(usize, String), I
 }
 
 fn read_tracks(file: &GltfFile, anim: usize) -> Result<Vec<Track>, IoError> {
-    let anim = file
-        .document
-        .animations()
-        .nth(anim)
-        .expect("index from select_clip");
+    let Some(anim) = file.document.animations().nth(anim) else {
+        return Err(IoError::new(
+            ErrorKind::NoAnimation,
+            &file.path,
+            format!("no animation clip {anim}"),
+        ));
+    };
     let mut tracks = Vec::new();
     for ch in anim.channels() {
         let sampler = ch.sampler();
@@ -574,7 +576,9 @@ pub(crate) fn bake_positions(file: &GltfFile, opts: &BakeOptions) -> Result<Bake
     let mut baked_prims = Vec::new();
     let mut vertex_count = 0usize;
     for n in scene_nodes(file, &parent) {
-        let node = doc.nodes().nth(n).expect("node index");
+        let Some(node) = doc.nodes().nth(n) else {
+            continue;
+        };
         let Some(mesh) = node.mesh() else { continue };
         if let Some((m, _)) = selected {
             if m != mesh.index() {
