@@ -6,6 +6,7 @@ mod commands;
 mod demo;
 mod input;
 mod progress;
+mod sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -69,6 +70,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Rate-distortion sweep over predictors and precisions: CSV, JSON and an SVG plot.
+    Sweep(sweep::SweepArgs),
     /// Compress a small animation generated in code at a few precisions and print a table.
     Demo {
         /// Also write the decoded animation (12 bits) as PC2 + OBJ to this path.
@@ -144,6 +147,7 @@ fn main() -> ExitCode {
             format,
         } => commands::decode(&input, &output, &format),
         Command::Eval { input, codec, json } => commands::eval(&input, &codec, json),
+        Command::Sweep(args) => sweep::run(&args),
         Command::Demo { write } => demo::run(write.as_deref()),
     };
     match result {
