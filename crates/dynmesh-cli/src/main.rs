@@ -6,6 +6,7 @@ mod commands;
 mod demo;
 mod input;
 mod progress;
+mod sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -69,6 +70,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Rate-distortion sweep over predictors and precisions: CSV, JSON and an SVG plot.
+    Sweep(sweep::SweepArgs),
     /// Compress the clips of the embedded glTF Fox at a few precisions and print a table.
     Demo {
         /// Where to write the decoded Survey clip (12 bits): .glb/.gltf (with UVs and
@@ -162,6 +165,7 @@ fn main() -> ExitCode {
             format,
         } => commands::decode(&input, &output, &format),
         Command::Eval { input, codec, json } => commands::eval(&input, &codec, json),
+        Command::Sweep(args) => sweep::run(&args),
         Command::Demo { write } => demo::run(write.as_deref()),
     };
     match result {
