@@ -144,7 +144,7 @@ def test_file_errors(tmp_path, grid):
         dynmesh.read(tmp_path / "bad.off")
     positions, faces = grid
     with pytest.raises(ValueError, match="unknown output format"):
-        dynmesh.write(tmp_path / "x", positions, faces, format="gltf")
+        dynmesh.write(tmp_path / "x", positions, faces, format="xyz")
     with pytest.raises(ValueError, match="cannot tell"):
         dynmesh.write(tmp_path / "x.obj", positions, faces)
     (tmp_path / "file").write_text("")
