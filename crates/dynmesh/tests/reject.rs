@@ -403,6 +403,37 @@ fn decode_survives_random_bit_flips_of_a_larger_stream() {
     }
 }
 
+/// Issue 6's checksum test: 10,000 random single-bit flips of a large stream (about
+/// 15 KB), each either an error or output identical to the original. Release builds
+/// only (seconds there; minutes in debug).
+#[test]
+fn decode_detects_10000_random_single_bit_flips_of_a_large_stream() {
+    if cfg!(debug_assertions) {
+        eprintln!("skipped in a debug build: runs in `cargo test --release`");
+        return;
+    }
+    let mut rng = Rng::new(10_000);
+    let seq = animate(&common::grid(25, 25, 0.2, &mut rng), Motion::Wobble, 24, 9);
+    let good = encode(
+        &seq,
+        &opts(
+            Quantisation::Bits(12),
+            PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        ),
+    )
+    .unwrap();
+    assert!(good.len() > 10_000, "{} bytes", good.len());
+    for trial in 0..10_000 {
+        let mut b = good.clone();
+        let i = rng.below(b.len() as u64 * 8);
+        b[(i / 8) as usize] ^= 1 << (i % 8);
+        // stronger than "an error or identical output": every byte is covered by a
+        // checksum, the signature or the version, so every flip is an error
+        let what = format!("trial {trial}: bit {i}");
+        assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
+    }
+}
+
 #[test]
 fn decode_rejects_trailing_bytes_after_dend() {
     let good = small_stream();
