@@ -14,8 +14,9 @@
 use crate::error::DecodeError;
 use crate::format::bytes::ByteReader;
 use crate::format::chunk::{self, read_chunk, Chunk};
+use crate::format::header::ConnectivityCoding;
 use crate::format::header::{Coding, Header};
-use crate::format::{connectivity, BITSTREAM_VERSION, SIGNATURE};
+use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
 use crate::frame::{self, FrameParams, FrameState};
 use crate::limits::Limits;
 use crate::predict::Predictor;
@@ -82,6 +83,8 @@ struct Parser {
     limits: Limits,
     header: Option<Header>,
     frames: Option<FrameDecoder>,
+    /// The stream's bitstream version (0 until read).
+    version: u16,
 }
 
 impl Parser {
@@ -92,6 +95,7 @@ impl Parser {
             limits: options.limits,
             header: None,
             frames: None,
+            version: 0,
         }
     }
 
@@ -103,6 +107,10 @@ impl Parser {
             (Stage::Conn, Some(h)) => {
                 // a varint of a face size or corner delta takes at most 10 bytes
                 10 * (u64::from(h.face_count) + u64::from(h.corner_count))
+                    + match h.connectivity {
+                        ConnectivityCoding::Simple => 0,
+                        ConnectivityCoding::Compressed => 64,
+                    }
             }
             (Stage::Frames, Some(h)) => match h.coding {
                 Coding::Raw => 12 * u64::from(h.vertex_count),
@@ -180,6 +188,7 @@ impl Parser {
                 max: BITSTREAM_VERSION,
             });
         }
+        self.version = version;
         self.stage = Stage::Head;
         self.offset += PREAMBLE;
         Ok((Event::Progress, PREAMBLE))
@@ -188,7 +197,7 @@ impl Parser {
     fn on_chunk(&mut self, c: &Chunk<'_>, out: Option<&mut [f32]>) -> Result<Event, DecodeError> {
         match self.stage {
             Stage::Head => {
-                let header = Header::read(c.payload, c.payload_offset())?;
+                let header = Header::read(c.payload, c.payload_offset(), self.version)?;
                 let limits = self.limits;
                 check_limit(
                     "vertex_count",
@@ -210,7 +219,11 @@ impl Parser {
                 let Some(header) = self.header.clone() else {
                     return Err(DecodeError::Usage("CONN before HEAD".into()));
                 };
-                let connectivity = connectivity::read(
+                let read = match header.connectivity {
+                    ConnectivityCoding::Simple => connectivity::read,
+                    ConnectivityCoding::Compressed => conn_coder::read,
+                };
+                let connectivity = read(
                     c.payload,
                     c.payload_offset(),
                     header.face_count,

@@ -2,13 +2,14 @@
 
 use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
+pub use crate::format::header::ConnectivityCoding;
 use crate::format::header::{Coding, Header, TraversalKind};
-use crate::format::{connectivity, BITSTREAM_VERSION, SIGNATURE};
+use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
 use crate::frame::{self, FrameParams, FrameState, QuantiseError};
 use crate::predict::Predictor;
 use crate::quant;
 use crate::residuals::{self, Histograms};
-use crate::sequence::Sequence;
+use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 
 /// How coordinates are quantised.
@@ -42,6 +43,15 @@ pub struct EncodeOptions {
     pub predictor: PredictorChoice,
     /// Spatial predictor of frame 0 (parallelogram or average).
     pub spatial_predictor: Predictor,
+    /// How the connectivity is coded. `Compressed` (the default) writes a bitstream
+    /// version 2 stream; `Simple` writes exactly the version 1 stream of earlier
+    /// releases.
+    pub connectivity: ConnectivityCoding,
+    /// With `Compressed`: let the codec choose the vertex and face order (and each
+    /// face's first corner) instead of restoring the input's. The decoded sequence then
+    /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
+    /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.
+    pub reorder: bool,
 }
 
 impl Default for EncodeOptions {
@@ -50,6 +60,8 @@ impl Default for EncodeOptions {
             quantisation: Quantisation::Bits(12),
             predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
             spatial_predictor: Predictor::Parallelogram,
+            connectivity: ConnectivityCoding::Compressed,
+            reorder: false,
         }
     }
 }
@@ -63,6 +75,17 @@ pub struct EncodeStats {
     pub bytes_header: usize,
     /// Bytes of the `CONN` chunk.
     pub bytes_connectivity: usize,
+    /// Of `bytes_connectivity`, the bytes of the order section (vertex map, face
+    /// positions and first corners; compressed coding only, else 0).
+    pub bytes_connectivity_order: usize,
+    /// The connectivity coding actually used (`Simple` when asked for, or when the
+    /// compressed coder could not represent the mesh).
+    pub connectivity: ConnectivityCoding,
+    /// Faces the compressed coder stored in its fallback list (not manifold).
+    pub connectivity_fallback_faces: usize,
+    /// With `reorder`: for every input vertex, its index in the decoded sequence
+    /// (empty when the input order is kept).
+    pub vertex_map: Vec<u32>,
     /// Bytes of all `FRAM` chunks.
     pub bytes_frames: usize,
     /// The quantisation step used (0 for lossless).
@@ -163,6 +186,7 @@ pub fn encode_with_progress(
         corner_count,
         coding,
         traversal: TraversalKind::RegionGrowing,
+        connectivity: ConnectivityCoding::Simple,
         timing: seq.timing(),
         step,
         origin: if coding == Coding::Raw {
@@ -174,21 +198,43 @@ pub fn encode_with_progress(
         predictor_set: candidates.clone(),
     };
 
-    let mut out = Vec::new();
-    out.extend_from_slice(&SIGNATURE);
-    out.extend_from_slice(&BITSTREAM_VERSION.to_le_bytes());
-    write_chunk(&mut out, chunk::HEAD, &header.write());
+    let mut header = header;
     let mut stats = EncodeStats {
         step,
-        bytes_header: out.len() + chunk::OVERHEAD,
         ..EncodeStats::default()
     };
+    let coded = match options.connectivity {
+        ConnectivityCoding::Simple => None,
+        ConnectivityCoding::Compressed => {
+            conn_coder::write(seq.connectivity(), seq.vertex_count(), options.reorder)
+        }
+    };
+    let reordered;
+    let (version, conn_payload, seq) = match coded {
+        None => (1u16, connectivity::write(seq.connectivity()), seq),
+        Some(c) => {
+            header.connectivity = ConnectivityCoding::Compressed;
+            stats.connectivity = ConnectivityCoding::Compressed;
+            stats.bytes_connectivity_order = c.stats.order_bytes;
+            stats.connectivity_fallback_faces = c.stats.fallback_faces;
+            let seq = if options.reorder {
+                reordered = reorder_vertices(seq, &c.new_index, c.connectivity)
+                    .map_err(|e| EncodeError::InvalidOption(format!("reorder: {e}")))?;
+                stats.vertex_map = c.new_index;
+                &reordered
+            } else {
+                seq
+            };
+            (BITSTREAM_VERSION, c.payload, seq)
+        }
+    };
+    let mut out = Vec::new();
+    out.extend_from_slice(&SIGNATURE);
+    out.extend_from_slice(&version.to_le_bytes());
+    write_chunk(&mut out, chunk::HEAD, &header.write());
+    stats.bytes_header = out.len() + chunk::OVERHEAD;
     let conn_start = out.len();
-    write_chunk(
-        &mut out,
-        chunk::CONN,
-        &connectivity::write(seq.connectivity()),
-    );
+    write_chunk(&mut out, chunk::CONN, &conn_payload);
     stats.bytes_connectivity = out.len() - conn_start;
     let frames_start = out.len();
 
@@ -235,6 +281,28 @@ pub fn encode_with_progress(
     write_chunk(&mut out, chunk::DEND, &[]);
     stats.bytes = out.len();
     Ok((out, stats))
+}
+
+/// The sequence with vertex `v` moved to index `new_index[v]` (a permutation of the
+/// vertices) and the faces replaced by `faces` (already in the new numbering): what a
+/// stream encoded with `reorder` decodes to, up to quantisation.
+pub fn reorder_vertices(
+    seq: &Sequence,
+    new_index: &[u32],
+    faces: Connectivity,
+) -> Result<Sequence, crate::sequence::SequenceError> {
+    let v = seq.vertex_count();
+    let mut positions = vec![0.0f32; seq.positions().len()];
+    for (f, frame) in seq.frames().enumerate() {
+        let base = f * v * 3;
+        for (i, p) in frame.chunks_exact(3).enumerate() {
+            let j = new_index.get(i).map_or(i, |&j| j as usize);
+            if j < v {
+                positions[base + 3 * j..base + 3 * j + 3].copy_from_slice(p);
+            }
+        }
+    }
+    Ok(Sequence::new(v, faces, positions)?.with_timing(seq.timing()))
 }
 
 /// Codes frames one after the other, keeping the reconstruction and model state.

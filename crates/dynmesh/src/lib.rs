@@ -56,8 +56,8 @@ pub mod traversal;
 
 pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder, Poll, StreamDecoder};
 pub use encoder::{
-    encode, encode_with_progress, encode_with_stats, EncodeOptions, EncodeStats, PredictorChoice,
-    Quantisation,
+    encode, encode_with_progress, encode_with_stats, reorder_vertices, ConnectivityCoding,
+    EncodeOptions, EncodeStats, PredictorChoice, Quantisation,
 };
 pub use error::{DecodeError, EncodeError};
 pub use format::header::{Coding, Header};

@@ -21,6 +21,16 @@ pub enum TraversalKind {
     RegionGrowing = 0,
 }
 
+/// How the `CONN` chunk is coded (`HEAD` byte 21; bitstream version 2 and later).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ConnectivityCoding {
+    /// Version 1's coding: face sizes and index deltas as varints.
+    Simple = 0,
+    /// The loop-machine (Edgebreaker-style) coder of spec section 4.2.
+    #[default]
+    Compressed = 1,
+}
+
 /// Length of the `HEAD` payload in bitstream version 1.
 pub const HEAD_LEN: usize = 52;
 
@@ -39,6 +49,8 @@ pub struct Header {
     pub coding: Coding,
     /// Vertex order.
     pub traversal: TraversalKind,
+    /// How `CONN` is coded (always `Simple` in version 1 streams).
+    pub connectivity: ConnectivityCoding,
     /// Frame timing, if the source had one.
     pub timing: Option<Timing>,
     /// Quantisation step (predictive coding; 0 for raw).
@@ -79,7 +91,7 @@ impl Header {
             }
         }
         w.u8(set);
-        w.u8(0);
+        w.u8(self.connectivity as u8);
         w.u16(0);
         let t = self.timing.unwrap_or(Timing {
             start: 0.0,
@@ -95,8 +107,9 @@ impl Header {
         w.bytes
     }
 
-    /// Parses and validates a `HEAD` payload starting at stream offset `offset`.
-    pub fn read(payload: &[u8], offset: usize) -> Result<Header, DecodeError> {
+    /// Parses and validates a `HEAD` payload of a stream of bitstream `version`,
+    /// starting at stream offset `offset`.
+    pub fn read(payload: &[u8], offset: usize, version: u16) -> Result<Header, DecodeError> {
         let bad = |what: String, at: usize| DecodeError::Format {
             what,
             offset: offset + at,
@@ -130,9 +143,15 @@ impl Header {
         };
         let spatial_id = r.u8()?;
         let set_bits = r.u8()?;
-        let reserved = (r.u8()?, r.u16()?);
-        if reserved != (0, 0) {
-            return Err(bad("reserved bytes are not zero".into(), 21));
+        let conn = r.u8()?;
+        let connectivity = match (version, conn) {
+            (_, 0) => ConnectivityCoding::Simple,
+            (2.., 1) => ConnectivityCoding::Compressed,
+            (1, _) => return Err(bad("reserved bytes are not zero".into(), 21)),
+            (_, c) => return Err(bad(format!("unknown conn_coding {c}"), 21)),
+        };
+        if r.u16()? != 0 {
+            return Err(bad("reserved bytes are not zero".into(), 22));
         }
         let start = r.f32()?;
         let tstep = r.f32()?;
@@ -192,6 +211,7 @@ impl Header {
             corner_count,
             coding,
             traversal,
+            connectivity,
             timing,
             step,
             origin,

@@ -7,6 +7,7 @@
 
 pub mod bytes;
 pub mod chunk;
+pub mod conn_coder;
 pub mod connectivity;
 pub mod crc32;
 pub mod header;
@@ -18,7 +19,7 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// The bitstream version this library writes, and the newest it reads. It changes
 /// whenever what an existing stream decodes to would change; it is independent of the
 /// crate version.
-pub const BITSTREAM_VERSION: u16 = 1;
+pub const BITSTREAM_VERSION: u16 = 2;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
 pub fn is_dynmesh(bytes: &[u8]) -> bool {
