@@ -242,6 +242,11 @@ pub fn encode(args: &InputArgs, output: &Path, codec: &CodecArgs) -> Result<(), 
         raw_bytes(&seq) as f64 / bytes.len() as f64,
         stats.step
     );
+    if !stats.vertex_map.is_empty() {
+        eprintln!(
+            "--reorder: the vertex order and face order of the decoded file differ from the input's"
+        );
+    }
     Ok(())
 }
 
@@ -274,6 +279,13 @@ pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), St
     let decoded =
         dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(|e| format!("decode: {e}"))?;
     let decode_seconds = t.elapsed().as_secs_f64();
+    // with --reorder the decoded vertices are renumbered: compare with the input renumbered
+    let seq = if stats.vertex_map.is_empty() {
+        seq
+    } else {
+        dynmesh::reorder_vertices(&seq, &stats.vertex_map, decoded.connectivity().clone())
+            .map_err(|e| e.to_string())?
+    };
     let d = dynmesh::distortion(&seq, &decoded).ok_or("decoded sequence has other counts")?;
     let (v, f) = (seq.vertex_count(), seq.frame_count());
     let vf = (v * f) as f64;

@@ -141,10 +141,21 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
             c.spatial
         ));
     }
+    let connectivity = match c.connectivity.as_str() {
+        "compressed" => dynmesh::ConnectivityCoding::Compressed,
+        "simple" => dynmesh::ConnectivityCoding::Simple,
+        other => {
+            return Err(format!(
+                "unknown --connectivity '{other}': expected compressed or simple"
+            ))
+        }
+    };
     Ok(EncodeOptions {
         quantisation,
         predictor,
         spatial_predictor,
+        connectivity,
+        reorder: c.reorder,
     })
 }
 

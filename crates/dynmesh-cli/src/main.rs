@@ -136,6 +136,14 @@ pub struct CodecArgs {
     /// Spatial predictor of the first frame: parallelogram or average.
     #[arg(long, default_value = "parallelogram")]
     pub spatial: String,
+    /// Connectivity coding: compressed (bitstream v2, default) or simple (v1 varints).
+    #[arg(long, default_value = "compressed")]
+    pub connectivity: String,
+    /// Let the codec choose the vertex and face order (fewer bytes): the decoded file's
+    /// vertices are renumbered and its faces reordered; not for data that relies on
+    /// vertex indices.
+    #[arg(long)]
+    pub reorder: bool,
 }
 
 fn main() -> ExitCode {

@@ -151,6 +151,7 @@ fn encode_options(
         quantisation,
         predictor,
         spatial_predictor,
+        ..EncodeOptions::default()
     })
 }
 

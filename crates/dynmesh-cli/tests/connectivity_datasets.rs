@@ -1,0 +1,107 @@
+//! Connectivity bits per triangle on every per-frame shared sequence (bitstream v2's
+//! compressed `CONN` against v1's varints), and the issue 7 targets on cow, dance and
+//! chicken. Heavy: runs in release builds (`cargo test --release`). Prints the table of
+//! `docs/results/connectivity.md` with `-- --nocapture`.
+
+mod common;
+
+use dynmesh::{
+    decode, encode_with_stats, ConnectivityCoding, DecodeOptions, EncodeOptions, Quantisation,
+    Sequence, TopologyReport,
+};
+use dynmesh_io::{read_sequence, ReadOptions};
+
+struct Row {
+    name: &'static str,
+    triangles: usize,
+    v1: usize,
+    order: usize,
+    structure: usize,
+    reorder: usize,
+    fallback: usize,
+}
+
+fn first_frame(seq: &Sequence) -> Sequence {
+    Sequence::new(
+        seq.vertex_count(),
+        seq.connectivity().clone(),
+        seq.frame(0).to_vec(),
+    )
+    .unwrap()
+}
+
+fn measure(name: &'static str, seq: &Sequence) -> Row {
+    let one = first_frame(seq);
+    let conn = |connectivity, reorder| {
+        let options = EncodeOptions {
+            quantisation: Quantisation::Bits(12),
+            connectivity,
+            reorder,
+            ..EncodeOptions::default()
+        };
+        let (bytes, stats) = encode_with_stats(&one, &options).unwrap();
+        let back = decode(&bytes, &DecodeOptions::default()).unwrap();
+        if !reorder {
+            assert_eq!(back.connectivity(), seq.connectivity(), "{name}");
+        }
+        stats
+    };
+    let v1 = conn(ConnectivityCoding::Simple, false);
+    let v2 = conn(ConnectivityCoding::Compressed, false);
+    let re = conn(ConnectivityCoding::Compressed, true);
+    assert_eq!(v2.connectivity, ConnectivityCoding::Compressed, "{name}");
+    Row {
+        name,
+        triangles: seq.connectivity().triangle_count(),
+        v1: v1.bytes_connectivity,
+        order: v2.bytes_connectivity_order,
+        structure: v2.bytes_connectivity - v2.bytes_connectivity_order,
+        reorder: re.bytes_connectivity,
+        fallback: v2.connectivity_fallback_faces,
+    }
+}
+
+fn bpt(bytes: usize, tris: usize) -> f64 {
+    bytes as f64 * 8.0 / tris.max(1) as f64
+}
+
+#[test]
+fn connectivity_bits_per_triangle() {
+    if !common::heavy_tests_enabled("connectivity_bits_per_triangle") {
+        return;
+    }
+    println!("| mesh | V | triangles | components | boundary edges | fallback faces | v1 varints | v2, order restored | v2 without the order section | v2 `--reorder` |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for &(name, rel) in common::SEQUENCES {
+        let Some(path) = common::dataset(rel) else {
+            continue;
+        };
+        let seq = read_sequence(&path, &ReadOptions::default()).unwrap();
+        let r = measure(name, &seq);
+        let topo = TopologyReport::compute(seq.connectivity(), seq.vertex_count());
+        println!(
+            "| {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} |",
+            r.name,
+            seq.vertex_count(),
+            r.triangles,
+            topo.components,
+            topo.boundary_edges,
+            r.fallback,
+            bpt(r.v1, r.triangles),
+            bpt(r.structure + r.order, r.triangles),
+            bpt(r.structure, r.triangles),
+            bpt(r.reorder, r.triangles),
+        );
+        let target = match name {
+            "cow_elastic_cowheavy" | "dance_briceno" => Some(2.0),
+            "chicken_crossing" => Some(2.5),
+            _ => None,
+        };
+        if let Some(t) = target {
+            let got = bpt(r.structure, r.triangles);
+            assert!(got <= t, "{name}: {got:.3} bits per triangle > {t}");
+            let got = bpt(r.reorder, r.triangles);
+            assert!(got <= t, "{name} reorder: {got:.3} bits per triangle > {t}");
+        }
+    }
+}
