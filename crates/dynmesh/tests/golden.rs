@@ -1,5 +1,5 @@
-//! Golden streams: small `.dmc` files in `testdata/golden/v1/` whose decoded output is
-//! pinned forever by `testdata/golden/v1/manifest.json`. A decoder change that alters
+//! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1
+//! and 2) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
 //! what an existing file decodes to breaks these tests: that is a bitstream change and
 //! needs a new bitstream version, not new hashes.
 //!
@@ -34,12 +34,15 @@ use std::fs;
 use std::path::PathBuf;
 
 use dynmesh::{
-    decode, encode, Connectivity, DecodeOptions, Decoder, EncodeOptions, Predictor,
-    PredictorChoice, Quantisation, Sequence, Timing,
+    decode, encode, Connectivity, ConnectivityCoding, DecodeOptions, Decoder, EncodeOptions,
+    Predictor, PredictorChoice, Quantisation, Sequence, Timing,
 };
 
-fn golden_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../testdata/golden/v1")
+/// The bitstream versions with golden files.
+const VERSIONS: [u16; 2] = [1, 2];
+
+fn golden_dir(v: u16) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
 }
 
 // ---------------------------------------------------------------------------------
@@ -153,7 +156,45 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
     }
 }
 
-fn cases() -> Vec<Case> {
+/// The cases of bitstream version `v`: version 1 files use the simple connectivity
+/// coding, version 2 files the same inputs with the compressed one (one with `reorder`).
+fn cases(v: u16) -> Vec<Case> {
+    let mut out = base_cases();
+    for c in &mut out {
+        c.options.connectivity = if v == 1 {
+            ConnectivityCoding::Simple
+        } else {
+            ConnectivityCoding::Compressed
+        };
+    }
+    if v == 2 {
+        let mut extra = Vec::new();
+        for c in &out {
+            if c.name == "polygons_mvavg.dmc" || c.name == "grid_auto.dmc" {
+                let mut options = c.options.clone();
+                options.reorder = true;
+                extra.push(Case {
+                    name: if c.name == "grid_auto.dmc" {
+                        "grid_auto_reorder.dmc"
+                    } else {
+                        "polygons_mvavg_reorder.dmc"
+                    },
+                    comment: if c.name == "grid_auto.dmc" {
+                        "grid_auto.dmc's input with reorder: vertices and faces in the codec's order"
+                    } else {
+                        "polygons_mvavg.dmc's input with reorder: vertices and faces in the codec's order"
+                    },
+                    seq: c.seq.clone(),
+                    options,
+                });
+            }
+        }
+        out.extend(extra);
+    }
+    out
+}
+
+fn base_cases() -> Vec<Case> {
     let mut out = Vec::new();
 
     // 1. tetrahedron, 2 frames, rigid motion, angle
@@ -331,6 +372,7 @@ fn cases() -> Vec<Case> {
             quantisation: Quantisation::Step(0.0005),
             predictor: PredictorChoice::Auto(vec![Predictor::Average, Predictor::Elp]),
             spatial_predictor: Predictor::Average,
+            ..EncodeOptions::default()
         },
     });
     out
@@ -490,8 +532,8 @@ struct Entry {
     comment: String,
 }
 
-fn read_manifest() -> Vec<Entry> {
-    let path = golden_dir().join("manifest.json");
+fn read_manifest(v: u16) -> Vec<Entry> {
+    let path = golden_dir(v).join("manifest.json");
     let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let json = parse_json(&text).unwrap_or_else(|e| panic!("manifest.json: {e}"));
     let Some(Json::Arr(files)) = json.get("files") else {
@@ -567,130 +609,161 @@ fn manifest_parser_reads_what_the_generator_writes() {
 
 #[test]
 fn golden_streams_decode_to_pinned_hashes() {
-    let entries = read_manifest();
-    assert!(
-        entries.len() >= 4,
-        "the manifest lists {} files",
-        entries.len()
-    );
-    for e in &entries {
-        assert_eq!(e.hash.len(), 16, "{}: hash {:?}", e.name, e.hash);
-        assert!(!e.comment.is_empty(), "{}: empty comment", e.name);
-        let bytes =
-            fs::read(golden_dir().join(&e.name)).unwrap_or_else(|err| panic!("{}: {err}", e.name));
-        let seq = decode(&bytes, &DecodeOptions::default())
-            .unwrap_or_else(|err| panic!("{}: no longer decodes: {err}", e.name));
-        let got = hash_sequence(&seq);
-        assert_eq!(
-            got, e.hash,
-            "{}: decodes to different data than when it was pinned: a decoder change broke \
+    for v in VERSIONS {
+        let entries = read_manifest(v);
+        assert!(
+            entries.len() >= 4,
+            "the manifest lists {} files",
+            entries.len()
+        );
+        for e in &entries {
+            assert_eq!(e.hash.len(), 16, "{}: hash {:?}", e.name, e.hash);
+            assert!(!e.comment.is_empty(), "{}: empty comment", e.name);
+            let bytes = fs::read(golden_dir(v).join(&e.name))
+                .unwrap_or_else(|err| panic!("{}: {err}", e.name));
+            let seq = decode(&bytes, &DecodeOptions::default())
+                .unwrap_or_else(|err| panic!("{}: no longer decodes: {err}", e.name));
+            let got = hash_sequence(&seq);
+            assert_eq!(
+                got, e.hash,
+                "{}: decodes to different data than when it was pinned: a decoder change broke \
              bitstream compatibility (do NOT update the hash; fix the decoder, or bump the \
              bitstream version)",
-            e.name
-        );
+                e.name
+            );
 
-        // the streaming decoder agrees
-        let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-        let mut frames = Vec::new();
-        let mut buf = vec![0.0f32; dec.frame_len()];
-        while dec.next_frame_into(&mut buf).unwrap() {
-            frames.push(buf.clone());
+            // the streaming decoder agrees
+            let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+            let mut frames = Vec::new();
+            let mut buf = vec![0.0f32; dec.frame_len()];
+            while dec.next_frame_into(&mut buf).unwrap() {
+                frames.push(buf.clone());
+            }
+            let refs: Vec<&[f32]> = frames.iter().map(Vec::as_slice).collect();
+            let streamed = hash_parts(
+                dec.header().vertex_count as usize,
+                dec.connectivity(),
+                &refs,
+            );
+            assert_eq!(streamed, e.hash, "{}: streaming decoder", e.name);
         }
-        let refs: Vec<&[f32]> = frames.iter().map(Vec::as_slice).collect();
-        let streamed = hash_parts(
-            dec.header().vertex_count as usize,
-            dec.connectivity(),
-            &refs,
-        );
-        assert_eq!(streamed, e.hash, "{}: streaming decoder", e.name);
     }
 }
 
 #[test]
 fn golden_directory_holds_only_listed_files() {
-    let listed: Vec<String> = read_manifest().into_iter().map(|e| e.name).collect();
-    let mut seen = std::collections::HashSet::new();
-    for n in &listed {
-        assert!(seen.insert(n.clone()), "{n} listed twice");
-    }
-    for entry in fs::read_dir(golden_dir()).unwrap() {
-        let name = entry.unwrap().file_name().into_string().unwrap();
-        if name.ends_with(".dmc") {
-            assert!(listed.contains(&name), "{name} is not in manifest.json");
+    for v in VERSIONS {
+        let listed: Vec<String> = read_manifest(v).into_iter().map(|e| e.name).collect();
+        let mut seen = std::collections::HashSet::new();
+        for n in &listed {
+            assert!(seen.insert(n.clone()), "{n} listed twice");
+        }
+        for entry in fs::read_dir(golden_dir(v)).unwrap() {
+            let name = entry.unwrap().file_name().into_string().unwrap();
+            if name.ends_with(".dmc") {
+                assert!(listed.contains(&name), "{name} is not in manifest.json");
+            }
         }
     }
 }
 
 #[test]
 fn golden_streams_match_their_generated_inputs() {
-    // what the files decode to is close to what they were made from: checks the pinned
-    // data is right, not only unchanged (independent of the encoder version)
-    let entries = read_manifest();
-    for case in cases() {
-        let Some(e) = entries.iter().find(|e| e.name == case.name) else {
-            continue;
-        };
-        let bytes = fs::read(golden_dir().join(&e.name)).unwrap();
-        let back = decode(&bytes, &DecodeOptions::default()).unwrap();
-        assert_eq!(back.connectivity(), case.seq.connectivity(), "{}", e.name);
-        assert_eq!(back.frame_count(), case.seq.frame_count(), "{}", e.name);
-        assert_eq!(back.timing(), case.seq.timing(), "{}", e.name);
-        let step = Decoder::new(&bytes, &DecodeOptions::default())
-            .unwrap()
-            .header()
-            .step;
-        for (&a, &b) in case.seq.positions().iter().zip(back.positions()) {
-            let tol = step / 2.0 + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
-            assert!(
-                (f64::from(a) - f64::from(b)).abs() <= tol,
-                "{}: {b} vs {a}",
-                e.name
-            );
+    for v in VERSIONS {
+        // what the files decode to is close to what they were made from: checks the pinned
+        // data is right, not only unchanged (independent of the encoder version)
+        let entries = read_manifest(v);
+        for case in cases(v) {
+            let Some(e) = entries.iter().find(|e| e.name == case.name) else {
+                continue;
+            };
+            let bytes = fs::read(golden_dir(v).join(&e.name)).unwrap();
+            let back = decode(&bytes, &DecodeOptions::default()).unwrap();
+            // with reorder the decoded vertices are renumbered: compare with the input
+            // renumbered the way the encoder reports
+            let renumbered;
+            let input = if case.options.reorder {
+                let (_, stats) = dynmesh::encode_with_stats(&case.seq, &case.options).unwrap();
+                renumbered = dynmesh::reorder_vertices(
+                    &case.seq,
+                    &stats.vertex_map,
+                    back.connectivity().clone(),
+                )
+                .unwrap();
+                &renumbered
+            } else {
+                &case.seq
+            };
+            let case = Case {
+                name: case.name,
+                comment: case.comment,
+                seq: input.clone(),
+                options: case.options.clone(),
+            };
+            assert_eq!(back.connectivity(), case.seq.connectivity(), "{}", e.name);
+            assert_eq!(back.frame_count(), case.seq.frame_count(), "{}", e.name);
+            assert_eq!(back.timing(), case.seq.timing(), "{}", e.name);
+            let step = Decoder::new(&bytes, &DecodeOptions::default())
+                .unwrap()
+                .header()
+                .step;
+            for (&a, &b) in case.seq.positions().iter().zip(back.positions()) {
+                let tol = step / 2.0 + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
+                assert!(
+                    (f64::from(a) - f64::from(b)).abs() <= tol,
+                    "{}: {b} vs {a}",
+                    e.name
+                );
+            }
         }
     }
 }
 
 #[test]
 fn golden_every_case_has_a_file() {
-    let listed: Vec<String> = read_manifest().into_iter().map(|e| e.name).collect();
-    for case in cases() {
-        assert!(
-            listed.iter().any(|n| n == case.name),
-            "golden case {} has no file yet: run `cargo test -p dynmesh --test golden -- \
+    for v in VERSIONS {
+        let listed: Vec<String> = read_manifest(v).into_iter().map(|e| e.name).collect();
+        for case in cases(v) {
+            assert!(
+                listed.iter().any(|n| n == case.name),
+                "golden case {} has no file yet: run `cargo test -p dynmesh --test golden -- \
              --ignored golden_generate_missing_files` and commit the result",
-            case.name
-        );
+                case.name
+            );
+        }
     }
 }
 
 #[test]
 fn golden_reencoding_is_byte_identical() {
-    let mut changed = Vec::new();
-    for case in cases() {
-        let path = golden_dir().join(case.name);
-        let Ok(stored) = fs::read(&path) else {
-            continue;
-        };
-        let now = encode(&case.seq, &case.options).unwrap();
-        if now != stored {
-            changed.push(format!(
-                "{} ({} bytes stored, {} bytes now)",
-                case.name,
-                stored.len(),
-                now.len()
-            ));
+    for v in VERSIONS {
+        let mut changed = Vec::new();
+        for case in cases(v) {
+            let path = golden_dir(v).join(case.name);
+            let Ok(stored) = fs::read(&path) else {
+                continue;
+            };
+            let now = encode(&case.seq, &case.options).unwrap();
+            if now != stored {
+                changed.push(format!(
+                    "{} ({} bytes stored, {} bytes now)",
+                    case.name,
+                    stored.len(),
+                    now.len()
+                ));
+            }
         }
-    }
-    assert!(
-        changed.is_empty(),
-        "the encoder no longer reproduces these golden files byte for byte: {changed:?}.\n\
+        assert!(
+            changed.is_empty(),
+            "the encoder no longer reproduces these golden files byte for byte: {changed:?}.\n\
          This is allowed (the encoder may change; only what existing files DECODE to is \
          pinned), but it means the encoder changed. Do not regenerate or edit the existing \
          files or their hashes. If the new output should be pinned as well, add new cases \
          under NEW names in tests/golden.rs and run the generator \
          (`cargo test -p dynmesh --test golden -- --ignored golden_generate_missing_files`); \
          then relax this test for the old names."
-    );
+        );
+    }
 }
 
 /// Writes golden files that do not exist yet and appends their manifest entries. Never
@@ -698,39 +771,42 @@ fn golden_reencoding_is_byte_identical() {
 #[test]
 #[ignore = "generator: run by hand to add new golden files"]
 fn golden_generate_missing_files() {
-    let dir = golden_dir();
-    fs::create_dir_all(&dir).unwrap();
-    let manifest = dir.join("manifest.json");
-    let mut entries = if manifest.exists() {
-        read_manifest()
-    } else {
-        Vec::new()
-    };
-    for case in cases() {
-        let path = dir.join(case.name);
-        let listed = entries.iter().any(|e| e.name == case.name);
-        match (path.exists(), listed) {
-            (true, true) => continue,
-            (true, false) | (false, true) => panic!(
-                "{}: file and manifest disagree (one exists without the other); fix by hand",
-                case.name
-            ),
-            (false, false) => {}
+    for v in VERSIONS {
+        let dir = golden_dir(v);
+        fs::create_dir_all(&dir).unwrap();
+        let manifest = dir.join("manifest.json");
+        let mut entries = if manifest.exists() {
+            read_manifest(v)
+        } else {
+            Vec::new()
+        };
+        for case in cases(v) {
+            let path = dir.join(case.name);
+            let listed = entries.iter().any(|e| e.name == case.name);
+            match (path.exists(), listed) {
+                (true, true) => continue,
+                (true, false) | (false, true) => panic!(
+                    "{}: file and manifest disagree (one exists without the other); fix by hand",
+                    case.name
+                ),
+                (false, false) => {}
+            }
+            let bytes = encode(&case.seq, &case.options).unwrap();
+            let back = decode(&bytes, &DecodeOptions::default()).unwrap();
+            fs::write(&path, &bytes).unwrap();
+            entries.push(Entry {
+                name: case.name.to_string(),
+                hash: hash_sequence(&back),
+                comment: case.comment.to_string(),
+            });
+            println!("wrote {} ({} bytes)", path.display(), bytes.len());
         }
-        let bytes = encode(&case.seq, &case.options).unwrap();
-        let back = decode(&bytes, &DecodeOptions::default()).unwrap();
-        fs::write(&path, &bytes).unwrap();
-        entries.push(Entry {
-            name: case.name.to_string(),
-            hash: hash_sequence(&back),
-            comment: case.comment.to_string(),
-        });
-        println!("wrote {} ({} bytes)", path.display(), bytes.len());
+        fs::write(&manifest, write_manifest(&entries)).unwrap();
     }
-    fs::write(&manifest, write_manifest(&entries)).unwrap();
 }
 #[test]
 fn golden_streams_use_the_predictors_they_claim() {
+    let v = 1;
     // per-frame predictors as stored in the files (pinned with them)
     use Predictor::{Angle, Average, Elp, Mvavg, Parallelogram};
     let expect: [(&str, &[Predictor]); 5] = [
@@ -744,7 +820,7 @@ fn golden_streams_use_the_predictors_they_claim() {
         ("components_elp_average.dmc", &[Average, Elp, Elp, Average]),
     ];
     for (name, predictors) in expect {
-        let bytes = fs::read(golden_dir().join(name)).unwrap();
+        let bytes = fs::read(golden_dir(v).join(name)).unwrap();
         let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
         let mut buf = vec![0.0f32; dec.frame_len()];
         let mut got = Vec::new();
@@ -753,7 +829,7 @@ fn golden_streams_use_the_predictors_they_claim() {
         }
         assert_eq!(got, predictors, "{name}");
     }
-    let bytes = fs::read(golden_dir().join("octa_lossless.dmc")).unwrap();
+    let bytes = fs::read(golden_dir(v).join("octa_lossless.dmc")).unwrap();
     let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
     let mut buf = vec![0.0f32; dec.frame_len()];
     while dec.next_frame_into(&mut buf).unwrap() {
