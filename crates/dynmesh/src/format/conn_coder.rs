@@ -219,8 +219,8 @@ fn faces_of_groups(
     // members of each group, in triangle order; the root is the smallest member
     let mut group_of = vec![NONE; n];
     let mut groups: Vec<Vec<u32>> = Vec::new();
-    for t in 0..n {
-        if !real[t] {
+    for (t, &is_real) in real.iter().enumerate().take(n) {
+        if !is_real {
             continue;
         }
         let r = find(&mut parent, t as u32) as usize;
