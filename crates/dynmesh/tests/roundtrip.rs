@@ -240,6 +240,7 @@ fn roundtrip_with_average_first_frame_predictor() {
                 quantisation: Quantisation::Bits(10),
                 predictor: p.clone(),
                 spatial_predictor: Predictor::Average,
+                ..EncodeOptions::default()
             };
             check_roundtrip(&seq, &opts, &format!("{} average-first {p:?}", mesh.name));
         }
