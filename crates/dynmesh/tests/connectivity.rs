@@ -215,3 +215,29 @@ fn simple_coding_still_writes_version_1() {
         seq.connectivity()
     );
 }
+
+#[test]
+fn corrupt_compressed_payloads_never_panic() {
+    use dynmesh::format::conn_coder;
+    let mesh = common::kitchen_sink(&mut Rng::new(3));
+    let enc = conn_coder::write(&mesh.faces, mesh.vertices, false).unwrap();
+    let (f, c, v) = (
+        mesh.faces.face_count() as u32,
+        mesh.faces.corner_count() as u32,
+        mesh.vertices as u32,
+    );
+    assert_eq!(
+        conn_coder::read(&enc.payload, 0, f, c, v).unwrap(),
+        mesh.faces
+    );
+    let mut rng = Rng::new(11);
+    for n in 0..enc.payload.len() {
+        let _ = conn_coder::read(&enc.payload[..n], 0, f, c, v);
+    }
+    for _ in 0..3000 {
+        let mut b = enc.payload.clone();
+        let i = rng.below(b.len() as u64) as usize;
+        b[i] ^= 1 << rng.below(8);
+        let _ = conn_coder::read(&b, 0, f, c, v);
+    }
+}
