@@ -97,7 +97,12 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     }
 
     let (version, chunks) = inspect(&bytes).unwrap();
-    assert_eq!(version, 1);
+    // the compressed connectivity coding writes version 2, the simple one version 1
+    let expect = match opts.connectivity {
+        dynmesh::ConnectivityCoding::Simple => 1,
+        _ => 2,
+    };
+    assert_eq!(version, expect, "{what}: version");
     let kinds: Vec<&str> = chunks.iter().map(|c| c.kind.as_str()).collect();
     let mut expected = vec!["HEAD", "CONN"];
     expected.extend(std::iter::repeat_n("FRAM", seq.frame_count()));
