@@ -18,8 +18,8 @@ seed() { # seed DIR FILES...
   mkdir -p "$dir"
   for f in "$@"; do [ -f "$f" ] && cp -n "$f" "$dir/" || true; done
 }
-seed decode testdata/golden/v1/*.dmc
-seed decode_split testdata/golden/v1/*.dmc
+seed decode testdata/golden/v*/*.dmc
+seed decode_split testdata/golden/v*/*.dmc
 seed read_obj testdata/fixtures/*.obj
 seed read_off testdata/fixtures/*.off
 seed read_ply testdata/fixtures/*.ply
