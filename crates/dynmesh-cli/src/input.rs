@@ -145,6 +145,7 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         quantisation,
         predictor,
         spatial_predictor,
+        ..EncodeOptions::default()
     })
 }
 

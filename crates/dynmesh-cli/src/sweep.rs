@@ -29,7 +29,10 @@ use std::time::Instant;
 
 use dynmesh::traversal::Stencil;
 use dynmesh::Traversal;
-use dynmesh::{DecodeOptions, EncodeOptions, Predictor, PredictorChoice, Quantisation, Sequence};
+use dynmesh::{
+    DecodeOptions, EncodeOptions, Predictor, PredictorChoice, Quantisation, ResidualCoding,
+    Sequence,
+};
 use serde_json::{json, Value};
 
 use crate::input;
@@ -77,6 +80,9 @@ pub struct SweepArgs {
     /// Print the rows as JSON (an array) instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Residual coding of every grid point: v1 or context (default: the encoder's).
+    #[arg(long)]
+    pub residual_coding: Option<String>,
 }
 
 /// One (predictor, bits) measurement.
@@ -206,6 +212,12 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
         .iter()
         .map(|p| parse_predictor(p))
         .collect::<Result<Vec<_>, _>>()?;
+    let residual_coding = match args.residual_coding.as_deref() {
+        None => EncodeOptions::default().residual_coding,
+        Some("v1") => ResidualCoding::V1,
+        Some("context") => ResidualCoding::Context,
+        Some(c) => return Err(format!("--residual-coding must be v1 or context, not {c}")),
+    };
     let mut grid: Vec<(String, EncodeOptions)> = Vec::new();
     for name in &args.predictors {
         let name = name.trim();
@@ -220,6 +232,7 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                 EncodeOptions {
                     quantisation: Quantisation::Bits(b),
                     predictor: choice.clone(),
+                    residual_coding,
                     ..EncodeOptions::default()
                 },
             ));
@@ -439,6 +452,8 @@ fn predict_gate(
             }
             _ => elp(),
         },
+        // state-dependent: not analysed (noise() skips it)
+        Predictor::Blend => [f64::NAN; 3],
     }
 }
 
@@ -452,11 +467,14 @@ fn coefficient_energy(p: Predictor, nb: usize) -> f64 {
         // cur neighbours 1/n, prev neighbours -1/n, prev v 1 (a vertex in both sets
         // does not occur: the lists hold other vertices than v)
         Predictor::Mvavg => 1.0 + 2.0 / n,
-        Predictor::Angle => f64::NAN,
+        Predictor::Angle | Predictor::Blend => f64::NAN,
     }
 }
 
 fn noise(original: &Sequence, decoded: &Sequence, t: &Traversal, p: Predictor) -> Option<Noise> {
+    if p == Predictor::Blend {
+        return None;
+    }
     let to64 = |f: &[f32]| f.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
     let (mut se_o, mut se_d, mut theory, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
     let mut eq2 = 0.0f64;

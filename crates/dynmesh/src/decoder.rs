@@ -14,12 +14,13 @@
 use crate::error::DecodeError;
 use crate::format::bytes::ByteReader;
 use crate::format::chunk::{self, read_chunk, Chunk};
-use crate::format::header::{Coding, Header};
+use crate::format::header::{Coding, Header, ResidualCoding};
 use crate::format::{connectivity, BITSTREAM_VERSION, SIGNATURE};
 use crate::frame::{self, FrameParams, FrameState};
 use crate::limits::Limits;
-use crate::predict::Predictor;
+use crate::predict::{BlendState, Predictor};
 use crate::residuals::{self, Histograms};
+use crate::residuals_ctx::CtxCoder;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 
@@ -71,6 +72,8 @@ struct FrameDecoder {
     residuals: Vec<i32>,
     frames_decoded: u32,
     last_predictor: Option<Predictor>,
+    blend: BlendState,
+    ctx: CtxCoder,
 }
 
 /// The chunk-by-chunk state machine shared by both decoders.
@@ -82,6 +85,7 @@ struct Parser {
     limits: Limits,
     header: Option<Header>,
     frames: Option<FrameDecoder>,
+    version: u16,
 }
 
 impl Parser {
@@ -92,6 +96,7 @@ impl Parser {
             limits: options.limits,
             header: None,
             frames: None,
+            version: 0,
         }
     }
 
@@ -180,6 +185,7 @@ impl Parser {
                 max: BITSTREAM_VERSION,
             });
         }
+        self.version = version;
         self.stage = Stage::Head;
         self.offset += PREAMBLE;
         Ok((Event::Progress, PREAMBLE))
@@ -189,6 +195,15 @@ impl Parser {
         match self.stage {
             Stage::Head => {
                 let header = Header::read(c.payload, c.payload_offset())?;
+                if self.version < 2
+                    && (header.residual_coding != ResidualCoding::V1
+                        || header.predictor_set.contains(&Predictor::Blend))
+                {
+                    return Err(DecodeError::Format {
+                        what: "a version 1 stream uses version 2 features".into(),
+                        offset: c.payload_offset(),
+                    });
+                }
                 let limits = self.limits;
                 check_limit(
                     "vertex_count",
@@ -218,6 +233,7 @@ impl Parser {
                     header.vertex_count,
                 )?;
                 let v = header.vertex_count as usize;
+                let predictive = header.coding == Coding::Predictive;
                 let traversal = match header.coding {
                     Coding::Raw => None,
                     Coding::Predictive => Some(Traversal::new(&connectivity, v)),
@@ -231,6 +247,8 @@ impl Parser {
                     residuals: Vec::new(),
                     frames_decoded: 0,
                     last_predictor: None,
+                    blend: BlendState::new(if predictive { v } else { 0 }),
+                    ctx: CtxCoder::new(if predictive { v } else { 0 }),
                 });
                 self.stage = Stage::Frames;
                 Ok(Event::Progress)
@@ -404,13 +422,21 @@ impl FrameDecoder {
                 offset: at,
             });
         };
-        self.hist = residuals::decode(
-            payload,
-            at + 1,
-            self.header.vertex_count as usize * 3,
-            &self.hist,
-            &mut self.residuals,
-        )?;
+        match self.header.residual_coding {
+            ResidualCoding::V1 => {
+                self.hist = residuals::decode(
+                    payload,
+                    at + 1,
+                    self.header.vertex_count as usize * 3,
+                    &self.hist,
+                    &mut self.residuals,
+                )?;
+            }
+            ResidualCoding::Context => {
+                self.ctx
+                    .decode(traversal, payload, at + 1, &mut self.residuals)?;
+            }
+        }
         let params = FrameParams {
             predictor,
             step: self.header.step,
@@ -422,6 +448,7 @@ impl FrameDecoder {
             &self.residuals,
             &self.state.prev,
             &mut self.state.cur,
+            &mut self.blend,
         );
         for (o, &c) in out.iter_mut().zip(&self.state.cur) {
             let x = c as f32;
@@ -712,7 +739,10 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
     // the frames must fit the bytes left, or the output is not allocated
     let min_frame = match h.coding {
         Coding::Raw => chunk::OVERHEAD as u64 + 12 * u64::from(h.vertex_count),
-        Coding::Predictive => MIN_PREDICTIVE_FRAME,
+        Coding::Predictive => match h.residual_coding {
+            ResidualCoding::V1 => MIN_PREDICTIVE_FRAME,
+            ResidualCoding::Context => chunk::OVERHEAD as u64 + 1,
+        },
     };
     let needed = min_frame
         .saturating_mul(h.frame_count.into())

@@ -2,12 +2,13 @@
 
 use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
-use crate::format::header::{Coding, Header, TraversalKind};
+use crate::format::header::{Coding, Header, ResidualCoding, TraversalKind};
 use crate::format::{connectivity, BITSTREAM_VERSION, SIGNATURE};
 use crate::frame::{self, FrameParams, FrameState, QuantiseError};
-use crate::predict::Predictor;
+use crate::predict::{BlendState, Predictor};
 use crate::quant;
 use crate::residuals::{self, Histograms};
+use crate::residuals_ctx::CtxCoder;
 use crate::sequence::Sequence;
 use crate::traversal::Traversal;
 
@@ -42,6 +43,8 @@ pub struct EncodeOptions {
     pub predictor: PredictorChoice,
     /// Spatial predictor of frame 0 (parallelogram or average).
     pub spatial_predictor: Predictor,
+    /// Residual entropy coding.
+    pub residual_coding: ResidualCoding,
 }
 
 impl Default for EncodeOptions {
@@ -50,6 +53,7 @@ impl Default for EncodeOptions {
             quantisation: Quantisation::Bits(12),
             predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
             spatial_predictor: Predictor::Parallelogram,
+            residual_coding: ResidualCoding::V1,
         }
     }
 }
@@ -172,6 +176,11 @@ pub fn encode_with_progress(
         },
         spatial_predictor: spatial,
         predictor_set: candidates.clone(),
+        residual_coding: if coding == Coding::Raw {
+            ResidualCoding::V1
+        } else {
+            options.residual_coding
+        },
     };
 
     let mut out = Vec::new();
@@ -207,6 +216,7 @@ pub fn encode_with_progress(
         Coding::Predictive => {
             let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
+            enc.coding = header.residual_coding;
             for (f, input) in seq.frames().enumerate() {
                 let payload = enc.encode_frame(input).map_err(|e| match e {
                     QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {
@@ -250,6 +260,9 @@ struct FrameEncoder<'t> {
     /// a scratch reconstruction per candidate
     trial: Vec<f64>,
     counts: Vec<(Predictor, usize)>,
+    coding: ResidualCoding,
+    blend: BlendState,
+    ctx: CtxCoder,
     entropy_bits: f64,
     raw_bits: u64,
     residual_bits: u64,
@@ -275,6 +288,9 @@ impl<'t> FrameEncoder<'t> {
             residuals: Vec::with_capacity(n * 3),
             trial: vec![0.0; n * 3],
             counts: Predictor::ALL.iter().map(|&p| (p, 0)).collect(),
+            coding: ResidualCoding::V1,
+            blend: BlendState::new(n),
+            ctx: CtxCoder::new(n),
             entropy_bits: 0.0,
             raw_bits: 0,
             residual_bits: 0,
@@ -289,12 +305,19 @@ impl<'t> FrameEncoder<'t> {
             vec![self.spatial]
         };
         let mut best: Option<(Predictor, Vec<u8>, Histograms, u64)> = None;
+        let mut best_state: Option<(BlendState, CtxCoder)> = None;
         for &p in &choices {
             let params = FrameParams {
                 predictor: p,
                 step: self.step,
                 origin: self.origin,
             };
+            let mut blend = if p == Predictor::Blend {
+                Some(self.blend.clone())
+            } else {
+                None
+            };
+            let mut scratch = BlendState::new(0);
             frame::quantise_frame(
                 &params,
                 self.traversal,
@@ -302,20 +325,42 @@ impl<'t> FrameEncoder<'t> {
                 &self.state.prev,
                 &mut self.trial,
                 &mut self.residuals,
+                blend.as_mut().unwrap_or(&mut scratch),
             )?;
-            let (payload, hist, coded) = residuals::encode(&self.residuals, &self.hist);
+            let (payload, hist, coded, ctx) = match self.coding {
+                ResidualCoding::V1 => {
+                    let (payload, hist, coded) = residuals::encode(&self.residuals, &self.hist);
+                    (payload, hist, coded.raw_bits, None)
+                }
+                ResidualCoding::Context => {
+                    let mut ctx = self.ctx.clone();
+                    let payload = ctx.encode(self.traversal, &self.residuals);
+                    (payload, self.hist, 0, Some(ctx))
+                }
+            };
             if best.as_ref().is_none_or(|b| payload.len() < b.1.len()) {
-                best = Some((p, payload, hist, coded.raw_bits));
+                best = Some((p, payload, hist, coded));
+                best_state = Some((
+                    blend.unwrap_or_else(|| self.blend.clone()),
+                    ctx.unwrap_or_else(|| self.ctx.clone()),
+                ));
                 std::mem::swap(&mut self.state.cur, &mut self.trial);
             }
         }
-        let Some((p, payload, hist, raw_bits)) = best else {
+        let (Some((p, payload, hist, raw_bits)), Some((blend, ctx))) = (best, best_state) else {
             return Err(QuantiseError::ResidualRange(0));
+        };
+        self.blend = blend;
+        self.ctx = ctx;
+        let fixed = if self.coding == ResidualCoding::V1 {
+            3
+        } else {
+            0
         };
         self.hist = hist;
         self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();
         self.raw_bits += raw_bits;
-        self.residual_bits += (payload.len() as u64 - 3) * 8;
+        self.residual_bits += (payload.len() as u64 - fixed) * 8;
         if let Some(c) = self.counts.iter_mut().find(|c| c.0 == p) {
             c.1 += 1;
         }

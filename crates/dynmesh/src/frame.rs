@@ -2,7 +2,7 @@
 //! vertices in traversal order, predict each from reconstructed positions, and
 //! quantise (encoder) or apply (decoder) its residual.
 
-use crate::predict::{self, Predictor, Support};
+use crate::predict::{self, BlendState, Predictor, Support};
 use crate::quant;
 use crate::traversal::Traversal;
 
@@ -78,10 +78,16 @@ pub(crate) fn quantise_frame(
     prev: &[f64],
     cur: &mut [f64],
     residuals: &mut Vec<i32>,
+    blend: &mut BlendState,
 ) -> Result<(), QuantiseError> {
     residuals.clear();
+    let adaptive = params.predictor == Predictor::Blend;
     for (i, &v) in traversal.order().iter().enumerate() {
-        let pred = predict_one(params, traversal, i, prev, cur);
+        let pred = if adaptive {
+            blend.predict(traversal, i, prev, cur)
+        } else {
+            predict_one(params, traversal, i, prev, cur)
+        };
         let base = v as usize * 3;
         for k in 0..3 {
             let d = f64::from(input[base + k]) - pred[k];
@@ -95,6 +101,12 @@ pub(crate) fn quantise_frame(
             residuals.push(q);
             cur[base + k] = r;
         }
+        if adaptive {
+            blend.record(v, cur);
+        }
+    }
+    if adaptive {
+        blend.end_frame();
     }
     Ok(())
 }
@@ -106,17 +118,29 @@ pub(crate) fn reconstruct_frame(
     residuals: &[i32],
     prev: &[f64],
     cur: &mut [f64],
+    blend: &mut BlendState,
 ) {
+    let adaptive = params.predictor == Predictor::Blend;
     for (i, (&v, r)) in traversal
         .order()
         .iter()
         .zip(residuals.chunks_exact(3))
         .enumerate()
     {
-        let pred = predict_one(params, traversal, i, prev, cur);
+        let pred = if adaptive {
+            blend.predict(traversal, i, prev, cur)
+        } else {
+            predict_one(params, traversal, i, prev, cur)
+        };
         let base = v as usize * 3;
         for k in 0..3 {
             cur[base + k] = quant::reconstruct(pred[k], r[k], params.step);
         }
+        if adaptive {
+            blend.record(v, cur);
+        }
+    }
+    if adaptive {
+        blend.end_frame();
     }
 }

@@ -50,6 +50,7 @@ pub mod metrics;
 pub mod predict;
 pub mod quant;
 mod residuals;
+mod residuals_ctx;
 pub mod sequence;
 pub mod topology;
 pub mod traversal;
@@ -60,7 +61,7 @@ pub use encoder::{
     Quantisation,
 };
 pub use error::{DecodeError, EncodeError};
-pub use format::header::{Coding, Header};
+pub use format::header::{Coding, Header, ResidualCoding};
 pub use limits::Limits;
 pub use metrics::{bpvf, distortion, Distortion};
 pub use predict::Predictor;

@@ -21,6 +21,18 @@ pub enum TraversalKind {
     RegionGrowing = 0,
 }
 
+/// How a predictive frame's residuals are entropy coded (`HEAD` offset 22, a `u16`;
+/// reserved and 0 in bitstream version 1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ResidualCoding {
+    /// Version 1: per-axis 8-symbol models started from the previous frame's
+    /// histogram, Rice escapes (spec `spec/README.md`).
+    #[default]
+    V1 = 0,
+    /// Context-adaptive magnitude models (spec `spec/prediction-v2.md`).
+    Context = 1,
+}
+
 /// Length of the `HEAD` payload in bitstream version 1.
 pub const HEAD_LEN: usize = 52;
 
@@ -49,6 +61,8 @@ pub struct Header {
     pub spatial_predictor: Predictor,
     /// Predictors frames may name (a frame's predictor must be in this set).
     pub predictor_set: Vec<Predictor>,
+    /// Residual entropy coding (version 2; [`ResidualCoding::V1`] in version 1).
+    pub residual_coding: ResidualCoding,
 }
 
 const FLAG_TIMING: u8 = 1;
@@ -80,7 +94,7 @@ impl Header {
         }
         w.u8(set);
         w.u8(0);
-        w.u16(0);
+        w.u16(self.residual_coding as u16);
         let t = self.timing.unwrap_or(Timing {
             start: 0.0,
             step: 0.0,
@@ -130,10 +144,14 @@ impl Header {
         };
         let spatial_id = r.u8()?;
         let set_bits = r.u8()?;
-        let reserved = (r.u8()?, r.u16()?);
-        if reserved != (0, 0) {
+        if r.u8()? != 0 {
             return Err(bad("reserved bytes are not zero".into(), 21));
         }
+        let residual_coding = match r.u16()? {
+            0 => ResidualCoding::V1,
+            1 if coding == Coding::Predictive => ResidualCoding::Context,
+            c => return Err(bad(format!("unknown residual_coding {c}"), 22)),
+        };
         let start = r.f32()?;
         let tstep = r.f32()?;
         let step = r.f64()?;
@@ -197,6 +215,7 @@ impl Header {
             origin,
             spatial_predictor,
             predictor_set,
+            residual_coding,
         })
     }
 }

@@ -18,7 +18,9 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// The bitstream version this library writes, and the newest it reads. It changes
 /// whenever what an existing stream decodes to would change; it is independent of the
 /// crate version.
-pub const BITSTREAM_VERSION: u16 = 1;
+/// Version 2 adds predictor ids 6 and 7 and `residual_coding` (spec
+/// `spec/prediction-v2.md`); version 1 streams decode as before.
+pub const BITSTREAM_VERSION: u16 = 2;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
 pub fn is_dynmesh(bytes: &[u8]) -> bool {

@@ -12,8 +12,11 @@
 //! - [`Stencil::Pair`] `{a, b}`: the midpoint / the midpoint's motion added to the
 //!   previous position (motion-vector averaging over `a`, `b`).
 
+mod adaptive;
 mod angle;
 mod linear;
+
+pub(crate) use adaptive::BlendState;
 
 use crate::traversal::Stencil;
 
@@ -31,16 +34,20 @@ pub enum Predictor {
     Mvavg = 4,
     /// The paper's non-linear angle-preserving predictor (its Fig. 2).
     Angle = 5,
+    /// Per-vertex weighted mean of angle and mvavg, weights inferred from past errors
+    /// (bitstream version 2, spec `spec/prediction-v2.md`).
+    Blend = 6,
 }
 
 impl Predictor {
     /// Every predictor, by id.
-    pub const ALL: [Predictor; 5] = [
+    pub const ALL: [Predictor; 6] = [
         Predictor::Parallelogram,
         Predictor::Average,
         Predictor::Elp,
         Predictor::Mvavg,
         Predictor::Angle,
+        Predictor::Blend,
     ];
 
     /// The bitstream id.
@@ -61,6 +68,7 @@ impl Predictor {
             Predictor::Elp => "elp",
             Predictor::Mvavg => "mvavg",
             Predictor::Angle => "angle",
+            Predictor::Blend => "blend",
         }
     }
 

@@ -1,0 +1,161 @@
+//! Context-adaptive residual coding (`residual_coding` 1, spec `spec/prediction-v2.md`).
+//!
+//! Each residual `v` of axis `k` of the vertex at coding position `i` is coded as a
+//! magnitude token with an adaptive model selected by a context, then a raw sign bit.
+//! The context combines two magnitudes the decoder already knows:
+//! - `n`: the mean magnitude of axis `k` over the vertex's neighbours coded before it in
+//!   this frame (`Traversal::coded_neighbours`);
+//! - `p`: the magnitude of the same vertex's residual on axis `k` in the previous frame.
+//!
+//! Both are quantised logarithmically and select one of `N_LEVELS * P_LEVELS` models per
+//! axis. Tokens `0..ESC` are magnitudes; token `ESC` escapes to an Exp-Golomb code of
+//! `|v| - ESC` whose bucket (`floor(log2(e + 1))`) has its own adaptive model per axis
+//! and neighbour level. Models persist from frame to frame (no per-frame parameters).
+
+use crate::entropy::{AdaptiveModel, EntropyError, RangeDecoder, RangeEncoder, MAX_RESIDUAL};
+use crate::error::DecodeError;
+use crate::traversal::Traversal;
+
+/// Magnitude tokens `0..ESC`, then the escape token `ESC`.
+pub(crate) const ESC: u32 = 15;
+const TOKENS: usize = ESC as usize + 1;
+/// Exp-Golomb buckets: `e + 1 < 2^30`, so at most 30.
+const BUCKETS: usize = 30;
+/// Levels of the neighbour activity.
+const N_LEVELS: usize = 7;
+/// Levels of the previous-frame magnitude.
+const P_LEVELS: usize = 5;
+const CONTEXTS: usize = N_LEVELS * P_LEVELS;
+
+/// `min(bit length of x, max)`: 0 → 0, 1 → 1, 2..3 → 2, 4..7 → 3, ...
+#[inline]
+fn level(x: u32, max: usize) -> usize {
+    ((32 - x.leading_zeros()) as usize).min(max)
+}
+
+/// The coder's state, carried from frame to frame; encoder and decoder keep identical
+/// copies.
+#[derive(Clone, Debug)]
+pub(crate) struct CtxCoder {
+    /// Per vertex and axis (by vertex id): `min(|v|, 65535)` in the previous frame.
+    prev_mag: Vec<u16>,
+    /// The same for the current frame (valid for vertices coded so far).
+    cur_mag: Vec<u16>,
+    tokens: Vec<AdaptiveModel>,
+    buckets: Vec<AdaptiveModel>,
+}
+
+impl CtxCoder {
+    pub fn new(vertex_count: usize) -> Self {
+        CtxCoder {
+            prev_mag: vec![0; vertex_count * 3],
+            cur_mag: vec![0; vertex_count * 3],
+            tokens: vec![AdaptiveModel::new(TOKENS); 3 * CONTEXTS],
+            buckets: vec![AdaptiveModel::new(BUCKETS); 3 * N_LEVELS],
+        }
+    }
+
+    /// The model indexes `(token model, bucket model)` of axis `k` of vertex `v`.
+    #[inline]
+    fn context(&self, v: u32, neighbours: &[u32], k: usize) -> (usize, usize) {
+        let p = u32::from(self.prev_mag[v as usize * 3 + k]);
+        let n = if neighbours.is_empty() {
+            2 * p
+        } else {
+            let s: u32 = neighbours
+                .iter()
+                .map(|&u| u32::from(self.cur_mag[u as usize * 3 + k]))
+                .sum();
+            2 * s / neighbours.len() as u32
+        };
+        let ln = level(n, N_LEVELS - 1);
+        let lp = level(p, P_LEVELS - 1);
+        ((k * N_LEVELS + ln) * P_LEVELS + lp, k * N_LEVELS + ln)
+    }
+
+    fn end_frame(&mut self) {
+        std::mem::swap(&mut self.prev_mag, &mut self.cur_mag);
+    }
+
+    /// Codes one frame's residuals (coding order, x y z per vertex).
+    pub fn encode(&mut self, traversal: &Traversal, residuals: &[i32]) -> Vec<u8> {
+        let mut enc = RangeEncoder::new();
+        for (i, (&v, r)) in traversal
+            .order()
+            .iter()
+            .zip(residuals.chunks_exact(3))
+            .enumerate()
+        {
+            let nb = traversal.coded_neighbours(i);
+            for (k, &x) in r.iter().enumerate() {
+                let (t, b) = self.context(v, nb, k);
+                let m = x.unsigned_abs();
+                if m < ESC {
+                    enc.encode_symbol(&mut self.tokens[t], m as usize);
+                } else {
+                    enc.encode_symbol(&mut self.tokens[t], ESC as usize);
+                    let e1 = m - ESC + 1;
+                    let g = 31 - e1.leading_zeros();
+                    enc.encode_symbol(&mut self.buckets[b], g as usize);
+                    if g > 0 {
+                        enc.encode_bits(e1 - (1 << g), g);
+                    }
+                }
+                if m != 0 {
+                    enc.encode_bits(u32::from(x < 0), 1);
+                }
+                self.cur_mag[v as usize * 3 + k] = m.min(65535) as u16;
+            }
+        }
+        self.end_frame();
+        enc.finish()
+    }
+
+    /// Decodes one frame's residuals into `out` (coding order).
+    pub fn decode(
+        &mut self,
+        traversal: &Traversal,
+        payload: &[u8],
+        offset: usize,
+        out: &mut Vec<i32>,
+    ) -> Result<(), DecodeError> {
+        let bad = |e: EntropyError| DecodeError::Format {
+            what: format!("residual data: {e}"),
+            offset,
+        };
+        let mut dec = RangeDecoder::new(payload);
+        out.clear();
+        out.reserve(traversal.order().len() * 3);
+        for (i, &v) in traversal.order().iter().enumerate() {
+            let nb = traversal.coded_neighbours(i);
+            for k in 0..3 {
+                let (t, b) = self.context(v, nb, k);
+                let mut m = dec.decode_symbol(&mut self.tokens[t]) as u32;
+                if m == ESC {
+                    let g = dec.decode_symbol(&mut self.buckets[b]) as u32;
+                    let low = if g > 0 { dec.decode_bits(g) } else { 0 };
+                    let e1 = (1u32 << g) | low;
+                    m = e1 - 1 + ESC;
+                    if m > MAX_RESIDUAL as u32 {
+                        return Err(bad(EntropyError::ResidualOutOfRange));
+                    }
+                }
+                let x = if m != 0 && dec.decode_bits(1) == 1 {
+                    -(m as i32)
+                } else {
+                    m as i32
+                };
+                self.cur_mag[v as usize * 3 + k] = m.min(65535) as u16;
+                out.push(x);
+            }
+        }
+        self.end_frame();
+        dec.finish_exact().map_err(|e| match e {
+            EntropyError::Overrun => DecodeError::Truncated {
+                what: "a frame's residual data",
+                offset: offset + payload.len(),
+            },
+            e => bad(e),
+        })
+    }
+}
