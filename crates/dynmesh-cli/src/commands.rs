@@ -6,7 +6,7 @@ use std::time::Instant;
 use dynmesh::{Coding, DecodeOptions, Decoder, Sequence, TopologyReport};
 use serde_json::{json, Map, Value};
 
-use crate::input::{self, decode_bytes, encode_options, encode_sequence, is_dmc, read_file};
+use crate::input::{self, decode_bytes, encode_options, is_dmc, read_file};
 use crate::{CodecArgs, FormatArgs, InputArgs};
 
 /// `dynmesh info`.
@@ -231,7 +231,7 @@ pub fn convert(args: &InputArgs, output: &Path, format: &FormatArgs) -> Result<(
 pub fn encode(args: &InputArgs, output: &Path, codec: &CodecArgs) -> Result<(), String> {
     let options = encode_options(codec)?;
     let seq = input::load(args)?;
-    let (bytes, stats) = encode_sequence(&seq, &options)?;
+    let (bytes, stats) = crate::ratecontrol::encode(&seq, &options, codec)?;
     std::fs::write(output, &bytes).map_err(|e| format!("{}: {e}", output.display()))?;
     let bpvf = dynmesh::bpvf(bytes.len(), seq.vertex_count(), seq.frame_count());
     eprintln!(
@@ -268,7 +268,7 @@ pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), St
     let options = encode_options(codec)?;
     let seq = input::load(args)?;
     let t = Instant::now();
-    let (bytes, stats) = encode_sequence(&seq, &options)?;
+    let (bytes, stats) = crate::ratecontrol::encode(&seq, &options, codec)?;
     let encode_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let decoded =

@@ -118,7 +118,7 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
     let parse = |name: &str| {
         Predictor::from_name(name.trim()).ok_or_else(|| {
             format!(
-                "unknown predictor '{name}': expected one of parallelogram, average, elp, mvavg, angle"
+                "unknown predictor '{name}': expected one of parallelogram, average, elp, mvavg, angle, blend"
             )
         })
     };
@@ -145,7 +145,6 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         quantisation,
         predictor,
         spatial_predictor,
-        ..EncodeOptions::default()
     })
 }
 
@@ -154,8 +153,30 @@ pub fn encode_sequence(
     seq: &Sequence,
     options: &EncodeOptions,
 ) -> Result<(Vec<u8>, dynmesh::EncodeStats), String> {
+    encode_sequence_with(seq, options, options.residual_coding())
+}
+
+/// The residual coding `--residual-coding` asks for (default: the options').
+pub fn residual_coding(
+    flag: Option<&str>,
+    options: &EncodeOptions,
+) -> Result<dynmesh::ResidualCoding, String> {
+    match flag {
+        None => Ok(options.residual_coding()),
+        Some("v1") => Ok(dynmesh::ResidualCoding::V1),
+        Some("context") => Ok(dynmesh::ResidualCoding::Context),
+        Some(r) => Err(format!("--residual-coding must be v1 or context, not {r}")),
+    }
+}
+
+/// [`encode_sequence`] with an explicit residual coding.
+pub fn encode_sequence_with(
+    seq: &Sequence,
+    options: &EncodeOptions,
+    coding: dynmesh::ResidualCoding,
+) -> Result<(Vec<u8>, dynmesh::EncodeStats), String> {
     let mut progress = Progress::new("encoding frames", seq.frame_count() as u64);
-    dynmesh::encode_with_progress(seq, options, &mut |done| progress.set(done as u64))
+    dynmesh::encode_with_coding(seq, options, coding, &mut |done| progress.set(done as u64))
         .map_err(|e| e.to_string())
 }
 

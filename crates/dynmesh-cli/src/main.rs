@@ -6,6 +6,7 @@ mod commands;
 mod demo;
 mod input;
 mod progress;
+mod ratecontrol;
 mod sweep;
 
 use std::path::PathBuf;
@@ -130,8 +131,9 @@ pub struct CodecArgs {
     /// Store frames losslessly (raw float32).
     #[arg(long)]
     pub lossless: bool,
-    /// Predictor: auto, angle, mvavg, elp, parallelogram or average.
-    #[arg(long, default_value = "auto")]
+    /// Predictor: blend (per-vertex adaptive, the default), auto, angle, mvavg, elp,
+    /// parallelogram or average. The paper's: `--predictor auto --residual-coding v1`.
+    #[arg(long, default_value = "blend")]
     pub predictor: String,
     /// The set auto chooses from per frame (comma-separated).
     #[arg(long, default_value = "angle,mvavg", value_delimiter = ',')]
@@ -139,6 +141,15 @@ pub struct CodecArgs {
     /// Spatial predictor of the first frame: parallelogram or average.
     #[arg(long, default_value = "parallelogram")]
     pub spatial: String,
+    /// Residual coding: context (version 2) or v1 (default: the encoder's).
+    #[arg(long)]
+    pub residual_coding: Option<String>,
+    /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.
+    #[arg(long, conflicts_with_all = ["bits", "step", "lossless", "max_error"])]
+    pub target_kg: Option<f64>,
+    /// Rate control: the smallest stream decoding every coordinate within this error.
+    #[arg(long, conflicts_with_all = ["bits", "step", "lossless"])]
+    pub max_error: Option<f64>,
 }
 
 fn main() -> ExitCode {

@@ -213,9 +213,9 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
         .map(|p| parse_predictor(p))
         .collect::<Result<Vec<_>, _>>()?;
     let residual_coding = match args.residual_coding.as_deref() {
-        None => EncodeOptions::default().residual_coding,
-        Some("v1") => ResidualCoding::V1,
-        Some("context") => ResidualCoding::Context,
+        None => None,
+        Some("v1") => Some(ResidualCoding::V1),
+        Some("context") => Some(ResidualCoding::Context),
         Some(c) => return Err(format!("--residual-coding must be v1 or context, not {c}")),
     };
     let mut grid: Vec<(String, EncodeOptions)> = Vec::new();
@@ -232,7 +232,6 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                 EncodeOptions {
                     quantisation: Quantisation::Bits(b),
                     predictor: choice.clone(),
-                    residual_coding,
                     ..EncodeOptions::default()
                 },
             ));
@@ -266,7 +265,7 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                 let Some((pname, options)) = grid.get(i) else {
                     break;
                 };
-                let r = measure(&seq, pname, options, traversal.as_ref());
+                let r = measure(&seq, pname, options, residual_coding, traversal.as_ref());
                 if let Ok(row) = &r {
                     eprintln!(
                         "  {:<13} {:>2} bits: {:>7.3} bpvf, kg {:.4} ({:.1} s)",
@@ -326,13 +325,15 @@ fn measure(
     seq: &Sequence,
     pname: &str,
     options: &EncodeOptions,
+    coding: Option<ResidualCoding>,
     traversal: Option<&Traversal>,
 ) -> Result<Row, String> {
     let Quantisation::Bits(bits) = options.quantisation else {
         return Err("sweep runs over bits".into());
     };
     let t = Instant::now();
-    let (bytes, stats) = dynmesh::encode_with_stats(seq, options)
+    let rc = coding.unwrap_or_else(|| options.residual_coding());
+    let (bytes, stats) = dynmesh::encode_with_coding(seq, options, rc, &mut |_| {})
         .map_err(|e| format!("{pname} at {bits} bits: {e}"))?;
     let encode_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();

@@ -172,3 +172,34 @@ fn auto_is_no_worse_than_its_members_on_the_chicken() {
     let overhead = auto.residual_bits as f64 / auto.residual_entropy_bits - 1.0;
     assert!(overhead < 0.01, "coder overhead {overhead}");
 }
+
+/// Issue 8: the default encoder (blend + context coding) against the paper's auto
+/// (angle + mvavg per frame, v1 coding) on the chicken, geometry bytes: measured 0.856
+/// at 12 bits and 0.762 at 16 bits (docs/results/beyond-the-paper.md).
+#[test]
+fn default_beats_the_papers_auto_on_the_chicken() {
+    if !common::heavy_tests_enabled("default_beats_the_papers_auto_on_the_chicken") {
+        return;
+    }
+    let Some(seq) = load("chicken_crossing") else {
+        return;
+    };
+    for (bits, limit) in [(12, 0.88), (16, 0.78)] {
+        let paper = EncodeOptions {
+            quantisation: Quantisation::Bits(bits),
+            predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+            ..EncodeOptions::default()
+        };
+        let new = EncodeOptions {
+            quantisation: Quantisation::Bits(bits),
+            ..EncodeOptions::default()
+        };
+        let (_, a) = encode_with_stats(&seq, &paper).unwrap();
+        let (_, b) = encode_with_stats(&seq, &new).unwrap();
+        let ratio = b.bytes_frames as f64 / a.bytes_frames as f64;
+        assert!(
+            ratio <= limit,
+            "{bits} bits: ratio {ratio:.3} above {limit}"
+        );
+    }
+}

@@ -33,8 +33,10 @@ pub enum PredictorChoice {
     Auto(Vec<Predictor>),
 }
 
-/// Encoder settings. The defaults: 12 bits, `auto` over angle and mvavg (the paper's
-/// set), parallelogram for the first frame.
+/// Encoder settings. The defaults (bitstream version 2): 12 bits, the per-vertex
+/// adaptive `blend` predictor, context-adaptive residual coding, parallelogram for the
+/// first frame. The paper's combined predictor is `Auto(vec![Angle, Mvavg])` with
+/// [`ResidualCoding::V1`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct EncodeOptions {
     /// Quantisation.
@@ -43,17 +45,31 @@ pub struct EncodeOptions {
     pub predictor: PredictorChoice,
     /// Spatial predictor of frame 0 (parallelogram or average).
     pub spatial_predictor: Predictor,
-    /// Residual entropy coding.
-    pub residual_coding: ResidualCoding,
+}
+
+impl EncodeOptions {
+    /// The residual coding [`encode`] uses: context-adaptive (version 2) when the
+    /// predictor choice includes `blend`, version 1 otherwise (so the paper's options
+    /// still write the streams they always did). [`encode_with_coding`] overrides it.
+    pub fn residual_coding(&self) -> ResidualCoding {
+        let blend = match &self.predictor {
+            PredictorChoice::Fixed(p) => *p == Predictor::Blend,
+            PredictorChoice::Auto(set) => set.contains(&Predictor::Blend),
+        };
+        if blend {
+            ResidualCoding::Context
+        } else {
+            ResidualCoding::V1
+        }
+    }
 }
 
 impl Default for EncodeOptions {
     fn default() -> Self {
         EncodeOptions {
             quantisation: Quantisation::Bits(12),
-            predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+            predictor: PredictorChoice::Fixed(Predictor::Blend),
             spatial_predictor: Predictor::Parallelogram,
-            residual_coding: ResidualCoding::V1,
         }
     }
 }
@@ -109,6 +125,17 @@ pub fn encode_with_stats(
 pub fn encode_with_progress(
     seq: &Sequence,
     options: &EncodeOptions,
+    progress: &mut dyn FnMut(usize),
+) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
+    encode_with_coding(seq, options, options.residual_coding(), progress)
+}
+
+/// [`encode_with_progress`] with an explicit residual coding (any predictor works with
+/// either).
+pub fn encode_with_coding(
+    seq: &Sequence,
+    options: &EncodeOptions,
+    residual_coding: ResidualCoding,
     progress: &mut dyn FnMut(usize),
 ) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
     let (vertex_count, frame_count, face_count, corner_count) = check_counts(seq)?;
@@ -179,13 +206,18 @@ pub fn encode_with_progress(
         residual_coding: if coding == Coding::Raw {
             ResidualCoding::V1
         } else {
-            options.residual_coding
+            residual_coding
         },
     };
 
     let mut out = Vec::new();
     out.extend_from_slice(&SIGNATURE);
-    out.extend_from_slice(&BITSTREAM_VERSION.to_le_bytes());
+    // a stream using no version 2 feature is written as version 1, byte for byte as
+    // before (every version 2 decoder reads it; so does every version 1 decoder)
+    let v2 = header.residual_coding != ResidualCoding::V1
+        || header.predictor_set.contains(&Predictor::Blend);
+    let version: u16 = if v2 { BITSTREAM_VERSION } else { 1 };
+    out.extend_from_slice(&version.to_le_bytes());
     write_chunk(&mut out, chunk::HEAD, &header.write());
     let mut stats = EncodeStats {
         step,

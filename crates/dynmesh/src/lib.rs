@@ -57,8 +57,8 @@ pub mod traversal;
 
 pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder, Poll, StreamDecoder};
 pub use encoder::{
-    encode, encode_with_progress, encode_with_stats, EncodeOptions, EncodeStats, PredictorChoice,
-    Quantisation,
+    encode, encode_with_coding, encode_with_progress, encode_with_stats, EncodeOptions,
+    EncodeStats, PredictorChoice, Quantisation,
 };
 pub use error::{DecodeError, EncodeError};
 pub use format::header::{Coding, Header, ResidualCoding};

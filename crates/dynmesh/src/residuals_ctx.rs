@@ -66,7 +66,12 @@ impl CtxCoder {
                 .iter()
                 .map(|&u| u32::from(self.cur_mag[u as usize * 3 + k]))
                 .sum();
-            2 * s / neighbours.len() as u32
+            if k > 0 {
+                (2 * s + 2 * u32::from(self.cur_mag[v as usize * 3 + k - 1]))
+                    / (neighbours.len() as u32 + 1)
+            } else {
+                2 * s / neighbours.len() as u32
+            }
         };
         let ln = level(n, N_LEVELS - 1);
         let lp = level(p, P_LEVELS - 1);

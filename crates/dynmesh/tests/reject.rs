@@ -269,12 +269,13 @@ fn decode_rejects_truncated_signature() {
 #[test]
 fn decode_rejects_unsupported_versions() {
     let good = small_stream();
-    for v in [0u16, 2, 3, 0x100, u16::MAX] {
+    // version 2 adds the features of spec/prediction-v2.md
+    for v in [0u16, 3, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 1 },
+            DecodeError::UnsupportedVersion { found: v, max: 2 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());

@@ -1,0 +1,128 @@
+//! Rate control for `encode` and `eval`: `--max-error E` and `--target-kg X` give the
+//! smallest stream meeting the target.
+//!
+//! - `--max-error E`: the predictive loop is closed (every prediction is made from
+//!   decoded positions), so each coordinate is decoded within `step / 2` of the input;
+//!   `step = 2E` is therefore the coarsest step that meets the bound, hence the smallest
+//!   file. The decoded result is checked (the `f32` output rounding can add half an ulp);
+//!   if it misses, the step shrinks by twice the excess (then 4, 8, ... times) until it
+//!   meets the bound.
+//! - `--target-kg X` (`kg`, per-frame centroid): KG grows with the step (about in
+//!   proportion) and the size shrinks with it, so the answer is the largest step whose KG
+//!   is at most X. A first guess from a 12-bit encode (`step * X / kg`), a bracket by
+//!   doubling or halving, then 12 geometric bisection steps (the bracket shrinks to
+//!   `2^(1/4096)`, far below one quantisation level); the best stream meeting the target
+//!   is kept. Each probe is a full encode and decode.
+
+use dynmesh::{DecodeOptions, EncodeOptions, EncodeStats, Quantisation, ResidualCoding, Sequence};
+
+use crate::input::{encode_sequence_with, residual_coding};
+use crate::CodecArgs;
+
+type Encoded = (Vec<u8>, EncodeStats);
+
+fn probe(
+    seq: &Sequence,
+    (options, rc): (&EncodeOptions, ResidualCoding),
+    step: f64,
+) -> Result<(Encoded, f64, f64), String> {
+    let opts = EncodeOptions {
+        quantisation: Quantisation::Step(step),
+        ..options.clone()
+    };
+    let enc =
+        dynmesh::encode_with_coding(seq, &opts, rc, &mut |_| {}).map_err(|e| e.to_string())?;
+    let dec = dynmesh::decode(&enc.0, &DecodeOptions::default()).map_err(|e| e.to_string())?;
+    let d = dynmesh::distortion(seq, &dec).ok_or("decoded sequence has other counts")?;
+    Ok((enc, d.kg, d.max_error))
+}
+
+/// Encodes as `codec` asks: with a fixed quantisation, or to a target.
+pub fn encode(
+    seq: &Sequence,
+    options: &EncodeOptions,
+    codec: &CodecArgs,
+) -> Result<Encoded, String> {
+    let rc = residual_coding(codec.residual_coding.as_deref(), options)?;
+    let o = (options, rc);
+    if let Some(e) = codec.max_error {
+        if !(e.is_finite() && e > 0.0) {
+            return Err(format!("--max-error must be positive, not {e}"));
+        }
+        let mut step = 2.0 * e;
+        for i in 0..20 {
+            let (enc, _, max) = probe(seq, o, step)?;
+            if max <= e {
+                return Ok(enc);
+            }
+            // the f32 output rounding adds up to half an ulp of a coordinate: shrink by
+            // the excess, doubling the margin each time
+            step -= 2.0 * (max - e) * f64::from(1u32 << i);
+        }
+        return Err(format!("no step meets --max-error {e}"));
+    }
+    let Some(target) = codec.target_kg else {
+        return encode_sequence_with(seq, options, rc);
+    };
+    if !(target.is_finite() && target > 0.0) {
+        return Err(format!("--target-kg must be positive, not {target}"));
+    }
+    let first = dynmesh::encode_with_coding(
+        seq,
+        &EncodeOptions {
+            quantisation: Quantisation::Bits(12),
+            ..options.clone()
+        },
+        rc,
+        &mut |_| {},
+    )
+    .map_err(|e| e.to_string())?;
+    let (_, kg12, _) = probe(seq, o, first.1.step)?;
+    let guess = if kg12 > 0.0 {
+        first.1.step * target / kg12
+    } else {
+        first.1.step
+    };
+    // bracket: lo meets the target, hi does not
+    let mut best: Option<Encoded> = None;
+    let (mut lo, mut hi) = (guess, guess);
+    let (enc, kg, _) = probe(seq, o, guess)?;
+    if kg <= target {
+        best = Some(enc);
+        for _ in 0..40 {
+            hi *= 2.0;
+            let (enc, kg, _) = probe(seq, o, hi)?;
+            if kg > target {
+                break;
+            }
+            lo = hi;
+            best = Some(enc);
+        }
+    } else {
+        for _ in 0..40 {
+            lo /= 2.0;
+            let (enc, kg, _) = probe(seq, o, lo)?;
+            if kg <= target {
+                best = Some(enc);
+                break;
+            }
+            hi = lo;
+        }
+    }
+    let Some(mut best) = best else {
+        return Err(format!("no step meets --target-kg {target}"));
+    };
+    for _ in 0..12 {
+        let mid = (lo * hi).sqrt();
+        let (enc, kg, _) = probe(seq, o, mid)?;
+        if kg <= target {
+            lo = mid;
+            if enc.0.len() <= best.0.len() {
+                best = enc;
+            }
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(best)
+}

@@ -1,0 +1,100 @@
+//! Bitstream version 2 features (spec `spec/prediction-v2.md`): the `blend` predictor
+//! and context-adaptive residual coding round-trip within step/2 on the awkward meshes,
+//! deterministically, in every combination with the paper's predictors and v1 coding.
+
+mod common;
+
+use common::{animate, awkward_meshes, extent, Motion};
+use dynmesh::{
+    decode, encode, encode_with_coding, DecodeOptions, EncodeOptions, Predictor, PredictorChoice,
+    Quantisation, ResidualCoding, Sequence,
+};
+
+fn choices() -> Vec<PredictorChoice> {
+    vec![
+        PredictorChoice::Fixed(Predictor::Blend),
+        PredictorChoice::Fixed(Predictor::Angle),
+        PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        PredictorChoice::Auto(vec![Predictor::Blend, Predictor::Mvavg, Predictor::Average]),
+    ]
+}
+
+fn check(seq: &Sequence, opts: &EncodeOptions, rc: ResidualCoding, what: &str) {
+    let enc = |o: &EncodeOptions| encode_with_coding(seq, o, rc, &mut |_| {}).map(|r| r.0);
+    let bytes = match enc(opts) {
+        Ok(b) => b,
+        // a step too fine for the residual range is a legitimate refusal
+        Err(dynmesh::EncodeError::StepTooSmall { .. }) => return,
+        Err(e) => panic!("{what}: encode: {e}"),
+    };
+    assert_eq!(enc(opts).unwrap(), bytes, "{what}: not deterministic");
+    let dec = decode(&bytes, &DecodeOptions::default()).unwrap_or_else(|e| panic!("{what}: {e}"));
+    let step = dynmesh::Decoder::new(&bytes, &DecodeOptions::default())
+        .map(|d| d.header().step)
+        .unwrap_or(0.0);
+    for (a, b) in seq.positions().iter().zip(dec.positions()) {
+        let d = (f64::from(*a) - f64::from(*b)).abs();
+        // step/2 plus the f32 rounding of the output
+        let tol = step * 0.5 + f64::from(a.abs()) * 1.2e-7;
+        assert!(d <= tol, "{what}: error {d} above {tol}");
+    }
+}
+
+#[test]
+fn v2_features_round_trip_on_awkward_meshes() {
+    for (mi, mesh) in awkward_meshes().iter().enumerate() {
+        for motion in [
+            Motion::Rigid,
+            Motion::Wobble,
+            Motion::Still,
+            Motion::Huge,
+            Motion::Tiny,
+        ] {
+            let seq = animate(mesh, motion, 5, 7000 + mi as u64);
+            let e = extent(&seq);
+            for q in [
+                Quantisation::Bits(4),
+                Quantisation::Bits(12),
+                Quantisation::Bits(20),
+                Quantisation::Step(e * 3e-5),
+            ] {
+                for rc in [ResidualCoding::V1, ResidualCoding::Context] {
+                    for p in choices() {
+                        let opts = EncodeOptions {
+                            quantisation: q,
+                            predictor: p.clone(),
+                            ..EncodeOptions::default()
+                        };
+                        check(
+                            &seq,
+                            &opts,
+                            rc,
+                            &format!("{} {motion:?} {q:?} {rc:?} {p:?}", mesh.name),
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn huge_residuals_use_the_exp_golomb_escape() {
+    // a first frame predicted from the origin far away: residuals near the range limit
+    let mesh = &awkward_meshes()[0];
+    let seq = animate(mesh, Motion::Huge, 3, 1);
+    let opts = EncodeOptions {
+        quantisation: Quantisation::Bits(28),
+        ..EncodeOptions::default()
+    };
+    check(&seq, &opts, ResidualCoding::Context, "bits 28");
+}
+
+#[test]
+fn version_1_streams_may_not_use_version_2_features() {
+    let mesh = &awkward_meshes()[0];
+    let seq = animate(mesh, Motion::Wobble, 3, 2);
+    let mut bytes = encode(&seq, &EncodeOptions::default()).unwrap();
+    bytes[8] = 1; // the version field
+    assert!(decode(&bytes, &DecodeOptions::default()).is_err());
+}
