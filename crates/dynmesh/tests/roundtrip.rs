@@ -97,7 +97,15 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     }
 
     let (version, chunks) = inspect(&bytes).unwrap();
-    assert_eq!(version, 1);
+    // version 2 exactly when a version 2 feature is used (spec/prediction-v2.md)
+    assert_eq!(
+        version,
+        if opts.residual_coding() == dynmesh::ResidualCoding::V1 {
+            1
+        } else {
+            2
+        }
+    );
     let kinds: Vec<&str> = chunks.iter().map(|c| c.kind.as_str()).collect();
     let mut expected = vec!["HEAD", "CONN"];
     expected.extend(std::iter::repeat_n("FRAM", seq.frame_count()));
