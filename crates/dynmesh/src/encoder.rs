@@ -3,12 +3,13 @@
 use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
 pub use crate::format::header::ConnectivityCoding;
-use crate::format::header::{Coding, Header, TraversalKind};
+use crate::format::header::{Coding, Header, ResidualCoding, TraversalKind};
 use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
 use crate::frame::{self, FrameParams, FrameState, QuantiseError};
-use crate::predict::Predictor;
+use crate::predict::{BlendState, Predictor};
 use crate::quant;
 use crate::residuals::{self, Histograms};
+use crate::residuals_ctx::CtxCoder;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 
@@ -33,8 +34,10 @@ pub enum PredictorChoice {
     Auto(Vec<Predictor>),
 }
 
-/// Encoder settings. The defaults: 12 bits, `auto` over angle and mvavg (the paper's
-/// set), parallelogram for the first frame.
+/// Encoder settings. The defaults (bitstream version 2): 12 bits, the per-vertex
+/// adaptive `blend` predictor, context-adaptive residual coding, parallelogram for the
+/// first frame. The paper's combined predictor is `Auto(vec![Angle, Mvavg])` with
+/// [`ResidualCoding::V1`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct EncodeOptions {
     /// Quantisation.
@@ -54,11 +57,28 @@ pub struct EncodeOptions {
     pub reorder: bool,
 }
 
+impl EncodeOptions {
+    /// The residual coding [`encode`] uses: context-adaptive (version 2) when the
+    /// predictor choice includes `blend`, version 1 otherwise (so the paper's options
+    /// still write the streams they always did). [`encode_with_coding`] overrides it.
+    pub fn residual_coding(&self) -> ResidualCoding {
+        let blend = match &self.predictor {
+            PredictorChoice::Fixed(p) => *p == Predictor::Blend,
+            PredictorChoice::Auto(set) => set.contains(&Predictor::Blend),
+        };
+        if blend {
+            ResidualCoding::Context
+        } else {
+            ResidualCoding::V1
+        }
+    }
+}
+
 impl Default for EncodeOptions {
     fn default() -> Self {
         EncodeOptions {
             quantisation: Quantisation::Bits(12),
-            predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+            predictor: PredictorChoice::Fixed(Predictor::Blend),
             spatial_predictor: Predictor::Parallelogram,
             connectivity: ConnectivityCoding::Compressed,
             reorder: false,
@@ -130,6 +150,17 @@ pub fn encode_with_progress(
     options: &EncodeOptions,
     progress: &mut dyn FnMut(usize),
 ) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
+    encode_with_coding(seq, options, options.residual_coding(), progress)
+}
+
+/// [`encode_with_progress`] with an explicit residual coding (any predictor works with
+/// either).
+pub fn encode_with_coding(
+    seq: &Sequence,
+    options: &EncodeOptions,
+    residual_coding: ResidualCoding,
+    progress: &mut dyn FnMut(usize),
+) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
     let (vertex_count, frame_count, face_count, corner_count) = check_counts(seq)?;
     if !options.spatial_predictor.is_spatial() {
         return Err(EncodeError::InvalidOption(format!(
@@ -196,9 +227,18 @@ pub fn encode_with_progress(
         },
         spatial_predictor: spatial,
         predictor_set: candidates.clone(),
+        residual_coding: if coding == Coding::Raw {
+            ResidualCoding::V1
+        } else {
+            residual_coding
+        },
     };
 
     let mut header = header;
+    // a stream using no version 2 feature is written as version 1, byte for byte as
+    // before (every version 2 decoder reads it; so does every version 1 decoder)
+    let v2_prediction = header.residual_coding != ResidualCoding::V1
+        || header.predictor_set.contains(&Predictor::Blend);
     let mut stats = EncodeStats {
         step,
         ..EncodeStats::default()
@@ -211,7 +251,15 @@ pub fn encode_with_progress(
     };
     let reordered;
     let (version, conn_payload, seq) = match coded {
-        None => (1u16, connectivity::write(seq.connectivity()), seq),
+        None => (
+            if v2_prediction {
+                BITSTREAM_VERSION
+            } else {
+                1u16
+            },
+            connectivity::write(seq.connectivity()),
+            seq,
+        ),
         Some(c) => {
             header.connectivity = ConnectivityCoding::Compressed;
             stats.connectivity = ConnectivityCoding::Compressed;
@@ -253,6 +301,7 @@ pub fn encode_with_progress(
         Coding::Predictive => {
             let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
+            enc.coding = header.residual_coding;
             for (f, input) in seq.frames().enumerate() {
                 let payload = enc.encode_frame(input).map_err(|e| match e {
                     QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {
@@ -318,6 +367,9 @@ struct FrameEncoder<'t> {
     /// a scratch reconstruction per candidate
     trial: Vec<f64>,
     counts: Vec<(Predictor, usize)>,
+    coding: ResidualCoding,
+    blend: BlendState,
+    ctx: CtxCoder,
     entropy_bits: f64,
     raw_bits: u64,
     residual_bits: u64,
@@ -343,6 +395,9 @@ impl<'t> FrameEncoder<'t> {
             residuals: Vec::with_capacity(n * 3),
             trial: vec![0.0; n * 3],
             counts: Predictor::ALL.iter().map(|&p| (p, 0)).collect(),
+            coding: ResidualCoding::V1,
+            blend: BlendState::new(n),
+            ctx: CtxCoder::new(n),
             entropy_bits: 0.0,
             raw_bits: 0,
             residual_bits: 0,
@@ -357,12 +412,19 @@ impl<'t> FrameEncoder<'t> {
             vec![self.spatial]
         };
         let mut best: Option<(Predictor, Vec<u8>, Histograms, u64)> = None;
+        let mut best_state: Option<(BlendState, CtxCoder)> = None;
         for &p in &choices {
             let params = FrameParams {
                 predictor: p,
                 step: self.step,
                 origin: self.origin,
             };
+            let mut blend = if p == Predictor::Blend {
+                Some(self.blend.clone())
+            } else {
+                None
+            };
+            let mut scratch = BlendState::new(0);
             frame::quantise_frame(
                 &params,
                 self.traversal,
@@ -370,20 +432,42 @@ impl<'t> FrameEncoder<'t> {
                 &self.state.prev,
                 &mut self.trial,
                 &mut self.residuals,
+                blend.as_mut().unwrap_or(&mut scratch),
             )?;
-            let (payload, hist, coded) = residuals::encode(&self.residuals, &self.hist);
+            let (payload, hist, coded, ctx) = match self.coding {
+                ResidualCoding::V1 => {
+                    let (payload, hist, coded) = residuals::encode(&self.residuals, &self.hist);
+                    (payload, hist, coded.raw_bits, None)
+                }
+                ResidualCoding::Context => {
+                    let mut ctx = self.ctx.clone();
+                    let payload = ctx.encode(self.traversal, &self.residuals);
+                    (payload, self.hist, 0, Some(ctx))
+                }
+            };
             if best.as_ref().is_none_or(|b| payload.len() < b.1.len()) {
-                best = Some((p, payload, hist, coded.raw_bits));
+                best = Some((p, payload, hist, coded));
+                best_state = Some((
+                    blend.unwrap_or_else(|| self.blend.clone()),
+                    ctx.unwrap_or_else(|| self.ctx.clone()),
+                ));
                 std::mem::swap(&mut self.state.cur, &mut self.trial);
             }
         }
-        let Some((p, payload, hist, raw_bits)) = best else {
+        let (Some((p, payload, hist, raw_bits)), Some((blend, ctx))) = (best, best_state) else {
             return Err(QuantiseError::ResidualRange(0));
+        };
+        self.blend = blend;
+        self.ctx = ctx;
+        let fixed = if self.coding == ResidualCoding::V1 {
+            3
+        } else {
+            0
         };
         self.hist = hist;
         self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();
         self.raw_bits += raw_bits;
-        self.residual_bits += (payload.len() as u64 - 3) * 8;
+        self.residual_bits += (payload.len() as u64 - fixed) * 8;
         if let Some(c) = self.counts.iter_mut().find(|c| c.0 == p) {
             c.1 += 1;
         }

@@ -50,17 +50,18 @@ pub mod metrics;
 pub mod predict;
 pub mod quant;
 mod residuals;
+mod residuals_ctx;
 pub mod sequence;
 pub mod topology;
 pub mod traversal;
 
 pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder, Poll, StreamDecoder};
 pub use encoder::{
-    encode, encode_with_progress, encode_with_stats, reorder_vertices, ConnectivityCoding,
-    EncodeOptions, EncodeStats, PredictorChoice, Quantisation,
+    encode, encode_with_coding, encode_with_progress, encode_with_stats, reorder_vertices,
+    ConnectivityCoding, EncodeOptions, EncodeStats, PredictorChoice, Quantisation,
 };
 pub use error::{DecodeError, EncodeError};
-pub use format::header::{Coding, Header};
+pub use format::header::{Coding, Header, ResidualCoding};
 pub use limits::Limits;
 pub use metrics::{bpvf, distortion, Distortion};
 pub use predict::Predictor;

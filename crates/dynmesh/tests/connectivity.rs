@@ -201,8 +201,13 @@ fn simple_coding_still_writes_version_1() {
         vec![0.0; 12],
     )
     .unwrap();
+    // the paper's predictors and simple connectivity: nothing of version 2 is used
     let options = EncodeOptions {
         connectivity: ConnectivityCoding::Simple,
+        predictor: dynmesh::PredictorChoice::Auto(vec![
+            dynmesh::Predictor::Angle,
+            dynmesh::Predictor::Mvavg,
+        ]),
         ..EncodeOptions::default()
     };
     let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();

@@ -271,6 +271,8 @@ fn decode_rejects_truncated_signature() {
 #[test]
 fn decode_rejects_unsupported_versions() {
     let good = small_stream();
+    // version 2 adds the compressed connectivity and the features of
+    // spec/prediction-v2.md
     for v in [0u16, 3, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());

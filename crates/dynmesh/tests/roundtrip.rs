@@ -97,12 +97,11 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     }
 
     let (version, chunks) = inspect(&bytes).unwrap();
-    // the compressed connectivity coding writes version 2, the simple one version 1
-    let expect = match opts.connectivity {
-        dynmesh::ConnectivityCoding::Simple => 1,
-        _ => 2,
-    };
-    assert_eq!(version, expect, "{what}: version");
+    // version 2 exactly when a version 2 feature is used: the compressed connectivity
+    // (spec section 4.2) or the prediction features of spec/prediction-v2.md
+    let v2 = opts.connectivity != dynmesh::ConnectivityCoding::Simple
+        || opts.residual_coding() != dynmesh::ResidualCoding::V1;
+    assert_eq!(version, if v2 { 2 } else { 1 }, "{what}: version");
     let kinds: Vec<&str> = chunks.iter().map(|c| c.kind.as_str()).collect();
     let mut expected = vec!["HEAD", "CONN"];
     expected.extend(std::iter::repeat_n("FRAM", seq.frame_count()));

@@ -19,6 +19,9 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// The bitstream version this library writes, and the newest it reads. It changes
 /// whenever what an existing stream decodes to would change; it is independent of the
 /// crate version.
+/// Version 2 adds the compressed connectivity (`conn_coding`, spec `spec/README.md`
+/// section 4.2), predictor ids 6 and 7 and `residual_coding` (spec
+/// `spec/prediction-v2.md`); version 1 streams decode as before.
 pub const BITSTREAM_VERSION: u16 = 2;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
