@@ -150,12 +150,14 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
             ))
         }
     };
+    let residual_coding = residual_coding(c.residual_coding.as_deref(), &EncodeOptions::default())?;
     Ok(EncodeOptions {
         quantisation,
         predictor,
         spatial_predictor,
         connectivity,
         reorder: c.reorder,
+        residual_coding,
     })
 }
 

@@ -131,9 +131,11 @@ pub struct CodecArgs {
     /// Store frames losslessly (raw float32).
     #[arg(long)]
     pub lossless: bool,
-    /// Predictor: blend (per-vertex adaptive, the default), auto, angle, mvavg, elp,
-    /// parallelogram or average. The paper's: `--predictor auto --residual-coding v1`.
-    #[arg(long, default_value = "blend")]
+    /// Predictor: auto (the default: each frame tries --predictors and keeps the
+    /// smallest), blend (per-vertex adaptive: about 2% smaller, half the decoding speed),
+    /// angle, mvavg, elp, parallelogram or average. The paper's setup:
+    /// `--predictor auto --residual-coding v1`.
+    #[arg(long, default_value = "auto")]
     pub predictor: String,
     /// The set auto chooses from per frame (comma-separated).
     #[arg(long, default_value = "angle,mvavg", value_delimiter = ',')]
@@ -149,7 +151,8 @@ pub struct CodecArgs {
     /// vertex indices.
     #[arg(long)]
     pub reorder: bool,
-    /// Residual coding: context (version 2) or v1 (default: the encoder's).
+    /// Residual coding: context (context-adaptive models, bitstream version 2; the
+    /// default) or v1 (the paper's order-0 models).
     #[arg(long)]
     pub residual_coding: Option<String>,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.

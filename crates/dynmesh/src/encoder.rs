@@ -34,10 +34,13 @@ pub enum PredictorChoice {
     Auto(Vec<Predictor>),
 }
 
-/// Encoder settings. The defaults (bitstream version 2): 12 bits, the per-vertex
-/// adaptive `blend` predictor, context-adaptive residual coding, parallelogram for the
-/// first frame. The paper's combined predictor is `Auto(vec![Angle, Mvavg])` with
-/// [`ResidualCoding::V1`].
+/// Encoder settings. The defaults (bitstream version 2): 12 bits, the paper's combined
+/// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), context-adaptive residual
+/// coding, compressed connectivity restoring the input order, parallelogram for the
+/// first frame. The per-vertex `blend` predictor codes about 2% smaller on the chicken
+/// but decodes about half as fast, so it is an option, not the default (see
+/// `docs/results/beyond-the-paper.md`). The paper's own setup is the same predictor
+/// with [`ResidualCoding::V1`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct EncodeOptions {
     /// Quantisation.
@@ -55,22 +58,16 @@ pub struct EncodeOptions {
     /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
     /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.
     pub reorder: bool,
+    /// How residuals are entropy coded: `Context` (the default, bitstream version 2)
+    /// or `V1` (the paper's order-0 models; with `Simple` connectivity and the paper's
+    /// predictors this writes exactly the version 1 stream of earlier releases).
+    pub residual_coding: ResidualCoding,
 }
 
 impl EncodeOptions {
-    /// The residual coding [`encode`] uses: context-adaptive (version 2) when the
-    /// predictor choice includes `blend`, version 1 otherwise (so the paper's options
-    /// still write the streams they always did). [`encode_with_coding`] overrides it.
+    /// The residual coding [`encode`] uses ([`encode_with_coding`] overrides it).
     pub fn residual_coding(&self) -> ResidualCoding {
-        let blend = match &self.predictor {
-            PredictorChoice::Fixed(p) => *p == Predictor::Blend,
-            PredictorChoice::Auto(set) => set.contains(&Predictor::Blend),
-        };
-        if blend {
-            ResidualCoding::Context
-        } else {
-            ResidualCoding::V1
-        }
+        self.residual_coding
     }
 }
 
@@ -78,10 +75,11 @@ impl Default for EncodeOptions {
     fn default() -> Self {
         EncodeOptions {
             quantisation: Quantisation::Bits(12),
-            predictor: PredictorChoice::Fixed(Predictor::Blend),
+            predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
             spatial_predictor: Predictor::Parallelogram,
             connectivity: ConnectivityCoding::Compressed,
             reorder: false,
+            residual_coding: ResidualCoding::Context,
         }
     }
 }

@@ -208,6 +208,7 @@ fn simple_coding_still_writes_version_1() {
             dynmesh::Predictor::Angle,
             dynmesh::Predictor::Mvavg,
         ]),
+        residual_coding: dynmesh::ResidualCoding::V1,
         ..EncodeOptions::default()
     };
     let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();

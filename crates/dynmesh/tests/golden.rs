@@ -152,6 +152,8 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
     EncodeOptions {
         quantisation: q,
         predictor: p,
+        // the golden cases predate the context coder: they pin the version 1 residuals
+        residual_coding: dynmesh::ResidualCoding::V1,
         ..EncodeOptions::default()
     }
 }
@@ -372,6 +374,7 @@ fn base_cases() -> Vec<Case> {
             quantisation: Quantisation::Step(0.0005),
             predictor: PredictorChoice::Auto(vec![Predictor::Average, Predictor::Elp]),
             spatial_predictor: Predictor::Average,
+            residual_coding: dynmesh::ResidualCoding::V1,
             ..EncodeOptions::default()
         },
     });

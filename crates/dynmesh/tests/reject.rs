@@ -108,6 +108,7 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
         predictor: p,
         // these tests take streams apart at the byte level: the version 1 layout
         connectivity: dynmesh::ConnectivityCoding::Simple,
+        residual_coding: dynmesh::ResidualCoding::V1,
         ..EncodeOptions::default()
     }
 }
