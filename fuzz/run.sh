@@ -8,7 +8,7 @@ seconds=${1:-30}
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(decode decode_split roundtrip read_obj read_off read_ply read_pc2 read_mdd)
+  targets=(decode decode_split roundtrip read_obj read_off read_ply read_pc2 read_mdd read_gltf)
 fi
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --version 0.13.2
 corpus=fuzz/corpus
@@ -25,6 +25,7 @@ seed read_off testdata/fixtures/*.off
 seed read_ply testdata/fixtures/*.ply
 seed read_pc2 testdata/fixtures/*.pc2
 seed read_mdd testdata/fixtures/*.mdd
+seed read_gltf testdata/gltf/*.gltf assets/fox/Fox.glb
 cargo +nightly fuzz build
 for t in "${targets[@]}"; do
   mkdir -p "$corpus/$t"

@@ -362,12 +362,17 @@ fn read_tracks(file: &GltfFile, anim: usize) -> Result<Vec<Track>, IoError> {
     Ok(tracks)
 }
 
+/// The most frames a clip may bake to (a day at 48 fps): a hostile file's key times
+/// cannot make the baker allocate without bound.
+pub const MAX_BAKED_FRAMES: usize = 1 << 22;
+
 /// The frame times: at the keys, on an `fps` grid, or (default) at the keys when they
-/// are uniform, else on a 30 fps grid.
-pub(crate) fn frame_times(keys: &[f64], fps: Option<f64>, at_keys: bool) -> Vec<f64> {
-    let (t0, t1) = (keys[0], keys[keys.len() - 1]);
+/// are uniform, else on a 30 fps grid. `None` when the grid would exceed
+/// [`MAX_BAKED_FRAMES`] or is not finite.
+pub(crate) fn frame_times(keys: &[f64], fps: Option<f64>, at_keys: bool) -> Option<Vec<f64>> {
+    let (t0, t1) = (*keys.first()?, *keys.last()?);
     if at_keys || keys.len() == 1 {
-        return keys.to_vec();
+        return (keys.len() <= MAX_BAKED_FRAMES).then(|| keys.to_vec());
     }
     let fps = match fps {
         Some(f) => f,
@@ -377,13 +382,17 @@ pub(crate) fn frame_times(keys: &[f64], fps: Option<f64>, at_keys: bool) -> Vec<
                 .windows(2)
                 .all(|w| ((w[1] - w[0]) - dt).abs() <= 1e-3 * dt + 1e-7);
             if uniform {
-                return keys.to_vec();
+                return (keys.len() <= MAX_BAKED_FRAMES).then(|| keys.to_vec());
             }
             30.0
         }
     };
-    let n = ((t1 - t0) * fps + 1e-6).floor() as usize + 1;
-    (0..n).map(|i| t0 + i as f64 / fps).collect()
+    let span = ((t1 - t0) * fps + 1e-6).floor();
+    if !(span.is_finite() && span >= 0.0 && span < MAX_BAKED_FRAMES as f64) {
+        return None;
+    }
+    let n = span as usize + 1;
+    Some((0..n).map(|i| t0 + i as f64 / fps).collect())
 }
 
 fn triangulate(mode: Mode, idx: &[u32]) -> Option<Vec<[u32; 3]>> {
@@ -501,7 +510,14 @@ pub(crate) fn bake_positions(file: &GltfFile, opts: &BakeOptions) -> Result<Bake
                 "explicit frame times must be finite and not empty",
             ))
         }
-        None => frame_times(&keys, opts.fps, opts.at_keys),
+        None => frame_times(&keys, opts.fps, opts.at_keys).ok_or_else(|| {
+            file.err(
+                ErrorKind::BadHeader,
+                format!(
+                    "the clip's key times span more than {MAX_BAKED_FRAMES} frames (or are not finite)"
+                ),
+            )
+        })?,
     };
 
     // hierarchy
@@ -1028,11 +1044,12 @@ mod tests {
     #[test]
     fn frame_times_default_to_uniform_keys() {
         let keys: Vec<f64> = (0..5).map(|i| f64::from(i as f32 / 24.0)).collect();
-        assert_eq!(frame_times(&keys, None, false), keys);
-        let t = frame_times(&keys, Some(48.0), false);
+        assert_eq!(frame_times(&keys, None, false).unwrap(), keys);
+        let t = frame_times(&keys, Some(48.0), false).unwrap();
         assert_eq!(t.len(), 9);
         let uneven = [0.0, 0.1, 1.0];
-        assert_eq!(frame_times(&uneven, None, false).len(), 31);
-        assert_eq!(frame_times(&uneven, None, true), uneven.to_vec());
+        assert_eq!(frame_times(&uneven, None, false).unwrap().len(), 31);
+        assert_eq!(frame_times(&uneven, None, true).unwrap(), uneven.to_vec());
+        assert_eq!(frame_times(&[0.0, 1e30], Some(30.0), false), None);
     }
 }

@@ -35,9 +35,9 @@ impl GltfFile {
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<GltfFile, IoError> {
         let syntax = |m: String| IoError::new(ErrorKind::Syntax, path, m);
         let (json_bytes, blob): (Vec<u8>, Option<Vec<u8>>) = if bytes.starts_with(b"glTF") {
-            let glb = gltf::Glb::from_slice(bytes)
-                .map_err(|e| syntax(format!("not a valid GLB container: {e}")))?;
-            (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))
+            let (json, bin) =
+                split_glb(bytes).map_err(|e| syntax(format!("not a valid GLB container: {e}")))?;
+            (json.to_vec(), bin.map(<[u8]>::to_vec))
         } else {
             (bytes.to_vec(), None)
         };
@@ -45,6 +45,11 @@ impl GltfFile {
             .map_err(|e| syntax(format!("the glTF JSON does not parse: {e}")))?;
         let root: gltf::json::Root = serde_json::from_slice(&json_bytes)
             .map_err(|e| syntax(format!("not a glTF 2.0 document: {e}")))?;
+        // the gltf crate indexes (and unwraps) some references without checking them
+        // (gltf-json 1.4 mesh.rs validates POSITION through a raw index; gltf 1.4
+        // unwraps a channel's target node): check every reference first
+        check_references(&root)
+            .map_err(|m| IoError::new(ErrorKind::BadHeader, path, format!("invalid glTF: {m}")))?;
         let document = gltf::Document::from_json(root).map_err(|e| {
             let msg = match e {
                 gltf::Error::Validation(list) => list
@@ -385,6 +390,215 @@ pub(crate) fn base64_encode(b: &[u8]) -> String {
         });
     }
     s
+}
+
+/// Checks that every index the baker and the gltf crate follow names an existing item.
+fn check_references(root: &gltf::json::Root) -> Result<(), String> {
+    let (nodes, accessors, meshes, skins, views, buffers) = (
+        root.nodes.len(),
+        root.accessors.len(),
+        root.meshes.len(),
+        root.skins.len(),
+        root.buffer_views.len(),
+        root.buffers.len(),
+    );
+    let check = |what: String, index: usize, count: usize| {
+        if index < count {
+            Ok(())
+        } else {
+            Err(format!(
+                "{what} refers to item {index}, but there are {count}"
+            ))
+        }
+    };
+    use gltf::json::validation::Checked;
+    let valid = |what: String, ok: bool| {
+        if ok {
+            Ok(())
+        } else {
+            Err(format!("{what} has a value glTF 2.0 does not define"))
+        }
+    };
+    for (i, a) in root.animations.iter().enumerate() {
+        for (j, c) in a.channels.iter().enumerate() {
+            valid(
+                format!("animation {i} channel {j} target path"),
+                matches!(c.target.path, Checked::Valid(_)),
+            )?;
+            check(
+                format!("animation {i} channel {j} target"),
+                c.target.node.value(),
+                nodes,
+            )?;
+            check(
+                format!("animation {i} channel {j} sampler"),
+                c.sampler.value(),
+                a.samplers.len(),
+            )?;
+        }
+        for (j, s) in a.samplers.iter().enumerate() {
+            check(
+                format!("animation {i} sampler {j} input"),
+                s.input.value(),
+                accessors,
+            )?;
+            check(
+                format!("animation {i} sampler {j} output"),
+                s.output.value(),
+                accessors,
+            )?;
+        }
+    }
+    for (i, n) in root.nodes.iter().enumerate() {
+        for c in n.children.iter().flatten() {
+            check(format!("node {i} child"), c.value(), nodes)?;
+        }
+        if let Some(m) = &n.mesh {
+            check(format!("node {i} mesh"), m.value(), meshes)?;
+        }
+        if let Some(s) = &n.skin {
+            check(format!("node {i} skin"), s.value(), skins)?;
+        }
+    }
+    for (i, s) in root.skins.iter().enumerate() {
+        for j in &s.joints {
+            check(format!("skin {i} joint"), j.value(), nodes)?;
+        }
+        if let Some(m) = &s.inverse_bind_matrices {
+            check(
+                format!("skin {i} inverseBindMatrices"),
+                m.value(),
+                accessors,
+            )?;
+        }
+        if let Some(k) = &s.skeleton {
+            check(format!("skin {i} skeleton"), k.value(), nodes)?;
+        }
+    }
+    for (i, sc) in root.scenes.iter().enumerate() {
+        for n in &sc.nodes {
+            check(format!("scene {i} node"), n.value(), nodes)?;
+        }
+    }
+    if let Some(sc) = &root.scene {
+        check("the default scene".into(), sc.value(), root.scenes.len())?;
+    }
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let at = || format!("mesh {m} primitive {p}");
+            valid(
+                format!("{} mode", at()),
+                matches!(prim.mode, Checked::Valid(_)),
+            )?;
+            for index in prim.attributes.values() {
+                check(format!("{} attribute", at()), index.value(), accessors)?;
+            }
+            if let Some(i) = &prim.indices {
+                check(format!("{} indices", at()), i.value(), accessors)?;
+            }
+            if let Some(mat) = &prim.material {
+                check(
+                    format!("{} material", at()),
+                    mat.value(),
+                    root.materials.len(),
+                )?;
+            }
+            for t in prim.targets.iter().flatten() {
+                for a in [&t.positions, &t.normals, &t.tangents]
+                    .into_iter()
+                    .flatten()
+                {
+                    check(format!("{} morph target", at()), a.value(), accessors)?;
+                }
+            }
+        }
+    }
+    for (i, a) in root.accessors.iter().enumerate() {
+        valid(
+            format!("accessor {i} componentType"),
+            matches!(a.component_type, Checked::Valid(_)),
+        )?;
+        valid(
+            format!("accessor {i} type"),
+            matches!(a.type_, Checked::Valid(_)),
+        )?;
+        if let Some(sp) = &a.sparse {
+            valid(
+                format!("accessor {i} sparse indices componentType"),
+                matches!(sp.indices.component_type, Checked::Valid(_)),
+            )?;
+        }
+        if let Some(v) = &a.buffer_view {
+            check(format!("accessor {i} bufferView"), v.value(), views)?;
+        }
+        if let Some(sp) = &a.sparse {
+            check(
+                format!("accessor {i} sparse indices"),
+                sp.indices.buffer_view.value(),
+                views,
+            )?;
+            check(
+                format!("accessor {i} sparse values"),
+                sp.values.buffer_view.value(),
+                views,
+            )?;
+        }
+    }
+    for (i, v) in root.buffer_views.iter().enumerate() {
+        check(format!("bufferView {i} buffer"), v.buffer.value(), buffers)?;
+    }
+    Ok(())
+}
+
+/// Splits a GLB container into its JSON chunk and optional BIN chunk, checking every
+/// length against the bytes (written here rather than taken from the `gltf` crate,
+/// whose `Glb::from_slice` subtracts before it checks).
+fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
+    let u32_at = |at: usize| -> Option<u32> {
+        let b = bytes.get(at..at.checked_add(4)?)?;
+        Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    };
+    let version = u32_at(4).ok_or("the 12-byte header is cut short")?;
+    if version != 2 {
+        return Err(format!("version {version}; only glTF 2 is supported"));
+    }
+    let length = u32_at(8).ok_or("the 12-byte header is cut short")? as usize;
+    if length > bytes.len() {
+        return Err(format!(
+            "the header says {length} bytes, but the file has {}",
+            bytes.len()
+        ));
+    }
+    let data = &bytes[..length];
+    // (type, body, offset of the next chunk)
+    type Chunk<'a> = Option<(&'a [u8; 4], &'a [u8], usize)>;
+    let chunk = |at: usize| -> Result<Chunk<'_>, String> {
+        if at >= data.len() {
+            return Ok(None);
+        }
+        let len = u32_at(at)
+            .filter(|_| at + 8 <= data.len())
+            .ok_or("a chunk header is cut short")? as usize;
+        let kind: &[u8; 4] = data
+            .get(at + 4..at + 8)
+            .and_then(|k| k.try_into().ok())
+            .ok_or("a chunk header is cut short")?;
+        let body = data
+            .get(at + 8..(at + 8).saturating_add(len))
+            .ok_or_else(|| format!("a chunk of {len} bytes runs past the end"))?;
+        Ok(Some((kind, body, at + 8 + len)))
+    };
+    let Some((kind, json, next)) = chunk(12)? else {
+        return Err("no JSON chunk".into());
+    };
+    if kind != b"JSON" {
+        return Err("the first chunk is not JSON".into());
+    }
+    let bin = match chunk(next)? {
+        Some((b"BIN\0", body, _)) => Some(body),
+        _ => None,
+    };
+    Ok((json, bin))
 }
 
 #[cfg(test)]
