@@ -148,10 +148,12 @@ fn auto_is_no_worse_than_its_members_on_the_chicken() {
     let Some(seq) = load("chicken_crossing") else {
         return;
     };
+    // the paper's setting: its predictors with its (v1) residual coding
     let size = |predictor| {
         let options = EncodeOptions {
             quantisation: Quantisation::Bits(12),
             predictor,
+            residual_coding: dynmesh::ResidualCoding::V1,
             ..EncodeOptions::default()
         };
         encode_with_stats(&seq, &options).unwrap().1
@@ -173,9 +175,10 @@ fn auto_is_no_worse_than_its_members_on_the_chicken() {
     assert!(overhead < 0.01, "coder overhead {overhead}");
 }
 
-/// Issue 8: the default encoder (blend + context coding) against the paper's auto
-/// (angle + mvavg per frame, v1 coding) on the chicken, geometry bytes: measured 0.856
-/// at 12 bits and 0.762 at 16 bits (docs/results/beyond-the-paper.md).
+/// Issue 8: the default encoder (auto + context coding) against the paper's auto
+/// (angle + mvavg per frame, v1 coding) on the chicken, geometry bytes: measured 0.876
+/// at 12 bits; blend + context measured 0.856 and 0.762 at 16 bits
+/// (docs/results/beyond-the-paper.md).
 #[test]
 fn default_beats_the_papers_auto_on_the_chicken() {
     if !common::heavy_tests_enabled("default_beats_the_papers_auto_on_the_chicken") {
@@ -184,22 +187,31 @@ fn default_beats_the_papers_auto_on_the_chicken() {
     let Some(seq) = load("chicken_crossing") else {
         return;
     };
-    for (bits, limit) in [(12, 0.88), (16, 0.78)] {
+    for (bits, limit, predictor) in [
+        (12, 0.90, None),
+        (16, 0.88, None),
+        (12, 0.88, Some(Predictor::Blend)),
+        (16, 0.78, Some(Predictor::Blend)),
+    ] {
         let paper = EncodeOptions {
             quantisation: Quantisation::Bits(bits),
             predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+            residual_coding: dynmesh::ResidualCoding::V1,
             ..EncodeOptions::default()
         };
-        let new = EncodeOptions {
+        let mut new = EncodeOptions {
             quantisation: Quantisation::Bits(bits),
             ..EncodeOptions::default()
         };
+        if let Some(p) = predictor {
+            new.predictor = PredictorChoice::Fixed(p);
+        }
         let (_, a) = encode_with_stats(&seq, &paper).unwrap();
         let (_, b) = encode_with_stats(&seq, &new).unwrap();
         let ratio = b.bytes_frames as f64 / a.bytes_frames as f64;
         assert!(
             ratio <= limit,
-            "{bits} bits: ratio {ratio:.3} above {limit}"
+            "{bits} bits, {predictor:?}: ratio {ratio:.3} above {limit}"
         );
     }
 }
