@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every fuzz target for SECONDS (default 30) each, seeding the corpora from the
-# golden streams and small fixtures. Needs the nightly toolchain and cargo-fuzz (installed
+# golden streams and small fixtures, with a fixed libFuzzer seed (FUZZ_SEED, default 1) so
+# that CI runs are repeatable. Needs the nightly toolchain and cargo-fuzz (installed
 # from crates.io when missing). Usage: fuzz/run.sh [SECONDS] [TARGET...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,7 +31,7 @@ cargo +nightly fuzz build
 for t in "${targets[@]}"; do
   mkdir -p "$corpus/$t"
   echo "== fuzz $t for ${seconds}s"
-  cargo +nightly fuzz run "$t" "$corpus/$t" -- -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 2>&1 \
+  cargo +nightly fuzz run "$t" "$corpus/$t" -- -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 2>&1 \
     | grep -E "^(#[0-9]+.*DONE|Done [0-9]+ runs|==[0-9]+== ERROR|SUMMARY|artifact_prefix|Test unit written)" || true
   if [ -n "$(find fuzz/artifacts/"$t" -type f \( -name 'crash-*' -o -name 'oom-*' -o -name 'timeout-*' \) 2>/dev/null)" ]; then
     echo "fuzz target $t found a failing input: see fuzz/artifacts/$t" >&2
