@@ -453,10 +453,13 @@ impl FrameDecoder {
             &params,
             traversal,
             &self.residuals,
-            &self.state.prev,
-            &mut self.state.cur,
+            &mut self.state,
             &mut self.blend,
-        );
+        )
+        .map_err(|_| DecodeError::Format {
+            what: format!("frame {f} has fewer residuals than vertices"),
+            offset: at,
+        })?;
         for (o, &c) in out.iter_mut().zip(&self.state.cur) {
             let x = c as f32;
             if !x.is_finite() {

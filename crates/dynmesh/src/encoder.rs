@@ -5,7 +5,7 @@ use crate::format::chunk::{self, write_chunk};
 pub use crate::format::header::ConnectivityCoding;
 use crate::format::header::{Coding, Header, ResidualCoding, TraversalKind};
 use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
-use crate::frame::{self, FrameParams, FrameState, QuantiseError};
+use crate::frame::{self, Carry, FrameParams, FrameState, QuantiseError};
 use crate::predict::{BlendState, Predictor};
 use crate::quant;
 use crate::residuals::{self, Histograms};
@@ -364,6 +364,8 @@ struct FrameEncoder<'t> {
     residuals: Vec<i32>,
     /// a scratch reconstruction per candidate
     trial: Vec<f64>,
+    /// what the scratch reconstruction carries to the next frame
+    trial_carry: Carry,
     counts: Vec<(Predictor, usize)>,
     coding: ResidualCoding,
     blend: BlendState,
@@ -392,6 +394,7 @@ impl<'t> FrameEncoder<'t> {
             hist: [[0; 8]; 3],
             residuals: Vec::with_capacity(n * 3),
             trial: vec![0.0; n * 3],
+            trial_carry: Carry::default(),
             counts: Predictor::ALL.iter().map(|&p| (p, 0)).collect(),
             coding: ResidualCoding::V1,
             blend: BlendState::new(n),
@@ -428,7 +431,9 @@ impl<'t> FrameEncoder<'t> {
                 self.traversal,
                 input,
                 &self.state.prev,
+                &self.state.carry_prev,
                 &mut self.trial,
+                &mut self.trial_carry,
                 &mut self.residuals,
                 blend.as_mut().unwrap_or(&mut scratch),
             )?;
@@ -450,6 +455,7 @@ impl<'t> FrameEncoder<'t> {
                     ctx.unwrap_or_else(|| self.ctx.clone()),
                 ));
                 std::mem::swap(&mut self.state.cur, &mut self.trial);
+                std::mem::swap(&mut self.state.carry_cur, &mut self.trial_carry);
             }
         }
         let (Some((p, payload, hist, raw_bits)), Some((blend, ctx))) = (best, best_state) else {

@@ -1,16 +1,56 @@
 //! The per-frame predictive loop, shared by the encoder and the decoder: visit the
 //! vertices in traversal order, predict each from reconstructed positions, and
 //! quantise (encoder) or apply (decoder) its residual.
+//!
+//! The loops for `mvavg` and `angle` carry what they computed from this frame's
+//! reconstruction into the next frame ([`Carry`]): the neighbour averages, and the
+//! vertex's coordinates in its gate's local frame. A following frame with the same
+//! predictor reads them instead of recomputing them from the previous positions. The
+//! carried values are the very numbers the recomputation would give (the same
+//! operations on the same inputs), so predictions are bit-identical either way; the
+//! carry only halves the work.
 
-use crate::predict::{self, BlendState, Predictor, Support};
+use crate::predict::{self, angle, linear, BlendState, Predictor, Support};
 use crate::quant;
-use crate::traversal::Traversal;
+use crate::traversal::{Stencil, Traversal};
 
-/// Reconstructed positions of the previous and the current frame, in `f64`.
+/// What a frame leaves for the next one, per coding position.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Carry {
+    kind: CarryKind,
+    /// `Averages`: the mean of the coded neighbours' positions; `AngleCoords`: the
+    /// vertex's coordinates in its gate's local frame (when `valid`).
+    values: Vec<[f64; 3]>,
+    /// `AngleCoords`: false where the gate's local frame was degenerate.
+    valid: Vec<bool>,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum CarryKind {
+    #[default]
+    Nothing,
+    Averages,
+    AngleCoords,
+}
+
+impl Carry {
+    fn prepare(&mut self, kind: CarryKind, n: usize) {
+        self.kind = kind;
+        self.values.resize(n, [0.0; 3]);
+        if kind == CarryKind::AngleCoords {
+            self.valid.resize(n, false);
+        }
+    }
+}
+
+/// Reconstructed positions of the previous and the current frame, in `f64`, and what
+/// each frame carries to the next.
 #[derive(Clone, Debug)]
 pub(crate) struct FrameState {
     pub prev: Vec<f64>,
     pub cur: Vec<f64>,
+    pub carry_prev: Carry,
+    pub carry_cur: Carry,
     /// True once a frame has been reconstructed (so `prev` is meaningful after a swap).
     pub has_prev: bool,
 }
@@ -20,6 +60,8 @@ impl FrameState {
         FrameState {
             prev: vec![0.0; vertex_count * 3],
             cur: vec![0.0; vertex_count * 3],
+            carry_prev: Carry::default(),
+            carry_cur: Carry::default(),
             has_prev: false,
         }
     }
@@ -27,6 +69,7 @@ impl FrameState {
     /// Makes the current frame the previous one.
     pub fn advance(&mut self) {
         std::mem::swap(&mut self.prev, &mut self.cur);
+        std::mem::swap(&mut self.carry_prev, &mut self.carry_cur);
         self.has_prev = true;
     }
 }
@@ -39,26 +82,6 @@ pub(crate) struct FrameParams {
     pub origin: [f64; 3],
 }
 
-#[inline]
-fn predict_one(
-    params: &FrameParams,
-    traversal: &Traversal,
-    i: usize,
-    prev: &[f64],
-    cur: &[f64],
-) -> [f64; 3] {
-    let s = Support {
-        vertex: traversal.order()[i],
-        stencil: traversal.stencils()[i],
-        neighbours: traversal.coded_neighbours(i),
-    };
-    if params.predictor.is_spatial() {
-        predict::predict_spatial(params.predictor, &s, cur, params.origin)
-    } else {
-        predict::predict_temporal(params.predictor, &s, prev, cur)
-    }
-}
-
 /// Why a frame cannot be quantised with the chosen step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum QuantiseError {
@@ -68,79 +91,401 @@ pub(crate) enum QuantiseError {
     Overflow(usize),
 }
 
+/// What happens to a vertex once predicted: the encoder quantises its input position,
+/// the decoder applies its residual. Either way its reconstruction lands in `cur`.
+trait Place {
+    fn place(
+        &mut self,
+        i: usize,
+        v: u32,
+        pred: [f64; 3],
+        cur: &mut [f64],
+    ) -> Result<(), QuantiseError>;
+}
+
+struct Quantise<'a> {
+    input: &'a [f32],
+    step: f64,
+    residuals: &'a mut Vec<i32>,
+}
+
+impl Place for Quantise<'_> {
+    #[inline]
+    fn place(
+        &mut self,
+        _i: usize,
+        v: u32,
+        pred: [f64; 3],
+        cur: &mut [f64],
+    ) -> Result<(), QuantiseError> {
+        let base = v as usize * 3;
+        for k in 0..3 {
+            let d = f64::from(self.input[base + k]) - pred[k];
+            let q =
+                quant::quantise(d, self.step).ok_or(QuantiseError::ResidualRange(v as usize))?;
+            let r = quant::reconstruct(pred[k], q, self.step);
+            // the decoder outputs f32 and rejects non-finite values
+            if !(r as f32).is_finite() {
+                return Err(QuantiseError::Overflow(v as usize));
+            }
+            self.residuals.push(q);
+            cur[base + k] = r;
+        }
+        Ok(())
+    }
+}
+
+struct Apply<'a> {
+    residuals: &'a [i32],
+    step: f64,
+}
+
+impl Place for Apply<'_> {
+    #[inline]
+    fn place(
+        &mut self,
+        i: usize,
+        v: u32,
+        pred: [f64; 3],
+        cur: &mut [f64],
+    ) -> Result<(), QuantiseError> {
+        let (Some(r), Some(out)) = (
+            self.residuals.as_chunks::<3>().0.get(i),
+            cur.as_chunks_mut::<3>().0.get_mut(v as usize),
+        ) else {
+            return Err(QuantiseError::ResidualRange(v as usize));
+        };
+        for k in 0..3 {
+            out[k] = quant::reconstruct(pred[k], r[k], self.step);
+        }
+        Ok(())
+    }
+}
+
 /// Encoder side: predicts, quantises and reconstructs every vertex of `input` into
-/// `cur`; returns the residuals in coding order (x, y, z per vertex), or the vertex
-/// where the step does not work.
+/// `cur` (and what it carries into `carry`); returns the residuals in coding order (x,
+/// y, z per vertex), or the vertex where the step does not work.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn quantise_frame(
     params: &FrameParams,
     traversal: &Traversal,
     input: &[f32],
     prev: &[f64],
+    carried: &Carry,
     cur: &mut [f64],
+    carry: &mut Carry,
     residuals: &mut Vec<i32>,
     blend: &mut BlendState,
 ) -> Result<(), QuantiseError> {
     residuals.clear();
-    let adaptive = params.predictor == Predictor::Blend;
-    for (i, &v) in traversal.order().iter().enumerate() {
-        let pred = if adaptive {
-            blend.predict(traversal, i, prev, cur)
-        } else {
-            predict_one(params, traversal, i, prev, cur)
-        };
-        let base = v as usize * 3;
-        for k in 0..3 {
-            let d = f64::from(input[base + k]) - pred[k];
-            let q =
-                quant::quantise(d, params.step).ok_or(QuantiseError::ResidualRange(v as usize))?;
-            let r = quant::reconstruct(pred[k], q, params.step);
-            // the decoder outputs f32 and rejects non-finite values
-            if !(r as f32).is_finite() {
-                return Err(QuantiseError::Overflow(v as usize));
-            }
-            residuals.push(q);
-            cur[base + k] = r;
-        }
-        if adaptive {
-            blend.record(v, cur);
-        }
-    }
-    if adaptive {
-        blend.end_frame();
-    }
-    Ok(())
+    let mut sink = Quantise {
+        input,
+        step: params.step,
+        residuals,
+    };
+    run(
+        params, traversal, prev, carried, cur, carry, blend, &mut sink,
+    )
 }
 
-/// Decoder side: reconstructs every vertex into `cur` from residuals in coding order.
+/// Decoder side: reconstructs every vertex into `state.cur` from residuals in coding
+/// order (`3 × vertex count` of them); fails only when there are fewer residuals.
 pub(crate) fn reconstruct_frame(
     params: &FrameParams,
     traversal: &Traversal,
     residuals: &[i32],
-    prev: &[f64],
-    cur: &mut [f64],
+    state: &mut FrameState,
     blend: &mut BlendState,
-) {
-    let adaptive = params.predictor == Predictor::Blend;
-    for (i, (&v, r)) in traversal
-        .order()
-        .iter()
-        .zip(residuals.chunks_exact(3))
-        .enumerate()
-    {
-        let pred = if adaptive {
-            blend.predict(traversal, i, prev, cur)
-        } else {
-            predict_one(params, traversal, i, prev, cur)
-        };
-        let base = v as usize * 3;
-        for k in 0..3 {
-            cur[base + k] = quant::reconstruct(pred[k], r[k], params.step);
+) -> Result<(), QuantiseError> {
+    let mut sink = Apply {
+        residuals,
+        step: params.step,
+    };
+    run(
+        params,
+        traversal,
+        &state.prev,
+        &state.carry_prev,
+        &mut state.cur,
+        &mut state.carry_cur,
+        blend,
+        &mut sink,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn run<P: Place>(
+    params: &FrameParams,
+    traversal: &Traversal,
+    prev: &[f64],
+    carried: &Carry,
+    cur: &mut [f64],
+    carry: &mut Carry,
+    blend: &mut BlendState,
+    sink: &mut P,
+) -> Result<(), QuantiseError> {
+    match params.predictor {
+        Predictor::Mvavg => mvavg_frame(traversal, prev, carried, cur, carry, sink),
+        Predictor::Angle => angle_frame(traversal, prev, carried, cur, carry, sink),
+        Predictor::Blend => {
+            carry.kind = CarryKind::Nothing;
+            for (i, &v) in traversal.order().iter().enumerate() {
+                let pred = blend.predict(traversal, i, prev, cur);
+                sink.place(i, v, pred, cur)?;
+                blend.record(v, cur);
+            }
+            blend.end_frame();
+            Ok(())
         }
-        if adaptive {
-            blend.record(v, cur);
+        _ => {
+            carry.kind = CarryKind::Nothing;
+            for (i, &v) in traversal.order().iter().enumerate() {
+                let pred = predict_generic(params, traversal, i, prev, cur);
+                sink.place(i, v, pred, cur)?;
+            }
+            Ok(())
         }
     }
-    if adaptive {
-        blend.end_frame();
+}
+
+#[inline]
+fn support(traversal: &Traversal, i: usize) -> Support<'_> {
+    Support {
+        vertex: traversal.order()[i],
+        stencil: traversal.stencils()[i],
+        neighbours: traversal.coded_neighbours(i),
+    }
+}
+
+#[inline]
+fn predict_generic(
+    params: &FrameParams,
+    traversal: &Traversal,
+    i: usize,
+    prev: &[f64],
+    cur: &[f64],
+) -> [f64; 3] {
+    let s = support(traversal, i);
+    if params.predictor.is_spatial() {
+        predict::predict_spatial(params.predictor, &s, cur, params.origin)
+    } else {
+        predict::predict_temporal(params.predictor, &s, prev, cur)
+    }
+}
+
+/// Motion-vector averaging (`predict_temporal` for `Mvavg`), with the previous frame's
+/// neighbour averages carried.
+fn mvavg_frame<P: Place>(
+    traversal: &Traversal,
+    prev: &[f64],
+    carried: &Carry,
+    cur: &mut [f64],
+    carry: &mut Carry,
+    sink: &mut P,
+) -> Result<(), QuantiseError> {
+    let n = traversal.order().len();
+    let have = carried.kind == CarryKind::Averages && carried.values.len() == n;
+    carry.prepare(CarryKind::Averages, n);
+    for (i, (&v, &stencil)) in traversal
+        .order()
+        .iter()
+        .zip(traversal.stencils())
+        .enumerate()
+    {
+        let pred = if let Stencil::Gate { .. } = stencil {
+            let nb = traversal.coded_neighbours(i);
+            let now = linear::average(cur, nb);
+            let before = if have {
+                carried.values[i]
+            } else {
+                linear::average(prev, nb)
+            };
+            carry.values[i] = now;
+            predict::motion(now, before, predict::at(prev, v))
+        } else {
+            predict::predict_temporal(Predictor::Mvavg, &support(traversal, i), prev, cur)
+        };
+        sink.place(i, v, pred, cur)?;
+    }
+    Ok(())
+}
+
+/// The angle-preserving predictor (`predict_temporal` for `Angle`), with the previous
+/// frame's local coordinates carried.
+fn angle_frame<P: Place>(
+    traversal: &Traversal,
+    prev: &[f64],
+    carried: &Carry,
+    cur: &mut [f64],
+    carry: &mut Carry,
+    sink: &mut P,
+) -> Result<(), QuantiseError> {
+    let n = traversal.order().len();
+    let have = carried.kind == CarryKind::AngleCoords && carried.values.len() == n;
+    carry.prepare(CarryKind::AngleCoords, n);
+    for (i, (&v, &stencil)) in traversal
+        .order()
+        .iter()
+        .zip(traversal.stencils())
+        .enumerate()
+    {
+        let Stencil::Gate { a, b, c } = stencil else {
+            let pred =
+                predict::predict_temporal(Predictor::Angle, &support(traversal, i), prev, cur);
+            sink.place(i, v, pred, cur)?;
+            continue;
+        };
+        let now = [
+            predict::at(cur, a),
+            predict::at(cur, b),
+            predict::at(cur, c),
+        ];
+        let frame = angle::local_frame(now[0], now[1], now[2]);
+        let before = if have {
+            carried.valid[i].then_some(carried.values[i])
+        } else {
+            angle::local_frame(
+                predict::at(prev, a),
+                predict::at(prev, b),
+                predict::at(prev, c),
+            )
+            .map(|f| angle::coordinates(predict::at(prev, v), &f))
+        };
+        let pred = match (&frame, before) {
+            (Some(f), Some(q)) => angle::place(f, q),
+            _ => linear::elp(
+                [
+                    predict::at(prev, a),
+                    predict::at(prev, b),
+                    predict::at(prev, c),
+                    predict::at(prev, v),
+                ],
+                now,
+            ),
+        };
+        sink.place(i, v, pred, cur)?;
+        match frame {
+            Some(f) => {
+                carry.values[i] = angle::coordinates(predict::at(cur, v), &f);
+                carry.valid[i] = true;
+            }
+            None => carry.valid[i] = false,
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sequence::Connectivity;
+
+    /// A 6 × 6 grid whose vertices move non-rigidly, with a degenerate (zero-length)
+    /// gate edge in some frames.
+    fn scene(frames: usize) -> (Traversal, Vec<Vec<f32>>) {
+        let n = 6u32;
+        let mut tris = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let a = j * n + i;
+                tris.push([a, a + 1, a + n + 1]);
+                tris.push([a, a + n + 1, a + n]);
+            }
+        }
+        let c = Connectivity::from_triangles(&tris);
+        let v = (n * n) as usize;
+        let t = Traversal::new(&c, v);
+        let frames = (0..frames)
+            .map(|f| {
+                let mut p = Vec::with_capacity(v * 3);
+                for k in 0..v {
+                    let (x, y) = ((k % 6) as f32, (k / 6) as f32);
+                    let w = f as f32 * 0.37 + x * 0.3;
+                    p.extend_from_slice(&[x + 0.1 * w.sin(), y * (1.0 + 0.05 * f as f32), w.cos()]);
+                }
+                if f % 3 == 1 {
+                    // collapse an edge: the angle predictor's degenerate case
+                    let (a, b) = (7 * 3, 8 * 3);
+                    let q = [p[a], p[a + 1], p[a + 2]];
+                    p[b..b + 3].copy_from_slice(&q);
+                }
+                p
+            })
+            .collect();
+        (t, frames)
+    }
+
+    /// Encodes and decodes with the carry, and again with it dropped before every frame
+    /// (so that everything is recomputed from the previous positions): the residuals
+    /// and reconstructions must be bit-identical.
+    #[test]
+    fn carried_values_equal_recomputed_ones() {
+        use Predictor::*;
+        let plan = [
+            Parallelogram,
+            Angle,
+            Angle,
+            Mvavg,
+            Mvavg,
+            Angle,
+            Elp,
+            Angle,
+            Mvavg,
+            Angle,
+        ];
+        let (t, frames) = scene(plan.len());
+        let mut results = Vec::new();
+        for keep in [true, false] {
+            let v = t.order().len();
+            let mut enc = FrameState::new(v);
+            let mut dec = FrameState::new(v);
+            let mut out = Vec::new();
+            for (f, &p) in plan.iter().enumerate() {
+                if !keep {
+                    enc.carry_prev = Carry::default();
+                    dec.carry_prev = Carry::default();
+                }
+                let params = FrameParams {
+                    predictor: p,
+                    step: 0.01,
+                    origin: [0.0; 3],
+                };
+                let mut res = Vec::new();
+                let mut blend = BlendState::new(v);
+                quantise_frame(
+                    &params,
+                    &t,
+                    &frames[f],
+                    &enc.prev,
+                    &enc.carry_prev,
+                    &mut enc.cur,
+                    &mut enc.carry_cur,
+                    &mut res,
+                    &mut blend,
+                )
+                .unwrap();
+                reconstruct_frame(&params, &t, &res, &mut dec, &mut blend).unwrap();
+                assert_eq!(enc.cur, dec.cur, "frame {f}");
+                out.push((res, dec.cur.clone()));
+                enc.advance();
+                dec.advance();
+            }
+            results.push(out);
+        }
+        assert_eq!(results[0], results[1]);
+    }
+
+    #[test]
+    fn too_few_residuals_is_an_error() {
+        let (t, _) = scene(1);
+        let mut s = FrameState::new(t.order().len());
+        let params = FrameParams {
+            predictor: Predictor::Parallelogram,
+            step: 0.01,
+            origin: [0.0; 3],
+        };
+        let mut blend = BlendState::new(0);
+        assert!(reconstruct_frame(&params, &t, &[0; 5], &mut s, &mut blend).is_err());
     }
 }

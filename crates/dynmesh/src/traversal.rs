@@ -71,7 +71,7 @@ pub struct Traversal {
 
 impl Traversal {
     /// Computes the traversal of `connectivity` over `vertex_count` vertices, in time
-    /// linear in the number of corners (plus a sort of the edges).
+    /// linear in the number of corners (plus a sort of each vertex's neighbours).
     ///
     /// The faces must have been validated (indices below `vertex_count`).
     pub fn new(connectivity: &Connectivity, vertex_count: usize) -> Traversal {
@@ -80,7 +80,7 @@ impl Traversal {
             .into_iter()
             .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
             .collect();
-        let edges = EdgeTable::new(&triangles);
+        let edges = EdgeTable::new(&triangles, vertex_count);
         let adjacency = Adjacency::new(&triangles, vertex_count);
 
         let mut t = Traversal {
@@ -187,34 +187,49 @@ impl Traversal {
     }
 }
 
-/// Triangles incident to each undirected edge, sorted by triangle index.
-struct EdgeTable {
-    /// Sorted `(min, max, triangle)`.
-    entries: Vec<(u32, u32, u32)>,
+/// The triangles around each vertex, in increasing triangle index (a CSR list built in
+/// one pass, so that finding the triangles on an edge costs the vertex's degree, not a
+/// search of a global table).
+struct EdgeTable<'t> {
+    triangles: &'t [[u32; 3]],
+    starts: Vec<u32>,
+    list: Vec<u32>,
 }
 
-impl EdgeTable {
-    fn new(triangles: &[[u32; 3]]) -> Self {
-        let mut entries = Vec::with_capacity(triangles.len() * 3);
-        for (i, t) in triangles.iter().enumerate() {
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                entries.push((a.min(b), a.max(b), i as u32));
+impl<'t> EdgeTable<'t> {
+    fn new(triangles: &'t [[u32; 3]], vertex_count: usize) -> Self {
+        let mut starts = vec![0u32; vertex_count + 1];
+        for t in triangles {
+            for &v in t {
+                starts[v as usize + 1] += 1;
             }
         }
-        entries.sort_unstable();
-        entries.dedup();
-        EdgeTable { entries }
+        for v in 0..vertex_count {
+            starts[v + 1] += starts[v];
+        }
+        let mut fill = starts.clone();
+        let mut list = vec![0u32; starts[vertex_count] as usize];
+        for (i, t) in triangles.iter().enumerate() {
+            for &v in t {
+                list[fill[v as usize] as usize] = i as u32;
+                fill[v as usize] += 1;
+            }
+        }
+        EdgeTable {
+            triangles,
+            starts,
+            list,
+        }
     }
 
-    /// Triangles on edge `(a, b)` in increasing index; each is a `&u32` into the table.
+    /// Triangles on edge `(a, b)` in increasing index. The triangles are not degenerate,
+    /// so a triangle around `a` that also holds `b` has `(a, b)` as one of its sides.
     fn triangles_on(&self, a: u32, b: u32) -> impl Iterator<Item = &u32> + '_ {
-        let key = (a.min(b), a.max(b));
-        let start = self.entries.partition_point(|e| (e.0, e.1) < key);
-        self.entries[start..]
+        let around =
+            &self.list[self.starts[a as usize] as usize..self.starts[a as usize + 1] as usize];
+        around
             .iter()
-            .take_while(move |e| (e.0, e.1) == key)
-            .map(|e| &e.2)
+            .filter(move |&&t| self.triangles[t as usize].contains(&b))
     }
 }
 
@@ -252,12 +267,16 @@ impl Adjacency {
         let mut w = 0usize;
         for v in 0..vertex_count {
             let (s, e) = (starts[v] as usize, starts[v + 1] as usize);
-            let mut slice = list[s..e].to_vec();
-            slice.sort_unstable();
-            slice.dedup();
-            for n in slice {
-                list[w] = n;
-                w += 1;
+            list[s..e].sort_unstable();
+            // compact the sorted slice to `w..` (w <= s), dropping repeats
+            let mut last = None;
+            for r in s..e {
+                let n = list[r];
+                if last != Some(n) {
+                    list[w] = n;
+                    w += 1;
+                    last = Some(n);
+                }
             }
             out_starts[v + 1] = w as u32;
         }

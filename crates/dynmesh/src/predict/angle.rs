@@ -31,9 +31,17 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// The local frame `(m, x, y, z)` of gate `(a, b)` and apex `c`, or `None` if degenerate.
+/// The local frame of a gate: its centre `m` and axes `x`, `y`, `z`.
+pub(crate) struct LocalFrame {
+    m: [f64; 3],
+    x: [f64; 3],
+    y: [f64; 3],
+    z: [f64; 3],
+}
+
+/// The local frame of gate `(a, b)` and apex `c`, or `None` if degenerate.
 #[inline]
-fn local_frame(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> Option<[[f64; 3]; 4]> {
+pub(crate) fn local_frame(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> Option<LocalFrame> {
     let m = [
         (a[0] + b[0]) * 0.5,
         (a[1] + b[1]) * 0.5,
@@ -54,7 +62,21 @@ fn local_frame(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> Option<[[f64; 3]; 4]> {
     }
     let x = [x_raw[0] / lx, x_raw[1] / lx, x_raw[2] / lx];
     let z = cross(x, y);
-    Some([m, x, y, z])
+    Some(LocalFrame { m, x, y, z })
+}
+
+/// The coordinates of `p` in `f`: `(p - m) · x`, `· y`, `· z`.
+#[inline]
+pub(crate) fn coordinates(p: [f64; 3], f: &LocalFrame) -> [f64; 3] {
+    let d = sub(p, f.m);
+    [dot(d, f.x), dot(d, f.y), dot(d, f.z)]
+}
+
+/// The point with coordinates `q` in `f`: `m + ((q0 x + q1 y) + q2 z)`.
+#[inline]
+pub(crate) fn place(f: &LocalFrame, q: [f64; 3]) -> [f64; 3] {
+    let r = add(add(scale(f.x, q[0]), scale(f.y, q[1])), scale(f.z, q[2]));
+    add(f.m, r)
 }
 
 /// `prev` holds `a, b, c, v` of frame f-1; `cur` holds `a, b, c` of frame f.
@@ -65,8 +87,5 @@ pub(super) fn predict(prev: [[f64; 3]; 4], cur: [[f64; 3]; 3]) -> [f64; 3] {
     ) else {
         return super::linear::elp(prev, cur);
     };
-    let d = sub(prev[3], old[0]);
-    let (ax, ay, az) = (dot(d, old[1]), dot(d, old[2]), dot(d, old[3]));
-    let r = add(add(scale(new[1], ax), scale(new[2], ay)), scale(new[3], az));
-    add(new[0], r)
+    place(&new, coordinates(prev[3], &old))
 }

@@ -1,7 +1,7 @@
 //! The linear predictors: parallelogram, averaging, and their temporal extensions
 //! (extended Lorenzo, motion-vector averaging).
 
-use super::{add, at, motion, sub};
+use super::{add, motion, sub};
 
 /// `a + b - c`, evaluated as `(a + b) - c`.
 #[inline]
@@ -22,10 +22,16 @@ pub(super) fn midpoint(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// The mean of `frame`'s positions of `vertices`: summed in list order, then divided by
 /// the count. The list is never empty for a gate stencil (it holds the gate's ends).
 #[inline]
-pub(super) fn average(frame: &[f64], vertices: &[u32]) -> [f64; 3] {
+pub(crate) fn average(frame: &[f64], vertices: &[u32]) -> [f64; 3] {
+    average_of(frame.as_chunks::<3>().0, vertices)
+}
+
+/// [`average`] over positions held as `[x, y, z]`.
+#[inline]
+pub(crate) fn average_of(frame: &[[f64; 3]], vertices: &[u32]) -> [f64; 3] {
     let mut s = [0.0f64; 3];
     for &v in vertices {
-        s = add(s, at(frame, v));
+        s = add(s, frame[v as usize]);
     }
     let n = vertices.len().max(1) as f64;
     [s[0] / n, s[1] / n, s[2] / n]
@@ -34,7 +40,7 @@ pub(super) fn average(frame: &[f64], vertices: &[u32]) -> [f64; 3] {
 /// Extended Lorenzo: `para(f) - para(f-1) + p(f-1)`; `prev` holds `a, b, c, v` of frame
 /// f-1, `cur` holds `a, b, c` of frame f.
 #[inline]
-pub(super) fn elp(prev: [[f64; 3]; 4], cur: [[f64; 3]; 3]) -> [f64; 3] {
+pub(crate) fn elp(prev: [[f64; 3]; 4], cur: [[f64; 3]; 3]) -> [f64; 3] {
     motion(
         parallelogram(cur[0], cur[1], cur[2]),
         parallelogram(prev[0], prev[1], prev[2]),

@@ -13,8 +13,8 @@
 //!   previous position (motion-vector averaging over `a`, `b`).
 
 mod adaptive;
-mod angle;
-mod linear;
+pub(crate) mod angle;
+pub(crate) mod linear;
 
 pub(crate) use adaptive::BlendState;
 
@@ -95,8 +95,7 @@ pub(crate) struct Support<'a> {
 
 #[inline]
 pub(crate) fn at(frame: &[f64], v: u32) -> [f64; 3] {
-    let i = v as usize * 3;
-    [frame[i], frame[i + 1], frame[i + 2]]
+    frame.as_chunks::<3>().0[v as usize]
 }
 
 #[inline]
@@ -111,7 +110,7 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 
 /// `a - b + c`, evaluated as `(a - b) + c`.
 #[inline]
-fn motion(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> [f64; 3] {
+pub(crate) fn motion(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> [f64; 3] {
     add(sub(a, b), c)
 }
 

@@ -1,0 +1,315 @@
+//! `dynmesh-bench`: the speed benchmark of issue 9. It prints figures; nothing here is
+//! asserted on time.
+//!
+//! ```sh
+//! cargo run --release -p dynmesh-bench                 # every section
+//! cargo run --release -p dynmesh-bench -- --only decode --reps 9
+//! ```
+//!
+//! Sections (`--only NAME`, repeatable):
+//! - `decode`: in-memory decoding of the chicken (and the other per-frame shared
+//!   sequences with `--all`) with the default and the paper's settings, side by side
+//!   with meshoptimizer + zstd on the same quantisation grid; medians of `--reps` runs.
+//! - `encode`: encoding with one fixed predictor and with `auto`.
+//! - `scaling`: decode and encode throughput of synthetic grids from 1 thousand to 1
+//!   million vertices per frame (traversal and connectivity decoding included).
+//! - `memory`: peak resident memory of the streaming decoder fed from a file, in a child
+//!   process, on the chicken and on the largest shared sequence.
+//!
+//! Throughput is in vertex-frames per second (vertices × frames / seconds), one thread.
+
+mod memory;
+mod peer;
+mod synthetic;
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use dynmesh::{
+    encode_with_stats, DecodeOptions, Decoder, EncodeOptions, Predictor, PredictorChoice,
+    ResidualCoding, Sequence,
+};
+
+struct Args {
+    data: PathBuf,
+    reps: usize,
+    only: Vec<String>,
+    all: bool,
+    max_vertices: usize,
+}
+
+const SECTIONS: [&str; 4] = ["decode", "encode", "scaling", "memory"];
+
+fn parse_args() -> Result<Args, String> {
+    let mut a = Args {
+        data: PathBuf::from("../shared/datasets"),
+        reps: 7,
+        only: Vec::new(),
+        all: false,
+        max_vertices: 1 << 20,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(arg) = it.next() {
+        let mut value = |name: &str| it.next().ok_or(format!("{name} needs a value"));
+        match arg.as_str() {
+            "--data" => a.data = PathBuf::from(value("--data")?),
+            "--reps" => {
+                a.reps = value("--reps")?
+                    .parse()
+                    .map_err(|_| "--reps needs a positive integer")?;
+                if a.reps == 0 {
+                    return Err("--reps needs a positive integer".into());
+                }
+            }
+            "--only" => {
+                let s = value("--only")?;
+                if !SECTIONS.contains(&s.as_str()) {
+                    return Err(format!("unknown section {s}; one of {SECTIONS:?}"));
+                }
+                a.only.push(s);
+            }
+            "--all" => a.all = true,
+            "--max-vertices" => {
+                a.max_vertices = value("--max-vertices")?
+                    .parse()
+                    .map_err(|_| "--max-vertices needs an integer")?
+            }
+            "--child-stream-decode" => {
+                // internal: the memory section's child process
+                let path = value("--child-stream-decode")?;
+                memory::child_stream_decode(Path::new(&path))?;
+                std::process::exit(0);
+            }
+            "--child-baseline" => {
+                memory::child_baseline()?;
+                std::process::exit(0);
+            }
+            "-h" | "--help" => {
+                println!(
+                    "dynmesh-bench [--data DIR] [--reps N] [--only {}]... [--all] [--max-vertices N]",
+                    SECTIONS.join("|")
+                );
+                std::process::exit(0);
+            }
+            _ => return Err(format!("unknown argument {arg}; see --help")),
+        }
+    }
+    Ok(a)
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("dynmesh-bench: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<(), String> {
+    let args = parse_args()?;
+    let on = |s: &str| args.only.is_empty() || args.only.iter().any(|o| o == s);
+    if (on("decode") || on("encode") || on("memory")) && !args.data.is_dir() {
+        return Err(format!(
+            "{} is not a directory: pass --data DIR (the shared datasets) or --only scaling",
+            args.data.display()
+        ));
+    }
+    println!(
+        "# dynmesh-bench: one thread, medians of {} runs (encode: of {})",
+        args.reps,
+        encode_reps(args.reps)
+    );
+    if on("decode") {
+        decode_section(&args)?;
+    }
+    if on("encode") {
+        encode_section(&args)?;
+    }
+    if on("scaling") {
+        scaling_section(&args)?;
+    }
+    if on("memory") {
+        memory::section(&args.data)?;
+    }
+    Ok(())
+}
+
+fn encode_reps(reps: usize) -> usize {
+    reps.div_ceil(2).max(1)
+}
+
+/// The median wall-clock seconds of `reps` calls of `f`.
+pub fn median_secs(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut t: Vec<f64> = (0..reps)
+        .map(|_| {
+            let s = Instant::now();
+            f();
+            s.elapsed().as_secs_f64()
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+pub fn load(data: &Path, name: &str) -> Result<Sequence, String> {
+    let path = data.join(name);
+    dynmesh_io::read_sequence(&path, &dynmesh_io::ReadOptions::default())
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Decodes every frame of `bytes` into one reused buffer; returns the frame count.
+pub fn decode_all(bytes: &[u8]) -> Result<usize, String> {
+    let mut dec = Decoder::new(bytes, &DecodeOptions::default()).map_err(|e| e.to_string())?;
+    let mut frame = vec![0.0f32; dec.frame_len()];
+    let mut n = 0;
+    while dec.next_frame_into(&mut frame).map_err(|e| e.to_string())? {
+        black_box(&frame);
+        n += 1;
+    }
+    Ok(n)
+}
+
+fn paper_options() -> EncodeOptions {
+    EncodeOptions {
+        residual_coding: ResidualCoding::V1,
+        connectivity: dynmesh::ConnectivityCoding::Simple,
+        ..EncodeOptions::default()
+    }
+}
+
+fn mvf(vf: f64, secs: f64) -> f64 {
+    vf / secs / 1e6
+}
+
+const DECODE_SEQUENCES: [&str; 6] = [
+    "chicken_crossing",
+    "cow_elastic_cowheavy",
+    "dance_briceno",
+    "horse_gallop_sumner",
+    "houdini_vellum_ssdr",
+    "dembones_bone_alembic",
+];
+
+fn decode_section(args: &Args) -> Result<(), String> {
+    println!("\n## decode (M vertex-frames/s; bytes of the frames, connectivity excluded)\n");
+    println!("| sequence | V × F | dynmesh default | dynmesh paper setting | meshopt+zstd | default / meshopt | default bpvf | meshopt bpvf |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let names: &[&str] = if args.all {
+        &DECODE_SEQUENCES
+    } else {
+        &DECODE_SEQUENCES[..1]
+    };
+    for name in names {
+        let seq = load(&args.data, name)?;
+        let vf = (seq.vertex_count() * seq.frame_count()) as f64;
+        let (default_bytes, stats) =
+            encode_with_stats(&seq, &EncodeOptions::default()).map_err(|e| e.to_string())?;
+        let (paper_bytes, _) =
+            encode_with_stats(&seq, &paper_options()).map_err(|e| e.to_string())?;
+        let (lo, _) = seq.bounding_box();
+        let peer = peer::MeshoptZstd::encode(&seq, lo.map(f64::from), stats.step)?;
+        let mut out = Vec::new();
+        // interleave the codecs run by run, so that machine load hits them alike
+        let mut times = [Vec::new(), Vec::new(), Vec::new()];
+        for _ in 0..args.reps {
+            times[0].push(median_secs(1, || {
+                black_box(decode_all(&default_bytes).ok());
+            }));
+            times[1].push(median_secs(1, || {
+                black_box(decode_all(&paper_bytes).ok());
+            }));
+            times[2].push(median_secs(1, || {
+                black_box(peer.decode(&mut out, |f| {
+                    black_box(f);
+                }))
+                .ok();
+            }));
+        }
+        let med = |t: &mut Vec<f64>| {
+            t.sort_by(f64::total_cmp);
+            t[t.len() / 2]
+        };
+        let [d, p, m] = times.each_mut().map(med);
+        let bpvf = |bytes: usize| bytes as f64 * 8.0 / vf;
+        println!(
+            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.3} | {:.3} |",
+            seq.vertex_count(),
+            seq.frame_count(),
+            mvf(vf, d),
+            mvf(vf, p),
+            mvf(vf, m),
+            m / d,
+            bpvf(stats.bytes_frames),
+            bpvf(peer.len()),
+        );
+    }
+    Ok(())
+}
+
+fn encode_section(args: &Args) -> Result<(), String> {
+    let reps = encode_reps(args.reps);
+    println!("\n## encode (M vertex-frames/s)\n");
+    println!("| sequence | mvavg | angle | elp | auto (angle, mvavg; default) |");
+    println!("|---|---|---|---|---|");
+    let seq = load(&args.data, "chicken_crossing")?;
+    let vf = (seq.vertex_count() * seq.frame_count()) as f64;
+    let mut cells = Vec::new();
+    for choice in [
+        PredictorChoice::Fixed(Predictor::Mvavg),
+        PredictorChoice::Fixed(Predictor::Angle),
+        PredictorChoice::Fixed(Predictor::Elp),
+        EncodeOptions::default().predictor,
+    ] {
+        let opts = EncodeOptions {
+            predictor: choice,
+            ..EncodeOptions::default()
+        };
+        let t = median_secs(reps, || {
+            black_box(dynmesh::encode(&seq, &opts).ok());
+        });
+        cells.push(format!("{:.1}", mvf(vf, t)));
+    }
+    println!("| chicken_crossing | {} |", cells.join(" | "));
+    Ok(())
+}
+
+fn scaling_section(args: &Args) -> Result<(), String> {
+    println!("\n## scaling: synthetic wave grids, default settings (M vertex-frames/s)\n");
+    println!("| V | F | decode, whole | decode, frames only | Decoder::new (ms) | of which the traversal (ms) | encode |");
+    println!("|---|---|---|---|---|---|---|");
+    let mut n = 32;
+    while n * n <= args.max_vertices.max(1024) {
+        let v = n * n;
+        // about 2 million vertex-frames per point, at least 8 frames
+        let frames = (2_000_000 / v).clamp(8, 400);
+        let seq = synthetic::wave_grid(n, frames)?;
+        let vf = (v * frames) as f64;
+        let opts = EncodeOptions::default();
+        let mut bytes = Vec::new();
+        let te = median_secs(encode_reps(args.reps).min(3), || {
+            bytes = dynmesh::encode(&seq, &opts).unwrap_or_default();
+        });
+        if bytes.is_empty() {
+            return Err(format!("encoding the {n} × {n} grid failed"));
+        }
+        let td = median_secs(args.reps, || {
+            black_box(decode_all(&bytes).ok());
+        });
+        let tn = median_secs(args.reps, || {
+            black_box(Decoder::new(&bytes, &DecodeOptions::default()).ok());
+        });
+        let tt = median_secs(args.reps, || {
+            black_box(dynmesh::Traversal::new(seq.connectivity(), v));
+        });
+        println!(
+            "| {v} | {frames} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} |",
+            mvf(vf, td),
+            mvf(vf, td - tn),
+            tn * 1e3,
+            tt * 1e3,
+            mvf(vf, te)
+        );
+        n *= 2;
+    }
+    Ok(())
+}
