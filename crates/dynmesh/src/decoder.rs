@@ -241,6 +241,9 @@ impl Parser {
                 )?;
                 let v = header.vertex_count as usize;
                 let predictive = header.coding == Coding::Predictive;
+                // per-vertex state only for the tools the header allows
+                let uses_blend = predictive && header.predictor_set.contains(&Predictor::Blend);
+                let uses_ctx = predictive && header.residual_coding == ResidualCoding::Context;
                 let traversal = match header.coding {
                     Coding::Raw => None,
                     Coding::Predictive => Some(Traversal::new(&connectivity, v)),
@@ -254,8 +257,8 @@ impl Parser {
                     residuals: Vec::new(),
                     frames_decoded: 0,
                     last_predictor: None,
-                    blend: BlendState::new(if predictive { v } else { 0 }),
-                    ctx: CtxCoder::new(if predictive { v } else { 0 }),
+                    blend: BlendState::new(if uses_blend { v } else { 0 }),
+                    ctx: CtxCoder::new(if uses_ctx { v } else { 0 }),
                 });
                 self.stage = Stage::Frames;
                 Ok(Event::Progress)

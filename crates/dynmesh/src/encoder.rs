@@ -413,7 +413,7 @@ impl<'t> FrameEncoder<'t> {
             vec![self.spatial]
         };
         let mut best: Option<(Predictor, Vec<u8>, Histograms, u64)> = None;
-        let mut best_state: Option<(BlendState, CtxCoder)> = None;
+        let mut best_state: Option<(Option<BlendState>, Option<CtxCoder>)> = None;
         for &p in &choices {
             let params = FrameParams {
                 predictor: p,
@@ -450,10 +450,8 @@ impl<'t> FrameEncoder<'t> {
             };
             if best.as_ref().is_none_or(|b| payload.len() < b.1.len()) {
                 best = Some((p, payload, hist, coded));
-                best_state = Some((
-                    blend.unwrap_or_else(|| self.blend.clone()),
-                    ctx.unwrap_or_else(|| self.ctx.clone()),
-                ));
+                // (None: the frame leaves that state as it was)
+                best_state = Some((blend, ctx));
                 std::mem::swap(&mut self.state.cur, &mut self.trial);
                 std::mem::swap(&mut self.state.carry_cur, &mut self.trial_carry);
             }
@@ -461,8 +459,12 @@ impl<'t> FrameEncoder<'t> {
         let (Some((p, payload, hist, raw_bits)), Some((blend, ctx))) = (best, best_state) else {
             return Err(QuantiseError::ResidualRange(0));
         };
-        self.blend = blend;
-        self.ctx = ctx;
+        if let Some(blend) = blend {
+            self.blend = blend;
+        }
+        if let Some(ctx) = ctx {
+            self.ctx = ctx;
+        }
         let fixed = if self.coding == ResidualCoding::V1 {
             3
         } else {

@@ -13,8 +13,16 @@ pub const MAX_RESIDUAL: i64 = (1 << 30) - 1;
 /// (and for non-finite input).
 #[inline]
 pub fn quantise(d: f64, step: f64) -> Option<i32> {
-    let q = (d / step + 0.5).floor();
-    if q.abs() <= MAX_RESIDUAL as f64 {
+    let x = d / step + 0.5;
+    // beyond this |floor(x)| exceeds MAX_RESIDUAL; NaN fails the test too
+    if !(x.abs() <= (MAX_RESIDUAL + 1) as f64) {
+        return None;
+    }
+    // floor without a libm call (x86-64 before SSE4.1 has no rounding instruction):
+    // truncate, then step down where truncation rounded a negative value up
+    let t = x as i64;
+    let q = if (t as f64) > x { t - 1 } else { t };
+    if q.abs() <= MAX_RESIDUAL {
         Some(q as i32)
     } else {
         None
@@ -52,5 +60,63 @@ mod tests {
             assert!((reconstruct(0.0, i, step) - d).abs() <= step / 2.0 + 1e-15);
         }
         assert_eq!(step_for_bits(8.0, 3), 1.0);
+    }
+
+    #[test]
+    fn matches_floor_everywhere() {
+        let reference = |d: f64, step: f64| {
+            let q = (d / step + 0.5).floor();
+            (q.abs() <= MAX_RESIDUAL as f64).then_some(q as i32)
+        };
+        let m = MAX_RESIDUAL as f64;
+        let mut cases = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            -2.5,
+            1e-300,
+            -1e-300,
+            f64::NAN,
+        ];
+        cases.extend([
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            m,
+            -m,
+            m + 0.5,
+            -m - 0.5,
+            m + 1.0,
+        ]);
+        cases.extend([
+            -m - 1.0,
+            -m - 1.5,
+            m + 1.5,
+            m - 0.5,
+            -m + 0.5,
+            4.5e15,
+            -4.5e15,
+        ]);
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..100_000 {
+            // xorshift: values across many magnitudes
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let mag = ((x >> 40) % 64) as i32 - 20;
+            let v = (x as f64 / u64::MAX as f64 - 0.5) * 2f64.powi(mag);
+            cases.push(v);
+        }
+        for &d in &cases {
+            for step in [1.0, 0.013, 3.7] {
+                assert_eq!(
+                    quantise(d, step),
+                    reference(d, step),
+                    "d = {d}, step = {step}"
+                );
+            }
+        }
     }
 }
