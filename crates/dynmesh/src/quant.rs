@@ -14,8 +14,8 @@ pub const MAX_RESIDUAL: i64 = (1 << 30) - 1;
 #[inline]
 pub fn quantise(d: f64, step: f64) -> Option<i32> {
     let x = d / step + 0.5;
-    // beyond this |floor(x)| exceeds MAX_RESIDUAL; NaN fails the test too
-    if !(x.abs() <= (MAX_RESIDUAL + 1) as f64) {
+    // beyond this |floor(x)| exceeds MAX_RESIDUAL
+    if x.is_nan() || x.abs() > (MAX_RESIDUAL + 1) as f64 {
         return None;
     }
     // floor without a libm call (x86-64 before SSE4.1 has no rounding instruction):
