@@ -16,6 +16,8 @@
 //! - `memory`: peak resident memory of the streaming decoder fed from a file, in a child
 //!   process, on the chicken and on the largest shared sequence.
 //!
+//! `dynmesh-bench --decode FILE.dmc` decodes one file nine times and prints the median.
+//!
 //! Throughput is in vertex-frames per second (vertices × frames / seconds), one thread.
 
 mod memory;
@@ -79,6 +81,25 @@ fn parse_args() -> Result<Args, String> {
                 // internal: the memory section's child process
                 let path = value("--child-stream-decode")?;
                 memory::child_stream_decode(Path::new(&path))?;
+                std::process::exit(0);
+            }
+            "--decode" => {
+                // decode one file and say how fast
+                let path = PathBuf::from(value("--decode")?);
+                let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+                let dec =
+                    Decoder::new(&bytes, &DecodeOptions::default()).map_err(|e| e.to_string())?;
+                let vf =
+                    (dec.header().vertex_count as usize * dec.header().frame_count as usize) as f64;
+                let reps = 9;
+                let t = median_secs(reps, || {
+                    black_box(decode_all(&bytes).ok());
+                });
+                println!(
+                    "{}: {:.1} M vertex-frames/s (median of {reps})",
+                    path.display(),
+                    mvf(vf, t)
+                );
                 std::process::exit(0);
             }
             "--child-baseline" => {

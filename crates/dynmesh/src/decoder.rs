@@ -463,15 +463,18 @@ impl FrameDecoder {
             what: format!("frame {f} has fewer residuals than vertices"),
             offset: at,
         })?;
+        // one test for the whole frame, so that the conversion loop vectorises
+        let mut finite = true;
         for (o, &c) in out.iter_mut().zip(&self.state.cur) {
             let x = c as f32;
-            if !x.is_finite() {
-                return Err(DecodeError::Format {
-                    what: format!("frame {f} decodes to a non-finite coordinate"),
-                    offset: at,
-                });
-            }
+            finite &= x.is_finite();
             *o = x;
+        }
+        if !finite {
+            return Err(DecodeError::Format {
+                what: format!("frame {f} decodes to a non-finite coordinate"),
+                offset: at,
+            });
         }
         self.state.advance();
         self.last_predictor = Some(predictor);
