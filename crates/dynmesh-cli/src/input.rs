@@ -142,11 +142,12 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         ));
     }
     let connectivity = match c.connectivity.as_str() {
+        "degree" => dynmesh::ConnectivityCoding::Degree,
         "compressed" => dynmesh::ConnectivityCoding::Compressed,
         "simple" => dynmesh::ConnectivityCoding::Simple,
         other => {
             return Err(format!(
-                "unknown --connectivity '{other}': expected compressed or simple"
+                "unknown --connectivity '{other}': expected degree, compressed or simple"
             ))
         }
     };

@@ -143,8 +143,9 @@ pub struct CodecArgs {
     /// Spatial predictor of the first frame: parallelogram or average.
     #[arg(long, default_value = "parallelogram")]
     pub spatial: String,
-    /// Connectivity coding: compressed (bitstream v2, default) or simple (v1 varints).
-    #[arg(long, default_value = "compressed")]
+    /// Connectivity coding: degree (degree-driven contexts, bitstream v3, default),
+    /// compressed (bitstream v2) or simple (v1 varints).
+    #[arg(long, default_value = "degree")]
     pub connectivity: String,
     /// Let the codec choose the vertex and face order (fewer bytes): the decoded file's
     /// vertices are renumbered and its faces reordered; not for data that relies on

@@ -19,6 +19,9 @@ struct Row {
     structure: usize,
     reorder: usize,
     fallback: usize,
+    order3: usize,
+    structure3: usize,
+    reorder3: usize,
 }
 
 fn first_frame(seq: &Sequence) -> Sequence {
@@ -50,6 +53,9 @@ fn measure(name: &'static str, seq: &Sequence) -> Row {
     let v2 = conn(ConnectivityCoding::Compressed, false);
     let re = conn(ConnectivityCoding::Compressed, true);
     assert_eq!(v2.connectivity, ConnectivityCoding::Compressed, "{name}");
+    let v3 = conn(ConnectivityCoding::Degree, false);
+    let re3 = conn(ConnectivityCoding::Degree, true);
+    assert_eq!(v3.connectivity, ConnectivityCoding::Degree, "{name}");
     Row {
         name,
         triangles: seq.connectivity().triangle_count(),
@@ -58,6 +64,9 @@ fn measure(name: &'static str, seq: &Sequence) -> Row {
         structure: v2.bytes_connectivity - v2.bytes_connectivity_order,
         reorder: re.bytes_connectivity,
         fallback: v2.connectivity_fallback_faces,
+        order3: v3.bytes_connectivity_order,
+        structure3: v3.bytes_connectivity - v3.bytes_connectivity_order,
+        reorder3: re3.bytes_connectivity,
     }
 }
 
@@ -70,8 +79,8 @@ fn connectivity_bits_per_triangle() {
     if !common::heavy_tests_enabled("connectivity_bits_per_triangle") {
         return;
     }
-    println!("| mesh | V | triangles | components | boundary edges | fallback faces | v1 varints | v2, order restored | v2 without the order section | v2 `--reorder` |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("| mesh | V | triangles | components | boundary edges | fallback faces | v1 varints | v2, order restored | v2 without the order section | v2 `--reorder` | v3, order restored | v3 without the order section | v3 `--reorder` |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for &(name, rel) in common::SEQUENCES {
         let Some(path) = common::dataset(rel) else {
             continue;
@@ -80,7 +89,7 @@ fn connectivity_bits_per_triangle() {
         let r = measure(name, &seq);
         let topo = TopologyReport::compute(seq.connectivity(), seq.vertex_count());
         println!(
-            "| {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} |",
+            "| {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} |",
             r.name,
             seq.vertex_count(),
             r.triangles,
@@ -91,6 +100,9 @@ fn connectivity_bits_per_triangle() {
             bpt(r.structure + r.order, r.triangles),
             bpt(r.structure, r.triangles),
             bpt(r.reorder, r.triangles),
+            bpt(r.structure3 + r.order3, r.triangles),
+            bpt(r.structure3, r.triangles),
+            bpt(r.reorder3, r.triangles),
         );
         let target = match name {
             "cow_elastic_cowheavy" | "dance_briceno" => Some(2.0),

@@ -111,7 +111,7 @@ impl Parser {
                 10 * (u64::from(h.face_count) + u64::from(h.corner_count))
                     + match h.connectivity {
                         ConnectivityCoding::Simple => 0,
-                        ConnectivityCoding::Compressed => 64,
+                        ConnectivityCoding::Compressed | ConnectivityCoding::Degree => 64,
                     }
             }
             (Stage::Frames, Some(h)) => match h.coding {
@@ -231,6 +231,7 @@ impl Parser {
                 let read = match header.connectivity {
                     ConnectivityCoding::Simple => connectivity::read,
                     ConnectivityCoding::Compressed => conn_coder::read,
+                    ConnectivityCoding::Degree => conn_coder::read_v2,
                 };
                 let connectivity = read(
                     c.payload,

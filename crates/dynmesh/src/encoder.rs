@@ -77,7 +77,7 @@ impl Default for EncodeOptions {
             quantisation: Quantisation::Bits(12),
             predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
             spatial_predictor: Predictor::Parallelogram,
-            connectivity: ConnectivityCoding::Compressed,
+            connectivity: ConnectivityCoding::Degree,
             reorder: false,
             residual_coding: ResidualCoding::Context,
         }
@@ -241,26 +241,29 @@ pub fn encode_with_coding(
         step,
         ..EncodeStats::default()
     };
-    let coded = match options.connectivity {
+    let variant = match options.connectivity {
         ConnectivityCoding::Simple => None,
-        ConnectivityCoding::Compressed => {
-            conn_coder::write(seq.connectivity(), seq.vertex_count(), options.reorder)
-        }
+        ConnectivityCoding::Compressed => Some(conn_coder::Variant::V1),
+        ConnectivityCoding::Degree => Some(conn_coder::Variant::V2),
     };
+    let coded = variant.and_then(|v| {
+        conn_coder::write_variant(seq.connectivity(), seq.vertex_count(), options.reorder, v)
+            .map(|c| (v, c))
+    });
     let reordered;
     let (version, conn_payload, seq) = match coded {
         None => (
-            if v2_prediction {
-                BITSTREAM_VERSION
-            } else {
-                1u16
-            },
+            if v2_prediction { 2u16 } else { 1u16 },
             connectivity::write(seq.connectivity()),
             seq,
         ),
-        Some(c) => {
-            header.connectivity = ConnectivityCoding::Compressed;
-            stats.connectivity = ConnectivityCoding::Compressed;
+        Some((v, c)) => {
+            let (coding, version) = match v {
+                conn_coder::Variant::V1 => (ConnectivityCoding::Compressed, 2u16),
+                conn_coder::Variant::V2 => (ConnectivityCoding::Degree, BITSTREAM_VERSION),
+            };
+            header.connectivity = coding;
+            stats.connectivity = coding;
             stats.bytes_connectivity_order = c.stats.order_bytes;
             stats.connectivity_fallback_faces = c.stats.fallback_faces;
             let seq = if options.reorder {
@@ -271,7 +274,7 @@ pub fn encode_with_coding(
             } else {
                 seq
             };
-            (BITSTREAM_VERSION, c.payload, seq)
+            (version, c.payload, seq)
         }
     };
     let mut out = Vec::new();

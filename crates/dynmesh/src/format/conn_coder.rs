@@ -26,6 +26,16 @@ use crate::sequence::Connectivity;
 
 const NONE: u32 = u32::MAX;
 
+/// Which `conn_coding` a payload uses: 1 (bitstream version 2) or 2 (version 3,
+/// degree-driven symbol contexts). Both share the loop machine of spec section 4.2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variant {
+    /// `conn_coding = 1`.
+    V1,
+    /// `conn_coding = 2`.
+    V2,
+}
+
 /// Loop-machine symbols.
 const SYM_C: usize = 0;
 const SYM_R: usize = 1;
@@ -107,6 +117,7 @@ impl Gamma {
 
 /// The models of the structure section.
 struct Models {
+    variant: Variant,
     symbol: Vec<AdaptiveModel>,
     dummy: [AdaptiveModel; 2],
     offset: Gamma,
@@ -117,9 +128,14 @@ struct Models {
 }
 
 impl Models {
-    fn new() -> Self {
+    fn new(variant: Variant) -> Self {
+        let contexts = match variant {
+            Variant::V1 => SYMBOLS + 1,
+            Variant::V2 => V2_CONTEXTS,
+        };
         Models {
-            symbol: (0..=SYMBOLS).map(|_| AdaptiveModel::new(SYMBOLS)).collect(),
+            variant,
+            symbol: (0..contexts).map(|_| AdaptiveModel::new(SYMBOLS)).collect(),
             dummy: [AdaptiveModel::new(2), AdaptiveModel::new(2)],
             offset: Gamma::new(),
             stack: Gamma::new(),
@@ -128,6 +144,55 @@ impl Models {
             index: Gamma::new(),
         }
     }
+}
+
+impl Models {
+    /// Codes a loop-machine symbol; `prev` is the component's previous symbol
+    /// (`SYMBOLS` before its first) and `g` what `conn_coding = 2` looks at.
+    fn put_symbol(&mut self, enc: &mut RangeEncoder, prev: usize, g: Gate, sym: usize) {
+        let k = self.symbol_context(prev, g);
+        enc.encode_symbol(&mut self.symbol[k], sym);
+    }
+
+    /// Decodes what [`put_symbol`](Self::put_symbol) coded.
+    fn get_symbol(&mut self, dec: &mut RangeDecoder<'_>, prev: usize, g: Gate) -> usize {
+        let k = self.symbol_context(prev, g);
+        dec.decode_symbol(&mut self.symbol[k])
+    }
+
+    /// The symbol model: the previous symbol (`conn_coding = 1`), or (spec 4.2.8)
+    /// whether the previous symbol is C, whether the active loop has three nodes, and
+    /// the triangles so far at the gate's two vertices (`conn_coding = 2`).
+    fn symbol_context(&self, prev: usize, g: Gate) -> usize {
+        match self.variant {
+            Variant::V1 => prev,
+            Variant::V2 => {
+                let not_c = usize::from(prev != SYM_C);
+                let three = usize::from(g.three);
+                let dx = g.dx.min(V2_DX_MAX) as usize;
+                let dy = g.dy.min(V2_DY_MAX) as usize;
+                ((not_c * 2 + three) * (V2_DX_MAX as usize + 1) + dx) * (V2_DY_MAX as usize + 1)
+                    + dy
+            }
+        }
+    }
+}
+
+/// The largest gate-vertex triangle counts `conn_coding = 2` tells apart.
+const V2_DX_MAX: u32 = 7;
+const V2_DY_MAX: u32 = 9;
+/// Symbol contexts of `conn_coding = 2`.
+const V2_CONTEXTS: usize = 2 * 2 * (V2_DX_MAX as usize + 1) * (V2_DY_MAX as usize + 1);
+
+/// What the symbol contexts of `conn_coding = 2` look at, at the gate `(p, q)`.
+#[derive(Clone, Copy)]
+struct Gate {
+    /// triangles so far at the gate's first vertex (of node `p`)
+    dx: u32,
+    /// triangles so far at the gate's second vertex (of node `q = next(p)`)
+    dy: u32,
+    /// the active loop has exactly three nodes (`next(q) == prev(p)`)
+    three: bool,
 }
 
 /// The models of the order section.
@@ -310,6 +375,8 @@ fn decode_machine(
 ) -> Result<Machine, String> {
     let mut tris: Vec<[u32; 3]> = Vec::new();
     let mut dummy: Vec<bool> = Vec::new();
+    // triangles decoded so far at every slot
+    let mut deg: Vec<u32> = Vec::new();
     let mut vert: Vec<u32> = Vec::new();
     let mut next: Vec<u32> = Vec::new();
     let mut prev: Vec<u32> = Vec::new();
@@ -326,6 +393,7 @@ fn decode_machine(
             return Err("more slots or triangles than declared".into());
         }
         dummy.extend([false; 3]);
+        deg.extend([1; 3]);
         tris.push([s, s + 1, s + 2]);
         let nb = new_node(s + 1, &mut vert, &mut next, &mut prev);
         let na = new_node(s, &mut vert, &mut next, &mut prev);
@@ -341,11 +409,16 @@ fn decode_machine(
             if tris.len() as u64 >= triangles {
                 return Err("more triangles than declared".into());
             }
-            let sym = dec.decode_symbol(&mut m.symbol[ctx]);
-            ctx = sym;
             let p = gate;
             let q = next[p as usize];
             let (x, y) = (vert[p as usize], vert[q as usize]);
+            let g = Gate {
+                dx: deg[x as usize],
+                dy: deg[y as usize],
+                three: next[q as usize] == prev[p as usize],
+            };
+            let sym = m.get_symbol(dec, ctx, g);
+            ctx = sym;
             match sym {
                 SYM_C => {
                     let z = dummy.len() as u32;
@@ -354,6 +427,7 @@ fn decode_machine(
                     }
                     let prev_dummy = usize::from(dummy.last().copied().unwrap_or(false));
                     dummy.push(dec.decode_symbol(&mut m.dummy[prev_dummy]) == 1);
+                    deg.push(0);
                     tris.push([x, y, z]);
                     let nz = new_node(z, &mut vert, &mut next, &mut prev);
                     next[p as usize] = nz;
@@ -431,6 +505,11 @@ fn decode_machine(
                     gate = zc;
                 }
             }
+            if let Some(t) = tris.last() {
+                for &v in t {
+                    deg[v as usize] += 1;
+                }
+            }
         }
     }
     if tris.len() as u64 != triangles || dummy.len() as u64 != slots {
@@ -443,13 +522,50 @@ fn decode_machine(
     Ok(Machine { tris, dummy })
 }
 
-/// Parses a version-2 compressed `CONN` payload.
+/// Parses a `conn_coding = 1` `CONN` payload (bitstream version 2 and later).
 pub fn read(
     payload: &[u8],
     offset: usize,
     face_count: u32,
     corner_count: u32,
     vertex_count: u32,
+) -> Result<Connectivity, DecodeError> {
+    read_variant(
+        payload,
+        offset,
+        face_count,
+        corner_count,
+        vertex_count,
+        Variant::V1,
+    )
+}
+
+/// Parses a `conn_coding = 2` `CONN` payload (bitstream version 3 and later).
+pub fn read_v2(
+    payload: &[u8],
+    offset: usize,
+    face_count: u32,
+    corner_count: u32,
+    vertex_count: u32,
+) -> Result<Connectivity, DecodeError> {
+    read_variant(
+        payload,
+        offset,
+        face_count,
+        corner_count,
+        vertex_count,
+        Variant::V2,
+    )
+}
+
+/// Parses a compressed `CONN` payload of either variant.
+pub fn read_variant(
+    payload: &[u8],
+    offset: usize,
+    face_count: u32,
+    corner_count: u32,
+    vertex_count: u32,
+    variant: Variant,
 ) -> Result<Connectivity, DecodeError> {
     let mut r = ByteReader::new(payload, offset, "CONN");
     let flags = r.varint()?;
@@ -481,7 +597,7 @@ pub fn read(
 
     // section A: structure
     let mut dec = RangeDecoder::new(a);
-    let mut m = Models::new();
+    let mut m = Models::new(variant);
     let machine = decode_machine(&mut dec, &mut m, slots, triangles, components).map_err(bad_a)?;
     let real: Vec<bool> = machine
         .tris
@@ -771,6 +887,8 @@ struct EncMachine<'c> {
     out: Vec<[u32; 3]>,
     out_src: Vec<u32>,
     slot_wedge: Vec<u32>,
+    /// triangles coded so far at every slot
+    deg: Vec<u32>,
     loops: u32,
     walked: u64,
 }
@@ -791,7 +909,15 @@ impl EncMachine<'_> {
         let s = self.slot_wedge.len() as u32;
         self.slot_of[w as usize] = s;
         self.slot_wedge.push(w);
+        self.deg.push(0);
         s
+    }
+
+    fn emit(&mut self, t: [u32; 3]) {
+        for &v in &t {
+            self.deg[v as usize] += 1;
+        }
+        self.out.push(t);
     }
 
     fn tip(&self, h: u32) -> u32 {
@@ -821,7 +947,7 @@ impl EncMachine<'_> {
         let t = cl.tris[seed as usize];
         self.done[seed as usize] = true;
         let s: Vec<u32> = t.iter().map(|&w| self.new_slot(w)).collect();
-        self.out.push([s[0], s[1], s[2]]);
+        self.emit([s[0], s[1], s[2]]);
         self.out_src.push(seed);
         let h0 = 3 * seed;
         let lp = self.loops;
@@ -849,10 +975,15 @@ impl EncMachine<'_> {
             let z = self.tip(h);
             self.he_node[h as usize] = NONE;
             let (x, y) = (self.vert[p as usize], self.vert[q as usize]);
+            let g = Gate {
+                dx: self.deg[x as usize],
+                dy: self.deg[y as usize],
+                three: self.next[q as usize] == self.prev[p as usize],
+            };
             let sym;
             if self.slot_of[z as usize] == NONE {
                 sym = SYM_C;
-                enc.encode_symbol(&mut m.symbol[ctx], sym);
+                m.put_symbol(enc, ctx, g, sym);
                 let is_dummy = cl.vertex[z as usize] == NONE;
                 let prev_dummy = self
                     .slot_wedge
@@ -860,7 +991,7 @@ impl EncMachine<'_> {
                     .is_some_and(|&w| cl.vertex[w as usize] == NONE);
                 enc.encode_symbol(&mut m.dummy[usize::from(prev_dummy)], usize::from(is_dummy));
                 let zs = self.new_slot(z);
-                self.out.push([x, y, zs]);
+                self.emit([x, y, zs]);
                 let nz = self.node(zs, cl.twin[hn as usize], cur);
                 self.set_he(p, cl.twin[hp as usize]);
                 self.link(p, nz);
@@ -868,7 +999,7 @@ impl EncMachine<'_> {
                 gate = nz;
             } else {
                 let zs = self.slot_of[z as usize];
-                self.out.push([x, y, zs]);
+                self.emit([x, y, zs]);
                 let o = self.prev[p as usize];
                 let right = self.he_node[hn as usize] != NONE;
                 let left = self.he_node[hp as usize] != NONE;
@@ -878,7 +1009,7 @@ impl EncMachine<'_> {
                 }
                 if right && left {
                     sym = SYM_E;
-                    enc.encode_symbol(&mut m.symbol[ctx], sym);
+                    m.put_symbol(enc, ctx, g, sym);
                     self.he_node[hn as usize] = NONE;
                     self.he_node[hp as usize] = NONE;
                     match stack.pop() {
@@ -893,7 +1024,7 @@ impl EncMachine<'_> {
                     }
                 } else if right {
                     sym = SYM_R;
-                    enc.encode_symbol(&mut m.symbol[ctx], sym);
+                    m.put_symbol(enc, ctx, g, sym);
                     self.he_node[hn as usize] = NONE;
                     let r = self.next[q as usize];
                     self.set_he(p, cl.twin[hp as usize]);
@@ -901,7 +1032,7 @@ impl EncMachine<'_> {
                     gate = p;
                 } else if left {
                     sym = SYM_L;
-                    enc.encode_symbol(&mut m.symbol[ctx], sym);
+                    m.put_symbol(enc, ctx, g, sym);
                     self.he_node[hp as usize] = NONE;
                     self.set_he(o, cl.twin[hn as usize]);
                     self.link(o, q);
@@ -922,7 +1053,7 @@ impl EncMachine<'_> {
                     let pred = self.prev[at as usize];
                     if l == cur {
                         sym = SYM_S;
-                        enc.encode_symbol(&mut m.symbol[ctx], sym);
+                        m.put_symbol(enc, ctx, g, sym);
                         let mut walk = q;
                         let mut kk = 0u64;
                         let nl = self.loops;
@@ -947,7 +1078,7 @@ impl EncMachine<'_> {
                         gate = zc;
                     } else {
                         sym = SYM_M;
-                        enc.encode_symbol(&mut m.symbol[ctx], sym);
+                        m.put_symbol(enc, ctx, g, sym);
                         let j = stack.iter().rev().position(|e| e.1 == l)?;
                         let (g, _) = stack.remove(stack.len() - 1 - j);
                         m.stack.put(enc, j as u64);
@@ -993,6 +1124,16 @@ impl EncMachine<'_> {
 /// it (the caller then uses the simple coding); never for connectivities whose
 /// manifold part it can close, which is all of them in practice.
 pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Option<Encoded> {
+    write_variant(c, vertex_count, reorder, Variant::V1)
+}
+
+/// Like [`write`], for either variant.
+pub fn write_variant(
+    c: &Connectivity,
+    vertex_count: usize,
+    reorder: bool,
+    variant: Variant,
+) -> Option<Encoded> {
     let face_count = u32::try_from(c.face_count()).ok()?;
     let corner_count = u32::try_from(c.corner_count()).ok()?;
     let vcount = u32::try_from(vertex_count).ok()?;
@@ -1011,12 +1152,13 @@ pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Option<Enc
         out: Vec::with_capacity(nt),
         out_src: Vec::with_capacity(nt),
         slot_wedge: Vec::new(),
+        deg: Vec::new(),
         loops: 0,
         walked: 0,
     };
     let budget = walk_budget(nt as u64);
     let mut enc = RangeEncoder::new();
-    let mut m = Models::new();
+    let mut m = Models::new(variant);
     let mut components = 0u64;
     for k in 0..nt {
         if em.done[k] || cl.face[k] == NONE {
@@ -1156,7 +1298,7 @@ pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Option<Enc
     let payload = w.bytes;
 
     // the decoder must give exactly the intended connectivity
-    let back = read(&payload, 0, face_count, corner_count, vcount).ok()?;
+    let back = read_variant(&payload, 0, face_count, corner_count, vcount, variant).ok()?;
     let expect = if reorder {
         let mut e = Connectivity::with_capacity(c.face_count(), c.corner_count());
         let mut order: Vec<usize> = group_face.iter().map(|&f| f as usize).collect();

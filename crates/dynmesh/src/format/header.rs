@@ -27,8 +27,11 @@ pub enum ConnectivityCoding {
     /// Version 1's coding: face sizes and index deltas as varints.
     Simple = 0,
     /// The loop-machine (Edgebreaker-style) coder of spec section 4.2.
-    #[default]
     Compressed = 1,
+    /// The same loop machine with degree-driven symbol contexts (spec section 4.2.8;
+    /// bitstream version 3).
+    #[default]
+    Degree = 2,
 }
 
 /// How a predictive frame's residuals are entropy coded (`HEAD` offset 22, a `u16`;
@@ -161,6 +164,7 @@ impl Header {
         let connectivity = match (version, conn) {
             (_, 0) => ConnectivityCoding::Simple,
             (2.., 1) => ConnectivityCoding::Compressed,
+            (3.., 2) => ConnectivityCoding::Degree,
             (1, _) => return Err(bad("reserved bytes are not zero".into(), 21)),
             (_, c) => return Err(bad(format!("unknown conn_coding {c}"), 21)),
         };
