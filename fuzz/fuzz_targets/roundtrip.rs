@@ -4,7 +4,8 @@
 
 use arbitrary::Arbitrary;
 use dynmesh::{
-    decode, encode_with_stats, Connectivity, DecodeOptions, EncodeOptions, Predictor,
+    decode, encode_with_stats, Connectivity, ConnectivityCoding, DecodeOptions, EncodeOptions,
+    Predictor,
     PredictorChoice, Quantisation, Sequence,
 };
 use libfuzzer_sys::fuzz_target;
@@ -17,6 +18,7 @@ struct Input {
     frames: u8,
     bits: u8,
     predictor: u8,
+    connectivity: u8,
 }
 
 fuzz_target!(|input: Input| {
@@ -44,6 +46,11 @@ fuzz_target!(|input: Input| {
     let options = EncodeOptions {
         quantisation: Quantisation::Bits(u32::from(input.bits % 30) + 1),
         predictor,
+        connectivity: match input.connectivity % 3 {
+            0 => ConnectivityCoding::Degree,
+            1 => ConnectivityCoding::Compressed,
+            _ => ConnectivityCoding::Simple,
+        },
         ..EncodeOptions::default()
     };
     let Ok((bytes, stats)) = encode_with_stats(&seq, &options) else {

@@ -1,7 +1,8 @@
-//! Connectivity bits per triangle on every per-frame shared sequence (bitstream v2's
-//! compressed `CONN` against v1's varints), and the issue 7 targets on cow, dance and
-//! chicken. Heavy: runs in release builds (`cargo test --release`). Prints the table of
-//! `docs/results/connectivity.md` with `-- --nocapture`.
+//! Connectivity bits per triangle on every per-frame shared sequence (bitstream v3's
+//! `conn_coding = 2` and v2's `conn_coding = 1` against v1's varints), and the issue 7
+//! targets on cow, dance and chicken, Draco's included. Heavy: runs in release builds
+//! (`cargo test --release`). Prints the table of `docs/results/connectivity.md` with
+//! `-- --nocapture`.
 
 mod common;
 
@@ -70,6 +71,16 @@ fn measure(name: &'static str, seq: &Sequence) -> Row {
     }
 }
 
+/// Draco's edgebreaker (DracoPy 2.2.0, `bench/draco_connectivity.py`, bits per
+/// triangle): frame 0 coded as a mesh with 1-bit positions at compression level 7, and
+/// that figure minus the same points coded as a point cloud (the estimate of its
+/// connectivity alone). From `docs/results/connectivity.md`.
+const DRACO: &[(&str, f64, f64)] = &[
+    ("chicken_crossing", 1.90, 1.62),
+    ("cow_elastic_cowheavy", 1.25, 0.98),
+    ("dance_briceno", 0.42, 0.31),
+];
+
 fn bpt(bytes: usize, tris: usize) -> f64 {
     bytes as f64 * 8.0 / tris.max(1) as f64
 }
@@ -114,6 +125,22 @@ fn connectivity_bits_per_triangle() {
             assert!(got <= t, "{name}: {got:.3} bits per triangle > {t}");
             let got = bpt(r.reorder, r.triangles);
             assert!(got <= t, "{name} reorder: {got:.3} bits per triangle > {t}");
+        }
+        // conn_coding 2 is at least as small as conn_coding 1 everywhere
+        assert!(r.structure3 <= r.structure, "{name}: v3 larger than v2");
+        assert!(r.reorder3 <= r.reorder, "{name} reorder: v3 larger than v2");
+        if let Some(&(_, mesh, _)) = DRACO.iter().find(|d| d.0 == name) {
+            // below Draco's mesh figure by at least 10%, with the order restored or not
+            let got = bpt(r.reorder3, r.triangles);
+            assert!(
+                got <= 0.9 * mesh,
+                "{name} reorder: {got:.3} bits per triangle, Draco {mesh}"
+            );
+            let got = bpt(r.structure3, r.triangles);
+            assert!(
+                got <= 0.9 * mesh,
+                "{name}: {got:.3} bits per triangle without the order section, Draco {mesh}"
+            );
         }
     }
 }

@@ -1,5 +1,6 @@
-//! The compressed connectivity coding (bitstream version 2, `conn_coding = 1`): exact
-//! round trips of everything the foundation accepts, with and without `reorder`.
+//! The compressed connectivity codings (bitstream version 2, `conn_coding = 1`, and
+//! version 3, `conn_coding = 2`): exact round trips of everything the foundation
+//! accepts, with and without `reorder`.
 
 mod common;
 
@@ -11,19 +12,25 @@ use dynmesh::{
 
 fn check(name: &str, vertices: usize, faces: Connectivity, rest: Vec<f32>) {
     let seq = Sequence::new(vertices, faces, rest).unwrap();
-    for reorder in [false, true] {
+    let codings = [
+        (ConnectivityCoding::Compressed, 2),
+        (ConnectivityCoding::Degree, 3),
+    ];
+    for ((connectivity, version), reorder) in
+        codings.into_iter().flat_map(|c| [(c, false), (c, true)])
+    {
         let options = EncodeOptions {
             quantisation: Quantisation::Lossless,
+            connectivity,
             reorder,
             ..EncodeOptions::default()
         };
         let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
         assert_eq!(
-            stats.connectivity,
-            ConnectivityCoding::Compressed,
+            stats.connectivity, connectivity,
             "{name}: fell back to the simple coding"
         );
-        assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 2, "{name}");
+        assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), version, "{name}");
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
         if reorder {
             let expect =
@@ -224,26 +231,26 @@ fn simple_coding_still_writes_version_1() {
 
 #[test]
 fn corrupt_compressed_payloads_never_panic() {
-    use dynmesh::format::conn_coder;
+    use dynmesh::format::conn_coder::{self, Variant};
     let mesh = common::kitchen_sink(&mut Rng::new(3));
-    let enc = conn_coder::write(&mesh.faces, mesh.vertices, false).unwrap();
     let (f, c, v) = (
         mesh.faces.face_count() as u32,
         mesh.faces.corner_count() as u32,
         mesh.vertices as u32,
     );
-    assert_eq!(
-        conn_coder::read(&enc.payload, 0, f, c, v).unwrap(),
-        mesh.faces
-    );
-    let mut rng = Rng::new(11);
-    for n in 0..enc.payload.len() {
-        let _ = conn_coder::read(&enc.payload[..n], 0, f, c, v);
-    }
-    for _ in 0..3000 {
-        let mut b = enc.payload.clone();
-        let i = rng.below(b.len() as u64) as usize;
-        b[i] ^= 1 << rng.below(8);
-        let _ = conn_coder::read(&b, 0, f, c, v);
+    for variant in [Variant::V1, Variant::V2] {
+        let enc = conn_coder::write_variant(&mesh.faces, mesh.vertices, false, variant).unwrap();
+        let read = |b: &[u8]| conn_coder::read_variant(b, 0, f, c, v, variant);
+        assert_eq!(read(&enc.payload).unwrap(), mesh.faces);
+        let mut rng = Rng::new(11);
+        for n in 0..enc.payload.len() {
+            let _ = read(&enc.payload[..n]);
+        }
+        for _ in 0..3000 {
+            let mut b = enc.payload.clone();
+            let i = rng.below(b.len() as u64) as usize;
+            b[i] ^= 1 << rng.below(8);
+            let _ = read(&b);
+        }
     }
 }

@@ -1,5 +1,5 @@
-//! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1
-//! and 2) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
+//! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1,
+//! 2 and 3) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
 //! what an existing file decodes to breaks these tests: that is a bitstream change and
 //! needs a new bitstream version, not new hashes.
 //!
@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 2] = [1, 2];
+const VERSIONS: [u16; 3] = [1, 2, 3];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -159,17 +159,19 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 }
 
 /// The cases of bitstream version `v`: version 1 files use the simple connectivity
-/// coding, version 2 files the same inputs with the compressed one (one with `reorder`).
+/// coding, version 2 files the same inputs with the compressed one (two with
+/// `reorder`), version 3 files (prefixed `conn2_`) the same as version 2 with
+/// `conn_coding = 2`.
 fn cases(v: u16) -> Vec<Case> {
     let mut out = base_cases();
     for c in &mut out {
-        c.options.connectivity = if v == 1 {
-            ConnectivityCoding::Simple
-        } else {
-            ConnectivityCoding::Compressed
+        c.options.connectivity = match v {
+            1 => ConnectivityCoding::Simple,
+            2 => ConnectivityCoding::Compressed,
+            _ => ConnectivityCoding::Degree,
         };
     }
-    if v == 2 {
+    if v >= 2 {
         let mut extra = Vec::new();
         for c in &out {
             if c.name == "polygons_mvavg.dmc" || c.name == "grid_auto.dmc" {
@@ -192,6 +194,21 @@ fn cases(v: u16) -> Vec<Case> {
             }
         }
         out.extend(extra);
+    }
+    if v == 3 {
+        for c in &mut out {
+            c.name = match c.name {
+                "tetra_angle.dmc" => "conn2_tetra_angle.dmc",
+                "grid_auto.dmc" => "conn2_grid_auto.dmc",
+                "polygons_mvavg.dmc" => "conn2_polygons_mvavg.dmc",
+                "octa_lossless.dmc" => "conn2_octa_lossless.dmc",
+                "fin_parallelogram.dmc" => "conn2_fin_parallelogram.dmc",
+                "components_elp_average.dmc" => "conn2_components_elp_average.dmc",
+                "grid_auto_reorder.dmc" => "conn2_grid_auto_reorder.dmc",
+                "polygons_mvavg_reorder.dmc" => "conn2_polygons_mvavg_reorder.dmc",
+                other => other,
+            };
+        }
     }
     out
 }

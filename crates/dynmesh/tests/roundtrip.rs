@@ -97,11 +97,21 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     }
 
     let (version, chunks) = inspect(&bytes).unwrap();
-    // version 2 exactly when a version 2 feature is used: the compressed connectivity
-    // (spec section 4.2) or the prediction features of spec/prediction-v2.md
-    let v2 = opts.connectivity != dynmesh::ConnectivityCoding::Simple
-        || opts.residual_coding() != dynmesh::ResidualCoding::V1;
-    assert_eq!(version, if v2 { 2 } else { 1 }, "{what}: version");
+    // version 3 exactly when conn_coding 2 is used (spec section 4.2.7), else version 2
+    // exactly when a version 2 feature is used: the compressed connectivity (spec
+    // section 4.2) or the prediction features of spec/prediction-v2.md
+    let expect = match opts.connectivity {
+        dynmesh::ConnectivityCoding::Degree => 3,
+        dynmesh::ConnectivityCoding::Compressed => 2,
+        dynmesh::ConnectivityCoding::Simple => {
+            if opts.residual_coding() != dynmesh::ResidualCoding::V1 {
+                2
+            } else {
+                1
+            }
+        }
+    };
+    assert_eq!(version, expect, "{what}: version");
     let kinds: Vec<&str> = chunks.iter().map(|c| c.kind.as_str()).collect();
     let mut expected = vec!["HEAD", "CONN"];
     expected.extend(std::iter::repeat_n("FRAM", seq.frame_count()));

@@ -5,6 +5,11 @@
 //! that restores the input's vertex and face order. `spec/README.md` section 4.2 is the
 //! normative description; this file follows it step by step.
 //!
+//! Bitstream version 3's `conn_coding = 2` ([`Variant::V2`], spec section 4.2.7) is the
+//! same machine whose symbol contexts are degree-driven: whether the previous symbol
+//! was C, whether the active loop has three nodes, and how many triangles the two gate
+//! vertices have so far.
+//!
 //! Encoder outline ([`write`]):
 //! 1. Faces are split: a face joins the *manifold part* when it repeats no vertex and
 //!    none of its fan triangles' directed edges is used by an earlier manifold face;
@@ -47,6 +52,10 @@ const SYMBOLS: usize = 6;
 
 /// Payload flag: the manifold part has polygons (diagonal bits are coded).
 const FLAG_POLYGONS: u64 = 1;
+/// Payload flag (`conn_coding = 2` only): the order section is empty and every value it
+/// would hold is 0 (vertices in order of first slot, faces in decoding order, no
+/// rotation).
+const FLAG_CANONICAL: u64 = 2;
 
 /// What the connectivity coder spent where.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -118,7 +127,12 @@ impl Gamma {
 /// The models of the structure section.
 struct Models {
     variant: Variant,
+    /// `conn_coding = 1`: one model per previous symbol
     symbol: Vec<AdaptiveModel>,
+    /// `conn_coding = 2`: mixed count tables
+    mix: Mix,
+    /// `conn_coding = 2`: offsets below [`OFFSET_ESCAPE`], and the escape
+    offset_small: AdaptiveModel,
     dummy: [AdaptiveModel; 2],
     offset: Gamma,
     stack: Gamma,
@@ -129,13 +143,15 @@ struct Models {
 
 impl Models {
     fn new(variant: Variant) -> Self {
-        let contexts = match variant {
-            Variant::V1 => SYMBOLS + 1,
-            Variant::V2 => V2_CONTEXTS,
+        let (contexts, mix) = match variant {
+            Variant::V1 => (SYMBOLS + 1, Mix::new(0, 0)),
+            Variant::V2 => (0, Mix::new(V2_FINE * V2_CONTEXTS, V2_CONTEXTS)),
         };
         Models {
             variant,
             symbol: (0..contexts).map(|_| AdaptiveModel::new(SYMBOLS)).collect(),
+            mix,
+            offset_small: AdaptiveModel::new(OFFSET_ESCAPE + 1),
             dummy: [AdaptiveModel::new(2), AdaptiveModel::new(2)],
             offset: Gamma::new(),
             stack: Gamma::new(),
@@ -144,45 +160,67 @@ impl Models {
             index: Gamma::new(),
         }
     }
-}
 
-impl Models {
     /// Codes a loop-machine symbol; `prev` is the component's previous symbol
     /// (`SYMBOLS` before its first) and `g` what `conn_coding = 2` looks at.
     fn put_symbol(&mut self, enc: &mut RangeEncoder, prev: usize, g: Gate, sym: usize) {
-        let k = self.symbol_context(prev, g);
-        enc.encode_symbol(&mut self.symbol[k], sym);
+        match self.variant {
+            Variant::V1 => enc.encode_symbol(&mut self.symbol[prev], sym),
+            Variant::V2 => {
+                let (k, f) = v2_contexts(prev, g);
+                let mut model = self.mix.model(f, k);
+                enc.encode_symbol(&mut model, sym);
+                self.mix.update(f, k, sym);
+            }
+        }
     }
 
     /// Decodes what [`put_symbol`](Self::put_symbol) coded.
     fn get_symbol(&mut self, dec: &mut RangeDecoder<'_>, prev: usize, g: Gate) -> usize {
-        let k = self.symbol_context(prev, g);
-        dec.decode_symbol(&mut self.symbol[k])
+        match self.variant {
+            Variant::V1 => dec.decode_symbol(&mut self.symbol[prev]),
+            Variant::V2 => {
+                let (k, f) = v2_contexts(prev, g);
+                let mut model = self.mix.model(f, k);
+                let sym = dec.decode_symbol(&mut model);
+                self.mix.update(f, k, sym);
+                sym
+            }
+        }
     }
 
-    /// The symbol model: the previous symbol (`conn_coding = 1`), or (spec 4.2.8)
-    /// whether the previous symbol is C, whether the active loop has three nodes, and
-    /// the triangles so far at the gate's two vertices (`conn_coding = 2`).
-    fn symbol_context(&self, prev: usize, g: Gate) -> usize {
+    /// Codes an S or M offset: a gamma number (`conn_coding = 1`), or a symbol of
+    /// `offset_small` for values below [`OFFSET_ESCAPE`] and else the escape followed
+    /// by a gamma number of the excess (`conn_coding = 2`).
+    fn put_offset(&mut self, enc: &mut RangeEncoder, v: u64) {
         match self.variant {
-            Variant::V1 => prev,
+            Variant::V1 => self.offset.put(enc, v),
             Variant::V2 => {
-                let not_c = usize::from(prev != SYM_C);
-                let three = usize::from(g.three);
-                let dx = g.dx.min(V2_DX_MAX) as usize;
-                let dy = g.dy.min(V2_DY_MAX) as usize;
-                ((not_c * 2 + three) * (V2_DX_MAX as usize + 1) + dx) * (V2_DY_MAX as usize + 1)
-                    + dy
+                if v < OFFSET_ESCAPE as u64 {
+                    enc.encode_symbol(&mut self.offset_small, v as usize);
+                } else {
+                    enc.encode_symbol(&mut self.offset_small, OFFSET_ESCAPE);
+                    self.offset.put(enc, v - OFFSET_ESCAPE as u64);
+                }
+            }
+        }
+    }
+
+    /// Decodes what [`put_offset`](Self::put_offset) coded.
+    fn get_offset(&mut self, dec: &mut RangeDecoder<'_>) -> u64 {
+        match self.variant {
+            Variant::V1 => self.offset.get(dec),
+            Variant::V2 => {
+                let v = dec.decode_symbol(&mut self.offset_small);
+                if v < OFFSET_ESCAPE {
+                    v as u64
+                } else {
+                    self.offset.get(dec).saturating_add(OFFSET_ESCAPE as u64)
+                }
             }
         }
     }
 }
-
-/// The largest gate-vertex triangle counts `conn_coding = 2` tells apart.
-const V2_DX_MAX: u32 = 7;
-const V2_DY_MAX: u32 = 9;
-/// Symbol contexts of `conn_coding = 2`.
-const V2_CONTEXTS: usize = 2 * 2 * (V2_DX_MAX as usize + 1) * (V2_DY_MAX as usize + 1);
 
 /// What the symbol contexts of `conn_coding = 2` look at, at the gate `(p, q)`.
 #[derive(Clone, Copy)]
@@ -191,8 +229,116 @@ struct Gate {
     dx: u32,
     /// triangles so far at the gate's second vertex (of node `q = next(p)`)
     dy: u32,
-    /// the active loop has exactly three nodes (`next(q) == prev(p)`)
-    three: bool,
+    /// triangles so far at the vertex of `next(q)`
+    dr: u32,
+    /// triangles so far at the vertex of `prev(p)`
+    dl: u32,
+    /// the active loop has 3 nodes (0), 4 nodes (1) or more (2)
+    len: usize,
+}
+
+impl Gate {
+    fn new(deg: &[u32], vert: &[u32], next: &[u32], prev: &[u32], p: u32) -> Gate {
+        let q = next[p as usize];
+        let (r, o) = (next[q as usize], prev[p as usize]);
+        let d = |n: u32| deg[vert[n as usize] as usize];
+        Gate {
+            dx: d(p),
+            dy: d(q),
+            dr: d(r),
+            dl: d(o),
+            len: if r == o {
+                0
+            } else if next[r as usize] == o {
+                1
+            } else {
+                2
+            },
+        }
+    }
+}
+
+/// Coarse symbol contexts of `conn_coding = 2`.
+const V2_CONTEXTS: usize = 2 * 2 * 8 * 10;
+/// Fine contexts per coarse context.
+const V2_FINE: usize = 8 * 3 * 3;
+
+/// The coarse and fine symbol contexts of `conn_coding = 2` (spec 4.2.7).
+fn v2_contexts(prev: usize, g: Gate) -> (usize, usize) {
+    let not_c = usize::from(prev != SYM_C);
+    let three = usize::from(g.len == 0);
+    let dx = g.dx.min(7) as usize;
+    let dy = g.dy.min(9) as usize;
+    let k = ((not_c * 2 + three) * 8 + dx) * 10 + dy;
+    let dr = g.dr.min(7) as usize;
+    let dl = (g.dl.clamp(1, 3) - 1) as usize;
+    (k, k * V2_FINE + (dl * 3 + g.len) * 8 + dr)
+}
+
+/// Offsets below this are one symbol of `conn_coding = 2`'s `offset_small` model.
+const OFFSET_ESCAPE: usize = 15;
+
+/// Adaptive counts of one symbol context of `conn_coding = 2`.
+#[derive(Clone, Copy, Default)]
+struct Counts {
+    c: [u32; SYMBOLS],
+    n: u32,
+}
+
+/// A context's counts are halved (rounding up) when their sum exceeds this.
+const COUNT_LIMIT: u32 = 256;
+/// Weight of a coarse count against the coarse table's floor of 1.
+const COARSE_WEIGHT: u32 = 8;
+/// Weight of the coarse distribution in the mix, in fine observations.
+const COARSE_PRIOR: u32 = 16;
+
+impl Counts {
+    fn add(&mut self, sym: usize) {
+        self.c[sym] += 1;
+        self.n += 1;
+        if self.n > COUNT_LIMIT {
+            self.n = 0;
+            for c in &mut self.c {
+                *c = (*c + 1) / 2;
+                self.n += *c;
+            }
+        }
+    }
+}
+
+/// The symbol statistics of `conn_coding = 2`: a coarse and a fine table of counts,
+/// mixed into one frequency table per symbol.
+struct Mix {
+    fine: Vec<Counts>,
+    coarse: Vec<Counts>,
+}
+
+impl Mix {
+    fn new(fine: usize, coarse: usize) -> Self {
+        Mix {
+            fine: vec![Counts::default(); fine],
+            coarse: vec![Counts::default(); coarse],
+        }
+    }
+
+    /// The model of fine context `f` within coarse context `k` (spec 4.2.7): the
+    /// coarse distribution `(8 c_k[s] + 1) / sum` in units of 1/4096 (rounded down),
+    /// weighted as 16 observations, plus the fine counts.
+    fn model(&self, f: usize, k: usize) -> AdaptiveModel {
+        let (a, b) = (&self.fine[f], &self.coarse[k]);
+        let tot: u64 = b.c.iter().map(|&c| u64::from(c * COARSE_WEIGHT + 1)).sum();
+        let mut h = [0u32; SYMBOLS];
+        for (s, h) in h.iter_mut().enumerate() {
+            let q = (u64::from(b.c[s] * COARSE_WEIGHT + 1) * 4096 / tot) as u32;
+            *h = a.c[s] * 4096 + COARSE_PRIOR * q;
+        }
+        AdaptiveModel::from_counts(&h)
+    }
+
+    fn update(&mut self, f: usize, k: usize, sym: usize) {
+        self.fine[f].add(sym);
+        self.coarse[k].add(sym);
+    }
 }
 
 /// The models of the order section.
@@ -412,12 +558,8 @@ fn decode_machine(
             let p = gate;
             let q = next[p as usize];
             let (x, y) = (vert[p as usize], vert[q as usize]);
-            let g = Gate {
-                dx: deg[x as usize],
-                dy: deg[y as usize],
-                three: next[q as usize] == prev[p as usize],
-            };
-            let sym = m.get_symbol(dec, ctx, g);
+            let gt = Gate::new(&deg, &vert, &next, &prev, p);
+            let sym = m.get_symbol(dec, ctx, gt);
             ctx = sym;
             match sym {
                 SYM_C => {
@@ -462,7 +604,7 @@ fn decode_machine(
                     // S: the tip is k >= 1 links after q; M: the tip is k links after
                     // the gate of the loop j places below the top of the stack
                     let at = if sym == SYM_S {
-                        let k = m.offset.get(dec).saturating_add(1);
+                        let k = m.get_offset(dec).saturating_add(1);
                         let mut at = q;
                         if k > budget {
                             return Err("split offsets exceed the walk budget".into());
@@ -478,7 +620,7 @@ fn decode_machine(
                             return Err("merge with a loop that is not on the stack".into());
                         }
                         let g = stack.remove(stack.len() - 1 - j as usize);
-                        let k = m.offset.get(dec);
+                        let k = m.get_offset(dec);
                         if k > budget {
                             return Err("merge offsets exceed the walk budget".into());
                         }
@@ -507,7 +649,7 @@ fn decode_machine(
             }
             if let Some(t) = tris.last() {
                 for &v in t {
-                    deg[v as usize] += 1;
+                    deg[v as usize] = deg[v as usize].saturating_add(1);
                 }
             }
         }
@@ -569,7 +711,11 @@ pub fn read_variant(
 ) -> Result<Connectivity, DecodeError> {
     let mut r = ByteReader::new(payload, offset, "CONN");
     let flags = r.varint()?;
-    if flags & !FLAG_POLYGONS != 0 {
+    let known = match variant {
+        Variant::V1 => FLAG_POLYGONS,
+        Variant::V2 => FLAG_POLYGONS | FLAG_CANONICAL,
+    };
+    if flags & !known != 0 {
         return Err(fmt_err(format!("unknown CONN flags {flags}"), offset));
     }
     let at = r.offset();
@@ -660,6 +806,10 @@ pub fn read_variant(
         .map_err(|e| bad_a(format!("structure section: {e}")))?;
 
     // section B: order
+    let canonical = flags & FLAG_CANONICAL != 0;
+    if canonical && !b.is_empty() {
+        return Err(bad_b("canonical order with an order section".into()));
+    }
     let mut dec = RangeDecoder::new(b);
     let mut o = OrderModels::new();
     let mut map = vec![0u32; machine.dummy.len()];
@@ -670,7 +820,13 @@ pub fn read_variant(
         }
         let v = prev
             .checked_add(1)
-            .and_then(|p| p.checked_add(unzigzag(o.vertex.get(&mut dec))))
+            .and_then(|p| {
+                p.checked_add(if canonical {
+                    0
+                } else {
+                    unzigzag(o.vertex.get(&mut dec))
+                })
+            })
             .filter(|&v| v >= 0 && v < i64::from(vertex_count))
             .ok_or_else(|| bad_b("vertex map entry out of range".into()))?;
         map[s] = v as u32;
@@ -682,7 +838,13 @@ pub fn read_variant(
     for _ in &cycles {
         let p = prev
             .checked_add(1)
-            .and_then(|p| p.checked_add(unzigzag(o.position.get(&mut dec))))
+            .and_then(|p| {
+                p.checked_add(if canonical {
+                    0
+                } else {
+                    unzigzag(o.position.get(&mut dec))
+                })
+            })
             .filter(|&p| p >= 0 && p < i64::from(face_count))
             .ok_or_else(|| bad_b("face position out of range".into()))?;
         if std::mem::replace(&mut taken[p as usize], true) {
@@ -694,7 +856,9 @@ pub fn read_variant(
     let mut faces: Vec<Option<Vec<u32>>> = vec![None; face_count as usize];
     for (cycle, &p) in cycles.iter().zip(&positions) {
         let n = cycle.len();
-        let rot = if n == 3 {
+        let rot = if canonical {
+            0
+        } else if n == 3 {
             dec.decode_symbol(&mut o.rotation3) as u64
         } else {
             o.rotation.get(&mut dec)
@@ -705,8 +869,10 @@ pub fn read_variant(
         let rot = rot as usize;
         faces[p] = Some((0..n).map(|i| map[cycle[(i + rot) % n] as usize]).collect());
     }
-    dec.finish_exact()
-        .map_err(|e| bad_b(format!("order section: {e}")))?;
+    if !canonical {
+        dec.finish_exact()
+            .map_err(|e| bad_b(format!("order section: {e}")))?;
+    }
     let mut fallback = fallback.into_iter();
     let mut c = Connectivity::with_capacity(face_count as usize, corner_count as usize);
     for f in faces {
@@ -915,7 +1081,7 @@ impl EncMachine<'_> {
 
     fn emit(&mut self, t: [u32; 3]) {
         for &v in &t {
-            self.deg[v as usize] += 1;
+            self.deg[v as usize] = self.deg[v as usize].saturating_add(1);
         }
         self.out.push(t);
     }
@@ -975,15 +1141,11 @@ impl EncMachine<'_> {
             let z = self.tip(h);
             self.he_node[h as usize] = NONE;
             let (x, y) = (self.vert[p as usize], self.vert[q as usize]);
-            let g = Gate {
-                dx: self.deg[x as usize],
-                dy: self.deg[y as usize],
-                three: self.next[q as usize] == self.prev[p as usize],
-            };
+            let gt = Gate::new(&self.deg, &self.vert, &self.next, &self.prev, p);
             let sym;
             if self.slot_of[z as usize] == NONE {
                 sym = SYM_C;
-                m.put_symbol(enc, ctx, g, sym);
+                m.put_symbol(enc, ctx, gt, sym);
                 let is_dummy = cl.vertex[z as usize] == NONE;
                 let prev_dummy = self
                     .slot_wedge
@@ -1009,7 +1171,7 @@ impl EncMachine<'_> {
                 }
                 if right && left {
                     sym = SYM_E;
-                    m.put_symbol(enc, ctx, g, sym);
+                    m.put_symbol(enc, ctx, gt, sym);
                     self.he_node[hn as usize] = NONE;
                     self.he_node[hp as usize] = NONE;
                     match stack.pop() {
@@ -1024,7 +1186,7 @@ impl EncMachine<'_> {
                     }
                 } else if right {
                     sym = SYM_R;
-                    m.put_symbol(enc, ctx, g, sym);
+                    m.put_symbol(enc, ctx, gt, sym);
                     self.he_node[hn as usize] = NONE;
                     let r = self.next[q as usize];
                     self.set_he(p, cl.twin[hp as usize]);
@@ -1032,7 +1194,7 @@ impl EncMachine<'_> {
                     gate = p;
                 } else if left {
                     sym = SYM_L;
-                    m.put_symbol(enc, ctx, g, sym);
+                    m.put_symbol(enc, ctx, gt, sym);
                     self.he_node[hp as usize] = NONE;
                     self.set_he(o, cl.twin[hn as usize]);
                     self.link(o, q);
@@ -1053,7 +1215,7 @@ impl EncMachine<'_> {
                     let pred = self.prev[at as usize];
                     if l == cur {
                         sym = SYM_S;
-                        m.put_symbol(enc, ctx, g, sym);
+                        m.put_symbol(enc, ctx, gt, sym);
                         let mut walk = q;
                         let mut kk = 0u64;
                         let nl = self.loops;
@@ -1067,7 +1229,7 @@ impl EncMachine<'_> {
                         if kk == 0 || self.walked > budget {
                             return None;
                         }
-                        m.offset.put(enc, kk - 1);
+                        m.put_offset(enc, kk - 1);
                         let zc = self.node(zs, cl.twin[hn as usize], nl);
                         self.set_he(p, cl.twin[hp as usize]);
                         self.link(p, at);
@@ -1078,7 +1240,7 @@ impl EncMachine<'_> {
                         gate = zc;
                     } else {
                         sym = SYM_M;
-                        m.put_symbol(enc, ctx, g, sym);
+                        m.put_symbol(enc, ctx, gt, sym);
                         let j = stack.iter().rev().position(|e| e.1 == l)?;
                         let (g, _) = stack.remove(stack.len() - 1 - j);
                         m.stack.put(enc, j as u64);
@@ -1095,7 +1257,7 @@ impl EncMachine<'_> {
                         if self.walked > budget {
                             return None;
                         }
-                        m.offset.put(enc, kk);
+                        m.put_offset(enc, kk);
                         // relabel the merged loop
                         let mut walk = at;
                         loop {
@@ -1249,6 +1411,7 @@ pub fn write_variant(
     // order section
     let mut enc = RangeEncoder::new();
     let mut o = OrderModels::new();
+    let mut canonical = variant == Variant::V2;
     let mut prev: i64 = -1;
     for &w in &em.slot_wedge {
         let v = cl.vertex[w as usize];
@@ -1256,6 +1419,7 @@ pub fn write_variant(
             continue;
         }
         let i = i64::from(new_index[v as usize]);
+        canonical &= i == prev + 1;
         o.vertex.put(&mut enc, zigzag(i - (prev + 1)));
         prev = i;
     }
@@ -1267,6 +1431,7 @@ pub fn write_variant(
     };
     let mut prev: i64 = -1;
     for &p in &positions {
+        canonical &= p == prev + 1;
         o.position.put(&mut enc, zigzag(p - (prev + 1)));
         prev = p;
     }
@@ -1279,16 +1444,21 @@ pub fn write_variant(
             let first = face[0];
             (0..n).find(|&r| cl.vertex[em.slot_wedge[cycle[r] as usize] as usize] == first)?
         };
+        canonical &= rot == 0;
         if n == 3 {
             enc.encode_symbol(&mut o.rotation3, rot);
         } else {
             o.rotation.put(&mut enc, rot as u64);
         }
     }
-    let section_b = enc.finish();
+    let section_b = if canonical { Vec::new() } else { enc.finish() };
 
     let mut w = ByteWriter::default();
-    w.varint(if polygons { FLAG_POLYGONS } else { 0 });
+    let mut flags = if polygons { FLAG_POLYGONS } else { 0 };
+    if canonical {
+        flags |= FLAG_CANONICAL;
+    }
+    w.varint(flags);
     w.varint(dummy.len() as u64);
     w.varint(nt as u64);
     w.varint(components);

@@ -28,7 +28,7 @@ pub enum ConnectivityCoding {
     Simple = 0,
     /// The loop-machine (Edgebreaker-style) coder of spec section 4.2.
     Compressed = 1,
-    /// The same loop machine with degree-driven symbol contexts (spec section 4.2.8;
+    /// The same loop machine with degree-driven symbol contexts (spec section 4.2.7;
     /// bitstream version 3).
     #[default]
     Degree = 2,

@@ -23,7 +23,7 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// section 4.2), predictor ids 6 and 7 and `residual_coding` (spec
 /// `spec/prediction-v2.md`); version 1 streams decode as before.
 /// Version 3 adds `conn_coding = 2` (degree-driven connectivity contexts, spec section
-/// 4.2.8); a stream is written as version 3 only when it uses it.
+/// 4.2.7); a stream is written as version 3 only when it uses it.
 pub const BITSTREAM_VERSION: u16 = 3;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
