@@ -231,7 +231,9 @@ impl Parser {
                 let read = match header.connectivity {
                     ConnectivityCoding::Simple => connectivity::read,
                     ConnectivityCoding::Compressed => conn_coder::read,
-                    ConnectivityCoding::Degree => conn_coder::read_v2,
+                    ConnectivityCoding::Degree => |p: &[u8], o, f, c, v| {
+                        conn_coder::read_variant(p, o, f, c, v, conn_coder::Variant::V2)
+                    },
                 };
                 let connectivity = read(
                     c.payload,

@@ -299,7 +299,7 @@ impl Counts {
         if self.n > COUNT_LIMIT {
             self.n = 0;
             for c in &mut self.c {
-                *c = (*c + 1) / 2;
+                *c = c.div_ceil(2);
                 self.n += *c;
             }
         }
@@ -682,25 +682,8 @@ pub fn read(
     )
 }
 
-/// Parses a `conn_coding = 2` `CONN` payload (bitstream version 3 and later).
-pub fn read_v2(
-    payload: &[u8],
-    offset: usize,
-    face_count: u32,
-    corner_count: u32,
-    vertex_count: u32,
-) -> Result<Connectivity, DecodeError> {
-    read_variant(
-        payload,
-        offset,
-        face_count,
-        corner_count,
-        vertex_count,
-        Variant::V2,
-    )
-}
-
-/// Parses a compressed `CONN` payload of either variant.
+/// Parses a compressed `CONN` payload of either variant (`conn_coding = 2` in bitstream
+/// version 3 and later).
 pub fn read_variant(
     payload: &[u8],
     offset: usize,
