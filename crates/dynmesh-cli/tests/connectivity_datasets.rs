@@ -129,6 +129,10 @@ fn connectivity_bits_per_triangle() {
         // conn_coding 2 is at least as small as conn_coding 1 everywhere
         assert!(r.structure3 <= r.structure, "{name}: v3 larger than v2");
         assert!(r.reorder3 <= r.reorder, "{name} reorder: v3 larger than v2");
+        assert!(
+            r.structure3 + r.order3 <= r.structure + r.order,
+            "{name} order restored: v3 larger than v2"
+        );
         if let Some(&(_, mesh, _)) = DRACO.iter().find(|d| d.0 == name) {
             // below Draco's mesh figure by at least 10%, with the order restored or not
             let got = bpt(r.reorder3, r.triangles);

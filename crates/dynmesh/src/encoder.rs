@@ -34,9 +34,10 @@ pub enum PredictorChoice {
     Auto(Vec<Predictor>),
 }
 
-/// Encoder settings. The defaults (bitstream version 2): 12 bits, the paper's combined
+/// Encoder settings. The defaults (bitstream version 3): 12 bits, the paper's combined
 /// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), context-adaptive residual
-/// coding, compressed connectivity restoring the input order, parallelogram for the
+/// coding, compressed connectivity with degree-driven contexts (`Degree`) restoring the
+/// input order, parallelogram for the
 /// first frame. The per-vertex `blend` predictor codes about 2% smaller on the chicken
 /// but decodes about half as fast, so it is an option, not the default (see
 /// `docs/results/beyond-the-paper.md`). The paper's own setup is the same predictor
@@ -49,11 +50,12 @@ pub struct EncodeOptions {
     pub predictor: PredictorChoice,
     /// Spatial predictor of frame 0 (parallelogram or average).
     pub spatial_predictor: Predictor,
-    /// How the connectivity is coded. `Compressed` (the default) writes a bitstream
-    /// version 2 stream; `Simple` writes exactly the version 1 stream of earlier
-    /// releases.
+    /// How the connectivity is coded. `Degree` (the default) writes a bitstream
+    /// version 3 stream, `Compressed` a version 2 stream (as earlier releases did by
+    /// default); `Simple` writes exactly the version 1 stream of earlier releases (with
+    /// `ResidualCoding::V1` and the paper's predictors).
     pub connectivity: ConnectivityCoding,
-    /// With `Compressed`: let the codec choose the vertex and face order (and each
+    /// With `Degree` or `Compressed`: let the codec choose the vertex and face order (and each
     /// face's first corner) instead of restoring the input's. The decoded sequence then
     /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
     /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.

@@ -341,11 +341,23 @@ impl Mix {
     }
 }
 
+/// The rotation model of a triangle face whose corners (before rotation) have vertex
+/// indices `v`: 0 in `conn_coding = 1`; in `conn_coding = 2` the first position of the
+/// smallest index (spec 4.2.7).
+fn rotation_context(variant: Variant, v: [u32; 3]) -> usize {
+    match variant {
+        Variant::V1 => 0,
+        Variant::V2 => (0..3).fold(0, |b, i| if v[i] < v[b] { i } else { b }),
+    }
+}
+
 /// The models of the order section.
 struct OrderModels {
     vertex: Gamma,
     position: Gamma,
-    rotation3: AdaptiveModel,
+    /// one model (`conn_coding = 1`: only the first is used) per position of the
+    /// triangle's smallest vertex index
+    rotation3: [AdaptiveModel; 3],
     rotation: Gamma,
 }
 
@@ -354,7 +366,11 @@ impl OrderModels {
         OrderModels {
             vertex: Gamma::new(),
             position: Gamma::new(),
-            rotation3: AdaptiveModel::new(3),
+            rotation3: [
+                AdaptiveModel::new(3),
+                AdaptiveModel::new(3),
+                AdaptiveModel::new(3),
+            ],
             rotation: Gamma::new(),
         }
     }
@@ -842,7 +858,8 @@ pub fn read_variant(
         let rot = if canonical {
             0
         } else if n == 3 {
-            dec.decode_symbol(&mut o.rotation3) as u64
+            let v = [0, 1, 2].map(|i| map[cycle[i] as usize]);
+            dec.decode_symbol(&mut o.rotation3[rotation_context(variant, v)]) as u64
         } else {
             o.rotation.get(&mut dec)
         };
@@ -1429,7 +1446,9 @@ pub fn write_variant(
         };
         canonical &= rot == 0;
         if n == 3 {
-            enc.encode_symbol(&mut o.rotation3, rot);
+            let v = [0, 1, 2]
+                .map(|i| new_index[cl.vertex[em.slot_wedge[cycle[i] as usize] as usize] as usize]);
+            enc.encode_symbol(&mut o.rotation3[rotation_context(variant, v)], rot);
         } else {
             o.rotation.put(&mut enc, rot as u64);
         }
