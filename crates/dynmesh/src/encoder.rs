@@ -34,9 +34,10 @@ pub enum PredictorChoice {
     Auto(Vec<Predictor>),
 }
 
-/// Encoder settings. The defaults (bitstream version 2): 12 bits, the paper's combined
+/// Encoder settings. The defaults (bitstream version 3): 12 bits, the paper's combined
 /// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), context-adaptive residual
-/// coding, compressed connectivity restoring the input order, parallelogram for the
+/// coding, compressed connectivity with degree-driven contexts (`Degree`) restoring the
+/// input order, parallelogram for the
 /// first frame. The per-vertex `blend` predictor codes about 2% smaller on the chicken
 /// but decodes about half as fast, so it is an option, not the default (see
 /// `docs/results/beyond-the-paper.md`). The paper's own setup is the same predictor
@@ -49,11 +50,12 @@ pub struct EncodeOptions {
     pub predictor: PredictorChoice,
     /// Spatial predictor of frame 0 (parallelogram or average).
     pub spatial_predictor: Predictor,
-    /// How the connectivity is coded. `Compressed` (the default) writes a bitstream
-    /// version 2 stream; `Simple` writes exactly the version 1 stream of earlier
-    /// releases.
+    /// How the connectivity is coded. `Degree` (the default) writes a bitstream
+    /// version 3 stream, `Compressed` a version 2 stream (as earlier releases did by
+    /// default); `Simple` writes exactly the version 1 stream of earlier releases (with
+    /// `ResidualCoding::V1` and the paper's predictors).
     pub connectivity: ConnectivityCoding,
-    /// With `Compressed`: let the codec choose the vertex and face order (and each
+    /// With `Degree` or `Compressed`: let the codec choose the vertex and face order (and each
     /// face's first corner) instead of restoring the input's. The decoded sequence then
     /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
     /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.
@@ -77,7 +79,7 @@ impl Default for EncodeOptions {
             quantisation: Quantisation::Bits(12),
             predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
             spatial_predictor: Predictor::Parallelogram,
-            connectivity: ConnectivityCoding::Compressed,
+            connectivity: ConnectivityCoding::Degree,
             reorder: false,
             residual_coding: ResidualCoding::Context,
         }
@@ -241,26 +243,29 @@ pub fn encode_with_coding(
         step,
         ..EncodeStats::default()
     };
-    let coded = match options.connectivity {
+    let variant = match options.connectivity {
         ConnectivityCoding::Simple => None,
-        ConnectivityCoding::Compressed => {
-            conn_coder::write(seq.connectivity(), seq.vertex_count(), options.reorder)
-        }
+        ConnectivityCoding::Compressed => Some(conn_coder::Variant::V1),
+        ConnectivityCoding::Degree => Some(conn_coder::Variant::V2),
     };
+    let coded = variant.and_then(|v| {
+        conn_coder::write_variant(seq.connectivity(), seq.vertex_count(), options.reorder, v)
+            .map(|c| (v, c))
+    });
     let reordered;
     let (version, conn_payload, seq) = match coded {
         None => (
-            if v2_prediction {
-                BITSTREAM_VERSION
-            } else {
-                1u16
-            },
+            if v2_prediction { 2u16 } else { 1u16 },
             connectivity::write(seq.connectivity()),
             seq,
         ),
-        Some(c) => {
-            header.connectivity = ConnectivityCoding::Compressed;
-            stats.connectivity = ConnectivityCoding::Compressed;
+        Some((v, c)) => {
+            let (coding, version) = match v {
+                conn_coder::Variant::V1 => (ConnectivityCoding::Compressed, 2u16),
+                conn_coder::Variant::V2 => (ConnectivityCoding::Degree, BITSTREAM_VERSION),
+            };
+            header.connectivity = coding;
+            stats.connectivity = coding;
             stats.bytes_connectivity_order = c.stats.order_bytes;
             stats.connectivity_fallback_faces = c.stats.fallback_faces;
             let seq = if options.reorder {
@@ -271,7 +276,7 @@ pub fn encode_with_coding(
             } else {
                 seq
             };
-            (BITSTREAM_VERSION, c.payload, seq)
+            (version, c.payload, seq)
         }
     };
     let mut out = Vec::new();
