@@ -5,7 +5,7 @@
 use arbitrary::Arbitrary;
 use dynmesh::{
     decode, encode_with_stats, Connectivity, DecodeOptions, EncodeOptions, Predictor,
-    PredictorChoice, Quantisation, Sequence,
+    PredictorChoice, Quantisation, ResidualCoding, Sequence,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -17,6 +17,7 @@ struct Input {
     frames: u8,
     bits: u8,
     predictor: u8,
+    coding: u8,
 }
 
 fuzz_target!(|input: Input| {
@@ -44,6 +45,11 @@ fuzz_target!(|input: Input| {
     let options = EncodeOptions {
         quantisation: Quantisation::Bits(u32::from(input.bits % 30) + 1),
         predictor,
+        residual_coding: match input.coding % 3 {
+            0 => ResidualCoding::V1,
+            1 => ResidualCoding::Context,
+            _ => ResidualCoding::Rans,
+        },
         ..EncodeOptions::default()
     };
     let Ok((bytes, stats)) = encode_with_stats(&seq, &options) else {

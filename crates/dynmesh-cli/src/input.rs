@@ -178,7 +178,10 @@ pub fn residual_coding(
         None => Ok(options.residual_coding()),
         Some("v1") => Ok(dynmesh::ResidualCoding::V1),
         Some("context") => Ok(dynmesh::ResidualCoding::Context),
-        Some(r) => Err(format!("--residual-coding must be v1 or context, not {r}")),
+        Some("rans") => Ok(dynmesh::ResidualCoding::Rans),
+        Some(r) => Err(format!(
+            "--residual-coding must be v1, context or rans, not {r}"
+        )),
     }
 }
 

@@ -216,7 +216,12 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
         None => None,
         Some("v1") => Some(ResidualCoding::V1),
         Some("context") => Some(ResidualCoding::Context),
-        Some(c) => return Err(format!("--residual-coding must be v1 or context, not {c}")),
+        Some("rans") => Some(ResidualCoding::Rans),
+        Some(c) => {
+            return Err(format!(
+                "--residual-coding must be v1, context or rans, not {c}"
+            ))
+        }
     };
     let mut grid: Vec<(String, EncodeOptions)> = Vec::new();
     for name in &args.predictors {

@@ -21,6 +21,7 @@ use crate::limits::Limits;
 use crate::predict::{BlendState, Predictor};
 use crate::residuals::{self, Histograms};
 use crate::residuals_ctx::CtxCoder;
+use crate::residuals_rans::RansCoder;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 
@@ -74,6 +75,8 @@ struct FrameDecoder {
     last_predictor: Option<Predictor>,
     blend: BlendState,
     ctx: CtxCoder,
+    /// With [`ResidualCoding::Rans`] only.
+    rans: Option<RansCoder>,
 }
 
 /// The chunk-by-chunk state machine shared by both decoders.
@@ -245,6 +248,15 @@ impl Parser {
                     Coding::Raw => None,
                     Coding::Predictive => Some(Traversal::new(&connectivity, v)),
                 };
+                let rans = match (&traversal, header.residual_coding) {
+                    (Some(t), ResidualCoding::Rans) => Some(RansCoder::new(t.order().len())),
+                    _ => None,
+                };
+                let ctx_vertices = if header.residual_coding == ResidualCoding::Context {
+                    v
+                } else {
+                    0
+                };
                 self.frames = Some(FrameDecoder {
                     state: FrameState::new(if traversal.is_some() { v } else { 0 }),
                     header,
@@ -255,7 +267,8 @@ impl Parser {
                     frames_decoded: 0,
                     last_predictor: None,
                     blend: BlendState::new(if predictive { v } else { 0 }),
-                    ctx: CtxCoder::new(if predictive { v } else { 0 }),
+                    ctx: CtxCoder::new(if predictive { ctx_vertices } else { 0 }),
+                    rans,
                 });
                 self.stage = Stage::Frames;
                 Ok(Event::Progress)
@@ -442,6 +455,12 @@ impl FrameDecoder {
             ResidualCoding::Context => {
                 self.ctx
                     .decode(traversal, payload, at + 1, &mut self.residuals)?;
+            }
+            ResidualCoding::Rans => {
+                let Some(rans) = self.rans.as_mut() else {
+                    return Err(DecodeError::Usage("no rANS state".into()));
+                };
+                rans.decode(traversal, payload, at + 1, &mut self.residuals)?;
             }
         }
         let params = FrameParams {
@@ -749,6 +768,7 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
         Coding::Predictive => match h.residual_coding {
             ResidualCoding::V1 => MIN_PREDICTIVE_FRAME,
             ResidualCoding::Context => chunk::OVERHEAD as u64 + 1,
+            ResidualCoding::Rans => chunk::OVERHEAD as u64 + 1 + crate::entropy::STATE_BYTES as u64,
         },
     };
     let needed = min_frame

@@ -4,12 +4,13 @@ use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
 pub use crate::format::header::ConnectivityCoding;
 use crate::format::header::{Coding, Header, ResidualCoding, TraversalKind};
-use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
+use crate::format::{conn_coder, connectivity, SIGNATURE};
 use crate::frame::{self, FrameParams, FrameState, QuantiseError};
 use crate::predict::{BlendState, Predictor};
 use crate::quant;
 use crate::residuals::{self, Histograms};
 use crate::residuals_ctx::CtxCoder;
+use crate::residuals_rans::RansCoder;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 
@@ -247,14 +248,17 @@ pub fn encode_with_coding(
             conn_coder::write(seq.connectivity(), seq.vertex_count(), options.reorder)
         }
     };
+    // version 3 only when its residual coding is used, so that every other stream
+    // stays byte for byte what earlier releases wrote
+    let newest = if header.residual_coding == ResidualCoding::Rans {
+        3
+    } else {
+        2
+    };
     let reordered;
     let (version, conn_payload, seq) = match coded {
         None => (
-            if v2_prediction {
-                BITSTREAM_VERSION
-            } else {
-                1u16
-            },
+            if v2_prediction { newest } else { 1u16 },
             connectivity::write(seq.connectivity()),
             seq,
         ),
@@ -271,7 +275,7 @@ pub fn encode_with_coding(
             } else {
                 seq
             };
-            (BITSTREAM_VERSION, c.payload, seq)
+            (newest, c.payload, seq)
         }
     };
     let mut out = Vec::new();
@@ -300,6 +304,9 @@ pub fn encode_with_coding(
             let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
             enc.coding = header.residual_coding;
+            if enc.coding == ResidualCoding::Rans {
+                enc.rans = Some(RansCoder::new(traversal.order().len()));
+            }
             for (f, input) in seq.frames().enumerate() {
                 let payload = enc.encode_frame(input).map_err(|e| match e {
                     QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {
@@ -368,6 +375,8 @@ struct FrameEncoder<'t> {
     coding: ResidualCoding,
     blend: BlendState,
     ctx: CtxCoder,
+    /// The rANS coder's state (with [`ResidualCoding::Rans`] only).
+    rans: Option<RansCoder>,
     entropy_bits: f64,
     raw_bits: u64,
     residual_bits: u64,
@@ -396,6 +405,7 @@ impl<'t> FrameEncoder<'t> {
             coding: ResidualCoding::V1,
             blend: BlendState::new(n),
             ctx: CtxCoder::new(n),
+            rans: None,
             entropy_bits: 0.0,
             raw_bits: 0,
             residual_bits: 0,
@@ -410,7 +420,7 @@ impl<'t> FrameEncoder<'t> {
             vec![self.spatial]
         };
         let mut best: Option<(Predictor, Vec<u8>, Histograms, u64)> = None;
-        let mut best_state: Option<(BlendState, CtxCoder)> = None;
+        let mut best_state: Option<(BlendState, CtxCoder, Option<RansCoder>)> = None;
         for &p in &choices {
             let params = FrameParams {
                 predictor: p,
@@ -432,6 +442,7 @@ impl<'t> FrameEncoder<'t> {
                 &mut self.residuals,
                 blend.as_mut().unwrap_or(&mut scratch),
             )?;
+            let mut rans = None;
             let (payload, hist, coded, ctx) = match self.coding {
                 ResidualCoding::V1 => {
                     let (payload, hist, coded) = residuals::encode(&self.residuals, &self.hist);
@@ -442,21 +453,35 @@ impl<'t> FrameEncoder<'t> {
                     let payload = ctx.encode(self.traversal, &self.residuals);
                     (payload, self.hist, 0, Some(ctx))
                 }
+                ResidualCoding::Rans => {
+                    let mut coder = self
+                        .rans
+                        .clone()
+                        .unwrap_or_else(|| RansCoder::new(self.traversal.order().len()));
+                    let payload = coder.encode(self.traversal, &self.residuals);
+                    rans = Some(coder);
+                    (payload, self.hist, 0, None)
+                }
             };
             if best.as_ref().is_none_or(|b| payload.len() < b.1.len()) {
                 best = Some((p, payload, hist, coded));
                 best_state = Some((
                     blend.unwrap_or_else(|| self.blend.clone()),
                     ctx.unwrap_or_else(|| self.ctx.clone()),
+                    rans,
                 ));
                 std::mem::swap(&mut self.state.cur, &mut self.trial);
             }
         }
-        let (Some((p, payload, hist, raw_bits)), Some((blend, ctx))) = (best, best_state) else {
+        let (Some((p, payload, hist, raw_bits)), Some((blend, ctx, rans))) = (best, best_state)
+        else {
             return Err(QuantiseError::ResidualRange(0));
         };
         self.blend = blend;
         self.ctx = ctx;
+        if rans.is_some() {
+            self.rans = rans;
+        }
         let fixed = if self.coding == ResidualCoding::V1 {
             3
         } else {

@@ -51,6 +51,7 @@ pub mod predict;
 pub mod quant;
 mod residuals;
 mod residuals_ctx;
+mod residuals_rans;
 pub mod sequence;
 pub mod topology;
 pub mod traversal;

@@ -18,18 +18,18 @@ use crate::traversal::Traversal;
 
 /// Magnitude tokens `0..ESC`, then the escape token `ESC`.
 pub(crate) const ESC: u32 = 15;
-const TOKENS: usize = ESC as usize + 1;
+pub(crate) const TOKENS: usize = ESC as usize + 1;
 /// Exp-Golomb buckets: `e + 1 < 2^30`, so at most 30.
-const BUCKETS: usize = 30;
+pub(crate) const BUCKETS: usize = 30;
 /// Levels of the neighbour activity.
-const N_LEVELS: usize = 7;
+pub(crate) const N_LEVELS: usize = 7;
 /// Levels of the previous-frame magnitude.
-const P_LEVELS: usize = 5;
-const CONTEXTS: usize = N_LEVELS * P_LEVELS;
+pub(crate) const P_LEVELS: usize = 5;
+pub(crate) const CONTEXTS: usize = N_LEVELS * P_LEVELS;
 
 /// `min(bit length of x, max)`: 0 → 0, 1 → 1, 2..3 → 2, 4..7 → 3, ...
 #[inline]
-fn level(x: u32, max: usize) -> usize {
+pub(crate) fn level(x: u32, max: usize) -> usize {
     ((32 - x.leading_zeros()) as usize).min(max)
 }
 
@@ -155,12 +155,21 @@ impl CtxCoder {
             }
         }
         self.end_frame();
-        dec.finish_exact().map_err(|e| match e {
-            EntropyError::Overrun => DecodeError::Truncated {
-                what: "a frame's residual data",
-                offset: offset + payload.len(),
-            },
-            e => bad(e),
-        })
+        dec.finish_exact()
+            .map_err(|e| end_error(e, offset, payload.len()))
+    }
+}
+
+/// The error of a frame's residual data that did not end as it should.
+pub(crate) fn end_error(e: EntropyError, offset: usize, len: usize) -> DecodeError {
+    match e {
+        EntropyError::Overrun => DecodeError::Truncated {
+            what: "a frame's residual data",
+            offset: offset + len,
+        },
+        e => DecodeError::Format {
+            what: format!("residual data: {e}"),
+            offset,
+        },
     }
 }

@@ -58,7 +58,11 @@ fn v2_features_round_trip_on_awkward_meshes() {
                 Quantisation::Bits(20),
                 Quantisation::Step(e * 3e-5),
             ] {
-                for rc in [ResidualCoding::V1, ResidualCoding::Context] {
+                for rc in [
+                    ResidualCoding::V1,
+                    ResidualCoding::Context,
+                    ResidualCoding::Rans,
+                ] {
                     for p in choices() {
                         let opts = EncodeOptions {
                             quantisation: q,
@@ -88,6 +92,39 @@ fn huge_residuals_use_the_exp_golomb_escape() {
         ..EncodeOptions::default()
     };
     check(&seq, &opts, ResidualCoding::Context, "bits 28");
+    check(&seq, &opts, ResidualCoding::Rans, "bits 28");
+}
+
+#[test]
+fn rans_streams_are_version_3_and_need_it() {
+    let mesh = &awkward_meshes()[0];
+    let seq = animate(mesh, Motion::Wobble, 4, 2);
+    for rc in [
+        ResidualCoding::V1,
+        ResidualCoding::Context,
+        ResidualCoding::Rans,
+    ] {
+        let opts = EncodeOptions {
+            residual_coding: rc,
+            ..EncodeOptions::default()
+        };
+        let bytes = encode(&seq, &opts).unwrap();
+        let version = u16::from_le_bytes([bytes[8], bytes[9]]);
+        assert_eq!(
+            version,
+            if rc == ResidualCoding::Rans { 3 } else { 2 },
+            "{rc:?}"
+        );
+        if rc == ResidualCoding::Rans {
+            let mut old = bytes.clone();
+            old[8] = 2; // residual_coding 2 is not defined in version 2
+            assert!(decode(&old, &DecodeOptions::default()).is_err());
+            // every truncation is an error, never a panic
+            for cut in (0..bytes.len()).step_by(7) {
+                assert!(decode(&bytes[..cut], &DecodeOptions::default()).is_err());
+            }
+        }
+    }
 }
 
 #[test]

@@ -1,5 +1,5 @@
-//! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1
-//! and 2) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
+//! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1,
+//! 2 and 3) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
 //! what an existing file decodes to breaks these tests: that is a bitstream change and
 //! needs a new bitstream version, not new hashes.
 //!
@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 2] = [1, 2];
+const VERSIONS: [u16; 3] = [1, 2, 3];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -159,8 +159,13 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 }
 
 /// The cases of bitstream version `v`: version 1 files use the simple connectivity
-/// coding, version 2 files the same inputs with the compressed one (one with `reorder`).
+/// coding, version 2 files the same inputs with the compressed one (one with `reorder`),
+/// version 3 files the predictive inputs with the compressed connectivity and the rANS
+/// residual coding (`rans_` names).
 fn cases(v: u16) -> Vec<Case> {
+    if v == 3 {
+        return rans_cases();
+    }
     let mut out = base_cases();
     for c in &mut out {
         c.options.connectivity = if v == 1 {
@@ -193,6 +198,68 @@ fn cases(v: u16) -> Vec<Case> {
         }
         out.extend(extra);
     }
+    out
+}
+
+fn rans_cases() -> Vec<Case> {
+    let names: [(&str, &str); 5] = [
+        ("tetra_angle.dmc", "rans_tetra_angle.dmc"),
+        ("grid_auto.dmc", "rans_grid_auto.dmc"),
+        ("polygons_mvavg.dmc", "rans_polygons_mvavg.dmc"),
+        ("fin_parallelogram.dmc", "rans_fin_parallelogram.dmc"),
+        (
+            "components_elp_average.dmc",
+            "rans_components_elp_average.dmc",
+        ),
+    ];
+    let mut out = Vec::new();
+    for mut c in base_cases() {
+        let Some(&(_, name)) = names.iter().find(|n| n.0 == c.name) else {
+            continue; // the lossless case has no residuals
+        };
+        c.name = name;
+        c.comment = match name {
+            "rans_tetra_angle.dmc" => "tetra_angle.dmc's input with residual_coding 2 (rANS)",
+            "rans_grid_auto.dmc" => "grid_auto.dmc's input with residual_coding 2 (rANS)",
+            "rans_polygons_mvavg.dmc" => "polygons_mvavg.dmc's input with residual_coding 2 (rANS)",
+            "rans_fin_parallelogram.dmc" => {
+                "fin_parallelogram.dmc's input with residual_coding 2 (rANS)"
+            }
+            _ => "components_elp_average.dmc's input with residual_coding 2 (rANS)",
+        };
+        c.options.connectivity = ConnectivityCoding::Compressed;
+        c.options.residual_coding = dynmesh::ResidualCoding::Rans;
+        out.push(c);
+    }
+    // large residuals: escapes with long raw parts, 12 frames (short clips matter)
+    let mut tris = Vec::new();
+    for y in 0..5u32 {
+        for x in 0..5u32 {
+            let i = y * 6 + x;
+            tris.push([i, i + 1, i + 6]);
+            tris.push([i + 1, i + 7, i + 6]);
+        }
+    }
+    let mut rng = Rng(0x0123_4567_89AB_CDEF);
+    let rest: Vec<f32> = (0..36)
+        .flat_map(|v| [(v % 6) as f32 / 8.0, (v / 6) as f32 / 8.0, 0.0])
+        .collect();
+    let jitter: Vec<f32> = (0..36 * 3 * 12).map(|_| rng.coord()).collect();
+    let frames = frames_of(&rest, 12, |t, v, p| {
+        let j = &jitter[(t * 36 + v) * 3..];
+        let s = if t % 4 == 3 { 1.0 } else { 1.0 / 256.0 };
+        [p[0] + j[0] * s, p[1] + j[1] * s, p[2] + j[2] * s]
+    });
+    out.push(Case {
+        name: "rans_grid_escapes.dmc",
+        comment: "6x6 grid, 12 frames of small jitter with every fourth frame jumping by up to 1, Auto([Angle, Mvavg]), Bits(20): rANS escapes with long raw parts",
+        seq: Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap(),
+        options: EncodeOptions {
+            quantisation: Quantisation::Bits(20),
+            residual_coding: dynmesh::ResidualCoding::Rans,
+            ..EncodeOptions::default()
+        },
+    });
     out
 }
 
@@ -837,5 +904,16 @@ fn golden_streams_use_the_predictors_they_claim() {
     let mut buf = vec![0.0f32; dec.frame_len()];
     while dec.next_frame_into(&mut buf).unwrap() {
         assert_eq!(dec.last_predictor(), None);
+    }
+}
+
+#[test]
+fn golden_files_carry_their_directory_version() {
+    for v in VERSIONS {
+        for e in read_manifest(v) {
+            let bytes = fs::read(golden_dir(v).join(&e.name)).unwrap();
+            let version = u16::from_le_bytes([bytes[8], bytes[9]]);
+            assert_eq!(version, v, "{}: version {version} in v{v}/", e.name);
+        }
     }
 }

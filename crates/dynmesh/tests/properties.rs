@@ -104,10 +104,16 @@ proptest! {
         seq in sequence(),
         predictor in predictor(),
         bits in 2u32..20,
+        coding in 0usize..3,
     ) {
         let options = EncodeOptions {
             quantisation: Quantisation::Bits(bits),
             predictor,
+            residual_coding: [
+                dynmesh::ResidualCoding::V1,
+                dynmesh::ResidualCoding::Context,
+                dynmesh::ResidualCoding::Rans,
+            ][coding],
             ..EncodeOptions::default()
         };
         let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();

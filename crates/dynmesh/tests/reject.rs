@@ -273,13 +273,13 @@ fn decode_rejects_truncated_signature() {
 fn decode_rejects_unsupported_versions() {
     let good = small_stream();
     // version 2 adds the compressed connectivity and the features of
-    // spec/prediction-v2.md
-    for v in [0u16, 3, 0x100, u16::MAX] {
+    // spec/prediction-v2.md, version 3 the rANS residual coding
+    for v in [0u16, 4, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 2 },
+            DecodeError::UnsupportedVersion { found: v, max: 3 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
@@ -384,7 +384,13 @@ fn decode_never_returns_different_data_after_any_single_bit_flip() {
                 b[byte] ^= 1 << bit;
                 let what = format!("flip byte {byte} bit {bit}");
                 check_flip(&good, &original, &b, &what);
-                assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
+                // the version field has no checksum, and a version 1 or 2 stream
+                // relabelled as version 3 is a valid version 3 stream (check_flip saw
+                // the same data); every other flip must be refused
+                let relabelled = byte == 8 && good[8] < 3 && b[8] == 3;
+                if !relabelled {
+                    assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
+                }
             }
         }
     }

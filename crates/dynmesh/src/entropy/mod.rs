@@ -19,6 +19,7 @@ mod decoder;
 mod encoder;
 mod golomb;
 mod model;
+mod rans;
 mod residual;
 #[cfg(test)]
 mod testutil;
@@ -32,6 +33,7 @@ pub use golomb::{
     best_rice_parameter, decode_rice, encode_rice, rice_length, RiceStats, RICE_ESCAPE, RICE_MAX_K,
 };
 pub use model::{AdaptiveModel, MAX_SYMBOLS, MODEL_INCREMENT, MODEL_INIT_LIMIT, MODEL_LIMIT};
+pub use rans::{RansDecoder, RansEncoder, RansModel, LANES, PROB_BITS, RANS_L, STATE_BYTES};
 pub use residual::{
     escape_rice_parameter, escape_value, symbol_of, ResidualCoder, ESCAPE_OFFSET, ESCAPE_SYMBOL,
     MAX_RESIDUAL, RESIDUAL_SYMBOLS,

@@ -41,6 +41,9 @@ pub enum ResidualCoding {
     V1 = 0,
     /// Context-adaptive magnitude models (spec `spec/prediction-v2.md`).
     Context = 1,
+    /// Table-driven interleaved rANS with count-driven tables (spec
+    /// `spec/residuals-rans.md`; bitstream version 3).
+    Rans = 2,
 }
 
 /// Length of the `HEAD` payload in bitstream version 1.
@@ -73,7 +76,7 @@ pub struct Header {
     pub spatial_predictor: Predictor,
     /// Predictors frames may name (a frame's predictor must be in this set).
     pub predictor_set: Vec<Predictor>,
-    /// Residual entropy coding (version 2; [`ResidualCoding::V1`] in version 1).
+    /// Residual entropy coding (version 2 and later; [`ResidualCoding::V1`] in version 1).
     pub residual_coding: ResidualCoding,
 }
 
@@ -167,6 +170,7 @@ impl Header {
         let residual_coding = match (version, r.u16()?) {
             (_, 0) => ResidualCoding::V1,
             (2.., 1) if coding == Coding::Predictive => ResidualCoding::Context,
+            (3.., 2) if coding == Coding::Predictive => ResidualCoding::Rans,
             (1, _) => return Err(bad("reserved bytes are not zero".into(), 22)),
             (_, c) => return Err(bad(format!("unknown residual_coding {c}"), 22)),
         };

@@ -21,8 +21,10 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// crate version.
 /// Version 2 adds the compressed connectivity (`conn_coding`, spec `spec/README.md`
 /// section 4.2), predictor ids 6 and 7 and `residual_coding` (spec
-/// `spec/prediction-v2.md`); version 1 streams decode as before.
-pub const BITSTREAM_VERSION: u16 = 2;
+/// `spec/prediction-v2.md`); version 1 streams decode as before. Version 3 adds
+/// `residual_coding` 2 (rANS, spec `spec/residuals-rans.md`); the encoder writes version
+/// 3 only for streams that use it.
+pub const BITSTREAM_VERSION: u16 = 3;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
 pub fn is_dynmesh(bytes: &[u8]) -> bool {

@@ -1,0 +1,304 @@
+//! Table-driven residual coding (`residual_coding` 2, bitstream version 3, spec
+//! `spec/residuals-rans.md`).
+//!
+//! The symbols and contexts are those of the context-adaptive coding (`residuals_ctx`,
+//! spec `spec/prediction-v2.md` section 3): a magnitude token `0..ESC` or the escape
+//! `ESC` followed by an Exp-Golomb bucket and its raw bits, then a raw sign bit; the
+//! token model is chosen by the mean magnitude of the coded neighbours (with the
+//! previous axis of the same vertex) and the vertex's previous-frame magnitude. They
+//! are coded with interleaved rANS, one lane per axis, over tables rebuilt from
+//! adaptive counts at deterministic points ([`RansModel`]) instead of an adaptive range
+//! coder.
+
+use crate::entropy::{
+    EntropyError, RansDecoder, RansEncoder, RansModel, MAX_RESIDUAL, STATE_BYTES,
+};
+use crate::error::DecodeError;
+use crate::traversal::Traversal;
+
+use crate::residuals_ctx::{end_error, level, BUCKETS, CONTEXTS, ESC, N_LEVELS, P_LEVELS, TOKENS};
+
+/// The initial counts of the token models of neighbour level `ln`: `32 >> d` (at least
+/// 1) for a token at distance `d` from the magnitude the level suggests.
+fn token_prior(ln: usize) -> [u16; TOKENS] {
+    let mut c = [1u16; TOKENS];
+    // level l: twice the mean neighbour magnitude is in [2^(l-1), 2^l)
+    let centre = if ln < 2 { 0 } else { 1usize << (ln - 2) };
+    for (t, x) in c.iter_mut().enumerate() {
+        let d = t.abs_diff(centre.min(ESC as usize));
+        *x = (32u16 >> d.min(5)).max(1);
+    }
+    c
+}
+
+/// The coder's state, carried from frame to frame; encoder and decoder keep identical
+/// copies.
+#[derive(Clone, Debug)]
+pub(crate) struct RansCoder {
+    /// Per vertex and axis (by vertex id): `min(|v|, 65535)` in the previous frame.
+    prev_mag: Vec<u16>,
+    /// The same for the current frame (valid for vertices coded so far).
+    cur_mag: Vec<u16>,
+    tokens: Vec<RansModel<16>>,
+    buckets: Vec<RansModel<32>>,
+}
+
+/// The token and bucket model indexes of axis `k` from the activity `a` and the
+/// previous-frame magnitude `p`.
+#[inline]
+fn models(k: usize, a: u32, p: u32) -> (usize, usize) {
+    let ln = level(a, N_LEVELS - 1);
+    let lp = level(p, P_LEVELS - 1);
+    ((k * N_LEVELS + ln) * P_LEVELS + lp, k * N_LEVELS + ln)
+}
+
+/// The activity of axis `k` (spec `spec/prediction-v2.md` section 3): `sums[k]` is the
+/// axis-`k` magnitude sum over the `n` coded neighbours, `before` the vertex's axis
+/// `k - 1` magnitude in this frame, `p` its axis-`k` magnitude in the previous frame.
+#[inline]
+fn activity(k: usize, sum: u32, n: u32, before: u32, p: u32) -> u32 {
+    if n == 0 {
+        2 * p
+    } else if k == 0 {
+        2 * sum / n
+    } else {
+        (2 * sum + 2 * before) / (n + 1)
+    }
+}
+
+impl RansCoder {
+    pub fn new(vertex_count: usize) -> Self {
+        let mut tokens = Vec::with_capacity(3 * CONTEXTS);
+        for _ in 0..3 {
+            for ln in 0..N_LEVELS {
+                for _ in 0..P_LEVELS {
+                    tokens.push(RansModel::new(TOKENS, &token_prior(ln)));
+                }
+            }
+        }
+        RansCoder {
+            prev_mag: vec![0; vertex_count * 3],
+            cur_mag: vec![0; vertex_count * 3],
+            tokens,
+            buckets: vec![RansModel::new(BUCKETS, &[]); 3 * N_LEVELS],
+        }
+    }
+
+    /// The axis magnitude sums over `neighbours` in this frame.
+    #[inline]
+    fn sums(&self, neighbours: &[u32]) -> [u32; 3] {
+        let mut s = [0u32; 3];
+        for &u in neighbours {
+            let u = u as usize * 3;
+            if let Some(m) = self.cur_mag.get(u..u + 3) {
+                s[0] += u32::from(m[0]);
+                s[1] += u32::from(m[1]);
+                s[2] += u32::from(m[2]);
+            }
+        }
+        s
+    }
+
+    fn end_frame(&mut self) {
+        std::mem::swap(&mut self.prev_mag, &mut self.cur_mag);
+    }
+
+    /// Codes one frame's residuals (coding order, x y z per vertex).
+    pub fn encode(&mut self, traversal: &Traversal, residuals: &[i32]) -> Vec<u8> {
+        let mut enc = RansEncoder::new();
+        for (i, (&v, r)) in traversal
+            .order()
+            .iter()
+            .zip(residuals.chunks_exact(3))
+            .enumerate()
+        {
+            let nb = traversal.coded_neighbours(i);
+            let sums = self.sums(nb);
+            let v = v as usize * 3;
+            let mut before = 0;
+            for (k, &x) in r.iter().enumerate() {
+                let p = u32::from(self.prev_mag[v + k]);
+                let (t, b) = models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
+                let m = x.unsigned_abs();
+                if m < ESC {
+                    enc.encode_symbol(k, &mut self.tokens[t], m as usize);
+                } else {
+                    enc.encode_symbol(k, &mut self.tokens[t], ESC as usize);
+                    let e1 = m - ESC + 1;
+                    let g = 31 - e1.leading_zeros();
+                    enc.encode_symbol(k, &mut self.buckets[b], g as usize);
+                    enc.encode_bits(k, e1 - (1 << g), g);
+                }
+                if m != 0 {
+                    enc.encode_bits(k, u32::from(x < 0), 1);
+                }
+                let m = m.min(65535);
+                self.cur_mag[v + k] = m as u16;
+                before = m;
+            }
+        }
+        self.end_frame();
+        enc.finish()
+    }
+
+    /// Decodes one frame's residuals into `out` (coding order).
+    pub fn decode(
+        &mut self,
+        traversal: &Traversal,
+        payload: &[u8],
+        offset: usize,
+        out: &mut Vec<i32>,
+    ) -> Result<(), DecodeError> {
+        if payload.len() < STATE_BYTES {
+            return Err(DecodeError::Truncated {
+                what: "a frame's rANS states",
+                offset: offset + payload.len(),
+            });
+        }
+        let order = traversal.order();
+        if self.cur_mag.len() != order.len() * 3 || self.tokens.len() != 3 * CONTEXTS {
+            return Err(DecodeError::Usage("rANS state of another mesh".into()));
+        }
+        let mut dec = RansDecoder::new(payload);
+        out.clear();
+        out.resize(order.len() * 3, 0);
+        for (i, (&v, o)) in order.iter().zip(out.chunks_exact_mut(3)).enumerate() {
+            let nb = traversal.coded_neighbours(i);
+            let sums = self.sums(nb);
+            let v = v as usize * 3;
+            let mut before = 0;
+            for (k, o) in o.iter_mut().enumerate() {
+                let p = u32::from(self.prev_mag[v + k]);
+                let (t, b) = models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
+                let mut m = dec.decode_symbol(k, &mut self.tokens[t]) as u32;
+                if m == ESC {
+                    let g = dec.decode_symbol(k, &mut self.buckets[b]) as u32;
+                    let e1 = (1u32 << g) | dec.decode_bits(k, g);
+                    m = e1 - 1 + ESC;
+                    if m > MAX_RESIDUAL as u32 {
+                        return Err(end_error(EntropyError::ResidualOutOfRange, offset, 0));
+                    }
+                }
+                *o = if m != 0 && dec.decode_bit(k) == 1 {
+                    -(m as i32)
+                } else {
+                    m as i32
+                };
+                let m = m.min(65535);
+                self.cur_mag[v + k] = m as u16;
+                before = m;
+            }
+        }
+        self.end_frame();
+        dec.finish()
+            .map_err(|e| end_error(e, offset, payload.len()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sequence::Connectivity;
+
+    /// xorshift64 as a closure.
+    fn rng(seed: u64) -> impl FnMut() -> u64 {
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x >> 11
+        }
+    }
+
+    fn grid(n: u32) -> Traversal {
+        let mut tris = Vec::new();
+        for y in 0..n - 1 {
+            for x in 0..n - 1 {
+                let i = y * n + x;
+                tris.push([i, i + 1, i + n]);
+                tris.push([i + 1, i + n + 1, i + n]);
+            }
+        }
+        Traversal::new(&Connectivity::from_triangles(&tris), (n * n) as usize + 2)
+    }
+
+    fn frames(count: usize, len: usize, seed: u64) -> Vec<Vec<i32>> {
+        let mut r = rng(seed);
+        (0..count)
+            .map(|f| {
+                (0..len)
+                    .map(|i| {
+                        let big = if f == 0 { 200 } else { 6 };
+                        let m = (r() % big).min(r() % big) as i32;
+                        let m = if i % 97 == 5 {
+                            m * 100_003 % MAX_RESIDUAL
+                        } else {
+                            m
+                        };
+                        if r().is_multiple_of(2) {
+                            -m
+                        } else {
+                            m
+                        }
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn frames_round_trip() {
+        let t = grid(9);
+        let input = frames(6, t.order().len() * 3, 1);
+        let mut enc = RansCoder::new(t.order().len());
+        let mut dec = RansCoder::new(t.order().len());
+        let mut out = Vec::new();
+        for f in &input {
+            let bytes = enc.encode(&t, f);
+            dec.decode(&t, &bytes, 0, &mut out).unwrap();
+            assert_eq!(&out, f);
+        }
+    }
+
+    #[test]
+    fn extreme_residuals_round_trip() {
+        let t = grid(3);
+        let n = t.order().len() * 3;
+        let f: Vec<i32> = (0..n)
+            .map(|i| match i % 4 {
+                0 => MAX_RESIDUAL,
+                1 => -MAX_RESIDUAL,
+                2 => ESC as i32,
+                _ => -(ESC as i32) + 1,
+            })
+            .collect();
+        let mut enc = RansCoder::new(t.order().len());
+        let mut dec = RansCoder::new(t.order().len());
+        let bytes = enc.encode(&t, &f);
+        let mut out = Vec::new();
+        dec.decode(&t, &bytes, 0, &mut out).unwrap();
+        assert_eq!(out, f);
+    }
+
+    #[test]
+    fn corrupt_frames_are_errors() {
+        let t = grid(6);
+        let input = frames(1, t.order().len() * 3, 2);
+        let bytes = RansCoder::new(t.order().len()).encode(&t, &input[0]);
+        let mut out = Vec::new();
+        for cut in 0..bytes.len() {
+            assert!(RansCoder::new(t.order().len())
+                .decode(&t, &bytes[..cut], 0, &mut out)
+                .is_err());
+        }
+        let mut r = rng(3);
+        for _ in 0..300 {
+            let mut b = bytes.clone();
+            let i = (r() as usize) % b.len();
+            b[i] ^= 1 << (r() % 8);
+            let res = RansCoder::new(t.order().len()).decode(&t, &b, 0, &mut out);
+            assert!(res.is_err() || out != input[0] || b == bytes);
+        }
+    }
+}
