@@ -66,6 +66,42 @@ fn activity(k: usize, sum: u32, n: u32, before: u32, p: u32) -> u32 {
     }
 }
 
+/// Decodes one residual on lane `K` with token model `t` and bucket model `b`; returns
+/// it with its capped magnitude, or `None` if it is out of range.
+#[inline(always)]
+fn decode_axis<const K: usize>(
+    dec: &mut RansDecoder<'_>,
+    tokens: &mut [RansModel<16>],
+    buckets: &mut [RansModel<32>],
+    t: usize,
+    b: usize,
+) -> Option<(i32, u32)> {
+    let mut m = dec.decode_symbol(K, tokens.get_mut(t)?) as u32;
+    if m == ESC {
+        m = decode_escape(dec, K, buckets.get_mut(b)?)?;
+    }
+    let r = if m != 0 && dec.decode_bit(K) == 1 {
+        -(m as i32)
+    } else {
+        m as i32
+    };
+    Some((r, m.min(65535)))
+}
+
+/// The magnitude of an escaped residual (rare: kept out of the main loop).
+#[cold]
+#[inline(never)]
+fn decode_escape(
+    dec: &mut RansDecoder<'_>,
+    lane: usize,
+    bucket: &mut RansModel<32>,
+) -> Option<u32> {
+    let g = dec.decode_symbol(lane, bucket) as u32;
+    let e1 = (1u32 << g) | dec.decode_bits(lane, g);
+    let m = e1 - 1 + ESC;
+    (m <= MAX_RESIDUAL as u32).then_some(m)
+}
+
 impl RansCoder {
     pub fn new(vertex_count: usize) -> Self {
         let mut tokens = Vec::with_capacity(3 * CONTEXTS);
@@ -161,32 +197,30 @@ impl RansCoder {
         }
         let mut dec = RansDecoder::new(payload);
         out.clear();
-        out.resize(order.len() * 3, 0);
-        for (i, (&v, o)) in order.iter().zip(out.chunks_exact_mut(3)).enumerate() {
+        out.reserve(order.len() * 3);
+        let range = || end_error(EntropyError::ResidualOutOfRange, offset, 0);
+        for (i, &v) in order.iter().enumerate() {
             let nb = traversal.coded_neighbours(i);
-            let sums = self.sums(nb);
+            let [s0, s1, s2] = self.sums(nb);
+            let n = nb.len() as u32;
             let v = v as usize * 3;
-            let mut before = 0;
-            for (k, o) in o.iter_mut().enumerate() {
-                let p = u32::from(self.prev_mag[v + k]);
-                let (t, b) = models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
-                let mut m = dec.decode_symbol(k, &mut self.tokens[t]) as u32;
-                if m == ESC {
-                    let g = dec.decode_symbol(k, &mut self.buckets[b]) as u32;
-                    let e1 = (1u32 << g) | dec.decode_bits(k, g);
-                    m = e1 - 1 + ESC;
-                    if m > MAX_RESIDUAL as u32 {
-                        return Err(end_error(EntropyError::ResidualOutOfRange, offset, 0));
-                    }
-                }
-                *o = if m != 0 && dec.decode_bit(k) == 1 {
-                    -(m as i32)
-                } else {
-                    m as i32
-                };
-                let m = m.min(65535);
-                self.cur_mag[v + k] = m as u16;
-                before = m;
+            let Some(&[p0, p1, p2]) = self.prev_mag.get(v..v + 3) else {
+                return Err(DecodeError::Usage("vertex outside the rANS state".into()));
+            };
+            let (p0, p1, p2) = (u32::from(p0), u32::from(p1), u32::from(p2));
+            // the three axes unrolled, each on its own lane
+            let (t, b) = models(0, activity(0, s0, n, 0, p0), p0);
+            let (r0, m0) = decode_axis::<0>(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
+                .ok_or_else(range)?;
+            let (t, b) = models(1, activity(1, s1, n, m0, p1), p1);
+            let (r1, m1) = decode_axis::<1>(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
+                .ok_or_else(range)?;
+            let (t, b) = models(2, activity(2, s2, n, m1, p2), p2);
+            let (r2, m2) = decode_axis::<2>(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
+                .ok_or_else(range)?;
+            out.extend_from_slice(&[r0, r1, r2]);
+            if let Some(c) = self.cur_mag.get_mut(v..v + 3) {
+                c.copy_from_slice(&[m0 as u16, m1 as u16, m2 as u16]);
             }
         }
         self.end_frame();

@@ -291,7 +291,7 @@ impl<'a> RansDecoder<'a> {
     }
 
     /// Decodes a symbol of `model` on `lane` (`< LANES`) and counts it in the model.
-    #[inline]
+    #[inline(always)]
     pub fn decode_symbol<const N: usize>(
         &mut self,
         lane: usize,
