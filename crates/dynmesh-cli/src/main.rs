@@ -152,7 +152,8 @@ pub struct CodecArgs {
     #[arg(long)]
     pub reorder: bool,
     /// Residual coding: context (context-adaptive models, bitstream version 2; the
-    /// default) or v1 (the paper's order-0 models).
+    /// default), v1 (the paper's order-0 models) or rans (the context coder's symbols
+    /// with table-driven rANS, bitstream version 3: faster to decode, slightly larger).
     #[arg(long)]
     pub residual_coding: Option<String>,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.

@@ -80,7 +80,7 @@ pub struct SweepArgs {
     /// Print the rows as JSON (an array) instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Residual coding of every grid point: v1 or context (default: the encoder's).
+    /// Residual coding of every grid point: v1, context or rans (default: the encoder's).
     #[arg(long)]
     pub residual_coding: Option<String>,
 }

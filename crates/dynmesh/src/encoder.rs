@@ -59,9 +59,11 @@ pub struct EncodeOptions {
     /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
     /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.
     pub reorder: bool,
-    /// How residuals are entropy coded: `Context` (the default, bitstream version 2)
-    /// or `V1` (the paper's order-0 models; with `Simple` connectivity and the paper's
-    /// predictors this writes exactly the version 1 stream of earlier releases).
+    /// How residuals are entropy coded: `Context` (the default, bitstream version 2),
+    /// `Rans` (the same symbols with table-driven rANS: faster to decode, slightly
+    /// larger; bitstream version 3) or `V1` (the paper's order-0 models; with `Simple`
+    /// connectivity and the paper's predictors this writes exactly the version 1 stream
+    /// of earlier releases).
     pub residual_coding: ResidualCoding,
 }
 
