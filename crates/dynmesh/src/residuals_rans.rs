@@ -6,9 +6,8 @@
 //! `ESC` followed by an Exp-Golomb bucket and its raw bits, then a raw sign bit; the
 //! token model is chosen by the mean magnitude of the coded neighbours (with the
 //! previous axis of the same vertex) and the vertex's previous-frame magnitude. They
-//! are coded with interleaved rANS, one lane per axis, over tables rebuilt from
-//! adaptive counts at deterministic points ([`RansModel`]) instead of an adaptive range
-//! coder.
+//! are coded with rANS over tables rebuilt from adaptive counts every 32 symbols
+//! ([`RansModel`]) instead of an adaptive range coder.
 
 use crate::entropy::{
     EntropyError, RansDecoder, RansEncoder, RansModel, MAX_RESIDUAL, STATE_BYTES,
@@ -66,21 +65,24 @@ fn activity(k: usize, sum: u32, n: u32, before: u32, p: u32) -> u32 {
     }
 }
 
-/// Decodes one residual on lane `K` with token model `t` and bucket model `b`; returns
-/// it with its capped magnitude, or `None` if it is out of range.
+/// The rANS lane every operation uses (the stream has one state).
+const LANE: usize = 0;
+
+/// Decodes one residual with token model `t` and bucket model `b`; returns it with its
+/// capped magnitude, or `None` if it is out of range.
 #[inline(always)]
-fn decode_axis<const K: usize>(
+fn decode_axis(
     dec: &mut RansDecoder<'_>,
     tokens: &mut [RansModel<16>],
     buckets: &mut [RansModel<32>],
     t: usize,
     b: usize,
 ) -> Option<(i32, u32)> {
-    let mut m = dec.decode_symbol(K, tokens.get_mut(t)?) as u32;
+    let mut m = dec.decode_symbol(LANE, tokens.get_mut(t)?) as u32;
     if m == ESC {
-        m = decode_escape(dec, K, buckets.get_mut(b)?)?;
+        m = decode_escape(dec, buckets.get_mut(b)?)?;
     }
-    let r = if m != 0 && dec.decode_bit(K) == 1 {
+    let r = if m != 0 && dec.decode_bit(LANE) == 1 {
         -(m as i32)
     } else {
         m as i32
@@ -91,13 +93,9 @@ fn decode_axis<const K: usize>(
 /// The magnitude of an escaped residual (rare: kept out of the main loop).
 #[cold]
 #[inline(never)]
-fn decode_escape(
-    dec: &mut RansDecoder<'_>,
-    lane: usize,
-    bucket: &mut RansModel<32>,
-) -> Option<u32> {
-    let g = dec.decode_symbol(lane, bucket) as u32;
-    let e1 = (1u32 << g) | dec.decode_bits(lane, g);
+fn decode_escape(dec: &mut RansDecoder<'_>, bucket: &mut RansModel<32>) -> Option<u32> {
+    let g = dec.decode_symbol(LANE, bucket) as u32;
+    let e1 = (1u32 << g) | dec.decode_bits(LANE, g);
     let m = e1 - 1 + ESC;
     (m <= MAX_RESIDUAL as u32).then_some(m)
 }
@@ -157,16 +155,16 @@ impl RansCoder {
                 let (t, b) = models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
                 let m = x.unsigned_abs();
                 if m < ESC {
-                    enc.encode_symbol(k, &mut self.tokens[t], m as usize);
+                    enc.encode_symbol(LANE, &mut self.tokens[t], m as usize);
                 } else {
-                    enc.encode_symbol(k, &mut self.tokens[t], ESC as usize);
+                    enc.encode_symbol(LANE, &mut self.tokens[t], ESC as usize);
                     let e1 = m - ESC + 1;
                     let g = 31 - e1.leading_zeros();
-                    enc.encode_symbol(k, &mut self.buckets[b], g as usize);
-                    enc.encode_bits(k, e1 - (1 << g), g);
+                    enc.encode_symbol(LANE, &mut self.buckets[b], g as usize);
+                    enc.encode_bits(LANE, e1 - (1 << g), g);
                 }
                 if m != 0 {
-                    enc.encode_bits(k, u32::from(x < 0), 1);
+                    enc.encode_bits(LANE, u32::from(x < 0), 1);
                 }
                 let m = m.min(65535);
                 self.cur_mag[v + k] = m as u16;
@@ -208,15 +206,15 @@ impl RansCoder {
                 return Err(DecodeError::Usage("vertex outside the rANS state".into()));
             };
             let (p0, p1, p2) = (u32::from(p0), u32::from(p1), u32::from(p2));
-            // the three axes unrolled, each on its own lane
+            // the three axes unrolled
             let (t, b) = models(0, activity(0, s0, n, 0, p0), p0);
-            let (r0, m0) = decode_axis::<0>(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
+            let (r0, m0) = decode_axis(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
                 .ok_or_else(range)?;
             let (t, b) = models(1, activity(1, s1, n, m0, p1), p1);
-            let (r1, m1) = decode_axis::<1>(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
+            let (r1, m1) = decode_axis(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
                 .ok_or_else(range)?;
             let (t, b) = models(2, activity(2, s2, n, m1, p2), p2);
-            let (r2, m2) = decode_axis::<2>(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
+            let (r2, m2) = decode_axis(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
                 .ok_or_else(range)?;
             out.extend_from_slice(&[r0, r1, r2]);
             if let Some(c) = self.cur_mag.get_mut(v..v + 3) {

@@ -1,20 +1,20 @@
-//! Interleaved rANS (range asymmetric numeral systems) with count-driven frequency
-//! tables, for `residual_coding` 2 (spec `spec/residuals-rans.md`).
+//! rANS (range asymmetric numeral systems) with count-driven frequency tables, for
+//! `residual_coding` 2 (spec `spec/residuals-rans.md`).
 //!
 //! A stream carries [`LANES`] coder states, 32 bits each, and one shared sequence of
-//! 16-bit words. Every coding operation names its lane; a lane's state only depends on
-//! its own operations, so a decoder can keep the lanes' dependency chains apart (one
-//! lane per axis). The decoder reads forward; the encoder therefore codes the
-//! operations in reverse ([`RansEncoder`] records them first).
+//! 16-bit words. The coder supports interleaved lanes (every operation names its lane;
+//! a lane's state depends only on its own operations), but the bitstream uses one: the
+//! residual contexts already chain the three axes of a vertex, three lanes decoded no
+//! faster, and every lane costs 4 bytes of final state per frame. The decoder reads
+//! forward; the encoder therefore codes the operations in reverse ([`RansEncoder`]
+//! records them first).
 //!
 //! A [`RansModel`] is a table of at most `N` symbols whose frequencies (summing to
-//! `2^PROB_BITS`) are rebuilt from adaptive counts at deterministic points: after every
-//! symbol its count grows; the table is rebuilt once enough symbols were counted since
-//! the last rebuild (at least [`REBUILD_MIN`], and at least the total count over
-//! `2^REBUILD_SHIFT`), so the cost of rebuilding is a small constant per symbol while the
-//! table follows the statistics. Between rebuilds the table is static, and decoding a
-//! symbol is a masked slot, a branch-free search of 16 or 32 bounds, one multiply-add
-//! and at most one 16-bit refill.
+//! `2^PROB_BITS`) are rebuilt from adaptive counts every [`REBUILD_PERIOD`] symbols it
+//! coded, so the cost of rebuilding is a small constant per symbol while the table
+//! follows the statistics. Between rebuilds the table is static, and decoding a symbol
+//! is a masked slot, a short walk over the cumulative bounds (small symbols are the
+//! frequent ones), one multiply-add and at most one 16-bit refill.
 //!
 //! Everything is integer arithmetic. The decoder accepts untrusted bytes: it never
 //! panics, allocates nothing and does bounded work per operation; reading past the end
@@ -28,8 +28,8 @@ pub const PROB_BITS: u32 = 12;
 pub const PROB_SCALE: u32 = 1 << PROB_BITS;
 /// The lower bound of a normalised state; states live in `[RANS_L, 2^32)`.
 pub const RANS_L: u32 = 1 << 16;
-/// Interleaved states per stream.
-pub const LANES: usize = 3;
+/// States per stream (see the module documentation).
+pub const LANES: usize = 1;
 /// Bytes of the state header of a stream (`LANES` little-endian `u32`).
 pub const STATE_BYTES: usize = 4 * LANES;
 /// What one occurrence adds to its symbol's count (initial counts are 1 or a prior).
@@ -38,6 +38,16 @@ pub const COUNT_INCREMENT: u32 = 32;
 pub const COUNT_LIMIT: u32 = 1 << 13;
 /// A table is rebuilt after every `REBUILD_PERIOD` symbols it coded.
 pub const REBUILD_PERIOD: u32 = 32;
+
+/// `lane` if it exists, else the last lane.
+#[inline]
+const fn lane_index(lane: usize) -> usize {
+    if lane < LANES {
+        lane
+    } else {
+        LANES - 1
+    }
+}
 
 /// The most raw bits one operation carries.
 pub const MAX_RAW_BITS: u32 = 16;
@@ -207,7 +217,7 @@ impl RansEncoder {
         let mut x = [RANS_L; LANES];
         let mut words: Vec<u16> = Vec::with_capacity(self.ops.len() / 2 + 1);
         for op in self.ops.iter().rev() {
-            let lane = usize::from(op.lane) % LANES;
+            let lane = lane_index(usize::from(op.lane));
             let freq = u32::from(op.freq);
             let scale = u32::from(op.scale);
             let x_max = (u64::from(RANS_L >> scale) << 16) * u64::from(freq);
@@ -297,7 +307,7 @@ impl<'a> RansDecoder<'a> {
         lane: usize,
         model: &mut RansModel<N>,
     ) -> usize {
-        let lane = lane % LANES;
+        let lane = lane_index(lane);
         let x = self.x[lane];
         let slot = x & (PROB_SCALE - 1);
         let s = model.find(slot);
@@ -312,7 +322,7 @@ impl<'a> RansDecoder<'a> {
     /// Decodes one raw bit on `lane` (`decode_bits(lane, 1)`).
     #[inline]
     pub fn decode_bit(&mut self, lane: usize) -> u32 {
-        let lane = lane % LANES;
+        let lane = lane_index(lane);
         let x = self.x[lane];
         self.x[lane] = x >> 1;
         self.refill(lane);
@@ -322,7 +332,7 @@ impl<'a> RansDecoder<'a> {
     /// Decodes `n` raw bits on `lane` (as [`RansEncoder::encode_bits`] wrote them).
     #[inline]
     pub fn decode_bits(&mut self, lane: usize, n: u32) -> u32 {
-        let lane = lane % LANES;
+        let lane = lane_index(lane);
         let mut v = 0;
         let mut shift = 0;
         let mut n = n.min(32);
