@@ -151,9 +151,10 @@ pub struct CodecArgs {
     /// vertex indices.
     #[arg(long)]
     pub reorder: bool,
-    /// Residual coding: context (context-adaptive models, bitstream version 2; the
-    /// default), v1 (the paper's order-0 models) or rans (the context coder's symbols
-    /// with table-driven rANS, bitstream version 3: faster to decode, slightly larger).
+    /// Residual coding: rans (the default: context-modelled symbols with table-driven
+    /// rANS, bitstream version 3), context (the same symbols with an adaptive range
+    /// coder, bitstream version 2: 0.2% smaller, 1.4x slower to decode) or v1 (the
+    /// paper's order-0 models).
     #[arg(long)]
     pub residual_coding: Option<String>,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.

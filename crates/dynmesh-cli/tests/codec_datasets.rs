@@ -175,7 +175,8 @@ fn auto_is_no_worse_than_its_members_on_the_chicken() {
     assert!(overhead < 0.01, "coder overhead {overhead}");
 }
 
-/// Issue 8: the default encoder (auto + context coding) against the paper's auto
+/// Issue 8: the default encoder (auto + rANS coding of the context symbols; the context
+/// coding measured the figures below, rANS is within 0.2%) against the paper's auto
 /// (angle + mvavg per frame, v1 coding) on the chicken, geometry bytes: measured 0.876
 /// at 12 bits; blend + context measured 0.856 and 0.762 at 16 bits
 /// (docs/results/beyond-the-paper.md).

@@ -35,9 +35,9 @@ pub enum PredictorChoice {
     Auto(Vec<Predictor>),
 }
 
-/// Encoder settings. The defaults (bitstream version 2): 12 bits, the paper's combined
-/// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), context-adaptive residual
-/// coding, compressed connectivity restoring the input order, parallelogram for the
+/// Encoder settings. The defaults (bitstream version 3): 12 bits, the paper's combined
+/// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), the rANS residual coding
+/// (context-modelled symbols, table-driven decoding), compressed connectivity restoring the input order, parallelogram for the
 /// first frame. The per-vertex `blend` predictor codes about 2% smaller on the chicken
 /// but decodes about half as fast, so it is an option, not the default (see
 /// `docs/results/beyond-the-paper.md`). The paper's own setup is the same predictor
@@ -59,9 +59,10 @@ pub struct EncodeOptions {
     /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
     /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.
     pub reorder: bool,
-    /// How residuals are entropy coded: `Context` (the default, bitstream version 2),
-    /// `Rans` (the same symbols with table-driven rANS: faster to decode, slightly
-    /// larger; bitstream version 3) or `V1` (the paper's order-0 models; with `Simple`
+    /// How residuals are entropy coded: `Rans` (the default: the context coding's
+    /// symbols with table-driven rANS, bitstream version 3), `Context` (adaptive range
+    /// coding of the same symbols, bitstream version 2: 0.2% smaller on the chicken,
+    /// 1.4× slower to decode) or `V1` (the paper's order-0 models; with `Simple`
     /// connectivity and the paper's predictors this writes exactly the version 1 stream
     /// of earlier releases).
     pub residual_coding: ResidualCoding,
@@ -82,7 +83,7 @@ impl Default for EncodeOptions {
             spatial_predictor: Predictor::Parallelogram,
             connectivity: ConnectivityCoding::Compressed,
             reorder: false,
-            residual_coding: ResidualCoding::Context,
+            residual_coding: ResidualCoding::Rans,
         }
     }
 }

@@ -97,11 +97,22 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     }
 
     let (version, chunks) = inspect(&bytes).unwrap();
-    // version 2 exactly when a version 2 feature is used: the compressed connectivity
-    // (spec section 4.2) or the prediction features of spec/prediction-v2.md
+    // version 3 exactly when the rANS residual coding is used (spec/residuals-rans.md),
+    // else version 2 exactly when a version 2 feature is used: the compressed
+    // connectivity (spec section 4.2) or the prediction features of
+    // spec/prediction-v2.md
+    let v3 = opts.residual_coding() == dynmesh::ResidualCoding::Rans
+        && opts.quantisation != Quantisation::Lossless;
     let v2 = opts.connectivity != dynmesh::ConnectivityCoding::Simple
         || opts.residual_coding() != dynmesh::ResidualCoding::V1;
-    assert_eq!(version, if v2 { 2 } else { 1 }, "{what}: version");
+    let expected = if v3 {
+        3
+    } else if v2 {
+        2
+    } else {
+        1
+    };
+    assert_eq!(version, expected, "{what}: version");
     let kinds: Vec<&str> = chunks.iter().map(|c| c.kind.as_str()).collect();
     let mut expected = vec!["HEAD", "CONN"];
     expected.extend(std::iter::repeat_n("FRAM", seq.frame_count()));
@@ -407,9 +418,11 @@ fn mvavg_frames_cost_almost_nothing_under_pure_translation() {
         per_frame <= 30.0,
         "translated frames cost {per_frame} bytes each ({later:?})"
     );
-    // once the models have adapted, a frame is its fixed fields and a few bytes
+    // once the models have adapted, a frame is its fixed fields (with the default rANS
+    // coding: 12 bytes of chunk framing, the predictor id and the 4-byte rANS state) and
+    // a few bytes
     assert!(
-        later[1..].iter().all(|&b| b <= 24),
+        later[1..].iter().all(|&b| b <= 26),
         "frames after the second: {later:?}"
     );
     let back = decode(&bytes, &DecodeOptions::default()).unwrap();
