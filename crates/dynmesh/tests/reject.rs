@@ -1033,3 +1033,79 @@ fn next_frame_into_rejects_a_wrong_buffer_size() {
     let mut buf = vec![0.0f32; dec.frame_len()];
     assert!(dec.next_frame_into(&mut buf).unwrap());
 }
+
+/// A rANS-coded stream (`residual_coding` 2, spec/residuals-rans.md) like
+/// [`larger_stream`].
+fn rans_stream() -> Vec<u8> {
+    let mut rng = Rng::new(78);
+    let mesh = common::grid(8, 8, 0.1, &mut rng);
+    let seq = animate(&mesh, Motion::Wobble, 6, 4);
+    let options = EncodeOptions {
+        quantisation: Quantisation::Bits(12),
+        connectivity: dynmesh::ConnectivityCoding::Simple,
+        residual_coding: dynmesh::ResidualCoding::Rans,
+        ..EncodeOptions::default()
+    };
+    encode(&seq, &options).unwrap()
+}
+
+#[test]
+fn decode_rejects_corrupt_rans_frames_with_valid_crcs() {
+    // the checksum cannot catch these. Every length change is refused (the rANS reads
+    // past the end or leaves words unread); flipped bits only partly: a change in the
+    // low bits of a word stays an additive change of the state's low bits and is
+    // absorbed by the next raw sign bits (about half the flips, measured), so those
+    // decode to other signs. What must hold: no panic, and the streaming decoder agrees.
+    let good = rans_stream();
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 3);
+    let original = decode(&good, &dopts()).unwrap();
+    let (prefix, chunks) = split(&good);
+    let frames: Vec<usize> = (0..chunks.len())
+        .filter(|&i| &chunks[i].kind == b"FRAM")
+        .collect();
+    let mut rng = Rng::new(4242);
+    let (mut refused, mut flips, mut flips_refused) = (0, 0, 0);
+    let trials = 1500;
+    for trial in 0..trials {
+        let mut c = chunks.clone();
+        let target = frames[rng.below(frames.len() as u64) as usize];
+        let p = &mut c[target].payload;
+        let flip = rng.below(2) == 0;
+        match rng.below(2) {
+            // one flipped bit past the predictor id
+            _ if flip => {
+                let i = 8 + rng.below((p.len() as u64 - 1) * 8);
+                p[(i / 8) as usize] ^= 1 << (i % 8);
+            }
+            // shortened, or lengthened by one word or one byte
+            0 => {
+                let keep = rng.below(p.len() as u64) as usize;
+                p.truncate(keep);
+            }
+            _ => p.extend_from_slice(if rng.below(2) == 0 { &[0, 0] } else { &[7] }),
+        }
+        let b = join(&prefix, &c);
+        let what = format!("trial {trial}: chunk {target}");
+        let one = try_decode(&b, &what);
+        flips += usize::from(flip);
+        match &one {
+            Err(_) => {
+                refused += 1;
+                flips_refused += usize::from(flip);
+            }
+            Ok(_) => assert!(flip, "{what}: a length change was accepted"),
+        }
+        let (streamed, err) = try_stream(&b, &what);
+        assert_eq!(err.is_some(), one.is_err(), "{what}: streaming disagrees");
+        if let Ok(s) = one {
+            assert_eq!(streamed.len(), s.frame_count(), "{what}");
+        }
+    }
+    let _ = original;
+    eprintln!("{refused} of {trials} refused; {flips_refused} of {flips} bit flips");
+    // measured: 394 of 732
+    assert!(
+        flips_refused * 10 >= flips * 4,
+        "{flips_refused} of {flips} flips refused"
+    );
+}
