@@ -5,8 +5,7 @@
 use arbitrary::Arbitrary;
 use dynmesh::{
     decode, encode_with_stats, Connectivity, ConnectivityCoding, DecodeOptions, EncodeOptions,
-    Predictor,
-    PredictorChoice, Quantisation, Sequence,
+    Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -19,6 +18,7 @@ struct Input {
     bits: u8,
     predictor: u8,
     connectivity: u8,
+    coding: u8,
 }
 
 fuzz_target!(|input: Input| {
@@ -50,6 +50,11 @@ fuzz_target!(|input: Input| {
             0 => ConnectivityCoding::Degree,
             1 => ConnectivityCoding::Compressed,
             _ => ConnectivityCoding::Simple,
+        },
+        residual_coding: match input.coding % 3 {
+            0 => ResidualCoding::V1,
+            1 => ResidualCoding::Context,
+            _ => ResidualCoding::Rans,
         },
         ..EncodeOptions::default()
     };

@@ -10,6 +10,7 @@ use crate::predict::{BlendState, Predictor};
 use crate::quant;
 use crate::residuals::{self, Histograms};
 use crate::residuals_ctx::CtxCoder;
+use crate::residuals_rans::RansCoder;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 
@@ -35,9 +36,9 @@ pub enum PredictorChoice {
 }
 
 /// Encoder settings. The defaults (bitstream version 3): 12 bits, the paper's combined
-/// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), context-adaptive residual
-/// coding, compressed connectivity with degree-driven contexts (`Degree`) restoring the
-/// input order, parallelogram for the
+/// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), the rANS residual coding
+/// (context-modelled symbols, table-driven decoding), compressed connectivity with
+/// degree-driven contexts (`Degree`) restoring the input order, parallelogram for the
 /// first frame. The per-vertex `blend` predictor codes about 2% smaller on the chicken
 /// but decodes about half as fast, so it is an option, not the default (see
 /// `docs/results/beyond-the-paper.md`). The paper's own setup is the same predictor
@@ -60,9 +61,12 @@ pub struct EncodeOptions {
     /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
     /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.
     pub reorder: bool,
-    /// How residuals are entropy coded: `Context` (the default, bitstream version 2)
-    /// or `V1` (the paper's order-0 models; with `Simple` connectivity and the paper's
-    /// predictors this writes exactly the version 1 stream of earlier releases).
+    /// How residuals are entropy coded: `Rans` (the default: the context coding's
+    /// symbols with table-driven rANS, bitstream version 3), `Context` (adaptive range
+    /// coding of the same symbols, bitstream version 2: 0.2% smaller on the chicken,
+    /// 1.4× slower to decode) or `V1` (the paper's order-0 models; with `Simple`
+    /// connectivity and the paper's predictors this writes exactly the version 1 stream
+    /// of earlier releases).
     pub residual_coding: ResidualCoding,
 }
 
@@ -81,7 +85,7 @@ impl Default for EncodeOptions {
             spatial_predictor: Predictor::Parallelogram,
             connectivity: ConnectivityCoding::Degree,
             reorder: false,
-            residual_coding: ResidualCoding::Context,
+            residual_coding: ResidualCoding::Rans,
         }
     }
 }
@@ -252,10 +256,19 @@ pub fn encode_with_coding(
         conn_coder::write_variant(seq.connectivity(), seq.vertex_count(), options.reorder, v)
             .map(|c| (v, c))
     });
+    // the oldest version with every feature the stream uses, so that every stream
+    // stays byte for byte what earlier releases wrote for the same options
+    let residual_version = if header.residual_coding == ResidualCoding::Rans {
+        BITSTREAM_VERSION
+    } else if v2_prediction {
+        2
+    } else {
+        1
+    };
     let reordered;
     let (version, conn_payload, seq) = match coded {
         None => (
-            if v2_prediction { 2u16 } else { 1u16 },
+            residual_version,
             connectivity::write(seq.connectivity()),
             seq,
         ),
@@ -276,7 +289,7 @@ pub fn encode_with_coding(
             } else {
                 seq
             };
-            (version, c.payload, seq)
+            (version.max(residual_version), c.payload, seq)
         }
     };
     let mut out = Vec::new();
@@ -305,6 +318,9 @@ pub fn encode_with_coding(
             let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
             enc.coding = header.residual_coding;
+            if enc.coding == ResidualCoding::Rans {
+                enc.rans = Some(RansCoder::new(traversal.order().len()));
+            }
             for (f, input) in seq.frames().enumerate() {
                 let payload = enc.encode_frame(input).map_err(|e| match e {
                     QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {
@@ -375,6 +391,8 @@ struct FrameEncoder<'t> {
     coding: ResidualCoding,
     blend: BlendState,
     ctx: CtxCoder,
+    /// The rANS coder's state (with [`ResidualCoding::Rans`] only).
+    rans: Option<RansCoder>,
     entropy_bits: f64,
     raw_bits: u64,
     residual_bits: u64,
@@ -404,6 +422,7 @@ impl<'t> FrameEncoder<'t> {
             coding: ResidualCoding::V1,
             blend: BlendState::new(n),
             ctx: CtxCoder::new(n),
+            rans: None,
             entropy_bits: 0.0,
             raw_bits: 0,
             residual_bits: 0,
@@ -418,7 +437,8 @@ impl<'t> FrameEncoder<'t> {
             vec![self.spatial]
         };
         let mut best: Option<(Predictor, Vec<u8>, Histograms, u64)> = None;
-        let mut best_state: Option<(Option<BlendState>, Option<CtxCoder>)> = None;
+        let mut best_state: Option<(Option<BlendState>, Option<CtxCoder>, Option<RansCoder>)> =
+            None;
         for &p in &choices {
             let params = FrameParams {
                 predictor: p,
@@ -442,6 +462,7 @@ impl<'t> FrameEncoder<'t> {
                 &mut self.residuals,
                 blend.as_mut().unwrap_or(&mut scratch),
             )?;
+            let mut rans = None;
             let (payload, hist, coded, ctx) = match self.coding {
                 ResidualCoding::V1 => {
                     let (payload, hist, coded) = residuals::encode(&self.residuals, &self.hist);
@@ -452,16 +473,26 @@ impl<'t> FrameEncoder<'t> {
                     let payload = ctx.encode(self.traversal, &self.residuals);
                     (payload, self.hist, 0, Some(ctx))
                 }
+                ResidualCoding::Rans => {
+                    let mut coder = self
+                        .rans
+                        .clone()
+                        .unwrap_or_else(|| RansCoder::new(self.traversal.order().len()));
+                    let payload = coder.encode(self.traversal, &self.residuals);
+                    rans = Some(coder);
+                    (payload, self.hist, 0, None)
+                }
             };
             if best.as_ref().is_none_or(|b| payload.len() < b.1.len()) {
                 best = Some((p, payload, hist, coded));
                 // (None: the frame leaves that state as it was)
-                best_state = Some((blend, ctx));
+                best_state = Some((blend, ctx, rans));
                 std::mem::swap(&mut self.state.cur, &mut self.trial);
                 std::mem::swap(&mut self.state.carry_cur, &mut self.trial_carry);
             }
         }
-        let (Some((p, payload, hist, raw_bits)), Some((blend, ctx))) = (best, best_state) else {
+        let (Some((p, payload, hist, raw_bits)), Some((blend, ctx, rans))) = (best, best_state)
+        else {
             return Err(QuantiseError::ResidualRange(0));
         };
         if let Some(blend) = blend {
@@ -469,6 +500,9 @@ impl<'t> FrameEncoder<'t> {
         }
         if let Some(ctx) = ctx {
             self.ctx = ctx;
+        }
+        if rans.is_some() {
+            self.rans = rans;
         }
         let fixed = if self.coding == ResidualCoding::V1 {
             3

@@ -273,7 +273,7 @@ fn decode_rejects_truncated_signature() {
 fn decode_rejects_unsupported_versions() {
     let good = small_stream();
     // version 2 adds the compressed connectivity and the features of
-    // spec/prediction-v2.md, version 3 conn_coding 2
+    // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding
     for v in [0u16, 4, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
@@ -384,13 +384,13 @@ fn decode_never_returns_different_data_after_any_single_bit_flip() {
                 b[byte] ^= 1 << bit;
                 let what = format!("flip byte {byte} bit {bit}");
                 check_flip(&good, &original, &b, &what);
-                // the version field has no checksum: 1 -> 3 (bit 1 of byte 8) is a
-                // version 3 stream without conn_coding 2, which decodes exactly like
-                // version 1 (check_flip has checked that the data is the same)
-                if byte == 8 && bit == 1 && good[8] == 1 {
-                    continue;
+                // the version field has no checksum, and a version 1 or 2 stream
+                // relabelled as version 3 is a valid version 3 stream (check_flip saw
+                // the same data); every other flip must be refused
+                let relabelled = byte == 8 && good[8] < 3 && b[8] == 3;
+                if !relabelled {
+                    assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
                 }
-                assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
             }
         }
     }
@@ -1032,4 +1032,80 @@ fn next_frame_into_rejects_a_wrong_buffer_size() {
     // and the decoder still works afterwards
     let mut buf = vec![0.0f32; dec.frame_len()];
     assert!(dec.next_frame_into(&mut buf).unwrap());
+}
+
+/// A rANS-coded stream (`residual_coding` 2, spec/residuals-rans.md) like
+/// [`larger_stream`].
+fn rans_stream() -> Vec<u8> {
+    let mut rng = Rng::new(78);
+    let mesh = common::grid(8, 8, 0.1, &mut rng);
+    let seq = animate(&mesh, Motion::Wobble, 6, 4);
+    let options = EncodeOptions {
+        quantisation: Quantisation::Bits(12),
+        connectivity: dynmesh::ConnectivityCoding::Simple,
+        residual_coding: dynmesh::ResidualCoding::Rans,
+        ..EncodeOptions::default()
+    };
+    encode(&seq, &options).unwrap()
+}
+
+#[test]
+fn decode_rejects_corrupt_rans_frames_with_valid_crcs() {
+    // the checksum cannot catch these. Every length change is refused (the rANS reads
+    // past the end or leaves words unread); flipped bits only partly: a change in the
+    // low bits of a word stays an additive change of the state's low bits and is
+    // absorbed by the next raw sign bits (about half the flips, measured), so those
+    // decode to other signs. What must hold: no panic, and the streaming decoder agrees.
+    let good = rans_stream();
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 3);
+    let original = decode(&good, &dopts()).unwrap();
+    let (prefix, chunks) = split(&good);
+    let frames: Vec<usize> = (0..chunks.len())
+        .filter(|&i| &chunks[i].kind == b"FRAM")
+        .collect();
+    let mut rng = Rng::new(4242);
+    let (mut refused, mut flips, mut flips_refused) = (0, 0, 0);
+    let trials = 1500;
+    for trial in 0..trials {
+        let mut c = chunks.clone();
+        let target = frames[rng.below(frames.len() as u64) as usize];
+        let p = &mut c[target].payload;
+        let flip = rng.below(2) == 0;
+        match rng.below(2) {
+            // one flipped bit past the predictor id
+            _ if flip => {
+                let i = 8 + rng.below((p.len() as u64 - 1) * 8);
+                p[(i / 8) as usize] ^= 1 << (i % 8);
+            }
+            // shortened, or lengthened by one word or one byte
+            0 => {
+                let keep = rng.below(p.len() as u64) as usize;
+                p.truncate(keep);
+            }
+            _ => p.extend_from_slice(if rng.below(2) == 0 { &[0, 0] } else { &[7] }),
+        }
+        let b = join(&prefix, &c);
+        let what = format!("trial {trial}: chunk {target}");
+        let one = try_decode(&b, &what);
+        flips += usize::from(flip);
+        match &one {
+            Err(_) => {
+                refused += 1;
+                flips_refused += usize::from(flip);
+            }
+            Ok(_) => assert!(flip, "{what}: a length change was accepted"),
+        }
+        let (streamed, err) = try_stream(&b, &what);
+        assert_eq!(err.is_some(), one.is_err(), "{what}: streaming disagrees");
+        if let Ok(s) = one {
+            assert_eq!(streamed.len(), s.frame_count(), "{what}");
+        }
+    }
+    let _ = original;
+    eprintln!("{refused} of {trials} refused; {flips_refused} of {flips} bit flips");
+    // measured: 394 of 732
+    assert!(
+        flips_refused * 10 >= flips * 4,
+        "{flips_refused} of {flips} flips refused"
+    );
 }

@@ -97,21 +97,29 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     }
 
     let (version, chunks) = inspect(&bytes).unwrap();
-    // version 3 exactly when conn_coding 2 is used (spec section 4.2.7), else version 2
-    // exactly when a version 2 feature is used: the compressed connectivity (spec
-    // section 4.2) or the prediction features of spec/prediction-v2.md
-    let expect = match opts.connectivity {
+    // version 3 exactly when conn_coding 2 (spec section 4.2.7) or the rANS residual
+    // coding (spec/residuals-rans.md) is used, else version 2 exactly when a version 2
+    // feature is used: the compressed connectivity (spec section 4.2) or the prediction
+    // features of spec/prediction-v2.md
+    let conn_version = match opts.connectivity {
         dynmesh::ConnectivityCoding::Degree => 3,
         dynmesh::ConnectivityCoding::Compressed => 2,
-        dynmesh::ConnectivityCoding::Simple => {
-            if opts.residual_coding() != dynmesh::ResidualCoding::V1 {
-                2
-            } else {
-                1
-            }
-        }
+        dynmesh::ConnectivityCoding::Simple => 1,
     };
-    assert_eq!(version, expect, "{what}: version");
+    let residual_version = if opts.residual_coding() == dynmesh::ResidualCoding::Rans
+        && opts.quantisation != Quantisation::Lossless
+    {
+        3
+    } else if opts.residual_coding() != dynmesh::ResidualCoding::V1 {
+        2
+    } else {
+        1
+    };
+    assert_eq!(
+        version,
+        conn_version.max(residual_version),
+        "{what}: version"
+    );
     let kinds: Vec<&str> = chunks.iter().map(|c| c.kind.as_str()).collect();
     let mut expected = vec!["HEAD", "CONN"];
     expected.extend(std::iter::repeat_n("FRAM", seq.frame_count()));
@@ -417,9 +425,11 @@ fn mvavg_frames_cost_almost_nothing_under_pure_translation() {
         per_frame <= 30.0,
         "translated frames cost {per_frame} bytes each ({later:?})"
     );
-    // once the models have adapted, a frame is its fixed fields and a few bytes
+    // once the models have adapted, a frame is its fixed fields (with the default rANS
+    // coding: 12 bytes of chunk framing, the predictor id and the 4-byte rANS state) and
+    // a few bytes
     assert!(
-        later[1..].iter().all(|&b| b <= 24),
+        later[1..].iter().all(|&b| b <= 26),
         "frames after the second: {later:?}"
     );
     let back = decode(&bytes, &DecodeOptions::default()).unwrap();
