@@ -270,19 +270,25 @@ fn decode_section(args: &Args) -> Result<(), String> {
 fn encode_section(args: &Args) -> Result<(), String> {
     let reps = encode_reps(args.reps);
     println!("\n## encode (M vertex-frames/s)\n");
-    println!("| sequence | mvavg | angle | elp | auto (angle, mvavg; default) |");
-    println!("|---|---|---|---|---|");
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!(
+        "| sequence | mvavg | angle | elp | auto (angle, mvavg; default), 1 thread | auto, {} threads |",
+        cores.min(2)
+    );
+    println!("|---|---|---|---|---|---|");
     let seq = load(&args.data, "chicken_crossing")?;
     let vf = (seq.vertex_count() * seq.frame_count()) as f64;
     let mut cells = Vec::new();
-    for choice in [
-        PredictorChoice::Fixed(Predictor::Mvavg),
-        PredictorChoice::Fixed(Predictor::Angle),
-        PredictorChoice::Fixed(Predictor::Elp),
-        EncodeOptions::default().predictor,
+    for (choice, threads) in [
+        (PredictorChoice::Fixed(Predictor::Mvavg), 1),
+        (PredictorChoice::Fixed(Predictor::Angle), 1),
+        (PredictorChoice::Fixed(Predictor::Elp), 1),
+        (EncodeOptions::default().predictor, 1),
+        (EncodeOptions::default().predictor, 0),
     ] {
         let opts = EncodeOptions {
             predictor: choice,
+            threads,
             ..EncodeOptions::default()
         };
         let t = median_secs(reps, || {

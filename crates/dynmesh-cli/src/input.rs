@@ -159,6 +159,7 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         connectivity,
         reorder: c.reorder,
         residual_coding,
+        threads: c.threads,
     })
 }
 

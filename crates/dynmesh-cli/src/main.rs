@@ -158,6 +158,11 @@ pub struct CodecArgs {
     /// paper's order-0 models).
     #[arg(long)]
     pub residual_coding: Option<String>,
+    /// Threads for the per-frame predictor trials of --predictor auto: 0 (the default)
+    /// one per candidate, at most the machine's cores; 1 runs on one thread. The output
+    /// is the same whatever the number.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.
     #[arg(long, conflicts_with_all = ["bits", "step", "lossless", "max_error"])]
     pub target_kg: Option<f64>,

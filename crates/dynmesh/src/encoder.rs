@@ -68,6 +68,11 @@ pub struct EncodeOptions {
     /// connectivity and the paper's predictors this writes exactly the version 1 stream
     /// of earlier releases).
     pub residual_coding: ResidualCoding,
+    /// Threads for the predictor trials of `Auto` (one trial per candidate and frame):
+    /// 0 (the default) uses as many as there are candidates, at most the machine's
+    /// parallelism; 1 runs everything on the calling thread. The stream is the same
+    /// whatever the number.
+    pub threads: usize,
 }
 
 impl EncodeOptions {
@@ -86,6 +91,7 @@ impl Default for EncodeOptions {
             connectivity: ConnectivityCoding::Degree,
             reorder: false,
             residual_coding: ResidualCoding::Rans,
+            threads: 0,
         }
     }
 }
@@ -317,6 +323,12 @@ pub fn encode_with_coding(
         Coding::Predictive => {
             let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
+            enc.threads = match options.threads {
+                0 => std::thread::available_parallelism()
+                    .map_or(1, |n| n.get())
+                    .min(enc.candidates.len().max(1)),
+                n => n,
+            };
             enc.coding = header.residual_coding;
             if enc.coding == ResidualCoding::Rans {
                 enc.rans = Some(RansCoder::new(traversal.order().len()));
@@ -382,11 +394,10 @@ struct FrameEncoder<'t> {
     candidates: Vec<Predictor>,
     state: FrameState,
     hist: Histograms,
-    residuals: Vec<i32>,
-    /// a scratch reconstruction per candidate
-    trial: Vec<f64>,
-    /// what the scratch reconstruction carries to the next frame
-    trial_carry: Carry,
+    /// one set of trial buffers per candidate
+    scratch: Vec<Scratch>,
+    /// threads for a frame's trials (1: all on the calling thread)
+    threads: usize,
     counts: Vec<(Predictor, usize)>,
     coding: ResidualCoding,
     blend: BlendState,
@@ -415,9 +426,8 @@ impl<'t> FrameEncoder<'t> {
             candidates,
             state: FrameState::new(n),
             hist: [[0; 8]; 3],
-            residuals: Vec::with_capacity(n * 3),
-            trial: vec![0.0; n * 3],
-            trial_carry: Carry::default(),
+            scratch: Vec::new(),
+            threads: 1,
             counts: Predictor::ALL.iter().map(|&p| (p, 0)).collect(),
             coding: ResidualCoding::V1,
             blend: BlendState::new(n),
@@ -429,86 +439,113 @@ impl<'t> FrameEncoder<'t> {
         }
     }
 
-    /// Codes one frame, or says which vertex the step does not work for.
+    /// Codes one frame, or says which vertex the step does not work for. Each
+    /// candidate predictor is a trial (quantise, then entropy code); the trial with the
+    /// fewest bytes wins, the first on a tie. With more than one candidate the trials
+    /// run on up to `threads` threads; the result does not depend on how many.
     fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, QuantiseError> {
         let choices: Vec<Predictor> = if self.state.has_prev {
             self.candidates.clone()
         } else {
             vec![self.spatial]
         };
-        let mut best: Option<(Predictor, Vec<u8>, Histograms, u64)> = None;
-        let mut best_state: Option<(Option<BlendState>, Option<CtxCoder>, Option<RansCoder>)> =
-            None;
-        for &p in &choices {
-            let params = FrameParams {
-                predictor: p,
-                step: self.step,
-                origin: self.origin,
-            };
-            let mut blend = if p == Predictor::Blend {
-                Some(self.blend.clone())
-            } else {
-                None
-            };
-            let mut scratch = BlendState::new(0);
-            frame::quantise_frame(
-                &params,
-                self.traversal,
-                input,
-                &self.state.prev,
-                &self.state.carry_prev,
-                &mut self.trial,
-                &mut self.trial_carry,
-                &mut self.residuals,
-                blend.as_mut().unwrap_or(&mut scratch),
-            )?;
-            let mut rans = None;
-            let (payload, hist, coded, ctx) = match self.coding {
-                ResidualCoding::V1 => {
-                    let (payload, hist, coded) = residuals::encode(&self.residuals, &self.hist);
-                    (payload, hist, coded.raw_bits, None)
+        if self.scratch.len() < choices.len() {
+            self.scratch.resize_with(choices.len(), Scratch::default);
+        }
+        let shared = TrialInputs {
+            traversal: self.traversal,
+            step: self.step,
+            origin: self.origin,
+            input,
+            prev: &self.state.prev,
+            carried: &self.state.carry_prev,
+            coding: self.coding,
+            hist: &self.hist,
+            blend: &self.blend,
+            ctx: &self.ctx,
+            rans: self.rans.as_ref(),
+        };
+        let scratch = &mut self.scratch[..choices.len()];
+        let parallel = self.threads > 1
+            && choices.len() > 1
+            && self.traversal.order().len() >= PARALLEL_MIN_VERTICES;
+        let results: Vec<Result<Trial, QuantiseError>> = if parallel {
+            let threads = self.threads;
+            std::thread::scope(|s| {
+                // candidates dealt round-robin to `threads` workers; this thread is one
+                let mut work: Vec<Vec<(usize, Predictor, &mut Scratch)>> = (0..threads
+                    .min(choices.len()))
+                    .map(|_| Vec::new())
+                    .collect();
+                let workers = work.len();
+                for (j, (&p, sc)) in choices.iter().zip(scratch.iter_mut()).enumerate() {
+                    work[j % workers].push((j, p, sc));
                 }
-                ResidualCoding::Context => {
-                    let mut ctx = self.ctx.clone();
-                    let payload = ctx.encode(self.traversal, &self.residuals);
-                    (payload, self.hist, 0, Some(ctx))
+                let shared = &shared;
+                let mut mine = work.remove(0);
+                let handles: Vec<_> = work
+                    .into_iter()
+                    .map(|w| {
+                        s.spawn(move || {
+                            w.into_iter()
+                                .map(|(j, p, sc)| (j, run_trial(shared, p, sc)))
+                                .collect::<Vec<_>>()
+                        })
+                    })
+                    .collect();
+                let mut all: Vec<(usize, Result<Trial, QuantiseError>)> = mine
+                    .drain(..)
+                    .map(|(j, p, sc)| (j, run_trial(shared, p, sc)))
+                    .collect();
+                for h in handles {
+                    match h.join() {
+                        Ok(r) => all.extend(r),
+                        // a trial cannot panic on valid state; report it as a failure
+                        Err(_) => all.push((usize::MAX, Err(QuantiseError::ResidualRange(0)))),
+                    }
                 }
-                ResidualCoding::Rans => {
-                    let mut coder = self
-                        .rans
-                        .clone()
-                        .unwrap_or_else(|| RansCoder::new(self.traversal.order().len()));
-                    let payload = coder.encode(self.traversal, &self.residuals);
-                    rans = Some(coder);
-                    (payload, self.hist, 0, None)
-                }
-            };
-            if best.as_ref().is_none_or(|b| payload.len() < b.1.len()) {
-                best = Some((p, payload, hist, coded));
-                // (None: the frame leaves that state as it was)
-                best_state = Some((blend, ctx, rans));
-                std::mem::swap(&mut self.state.cur, &mut self.trial);
-                std::mem::swap(&mut self.state.carry_cur, &mut self.trial_carry);
+                all.sort_by_key(|r| r.0);
+                all.into_iter().map(|r| r.1).collect()
+            })
+        } else {
+            choices
+                .iter()
+                .zip(scratch.iter_mut())
+                .map(|(&p, sc)| run_trial(&shared, p, sc))
+                .collect()
+        };
+        let mut best: Option<(usize, Trial)> = None;
+        for (j, r) in results.into_iter().enumerate() {
+            let t = r?;
+            if best
+                .as_ref()
+                .is_none_or(|b| t.payload.len() < b.1.payload.len())
+            {
+                best = Some((j, t));
             }
         }
-        let (Some((p, payload, hist, raw_bits)), Some((blend, ctx, rans))) = (best, best_state)
-        else {
+        let Some((j, t)) = best else {
             return Err(QuantiseError::ResidualRange(0));
         };
-        if let Some(blend) = blend {
+        let sc = &mut self.scratch[j];
+        std::mem::swap(&mut self.state.cur, &mut sc.cur);
+        std::mem::swap(&mut self.state.carry_cur, &mut sc.carry);
+        // (None: the frame leaves that state as it was)
+        if let Some(blend) = t.blend {
             self.blend = blend;
         }
-        if let Some(ctx) = ctx {
+        if let Some(ctx) = t.ctx {
             self.ctx = ctx;
         }
-        if rans.is_some() {
-            self.rans = rans;
+        if t.rans.is_some() {
+            self.rans = t.rans;
         }
         let fixed = if self.coding == ResidualCoding::V1 {
             3
         } else {
             0
         };
+        let (p, payload, hist, raw_bits) = (t.predictor, t.payload, t.hist, t.raw_bits);
         self.hist = hist;
         self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();
         self.raw_bits += raw_bits;
@@ -526,6 +563,98 @@ impl<'t> FrameEncoder<'t> {
     fn entropy_bits(&self) -> f64 {
         self.entropy_bits + self.raw_bits as f64
     }
+}
+
+/// Below this many vertices a frame's trials run on one thread: spawning would cost
+/// more than it saves.
+const PARALLEL_MIN_VERTICES: usize = 2048;
+
+/// One trial's own buffers: its reconstruction, what it carries to the next frame and
+/// its residuals.
+#[derive(Default)]
+struct Scratch {
+    cur: Vec<f64>,
+    carry: Carry,
+    residuals: Vec<i32>,
+}
+
+/// What every trial of a frame reads.
+struct TrialInputs<'a> {
+    traversal: &'a Traversal,
+    step: f64,
+    origin: [f64; 3],
+    input: &'a [f32],
+    prev: &'a [f64],
+    carried: &'a Carry,
+    coding: ResidualCoding,
+    hist: &'a Histograms,
+    blend: &'a BlendState,
+    ctx: &'a CtxCoder,
+    rans: Option<&'a RansCoder>,
+}
+
+/// A coded trial: the payload and the coder state it leaves (`None`: unchanged).
+struct Trial {
+    predictor: Predictor,
+    payload: Vec<u8>,
+    hist: Histograms,
+    raw_bits: u64,
+    blend: Option<BlendState>,
+    ctx: Option<CtxCoder>,
+    rans: Option<RansCoder>,
+}
+
+fn run_trial(t: &TrialInputs<'_>, p: Predictor, sc: &mut Scratch) -> Result<Trial, QuantiseError> {
+    let params = FrameParams {
+        predictor: p,
+        step: t.step,
+        origin: t.origin,
+    };
+    let mut blend = (p == Predictor::Blend).then(|| t.blend.clone());
+    let mut no_blend = BlendState::new(0);
+    sc.cur.resize(t.prev.len(), 0.0);
+    frame::quantise_frame(
+        &params,
+        t.traversal,
+        t.input,
+        t.prev,
+        t.carried,
+        &mut sc.cur,
+        &mut sc.carry,
+        &mut sc.residuals,
+        blend.as_mut().unwrap_or(&mut no_blend),
+    )?;
+    let mut trial = Trial {
+        predictor: p,
+        payload: Vec::new(),
+        hist: *t.hist,
+        raw_bits: 0,
+        blend,
+        ctx: None,
+        rans: None,
+    };
+    match t.coding {
+        ResidualCoding::V1 => {
+            let (payload, hist, coded) = residuals::encode(&sc.residuals, t.hist);
+            trial.payload = payload;
+            trial.hist = hist;
+            trial.raw_bits = coded.raw_bits;
+        }
+        ResidualCoding::Context => {
+            let mut ctx = t.ctx.clone();
+            trial.payload = ctx.encode(t.traversal, &sc.residuals);
+            trial.ctx = Some(ctx);
+        }
+        ResidualCoding::Rans => {
+            let mut coder = t
+                .rans
+                .cloned()
+                .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
+            trial.payload = coder.encode(t.traversal, &sc.residuals);
+            trial.rans = Some(coder);
+        }
+    }
+    Ok(trial)
 }
 
 /// `-sum(n_s log2(n_s / n))` over a histogram.
