@@ -21,10 +21,10 @@ def test_chicken_crossing_bits_12():
     err = np.abs(back.astype(np.float64) - positions).max()
     assert err <= step / 2 + np.abs(positions).max() * np.finfo(np.float32).eps * 2
     # the README's "Results so far" row for the default (auto = angle + mvavg per frame,
-    # rANS residuals, compressed connectivity) at 12 bits
+    # rANS residuals, degree-driven compressed connectivity) at 12 bits
     r = dynmesh.evaluate(positions, faces, bits=12)
     assert r["bytes"] == len(data)
-    assert round(r["bpvf"], 2) == 3.20 and round(r["bpvf_geometry"], 2) == 3.13
+    assert round(r["bpvf"], 2) == 3.19 and round(r["bpvf_geometry"], 2) == 3.13
     assert round(r["kg"], 3) == 0.351 and round(r["kg_temporal"], 4) == 0.0563
     assert r["max_error"] == err
     # the streaming decoder gives the same frames
