@@ -172,8 +172,14 @@ pub fn median_secs(reps: usize, mut f: impl FnMut()) -> f64 {
     t[t.len() / 2]
 }
 
+/// Reads a shared sequence: `DIR/NAME` (a PC2 with its mesh, a glTF file or a frame
+/// directory), or its frames in `DIR/NAME/original/`.
 pub fn load(data: &Path, name: &str) -> Result<Sequence, String> {
-    let path = data.join(name);
+    let mut path = data.join(name);
+    let original = path.join("original");
+    if path.is_dir() && original.is_dir() && !path.join(format!("{name}.pc2")).exists() {
+        path = original;
+    }
     dynmesh_io::read_sequence(&path, &dynmesh_io::ReadOptions::default())
         .map_err(|e| format!("{}: {e}", path.display()))
 }
