@@ -139,7 +139,8 @@ impl RansCoder {
 
     /// Codes one frame's residuals (coding order, x y z per vertex).
     pub fn encode(&mut self, traversal: &Traversal, residuals: &[i32]) -> Vec<u8> {
-        let mut enc = RansEncoder::new();
+        // a symbol and a sign per residual, most of the time
+        let mut enc = RansEncoder::with_capacity(residuals.len() * 2);
         for (i, (&v, r)) in traversal
             .order()
             .iter()

@@ -176,6 +176,13 @@ impl RansEncoder {
         RansEncoder::default()
     }
 
+    /// An encoder with room for `ops` operations recorded without reallocation.
+    pub fn with_capacity(ops: usize) -> Self {
+        RansEncoder {
+            ops: Vec::with_capacity(ops),
+        }
+    }
+
     /// Records symbol `s` of `model` on `lane` and counts it in the model.
     #[inline]
     pub fn encode_symbol<const N: usize>(
