@@ -14,6 +14,7 @@ fn options() -> DecodeOptions {
             max_corners: 1 << 16,
             max_output_bytes: 1 << 24,
         },
+        ..DecodeOptions::default()
     }
 }
 

@@ -219,8 +219,8 @@ const DECODE_SEQUENCES: [&str; 6] = [
 
 fn decode_section(args: &Args) -> Result<(), String> {
     println!("\n## decode (M vertex-frames/s; bytes of the frames, connectivity excluded)\n");
-    println!("| sequence | V × F | dynmesh default | dynmesh paper setting | meshopt+zstd | default / meshopt | default bpvf | meshopt bpvf |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| sequence | V × F | dynmesh default | dynmesh paper setting | meshopt+zstd | default / meshopt | default, `decode()` on 2 threads | default bpvf | meshopt bpvf |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let names: &[&str] = if args.all {
         &DECODE_SEQUENCES
     } else {
@@ -237,7 +237,11 @@ fn decode_section(args: &Args) -> Result<(), String> {
         let peer = peer::MeshoptZstd::encode(&seq, lo.map(f64::from), stats.step)?;
         let mut out = Vec::new();
         // interleave the codecs run by run, so that machine load hits them alike
-        let mut times = [Vec::new(), Vec::new(), Vec::new()];
+        let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+        let pipelined = DecodeOptions {
+            threads: 2,
+            ..DecodeOptions::default()
+        };
         for _ in 0..args.reps {
             times[0].push(median_secs(1, || {
                 black_box(decode_all(&default_bytes).ok());
@@ -251,21 +255,25 @@ fn decode_section(args: &Args) -> Result<(), String> {
                 }))
                 .ok();
             }));
+            times[3].push(median_secs(1, || {
+                black_box(dynmesh::decode(&default_bytes, &pipelined).ok());
+            }));
         }
         let med = |t: &mut Vec<f64>| {
             t.sort_by(f64::total_cmp);
             t[t.len() / 2]
         };
-        let [d, p, m] = times.each_mut().map(med);
+        let [d, p, m, t2] = times.each_mut().map(med);
         let bpvf = |bytes: usize| bytes as f64 * 8.0 / vf;
         println!(
-            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.3} | {:.3} |",
+            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {:.3} | {:.3} |",
             seq.vertex_count(),
             seq.frame_count(),
             mvf(vf, d),
             mvf(vf, p),
             mvf(vf, m),
             m / d,
+            mvf(vf, t2),
             bpvf(stats.bytes_frames),
             bpvf(peer.len()),
         );

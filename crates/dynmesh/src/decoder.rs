@@ -30,6 +30,13 @@ use crate::traversal::Traversal;
 pub struct DecodeOptions {
     /// Caps on what the stream may make the decoder allocate.
     pub limits: Limits,
+    /// Threads for [`decode`]: 0 (the default) pipelines the entropy stage of each
+    /// frame and the reconstruction of the one before on two threads when the machine
+    /// has them and the sequence is large enough; 1 decodes on the calling thread; 2 or
+    /// more always pipelines (predictive streams of two frames or more). The result
+    /// (frames or error) is the same either way. The frame-by-frame decoders
+    /// ([`Decoder`], [`StreamDecoder`]) always use the calling thread.
+    pub threads: usize,
 }
 
 /// The smallest `FRAM` chunk of a predictive stream: framing, predictor id and three
@@ -77,6 +84,10 @@ struct FrameDecoder {
     ctx: CtxCoder,
     /// With [`ResidualCoding::Rans`] only.
     rans: Option<RansCoder>,
+    /// When set, predictive frames stop after the entropy stage and leave their
+    /// residuals in `pending` (the pipelined [`decode`] reconstructs them elsewhere).
+    defer_reconstruction: bool,
+    pending: Option<DecodedResiduals>,
 }
 
 /// The chunk-by-chunk state machine shared by both decoders.
@@ -270,6 +281,8 @@ impl Parser {
                     blend: BlendState::new(if uses_blend { v } else { 0 }),
                     ctx: CtxCoder::new(if uses_ctx { v } else { 0 }),
                     rans,
+                    defer_reconstruction: false,
+                    pending: None,
                 });
                 self.stage = Stage::Frames;
                 Ok(Event::Progress)
@@ -464,25 +477,66 @@ impl FrameDecoder {
                 rans.decode(traversal, payload, at + 1, &mut self.residuals)?;
             }
         }
-        let params = FrameParams {
+        let frame = DecodedResiduals {
+            frame: f,
+            offset: at,
             predictor,
-            step: self.header.step,
-            origin: self.header.origin.map(f64::from),
+            residuals: std::mem::take(&mut self.residuals),
         };
-        frame::reconstruct_frame(
-            &params,
+        if self.defer_reconstruction {
+            self.pending = Some(frame);
+            return Ok(());
+        }
+        let result = frame.reconstruct(
+            &self.header,
             traversal,
-            &self.residuals,
             &mut self.state,
             &mut self.blend,
-        )
-        .map_err(|_| DecodeError::Format {
-            what: format!("frame {f} has fewer residuals than vertices"),
-            offset: at,
-        })?;
+            out,
+        );
+        self.residuals = frame.residuals;
+        result?;
+        self.last_predictor = Some(predictor);
+        Ok(())
+    }
+}
+
+/// One predictive frame after the entropy stage: what reconstruction needs.
+#[derive(Debug)]
+struct DecodedResiduals {
+    frame: u32,
+    /// Stream offset of the frame's payload (for errors).
+    offset: usize,
+    predictor: Predictor,
+    residuals: Vec<i32>,
+}
+
+impl DecodedResiduals {
+    /// The reconstruction stage: predicts and applies the residuals into `state`, writes
+    /// the frame to `out` and advances `state`.
+    fn reconstruct(
+        &self,
+        header: &Header,
+        traversal: &Traversal,
+        state: &mut FrameState,
+        blend: &mut BlendState,
+        out: &mut [f32],
+    ) -> Result<(), DecodeError> {
+        let (f, at) = (self.frame, self.offset);
+        let params = FrameParams {
+            predictor: self.predictor,
+            step: header.step,
+            origin: header.origin.map(f64::from),
+        };
+        frame::reconstruct_frame(&params, traversal, &self.residuals, state, blend).map_err(
+            |_| DecodeError::Format {
+                what: format!("frame {f} has fewer residuals than vertices"),
+                offset: at,
+            },
+        )?;
         // one test for the whole frame, so that the conversion loop vectorises
         let mut finite = true;
-        for (o, &c) in out.iter_mut().zip(&self.state.cur) {
+        for (o, &c) in out.iter_mut().zip(&state.cur) {
             let x = c as f32;
             finite &= x.is_finite();
             *o = x;
@@ -493,8 +547,7 @@ impl FrameDecoder {
                 offset: at,
             });
         }
-        self.state.advance();
-        self.last_predictor = Some(predictor);
+        state.advance();
         Ok(())
     }
 }
@@ -789,16 +842,27 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
     }
     let n = dec.frame_len();
     let mut positions = vec![0.0f32; n * h.frame_count as usize];
-    for f in positions.chunks_exact_mut(n) {
-        if !dec.next_frame_into(f)? {
-            break;
+    let threads = match options.threads {
+        0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
+        t => t,
+    };
+    // automatic: only where a second thread pays; asked for: always
+    let worth = options.threads >= 2
+        || u64::from(h.vertex_count) * u64::from(h.frame_count) >= PIPELINE_MIN_VERTEX_FRAMES;
+    if threads >= 2 && worth && h.coding == Coding::Predictive && h.frame_count >= 2 {
+        decode_pipelined(&mut dec, &mut positions)?;
+    } else {
+        for f in positions.chunks_exact_mut(n) {
+            if !dec.next_frame_into(f)? {
+                break;
+            }
         }
-    }
-    let mut tail = vec![0.0f32; n];
-    if dec.next_frame_into(&mut tail)? {
-        return Err(DecodeError::Usage(
-            "more frames than the header says".into(),
-        ));
+        let mut tail = vec![0.0f32; n];
+        if dec.next_frame_into(&mut tail)? {
+            return Err(DecodeError::Usage(
+                "more frames than the header says".into(),
+            ));
+        }
     }
     let connectivity = dec.connectivity().clone();
     Sequence::new(h.vertex_count as usize, connectivity, positions)
@@ -818,6 +882,87 @@ pub struct ChunkInfo {
     pub offset: usize,
     /// Bytes of the chunk, framing included.
     pub bytes: usize,
+}
+
+/// Below this many vertex-frames [`decode`] does not start a second thread.
+const PIPELINE_MIN_VERTEX_FRAMES: u64 = 1 << 16;
+
+/// Frames in flight between the two stages of [`decode_pipelined`].
+const PIPELINE_DEPTH: usize = 4;
+
+/// [`decode`]'s two-stage pipeline: a second thread runs the parser with the
+/// reconstruction deferred (chunks, checksums and the entropy stage of every frame, in
+/// order, as [`Decoder`] would), and this thread reconstructs the frames from their
+/// residuals as they arrive. The entropy stage depends only on earlier entropy stages,
+/// so the two overlap. Errors come out in stream order, exactly as from the sequential
+/// loop: a frame's reconstruction error before any error the parser met later.
+fn decode_pipelined(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), DecodeError> {
+    let n = dec.frame_len();
+    let (header, traversal) = match dec.parser.frames.as_mut() {
+        Some(fd) => {
+            fd.defer_reconstruction = true;
+            match &fd.traversal {
+                Some(t) => (fd.header.clone(), t.clone()),
+                None => return Err(DecodeError::Usage("not a predictive stream".into())),
+            }
+        }
+        None => return Err(DecodeError::Usage("no frames to decode".into())),
+    };
+    let v = header.vertex_count as usize;
+    let mut state = FrameState::new(v);
+    let mut blend = BlendState::new(if header.predictor_set.contains(&Predictor::Blend) {
+        v
+    } else {
+        0
+    });
+    std::thread::scope(|s| {
+        let (tx, rx) =
+            std::sync::mpsc::sync_channel::<Result<DecodedResiduals, DecodeError>>(PIPELINE_DEPTH);
+        let producer = s.spawn(move || {
+            // the parser writes nothing into this buffer while reconstruction is deferred
+            let mut unused = vec![0.0f32; n];
+            loop {
+                let item = match dec.next_frame_into(&mut unused) {
+                    Ok(true) => match dec.parser.frames.as_mut().and_then(|f| f.pending.take()) {
+                        Some(frame) => Ok(frame),
+                        None => Err(DecodeError::Usage("a frame went missing".into())),
+                    },
+                    // the end chunk, and nothing after it
+                    Ok(false) => return,
+                    Err(e) => Err(e),
+                };
+                let last = item.is_err();
+                if tx.send(item).is_err() || last {
+                    return;
+                }
+            }
+        });
+        let mut frames = positions.chunks_exact_mut(n);
+        let result = loop {
+            match rx.recv() {
+                Ok(Ok(frame)) => {
+                    let Some(out) = frames.next() else {
+                        break Err(DecodeError::Usage(
+                            "more frames than the header says".into(),
+                        ));
+                    };
+                    if let Err(e) =
+                        frame.reconstruct(&header, &traversal, &mut state, &mut blend, out)
+                    {
+                        break Err(e);
+                    }
+                }
+                Ok(Err(e)) => break Err(e),
+                // the parser reached the end properly
+                Err(_) => break Ok(()),
+            }
+        };
+        drop(rx);
+        if producer.join().is_err() {
+            return Err(DecodeError::Usage("the decoding thread failed".into()));
+        }
+        result
+    })
 }
 
 /// Lists a stream's chunks with their sizes, checking framing and checksums only.

@@ -990,7 +990,10 @@ fn decode_refuses_streams_over_the_limits() {
         ),
     ];
     for (what, limits) in cases {
-        let o = DecodeOptions { limits };
+        let o = DecodeOptions {
+            limits,
+            ..DecodeOptions::default()
+        };
         match decode(&good, &o) {
             Err(DecodeError::LimitExceeded { what: w, .. }) => assert_eq!(w, what),
             other => panic!("{what}: {other:?}"),
@@ -1004,13 +1007,21 @@ fn decode_refuses_streams_over_the_limits() {
         max_corners: h.corner_count.into(),
         max_output_bytes: u64::from(h.vertex_count) * u64::from(h.frame_count) * 12,
     };
-    assert!(decode(&good, &DecodeOptions { limits: exact }).is_ok());
+    assert!(decode(
+        &good,
+        &DecodeOptions {
+            limits: exact,
+            ..DecodeOptions::default()
+        }
+    )
+    .is_ok());
     // and a small-mesh server setting refuses it in the streaming decoder too
     let small = DecodeOptions {
         limits: Limits {
             max_vertices: 16,
             ..base
         },
+        ..DecodeOptions::default()
     };
     assert!(matches!(
         Decoder::new(&good, &small),

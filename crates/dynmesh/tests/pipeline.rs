@@ -1,0 +1,97 @@
+//! `decode` may pipeline the entropy stage and the reconstruction on two threads
+//! (`DecodeOptions::threads`): the frames, and the errors on damaged streams, must be
+//! exactly those of the single-threaded decoder.
+
+mod common;
+
+use common::{animate, awkward_meshes, grid, Motion, Rng};
+use dynmesh::{decode, DecodeOptions, EncodeOptions, Predictor, PredictorChoice, ResidualCoding};
+
+/// What a decode gives, comparable: the faces and every coordinate's bits, or the
+/// error.
+#[derive(Debug, PartialEq)]
+enum Outcome {
+    Frames(Vec<Vec<u32>>, Vec<u32>),
+    Error(String),
+}
+
+fn both(bytes: &[u8]) -> (Outcome, Outcome) {
+    let run = |threads| match decode(
+        bytes,
+        &DecodeOptions {
+            threads,
+            ..DecodeOptions::default()
+        },
+    ) {
+        Ok(s) => Outcome::Frames(
+            s.connectivity().faces().map(|f| f.to_vec()).collect(),
+            s.positions().iter().map(|x| x.to_bits()).collect(),
+        ),
+        Err(e) => Outcome::Error(format!("{e:?}")),
+    };
+    (run(1), run(2))
+}
+
+fn streams() -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let big = grid(40, 40, 0.05, &mut Rng::new(3));
+    let mut meshes = awkward_meshes();
+    meshes.push(big);
+    for (m, mesh) in meshes.iter().enumerate() {
+        let seq = animate(mesh, Motion::Wobble, 6, m as u64);
+        for coding in [
+            ResidualCoding::V1,
+            ResidualCoding::Context,
+            ResidualCoding::Rans,
+        ] {
+            for predictor in [
+                PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+                PredictorChoice::Fixed(Predictor::Blend),
+            ] {
+                let opts = EncodeOptions {
+                    residual_coding: coding,
+                    predictor: predictor.clone(),
+                    ..EncodeOptions::default()
+                };
+                let bytes = dynmesh::encode(&seq, &opts).unwrap();
+                out.push((format!("mesh {m}, {coding:?}, {predictor:?}"), bytes));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn pipelined_decoding_equals_sequential() {
+    for (what, bytes) in streams() {
+        let (one, two) = both(&bytes);
+        assert!(matches!(one, Outcome::Frames(..)), "{what}: {one:?}");
+        assert_eq!(one, two, "{what}");
+    }
+}
+
+#[test]
+fn pipelined_decoding_fails_like_sequential() {
+    let mut rng = Rng::new(11);
+    for (what, bytes) in streams().into_iter().step_by(5) {
+        // cuts, single-bit flips (some keep a valid checksum only by luck: then both
+        // decoders decode the same), and a byte appended
+        let mut cases: Vec<Vec<u8>> = (0..bytes.len())
+            .step_by((bytes.len() / 24).max(1))
+            .map(|c| bytes[..c].to_vec())
+            .collect();
+        for _ in 0..16 {
+            let mut b = bytes.clone();
+            let i = (rng.range(0.0, 1.0) * b.len() as f64) as usize % b.len();
+            b[i] ^= 1 << (i % 8);
+            cases.push(b);
+        }
+        let mut extra = bytes.clone();
+        extra.push(0);
+        cases.push(extra);
+        for (k, b) in cases.iter().enumerate() {
+            let (one, two) = both(b);
+            assert_eq!(one, two, "{what}, case {k}");
+        }
+    }
+}
