@@ -5,7 +5,7 @@
 use arbitrary::Arbitrary;
 use dynmesh::{
     decode, encode_with_stats, Connectivity, ConnectivityCoding, DecodeOptions, EncodeOptions,
-    Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence,
+    Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence, TraversalKind,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -19,6 +19,7 @@ struct Input {
     predictor: u8,
     connectivity: u8,
     coding: u8,
+    traversal: bool,
 }
 
 fuzz_target!(|input: Input| {
@@ -55,6 +56,11 @@ fuzz_target!(|input: Input| {
             0 => ResidualCoding::V1,
             1 => ResidualCoding::Context,
             _ => ResidualCoding::Rans,
+        },
+        traversal: if input.traversal {
+            TraversalKind::DecodingOrder
+        } else {
+            TraversalKind::RegionGrowing
         },
         ..EncodeOptions::default()
     };

@@ -152,6 +152,12 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         }
     };
     let residual_coding = residual_coding(c.residual_coding.as_deref(), &EncodeOptions::default())?;
+    let traversal = match c.traversal.as_deref() {
+        None => EncodeOptions::default().traversal,
+        Some(name) => dynmesh::TraversalKind::from_name(name).ok_or_else(|| {
+            format!("unknown --traversal '{name}': expected region-growing or decoding-order")
+        })?,
+    };
     Ok(EncodeOptions {
         quantisation,
         predictor,
@@ -159,6 +165,7 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         connectivity,
         reorder: c.reorder,
         residual_coding,
+        traversal,
     })
 }
 

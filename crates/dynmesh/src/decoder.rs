@@ -231,20 +231,18 @@ impl Parser {
                 let Some(header) = self.header.clone() else {
                     return Err(DecodeError::Usage("CONN before HEAD".into()));
                 };
-                let read = match header.connectivity {
-                    ConnectivityCoding::Simple => connectivity::read,
-                    ConnectivityCoding::Compressed => conn_coder::read,
-                    ConnectivityCoding::Degree => |p: &[u8], o, f, c, v| {
-                        conn_coder::read_variant(p, o, f, c, v, conn_coder::Variant::V2)
-                    },
+                let (p, o) = (c.payload, c.payload_offset());
+                let (f, k, n) = (header.face_count, header.corner_count, header.vertex_count);
+                // the faces and their decoding order (empty: the stored order)
+                let (connectivity, face_order) = match header.connectivity {
+                    ConnectivityCoding::Simple => (connectivity::read(p, o, f, k, n)?, Vec::new()),
+                    ConnectivityCoding::Compressed => {
+                        conn_coder::read_with_order(p, o, f, k, n, conn_coder::Variant::V1)?
+                    }
+                    ConnectivityCoding::Degree => {
+                        conn_coder::read_with_order(p, o, f, k, n, conn_coder::Variant::V2)?
+                    }
                 };
-                let connectivity = read(
-                    c.payload,
-                    c.payload_offset(),
-                    header.face_count,
-                    header.corner_count,
-                    header.vertex_count,
-                )?;
                 let v = header.vertex_count as usize;
                 let predictive = header.coding == Coding::Predictive;
                 // per-vertex state only for the tools the header allows
@@ -252,7 +250,12 @@ impl Parser {
                 let uses_ctx = predictive && header.residual_coding == ResidualCoding::Context;
                 let traversal = match header.coding {
                     Coding::Raw => None,
-                    Coding::Predictive => Some(Traversal::new(&connectivity, v)),
+                    Coding::Predictive => Some(Traversal::of_kind(
+                        header.traversal,
+                        &connectivity,
+                        v,
+                        &face_order,
+                    )),
                 };
                 let rans = match (&traversal, header.residual_coding) {
                     (Some(t), ResidualCoding::Rans) => Some(RansCoder::new(t.order().len())),

@@ -39,10 +39,10 @@ pub enum PredictorChoice {
 /// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), the rANS residual coding
 /// (context-modelled symbols, table-driven decoding), compressed connectivity with
 /// degree-driven contexts (`Degree`) restoring the input order, parallelogram for the
-/// first frame. The per-vertex `blend` predictor codes about 2% smaller on the chicken
-/// but decodes about half as fast, so it is an option, not the default (see
-/// `docs/results/beyond-the-paper.md`). The paper's own setup is the same predictor
-/// with [`ResidualCoding::V1`].
+/// first frame, the paper's region-growing traversal. The per-vertex `blend` predictor codes about 2%
+/// smaller on the chicken but decodes about half as fast, so it is an option, not the
+/// default (see `docs/results/beyond-the-paper.md`). The paper's own setup is the same
+/// predictor with [`ResidualCoding::V1`] and `TraversalKind::RegionGrowing`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EncodeOptions {
     /// Quantisation.
@@ -54,7 +54,7 @@ pub struct EncodeOptions {
     /// How the connectivity is coded. `Degree` (the default) writes a bitstream
     /// version 3 stream, `Compressed` a version 2 stream (as earlier releases did by
     /// default); `Simple` writes exactly the version 1 stream of earlier releases (with
-    /// `ResidualCoding::V1` and the paper's predictors).
+    /// `ResidualCoding::V1`, the paper's predictors and `TraversalKind::RegionGrowing`).
     pub connectivity: ConnectivityCoding,
     /// With `Degree` or `Compressed`: let the codec choose the vertex and face order (and each
     /// face's first corner) instead of restoring the input's. The decoded sequence then
@@ -68,6 +68,11 @@ pub struct EncodeOptions {
     /// connectivity and the paper's predictors this writes exactly the version 1 stream
     /// of earlier releases).
     pub residual_coding: ResidualCoding,
+    /// The prediction order: the paper's breadth-first region growing (`RegionGrowing`,
+    /// the default, which every version reads) or the connectivity decoder's own order
+    /// (`DecodingOrder`, bitstream version 3; spec section 5.1). Lossless streams have no
+    /// traversal and ignore it. See `docs/results/connectivity.md`.
+    pub traversal: TraversalKind,
 }
 
 impl EncodeOptions {
@@ -86,6 +91,7 @@ impl Default for EncodeOptions {
             connectivity: ConnectivityCoding::Degree,
             reorder: false,
             residual_coding: ResidualCoding::Rans,
+            traversal: TraversalKind::RegionGrowing,
         }
     }
 }
@@ -220,7 +226,11 @@ pub fn encode_with_coding(
         face_count,
         corner_count,
         coding,
-        traversal: TraversalKind::RegionGrowing,
+        traversal: if coding == Coding::Raw {
+            TraversalKind::RegionGrowing
+        } else {
+            options.traversal
+        },
         connectivity: ConnectivityCoding::Simple,
         timing: seq.timing(),
         step,
@@ -257,8 +267,11 @@ pub fn encode_with_coding(
             .map(|c| (v, c))
     });
     // the oldest version with every feature the stream uses, so that every stream
-    // stays byte for byte what earlier releases wrote for the same options
-    let residual_version = if header.residual_coding == ResidualCoding::Rans {
+    // stays byte for byte what earlier releases wrote for the same options (traversal 1
+    // is a version 3 feature like the rANS residuals)
+    let residual_version = if header.residual_coding == ResidualCoding::Rans
+        || header.traversal == TraversalKind::DecodingOrder
+    {
         BITSTREAM_VERSION
     } else if v2_prediction {
         2
@@ -266,6 +279,7 @@ pub fn encode_with_coding(
         1
     };
     let reordered;
+    let mut face_order = Vec::new();
     let (version, conn_payload, seq) = match coded {
         None => (
             residual_version,
@@ -281,6 +295,7 @@ pub fn encode_with_coding(
             stats.connectivity = coding;
             stats.bytes_connectivity_order = c.stats.order_bytes;
             stats.connectivity_fallback_faces = c.stats.fallback_faces;
+            face_order = c.face_order;
             let seq = if options.reorder {
                 reordered = reorder_vertices(seq, &c.new_index, c.connectivity)
                     .map_err(|e| EncodeError::InvalidOption(format!("reorder: {e}")))?;
@@ -315,7 +330,12 @@ pub fn encode_with_coding(
             }
         }
         Coding::Predictive => {
-            let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
+            let traversal = Traversal::of_kind(
+                header.traversal,
+                seq.connectivity(),
+                seq.vertex_count(),
+                &face_order,
+            );
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
             enc.coding = header.residual_coding;
             if enc.coding == ResidualCoding::Rans {

@@ -62,7 +62,7 @@ pub use encoder::{
     ConnectivityCoding, EncodeOptions, EncodeStats, PredictorChoice, Quantisation,
 };
 pub use error::{DecodeError, EncodeError};
-pub use format::header::{Coding, Header, ResidualCoding};
+pub use format::header::{Coding, Header, ResidualCoding, TraversalKind};
 pub use limits::Limits;
 pub use metrics::{bpvf, distortion, Distortion};
 pub use predict::Predictor;

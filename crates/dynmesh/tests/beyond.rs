@@ -104,10 +104,12 @@ fn rans_streams_are_version_3_and_need_it() {
         ResidualCoding::Context,
         ResidualCoding::Rans,
     ] {
-        // the version 2 connectivity coding, so that only the residual coding decides
+        // the version 2 connectivity coding and traversal, so that only the residual
+        // coding decides
         let opts = EncodeOptions {
             residual_coding: rc,
             connectivity: ConnectivityCoding::Compressed,
+            traversal: dynmesh::TraversalKind::RegionGrowing,
             ..EncodeOptions::default()
         };
         let bytes = encode(&seq, &opts).unwrap();

@@ -208,9 +208,11 @@ fn simple_coding_still_writes_version_1() {
         vec![0.0; 12],
     )
     .unwrap();
-    // the paper's predictors and simple connectivity: nothing of version 2 is used
+    // the paper's predictors, traversal and simple connectivity: nothing of version 2
+    // is used
     let options = EncodeOptions {
         connectivity: ConnectivityCoding::Simple,
+        traversal: dynmesh::TraversalKind::RegionGrowing,
         predictor: dynmesh::PredictorChoice::Auto(vec![
             dynmesh::Predictor::Angle,
             dynmesh::Predictor::Mvavg,

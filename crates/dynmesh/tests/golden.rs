@@ -35,7 +35,7 @@ use std::path::PathBuf;
 
 use dynmesh::{
     decode, encode, Connectivity, ConnectivityCoding, DecodeOptions, Decoder, EncodeOptions,
-    Predictor, PredictorChoice, Quantisation, Sequence, Timing,
+    Predictor, PredictorChoice, Quantisation, Sequence, Timing, TraversalKind,
 };
 
 /// The bitstream versions with golden files.
@@ -154,6 +154,7 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
         predictor: p,
         // the golden cases predate the context coder: they pin the version 1 residuals
         residual_coding: dynmesh::ResidualCoding::V1,
+        traversal: TraversalKind::RegionGrowing,
         ..EncodeOptions::default()
     }
 }
@@ -211,6 +212,71 @@ fn cases(v: u16) -> Vec<Case> {
             };
         }
         out.extend(rans_cases());
+        out.extend(trav1_cases());
+    }
+    out
+}
+
+/// Version 3 files with `traversal = 1` (the connectivity decoder's order, spec 5.1):
+/// the predictive base inputs with the rANS residuals and `conn_coding = 2`, two with
+/// `reorder`, and one with the simple connectivity coding (stored face order).
+fn trav1_cases() -> Vec<Case> {
+    let mut out = Vec::new();
+    for mut c in base_cases() {
+        let name = match c.name {
+            "tetra_angle.dmc" => "trav1_tetra_angle.dmc",
+            "grid_auto.dmc" => "trav1_grid_auto.dmc",
+            "polygons_mvavg.dmc" => "trav1_polygons_mvavg.dmc",
+            "fin_parallelogram.dmc" => "trav1_fin_parallelogram.dmc",
+            "components_elp_average.dmc" => "trav1_components_elp_average.dmc",
+            _ => continue, // the lossless case has no traversal
+        };
+        c.name = name;
+        c.comment = match name {
+            "trav1_tetra_angle.dmc" => "tetra_angle.dmc's input with traversal 1 and rANS",
+            "trav1_grid_auto.dmc" => "grid_auto.dmc's input with traversal 1 and rANS",
+            "trav1_polygons_mvavg.dmc" => "polygons_mvavg.dmc's input with traversal 1 and rANS",
+            "trav1_fin_parallelogram.dmc" => {
+                "fin_parallelogram.dmc's input with traversal 1 and rANS"
+            }
+            _ => "components_elp_average.dmc's input with traversal 1 and rANS",
+        };
+        c.options.connectivity = ConnectivityCoding::Degree;
+        c.options.residual_coding = dynmesh::ResidualCoding::Rans;
+        c.options.traversal = TraversalKind::DecodingOrder;
+        let extra: Option<(&'static str, &'static str, bool)> = match name {
+            "trav1_grid_auto.dmc" => Some((
+                "trav1_grid_auto_reorder.dmc",
+                "trav1_grid_auto.dmc with reorder: vertices predicted in index order",
+                true,
+            )),
+            "trav1_polygons_mvavg.dmc" => Some((
+                "trav1_polygons_mvavg_reorder.dmc",
+                "trav1_polygons_mvavg.dmc with reorder",
+                true,
+            )),
+            "trav1_components_elp_average.dmc" => Some((
+                "trav1_simple_components_elp_average.dmc",
+                "trav1_components_elp_average.dmc with conn_coding 0: the stored face order",
+                false,
+            )),
+            _ => None,
+        };
+        if let Some((name, comment, reorder)) = extra {
+            let mut options = c.options.clone();
+            if reorder {
+                options.reorder = true;
+            } else {
+                options.connectivity = ConnectivityCoding::Simple;
+            }
+            out.push(Case {
+                name,
+                comment,
+                seq: c.seq.clone(),
+                options,
+            });
+        }
+        out.push(c);
     }
     out
 }
@@ -272,6 +338,7 @@ fn rans_cases() -> Vec<Case> {
             quantisation: Quantisation::Bits(20),
             residual_coding: dynmesh::ResidualCoding::Rans,
             connectivity: ConnectivityCoding::Compressed,
+            traversal: TraversalKind::RegionGrowing,
             ..EncodeOptions::default()
         },
     });
@@ -457,6 +524,7 @@ fn base_cases() -> Vec<Case> {
             predictor: PredictorChoice::Auto(vec![Predictor::Average, Predictor::Elp]),
             spatial_predictor: Predictor::Average,
             residual_coding: dynmesh::ResidualCoding::V1,
+            traversal: TraversalKind::RegionGrowing,
             ..EncodeOptions::default()
         },
     });

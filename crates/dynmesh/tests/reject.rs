@@ -109,6 +109,7 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
         // these tests take streams apart at the byte level: the version 1 layout
         connectivity: dynmesh::ConnectivityCoding::Simple,
         residual_coding: dynmesh::ResidualCoding::V1,
+        traversal: dynmesh::TraversalKind::RegionGrowing,
         ..EncodeOptions::default()
     }
 }
@@ -1107,5 +1108,48 @@ fn decode_rejects_corrupt_rans_frames_with_valid_crcs() {
     assert!(
         flips_refused * 10 >= flips * 4,
         "{flips_refused} of {flips} flips refused"
+    );
+}
+
+#[test]
+fn decode_accepts_traversal_1_only_from_version_3_and_with_prediction() {
+    // HEAD byte 18: traversal 1 (the decoding order, spec 5.1) is a version 3 value,
+    // meaningless (and refused) in a raw stream; 2 and above are unknown everywhere
+    let seq = tetra_seq(3);
+    let stream = |connectivity, residual_coding, q| {
+        let o = EncodeOptions {
+            quantisation: q,
+            predictor: PredictorChoice::Fixed(Predictor::Angle),
+            connectivity,
+            residual_coding,
+            traversal: dynmesh::TraversalKind::RegionGrowing,
+            ..EncodeOptions::default()
+        };
+        encode(&seq, &o).unwrap()
+    };
+    use dynmesh::{ConnectivityCoding as C, ResidualCoding as R};
+    let v1 = stream(C::Simple, R::V1, Quantisation::Bits(8));
+    let v2 = stream(C::Compressed, R::Context, Quantisation::Bits(8));
+    let v3 = stream(C::Degree, R::Rans, Quantisation::Bits(8));
+    let v3_raw = stream(C::Degree, R::Rans, Quantisation::Lossless);
+    for (b, v) in [(&v1, 1u16), (&v2, 2), (&v3, 3), (&v3_raw, 3)] {
+        assert_eq!(u16::from_le_bytes([b[8], b[9]]), v);
+        assert!(try_decode(b, "fixture").is_ok());
+    }
+    for (b, what) in [(&v1, "version 1"), (&v2, "version 2"), (&v3_raw, "raw v3")] {
+        assert_format_error(&rewrite(b, HEAD, |p| p[18] = 1), what);
+    }
+    for t in [2u8, 3, 255] {
+        assert_format_error(
+            &rewrite(&v3, HEAD, |p| p[18] = t),
+            &format!("traversal {t}"),
+        );
+    }
+    // the same stream read with the other traversal decodes (to other positions)
+    let relabelled = rewrite(&v3, HEAD, |p| p[18] = 1);
+    let dec = Decoder::new(&relabelled, &dopts()).unwrap();
+    assert_eq!(
+        dec.header().traversal,
+        dynmesh::TraversalKind::DecodingOrder
     );
 }

@@ -106,7 +106,8 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
         dynmesh::ConnectivityCoding::Compressed => 2,
         dynmesh::ConnectivityCoding::Simple => 1,
     };
-    let residual_version = if opts.residual_coding() == dynmesh::ResidualCoding::Rans
+    let residual_version = if (opts.residual_coding() == dynmesh::ResidualCoding::Rans
+        || opts.traversal == dynmesh::TraversalKind::DecodingOrder)
         && opts.quantisation != Quantisation::Lossless
     {
         3
@@ -699,4 +700,79 @@ fn distortion_of_a_round_trip_is_within_half_a_step() {
     assert_eq!(distortion(&seq, &seq).unwrap().max_error, 0.0);
     let one = animate(&common::grid(9, 9, 0.2, &mut rng), Motion::OneFrame, 1, 1);
     assert!(distortion(&seq, &one).is_none(), "frame counts differ");
+}
+
+#[test]
+fn roundtrip_with_the_decoding_order_traversal() {
+    // traversal 1 (spec 5.1) with every connectivity coding (conn_coding 0: the stored
+    // face order) and residual coding, over the awkward meshes; a version 3 stream
+    use dynmesh::{ConnectivityCoding, ResidualCoding, TraversalKind};
+    for mesh in awkward_meshes() {
+        for (k, motion) in [Motion::Rigid, Motion::Wobble].into_iter().enumerate() {
+            let seq = animate(&mesh, motion, 3, 40 + k as u64);
+            for connectivity in [
+                ConnectivityCoding::Simple,
+                ConnectivityCoding::Compressed,
+                ConnectivityCoding::Degree,
+            ] {
+                for residual_coding in [
+                    ResidualCoding::V1,
+                    ResidualCoding::Context,
+                    ResidualCoding::Rans,
+                ] {
+                    for p in [
+                        PredictorChoice::Fixed(Predictor::Parallelogram),
+                        PredictorChoice::Auto(Predictor::ALL.to_vec()),
+                    ] {
+                        let opts = EncodeOptions {
+                            quantisation: Quantisation::Bits(11),
+                            predictor: p.clone(),
+                            connectivity,
+                            residual_coding,
+                            traversal: TraversalKind::DecodingOrder,
+                            ..EncodeOptions::default()
+                        };
+                        let what = format!(
+                            "{} {motion:?} {connectivity:?} {residual_coding:?} {p:?} decoding order",
+                            mesh.name
+                        );
+                        check_roundtrip(&seq, &opts, &what);
+                        let bytes = encode(&seq, &opts).unwrap();
+                        let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+                        assert_eq!(
+                            dec.header().traversal,
+                            TraversalKind::DecodingOrder,
+                            "{what}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn roundtrip_with_the_decoding_order_traversal_and_reorder() {
+    use dynmesh::{reorder_vertices, TraversalKind};
+    for mesh in awkward_meshes() {
+        let seq = animate(&mesh, Motion::Wobble, 3, 9);
+        let opts = EncodeOptions {
+            quantisation: Quantisation::Bits(12),
+            reorder: true,
+            traversal: TraversalKind::DecodingOrder,
+            ..EncodeOptions::default()
+        };
+        let (bytes, stats) = encode_with_stats(&seq, &opts).unwrap();
+        let back = decode(&bytes, &DecodeOptions::default()).unwrap();
+        let expect =
+            reorder_vertices(&seq, &stats.vertex_map, back.connectivity().clone()).unwrap();
+        for (i, (&a, &b)) in expect.positions().iter().zip(back.positions()).enumerate() {
+            let tol = stats.step / 2.0 + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
+            assert!(
+                (f64::from(a) - f64::from(b)).abs() <= tol,
+                "{}: coordinate {i}",
+                mesh.name
+            );
+        }
+    }
 }

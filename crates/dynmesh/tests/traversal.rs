@@ -41,10 +41,21 @@ fn positions(t: &Traversal, n: usize, what: &str) -> Vec<usize> {
 }
 
 fn check_traversal(mesh: &Mesh) {
-    let what = mesh.name;
+    let t = Traversal::new(&mesh.faces, mesh.vertices);
+    check_properties(mesh, &t, mesh.name);
+    assert_eq!(
+        t.regions(),
+        edge_components(&mesh.faces),
+        "{}: regions vs edge-connected components",
+        mesh.name
+    );
+}
+
+/// What every traversal kind guarantees: a permutation, backward stencils on real
+/// triangles, exact coded-neighbour lists, isolated vertices last.
+fn check_properties(mesh: &Mesh, t: &Traversal, what: &str) {
     let n = mesh.vertices;
-    let t = Traversal::new(&mesh.faces, n);
-    let pos = positions(&t, n, what);
+    let pos = positions(t, n, what);
 
     let tris = non_degenerate(&mesh.faces);
     let tri_set: HashSet<[u32; 3]> = tris.iter().map(|&t| sorted(t)).collect();
@@ -116,11 +127,6 @@ fn check_traversal(mesh: &Mesh) {
         assert_eq!(t.stencils()[i], Stencil::Start, "{what}: isolated stencil");
     }
 
-    assert_eq!(
-        t.regions(),
-        edge_components(&mesh.faces),
-        "{what}: regions vs edge-connected components"
-    );
     // a Start is only ever the first vertex of a region or an isolated vertex
     let starts = t
         .stencils()
@@ -184,29 +190,243 @@ fn traversal_of_closed_surfaces_has_one_start() {
     }
 }
 
+/// Random faces of 3 to 6 corners over 3 to 32 vertices (up to 39 faces).
+fn soup(rng: &mut Rng) -> (Vec<Vec<u32>>, Mesh) {
+    let n = 3 + rng.below(30) as usize;
+    let faces: Vec<Vec<u32>> = (0..rng.below(40))
+        .map(|_| {
+            let size = 3 + rng.below(4) as usize;
+            (0..size).map(|_| rng.below(n as u64) as u32).collect()
+        })
+        .collect();
+    let mesh = Mesh {
+        name: "soup",
+        vertices: n,
+        faces: Connectivity::from_polygons(&faces),
+        rest: vec![0.0; n * 3],
+    };
+    (faces, mesh)
+}
+
 #[test]
 fn traversal_of_random_soups() {
     // random triangles over few vertices: lots of non-manifold edges, duplicates,
     // degenerate triangles and touching components
     let mut rng = Rng::new(0x50_u64);
     for round in 0..200 {
-        let n = 3 + rng.below(30) as usize;
-        let faces: Vec<Vec<u32>> = (0..rng.below(40))
-            .map(|_| {
-                let size = 3 + rng.below(4) as usize;
-                (0..size).map(|_| rng.below(n as u64) as u32).collect()
-            })
-            .collect();
-        let mesh = Mesh {
-            name: "soup",
-            vertices: n,
-            faces: Connectivity::from_polygons(&faces),
-            rest: vec![0.0; n * 3],
-        };
+        let (faces, mesh) = soup(&mut rng);
+        let n = mesh.vertices;
         let r = std::panic::catch_unwind(|| check_traversal(&mesh));
         assert!(
             r.is_ok(),
             "round {round}: faces {faces:?} over {n} vertices"
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// the decoding-order traversal (spec section 5.1)
+
+/// Spec 5.1 taken literally, quadratic: the reference the linear construction must
+/// match step for step.
+fn reference_decoding_order(c: &Connectivity, n: usize, face_order: &[u32]) -> Vec<(u32, Stencil)> {
+    let mut faces: Vec<usize> = Vec::new();
+    for &f in face_order {
+        if (f as usize) < c.face_count() && !faces.contains(&(f as usize)) {
+            faces.push(f as usize);
+        }
+    }
+    let rest: Vec<usize> = (0..c.face_count()).filter(|f| !faces.contains(f)).collect();
+    faces.extend(rest);
+    let mut tris: Vec<[u32; 3]> = Vec::new();
+    for f in faces {
+        let face = c.face(f);
+        for i in 1..face.len().saturating_sub(1) {
+            let t = [face[0], face[i], face[i + 1]];
+            if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                tris.push(t);
+            }
+        }
+    }
+    let mut coded = vec![false; n];
+    let mut out = Vec::new();
+    for (i, t) in tris.iter().enumerate() {
+        let new: Vec<usize> = (0..3).filter(|&k| !coded[t[k] as usize]).collect();
+        for k in 0..3 {
+            let v = t[k];
+            if coded[v as usize] {
+                continue;
+            }
+            let (a, b) = (t[(k + 1) % 3], t[(k + 2) % 3]);
+            let mut stencil = None;
+            if new.len() == 1 {
+                for u in &tris[..i] {
+                    if u.contains(&a) && u.contains(&b) {
+                        let kc = (0..3).find(|&j| u[j] != a && u[j] != b).unwrap();
+                        stencil = Some(Stencil::Gate {
+                            a: u[(kc + 1) % 3],
+                            b: u[(kc + 2) % 3],
+                            c: u[kc],
+                        });
+                        break;
+                    }
+                }
+            }
+            let stencil = stencil.unwrap_or_else(|| {
+                let before: Vec<u32> = t.iter().copied().filter(|&u| coded[u as usize]).collect();
+                match before.as_slice() {
+                    [] => Stencil::Start,
+                    [a] => Stencil::Edge { a: *a },
+                    [a, b, ..] => Stencil::Pair { a: *a, b: *b },
+                }
+            });
+            coded[v as usize] = true;
+            out.push((v, stencil));
+        }
+    }
+    out.extend(
+        (0..n as u32)
+            .filter(|&v| !coded[v as usize])
+            .map(|v| (v, Stencil::Start)),
+    );
+    out
+}
+
+/// The face orders to try on a mesh: stored, reversed, shuffled, and the one the
+/// `conn_coding = 2` decoder produces (with and without reorder).
+fn face_orders(mesh: &Mesh, rng: &mut Rng) -> Vec<(String, Connectivity, Vec<u32>)> {
+    let f = mesh.faces.face_count() as u32;
+    let mut shuffled: Vec<u32> = (0..f).collect();
+    for i in (1..shuffled.len()).rev() {
+        shuffled.swap(i, rng.below(i as u64 + 1) as usize);
+    }
+    let mut out = vec![
+        ("stored".to_string(), mesh.faces.clone(), Vec::new()),
+        (
+            "reversed".to_string(),
+            mesh.faces.clone(),
+            (0..f).rev().collect(),
+        ),
+        ("shuffled".to_string(), mesh.faces.clone(), shuffled),
+    ];
+    for reorder in [false, true] {
+        if let Some(e) = dynmesh::format::conn_coder::write_variant(
+            &mesh.faces,
+            mesh.vertices,
+            reorder,
+            dynmesh::format::conn_coder::Variant::V2,
+        ) {
+            let (back, order) = dynmesh::format::conn_coder::read_with_order(
+                &e.payload,
+                0,
+                f,
+                mesh.faces.corner_count() as u32,
+                mesh.vertices as u32,
+                dynmesh::format::conn_coder::Variant::V2,
+            )
+            .unwrap();
+            assert_eq!(back, e.connectivity, "{}", mesh.name);
+            assert_eq!(
+                order, e.face_order,
+                "{}: encoder and decoder orders",
+                mesh.name
+            );
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            assert_eq!(
+                sorted,
+                (0..f).collect::<Vec<_>>(),
+                "{}: a permutation",
+                mesh.name
+            );
+            if reorder {
+                // with reorder the decoded list is already in decoding order
+                assert_eq!(order, (0..f).collect::<Vec<_>>(), "{}", mesh.name);
+            }
+            out.push((format!("conn_coder reorder={reorder}"), back, order));
+        }
+    }
+    out
+}
+
+fn check_decoding_order(mesh: &Mesh, rng: &mut Rng) {
+    for (how, faces, order) in face_orders(mesh, rng) {
+        let what = format!("{} ({how})", mesh.name);
+        let m = Mesh {
+            name: mesh.name,
+            vertices: mesh.vertices,
+            faces: faces.clone(),
+            rest: mesh.rest.clone(),
+        };
+        let t = Traversal::decoding_order(&faces, mesh.vertices, &order);
+        check_properties(&m, &t, &what);
+        let reference = reference_decoding_order(&faces, mesh.vertices, &order);
+        let got: Vec<(u32, Stencil)> = t
+            .order()
+            .iter()
+            .copied()
+            .zip(t.stencils().iter().copied())
+            .collect();
+        assert_eq!(
+            got, reference,
+            "{what}: differs from spec 5.1 taken literally"
+        );
+        let again = Traversal::decoding_order(&faces, mesh.vertices, &order);
+        assert_eq!(again.order(), t.order(), "{what}: deterministic");
+    }
+}
+
+#[test]
+fn decoding_order_traversal_on_awkward_meshes() {
+    let mut rng = Rng::new(7);
+    for mesh in awkward_meshes() {
+        check_decoding_order(&mesh, &mut rng);
+    }
+}
+
+#[test]
+fn decoding_order_traversal_of_random_soups() {
+    let mut rng = Rng::new(0x51_u64);
+    for round in 0..200 {
+        let (faces, mesh) = soup(&mut rng);
+        let n = mesh.vertices;
+        let mut r2 = Rng::new(round);
+        let r = std::panic::catch_unwind(move || check_decoding_order(&mesh, &mut r2));
+        assert!(
+            r.is_ok(),
+            "round {round}: faces {faces:?} over {n} vertices"
+        );
+    }
+}
+
+#[test]
+fn decoding_order_with_reorder_codes_vertices_in_index_order() {
+    // coded with reorder, the conn coder numbers vertices in its decoding order, so
+    // coding position i is vertex i: always on closed meshes, mostly with boundaries
+    // (a vertex first met by a dummy triangle comes with its first real one)
+    let mut rng = Rng::new(3);
+    for (mesh, least) in [
+        (common::tetrahedron(), 1.0),
+        (common::octahedron(), 1.0),
+        (common::grid(9, 7, 0.1, &mut rng), 0.7),
+    ] {
+        let e = dynmesh::format::conn_coder::write_variant(
+            &mesh.faces,
+            mesh.vertices,
+            true,
+            dynmesh::format::conn_coder::Variant::V2,
+        )
+        .unwrap();
+        let t = Traversal::decoding_order(&e.connectivity, mesh.vertices, &e.face_order);
+        // the coding order is increasing, but for vertices first met by a dummy
+        // triangle, which wait for their first real triangle
+        let increasing = t.order().windows(2).filter(|w| w[1] > w[0]).count();
+        assert!(
+            increasing as f64 >= least * (mesh.vertices - 1) as f64,
+            "{}: {increasing} of {} steps increase: {:?}",
+            mesh.name,
+            mesh.vertices - 1,
+            t.order()
         );
     }
 }

@@ -79,6 +79,9 @@ pub struct Encoded {
     /// For every input vertex, its index in the decoded sequence (identity when
     /// `reorder` is false).
     pub new_index: Vec<u32>,
+    /// The decoding order of the faces: the k-th face the decoder produces is face
+    /// `face_order[k]` of `connectivity` (see [`read_with_order`]).
+    pub face_order: Vec<u32>,
     /// Accounting.
     pub stats: ConnStats,
 }
@@ -708,6 +711,29 @@ pub fn read_variant(
     vertex_count: u32,
     variant: Variant,
 ) -> Result<Connectivity, DecodeError> {
+    read_with_order(
+        payload,
+        offset,
+        face_count,
+        corner_count,
+        vertex_count,
+        variant,
+    )
+    .map(|(c, _)| c)
+}
+
+/// [`read_variant`], also returning the faces' decoding order (spec section 4.2.6) as
+/// a permutation of the decoded face list: entry k is the index of the k-th face the
+/// machine produced, the manifold faces in the order of their first triangle, then the
+/// fallback faces in their coded order (the decoding-order traversal, spec 5.1).
+pub fn read_with_order(
+    payload: &[u8],
+    offset: usize,
+    face_count: u32,
+    corner_count: u32,
+    vertex_count: u32,
+    variant: Variant,
+) -> Result<(Connectivity, Vec<u32>), DecodeError> {
     let mut r = ByteReader::new(payload, offset, "CONN");
     let flags = r.varint()?;
     let known = match variant {
@@ -875,13 +901,20 @@ pub fn read_variant(
     }
     let mut fallback = fallback.into_iter();
     let mut c = Connectivity::with_capacity(face_count as usize, corner_count as usize);
-    for f in faces {
-        match f.or_else(|| fallback.next()) {
+    let mut order: Vec<u32> = positions.iter().map(|&p| p as u32).collect();
+    for (i, f) in faces.into_iter().enumerate() {
+        match f {
             Some(face) => c.push_face(&face),
-            None => return Err(bad_b("fewer faces than face_count".into())),
+            None => match fallback.next() {
+                Some(face) => {
+                    order.push(i as u32);
+                    c.push_face(&face);
+                }
+                None => return Err(bad_b("fewer faces than face_count".into())),
+            },
         }
     }
-    Ok(c)
+    Ok((c, order))
 }
 
 // -------------------------------------------------------------------------------------
@@ -1470,7 +1503,8 @@ pub fn write_variant(
     let payload = w.bytes;
 
     // the decoder must give exactly the intended connectivity
-    let back = read_variant(&payload, 0, face_count, corner_count, vcount, variant).ok()?;
+    let (back, face_order) =
+        read_with_order(&payload, 0, face_count, corner_count, vcount, variant).ok()?;
     let expect = if reorder {
         let mut e = Connectivity::with_capacity(c.face_count(), c.corner_count());
         let mut order: Vec<usize> = group_face.iter().map(|&f| f as usize).collect();
@@ -1505,5 +1539,6 @@ pub fn write_variant(
         payload,
         connectivity: back,
         new_index,
+        face_order,
     })
 }

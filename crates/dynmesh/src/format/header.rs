@@ -14,11 +14,33 @@ pub enum Coding {
     Predictive = 1,
 }
 
-/// The traversal that orders the vertices (only one so far).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The traversal that orders the vertices (`HEAD` byte 18).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum TraversalKind {
     /// Breadth-first region growing (paper section 2), seeds in triangle order.
+    #[default]
     RegionGrowing = 0,
+    /// The triangles in the order the connectivity decoder produced their faces, each
+    /// new vertex coded when its first triangle comes (spec section 5.1; bitstream
+    /// version 3).
+    DecodingOrder = 1,
+}
+
+impl TraversalKind {
+    /// The name used by the CLI and the Python bindings.
+    pub fn name(self) -> &'static str {
+        match self {
+            TraversalKind::RegionGrowing => "region-growing",
+            TraversalKind::DecodingOrder => "decoding-order",
+        }
+    }
+
+    /// The kind of a [`TraversalKind::name`].
+    pub fn from_name(name: &str) -> Option<TraversalKind> {
+        [TraversalKind::RegionGrowing, TraversalKind::DecodingOrder]
+            .into_iter()
+            .find(|k| k.name() == name)
+    }
 }
 
 /// How the `CONN` chunk is coded (`HEAD` byte 21; bitstream version 2 and later).
@@ -157,9 +179,11 @@ impl Header {
         if flags & !FLAG_TIMING != 0 {
             return Err(bad(format!("unknown flags 0x{flags:02x}"), 17));
         }
-        let traversal = match r.u8()? {
-            0 => TraversalKind::RegionGrowing,
-            t => return Err(bad(format!("unknown traversal {t}"), 18)),
+        let traversal = match (version, r.u8()?) {
+            (_, 0) => TraversalKind::RegionGrowing,
+            (3.., 1) if coding == Coding::Predictive => TraversalKind::DecodingOrder,
+            (3.., 1) => return Err(bad("raw coding with traversal 1".into(), 18)),
+            (_, t) => return Err(bad(format!("unknown traversal {t}"), 18)),
         };
         let spatial_id = r.u8()?;
         let set_bits = r.u8()?;
