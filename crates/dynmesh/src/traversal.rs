@@ -89,14 +89,7 @@ impl Traversal {
         let edges = EdgeTable::new(&triangles, vertex_count);
         let adjacency = Adjacency::new(&triangles, vertex_count);
 
-        let mut t = Traversal {
-            order: Vec::with_capacity(vertex_count),
-            stencils: Vec::with_capacity(vertex_count),
-            neighbour_starts: Vec::with_capacity(vertex_count + 1),
-            neighbours: Vec::new(),
-            regions: 0,
-        };
-        t.neighbour_starts.push(0);
+        let mut t = Traversal::empty(vertex_count);
         let mut coded = vec![false; vertex_count];
         let mut in_region = vec![false; triangles.len()];
         // FIFO entries: (triangle, side); side k is the edge (corner k, corner k+1)
@@ -220,26 +213,11 @@ impl Traversal {
         }
         let adjacency = Adjacency::new(&triangles, vertex_count);
         // per-vertex lists of the triangles walked so far (CSR sized up front)
-        let mut starts = vec![0u32; vertex_count + 1];
-        for t in &triangles {
-            for &v in t {
-                starts[v as usize + 1] += 1;
-            }
-        }
-        for v in 0..vertex_count {
-            starts[v + 1] += starts[v];
-        }
+        let starts = corner_starts(&triangles, vertex_count);
         let mut fill = starts.clone();
         let mut around = vec![0u32; starts[vertex_count] as usize];
 
-        let mut t = Traversal {
-            order: Vec::with_capacity(vertex_count),
-            stencils: Vec::with_capacity(vertex_count),
-            neighbour_starts: Vec::with_capacity(vertex_count + 1),
-            neighbours: Vec::new(),
-            regions: 0,
-        };
-        t.neighbour_starts.push(0);
+        let mut t = Traversal::empty(vertex_count);
         let mut coded = vec![false; vertex_count];
         for (i, &tri) in triangles.iter().enumerate() {
             let new = tri.iter().filter(|&&v| !coded[v as usize]).count();
@@ -293,6 +271,19 @@ impl Traversal {
         t
     }
 
+    /// No vertex coded yet, room for `vertex_count`.
+    fn empty(vertex_count: usize) -> Traversal {
+        let mut neighbour_starts = Vec::with_capacity(vertex_count + 1);
+        neighbour_starts.push(0);
+        Traversal {
+            order: Vec::with_capacity(vertex_count),
+            stencils: Vec::with_capacity(vertex_count),
+            neighbour_starts,
+            neighbours: Vec::new(),
+            regions: 0,
+        }
+    }
+
     fn code(&mut self, v: u32, stencil: Stencil, adjacency: &Adjacency, coded: &mut [bool]) {
         for &n in adjacency.neighbours(v) {
             if coded[n as usize] {
@@ -328,6 +319,21 @@ impl Traversal {
     }
 }
 
+/// `starts[v]..starts[v + 1]`: where vertex `v`'s corners go in a list of the
+/// triangles around each vertex (prefix sums of the corner counts).
+fn corner_starts(triangles: &[[u32; 3]], vertex_count: usize) -> Vec<u32> {
+    let mut starts = vec![0u32; vertex_count + 1];
+    for t in triangles {
+        for &v in t {
+            starts[v as usize + 1] += 1;
+        }
+    }
+    for v in 0..vertex_count {
+        starts[v + 1] += starts[v];
+    }
+    starts
+}
+
 /// The triangles around each vertex, in increasing triangle index (a CSR list built in
 /// one pass, so that finding the triangles on an edge costs the vertex's degree, not a
 /// search of a global table).
@@ -339,15 +345,7 @@ struct EdgeTable<'t> {
 
 impl<'t> EdgeTable<'t> {
     fn new(triangles: &'t [[u32; 3]], vertex_count: usize) -> Self {
-        let mut starts = vec![0u32; vertex_count + 1];
-        for t in triangles {
-            for &v in t {
-                starts[v as usize + 1] += 1;
-            }
-        }
-        for v in 0..vertex_count {
-            starts[v + 1] += starts[v];
-        }
+        let starts = corner_starts(triangles, vertex_count);
         let mut fill = starts.clone();
         let mut list = vec![0u32; starts[vertex_count] as usize];
         for (i, t) in triangles.iter().enumerate() {

@@ -207,13 +207,7 @@ fn roundtrip_random_polygon_soups() {
     // faces, touching components and unreferenced vertices, all at once
     let mut rng = Rng::new(0x50);
     for round in 0..60 {
-        let n = 3 + rng.below(20) as usize;
-        let faces: Vec<Vec<u32>> = (0..rng.below(25))
-            .map(|_| {
-                let size = 3 + rng.below(4) as usize;
-                (0..size).map(|_| rng.below(n as u64) as u32).collect()
-            })
-            .collect();
+        let (n, faces) = common::random_soup(&mut rng, 20, 25);
         let mesh = Mesh {
             name: "soup",
             vertices: n,

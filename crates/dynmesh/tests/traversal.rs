@@ -192,13 +192,7 @@ fn traversal_of_closed_surfaces_has_one_start() {
 
 /// Random faces of 3 to 6 corners over 3 to 32 vertices (up to 39 faces).
 fn soup(rng: &mut Rng) -> (Vec<Vec<u32>>, Mesh) {
-    let n = 3 + rng.below(30) as usize;
-    let faces: Vec<Vec<u32>> = (0..rng.below(40))
-        .map(|_| {
-            let size = 3 + rng.below(4) as usize;
-            (0..size).map(|_| rng.below(n as u64) as u32).collect()
-        })
-        .collect();
+    let (n, faces) = common::random_soup(rng, 30, 40);
     let mesh = Mesh {
         name: "soup",
         vertices: n,

@@ -49,6 +49,20 @@ pub struct Mesh {
     pub rest: Vec<f32>,
 }
 
+/// Random faces of 3 to 6 corners over `3 + below(extra)` vertices, `below(faces)` of
+/// them: non-manifold edges, duplicates, degenerate faces, touching components and
+/// unreferenced vertices, all at once. Returns the vertex count and the faces.
+pub fn random_soup(rng: &mut Rng, extra: u64, faces: u64) -> (usize, Vec<Vec<u32>>) {
+    let n = 3 + rng.below(extra) as usize;
+    let faces = (0..rng.below(faces))
+        .map(|_| {
+            let size = 3 + rng.below(4) as usize;
+            (0..size).map(|_| rng.below(n as u64) as u32).collect()
+        })
+        .collect();
+    (n, faces)
+}
+
 fn random_points(n: usize, rng: &mut Rng) -> Vec<f32> {
     (0..n * 3).map(|_| rng.range(-1.0, 1.0) as f32).collect()
 }
