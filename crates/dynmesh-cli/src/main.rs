@@ -158,9 +158,9 @@ pub struct CodecArgs {
     /// paper's order-0 models).
     #[arg(long)]
     pub residual_coding: Option<String>,
-    /// Prediction order: region-growing (the default: the paper's breadth-first
-    /// traversal) or decoding-order (the connectivity decoder's own order, bitstream
-    /// version 3; with --reorder the vertices are then predicted mostly in index order).
+    /// Prediction order: decoding-order (the default: the connectivity decoder's own
+    /// order, bitstream version 3; with --reorder the vertices are then predicted
+    /// mostly in index order) or region-growing (the paper's breadth-first traversal).
     #[arg(long)]
     pub traversal: Option<String>,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.

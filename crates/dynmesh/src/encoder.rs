@@ -39,7 +39,8 @@ pub enum PredictorChoice {
 /// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), the rANS residual coding
 /// (context-modelled symbols, table-driven decoding), compressed connectivity with
 /// degree-driven contexts (`Degree`) restoring the input order, parallelogram for the
-/// first frame, the paper's region-growing traversal. The per-vertex `blend` predictor codes about 2%
+/// first frame, vertices predicted in the connectivity decoder's order
+/// (`TraversalKind::DecodingOrder`). The per-vertex `blend` predictor codes about 2%
 /// smaller on the chicken but decodes about half as fast, so it is an option, not the
 /// default (see `docs/results/beyond-the-paper.md`). The paper's own setup is the same
 /// predictor with [`ResidualCoding::V1`] and `TraversalKind::RegionGrowing`.
@@ -68,9 +69,10 @@ pub struct EncodeOptions {
     /// connectivity and the paper's predictors this writes exactly the version 1 stream
     /// of earlier releases).
     pub residual_coding: ResidualCoding,
-    /// The prediction order: the paper's breadth-first region growing (`RegionGrowing`,
-    /// the default, which every version reads) or the connectivity decoder's own order
-    /// (`DecodingOrder`, bitstream version 3; spec section 5.1). Lossless streams have no
+    /// The prediction order: the connectivity decoder's own order (`DecodingOrder`, the
+    /// default, bitstream version 3; spec section 5.1) or the paper's breadth-first
+    /// region growing (`RegionGrowing`, which every version reads; with it the other
+    /// options write exactly the streams of earlier releases). Lossless streams have no
     /// traversal and ignore it. See `docs/results/connectivity.md`.
     pub traversal: TraversalKind,
 }
@@ -91,7 +93,7 @@ impl Default for EncodeOptions {
             connectivity: ConnectivityCoding::Degree,
             reorder: false,
             residual_coding: ResidualCoding::Rans,
-            traversal: TraversalKind::RegionGrowing,
+            traversal: TraversalKind::DecodingOrder,
         }
     }
 }
