@@ -158,6 +158,11 @@ pub struct CodecArgs {
     /// paper's order-0 models).
     #[arg(long)]
     pub residual_coding: Option<String>,
+    /// Prediction order: region-growing (the default: the paper's breadth-first
+    /// traversal) or decoding-order (the connectivity decoder's own order, bitstream
+    /// version 3; with --reorder the vertices are then predicted mostly in index order).
+    #[arg(long)]
+    pub traversal: Option<String>,
     /// Threads for the per-frame predictor trials of --predictor auto: 0 (the default)
     /// one per candidate, at most the machine's cores; 1 runs on one thread. The output
     /// is the same whatever the number.

@@ -39,10 +39,12 @@ pub enum PredictorChoice {
 /// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), the rANS residual coding
 /// (context-modelled symbols, table-driven decoding), compressed connectivity with
 /// degree-driven contexts (`Degree`) restoring the input order, parallelogram for the
-/// first frame. The per-vertex `blend` predictor codes about 2% smaller on the chicken
-/// but decodes about half as fast, so it is an option, not the default (see
-/// `docs/results/beyond-the-paper.md`). The paper's own setup is the same predictor
-/// with [`ResidualCoding::V1`].
+/// first frame, the paper's region-growing traversal. The per-vertex `blend` predictor
+/// codes about 2% smaller on the chicken but decodes about half as fast, so it is an
+/// option, not the default (see `docs/results/beyond-the-paper.md`); so is predicting in
+/// the connectivity decoder's order (`TraversalKind::DecodingOrder`: 4.5% smaller on
+/// horse gallop, 2.5% larger on dance, see `docs/results/connectivity.md`). The paper's
+/// own setup is the same predictor with [`ResidualCoding::V1`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct EncodeOptions {
     /// Quantisation.
@@ -54,7 +56,7 @@ pub struct EncodeOptions {
     /// How the connectivity is coded. `Degree` (the default) writes a bitstream
     /// version 3 stream, `Compressed` a version 2 stream (as earlier releases did by
     /// default); `Simple` writes exactly the version 1 stream of earlier releases (with
-    /// `ResidualCoding::V1` and the paper's predictors).
+    /// `ResidualCoding::V1`, the paper's predictors and `TraversalKind::RegionGrowing`).
     pub connectivity: ConnectivityCoding,
     /// With `Degree` or `Compressed`: let the codec choose the vertex and face order (and each
     /// face's first corner) instead of restoring the input's. The decoded sequence then
@@ -68,6 +70,13 @@ pub struct EncodeOptions {
     /// connectivity and the paper's predictors this writes exactly the version 1 stream
     /// of earlier releases).
     pub residual_coding: ResidualCoding,
+    /// The prediction order: the paper's breadth-first region growing
+    /// (`RegionGrowing`, the default, which every version reads; with it the other
+    /// options write exactly the streams of earlier releases) or the connectivity
+    /// decoder's own order (`DecodingOrder`, bitstream version 3; spec section 5.1).
+    /// Lossless streams have no traversal and ignore it. See
+    /// `docs/results/connectivity.md`.
+    pub traversal: TraversalKind,
     /// Threads for the predictor trials of `Auto` (one trial per candidate and frame):
     /// 0 (the default) uses as many as there are candidates, at most the machine's
     /// parallelism; 1 runs everything on the calling thread. The stream is the same
@@ -91,6 +100,7 @@ impl Default for EncodeOptions {
             connectivity: ConnectivityCoding::Degree,
             reorder: false,
             residual_coding: ResidualCoding::Rans,
+            traversal: TraversalKind::RegionGrowing,
             threads: 0,
         }
     }
@@ -226,7 +236,11 @@ pub fn encode_with_coding(
         face_count,
         corner_count,
         coding,
-        traversal: TraversalKind::RegionGrowing,
+        traversal: if coding == Coding::Raw {
+            TraversalKind::RegionGrowing
+        } else {
+            options.traversal
+        },
         connectivity: ConnectivityCoding::Simple,
         timing: seq.timing(),
         step,
@@ -263,8 +277,11 @@ pub fn encode_with_coding(
             .map(|c| (v, c))
     });
     // the oldest version with every feature the stream uses, so that every stream
-    // stays byte for byte what earlier releases wrote for the same options
-    let residual_version = if header.residual_coding == ResidualCoding::Rans {
+    // stays byte for byte what earlier releases wrote for the same options (traversal 1
+    // is a version 3 feature like the rANS residuals)
+    let residual_version = if header.residual_coding == ResidualCoding::Rans
+        || header.traversal == TraversalKind::DecodingOrder
+    {
         BITSTREAM_VERSION
     } else if v2_prediction {
         2
@@ -272,6 +289,7 @@ pub fn encode_with_coding(
         1
     };
     let reordered;
+    let mut face_order = Vec::new();
     let (version, conn_payload, seq) = match coded {
         None => (
             residual_version,
@@ -287,6 +305,7 @@ pub fn encode_with_coding(
             stats.connectivity = coding;
             stats.bytes_connectivity_order = c.stats.order_bytes;
             stats.connectivity_fallback_faces = c.stats.fallback_faces;
+            face_order = c.face_order;
             let seq = if options.reorder {
                 reordered = reorder_vertices(seq, &c.new_index, c.connectivity)
                     .map_err(|e| EncodeError::InvalidOption(format!("reorder: {e}")))?;
@@ -321,7 +340,12 @@ pub fn encode_with_coding(
             }
         }
         Coding::Predictive => {
-            let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
+            let traversal = Traversal::of_kind(
+                header.traversal,
+                seq.connectivity(),
+                seq.vertex_count(),
+                &face_order,
+            );
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
             enc.threads = match options.threads {
                 0 => std::thread::available_parallelism()
