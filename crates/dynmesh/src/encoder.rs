@@ -1,5 +1,6 @@
 //! The encoder: options, the one-shot [`encode`], and what it reports.
 
+use crate::entropy::RansEncoder;
 use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
 pub use crate::format::header::ConnectivityCoding;
@@ -600,6 +601,10 @@ struct Scratch {
     cur: Vec<f64>,
     carry: Carry,
     residuals: Vec<i32>,
+    /// the rANS encoder's operation buffers, kept from frame to frame (allocating them
+    /// anew in every trial made two threads barely faster than one: each frame's new
+    /// worker thread grew and trimmed its malloc arena)
+    rans_ops: RansEncoder,
 }
 
 /// What every trial of a frame reads.
@@ -674,7 +679,7 @@ fn run_trial(t: &TrialInputs<'_>, p: Predictor, sc: &mut Scratch) -> Result<Tria
                 .rans
                 .cloned()
                 .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
-            trial.payload = coder.encode(t.traversal, &sc.residuals);
+            trial.payload = coder.encode_reusing(t.traversal, &sc.residuals, &mut sc.rans_ops);
             trial.rans = Some(coder);
         }
     }

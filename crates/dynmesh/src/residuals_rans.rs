@@ -138,9 +138,21 @@ impl RansCoder {
     }
 
     /// Codes one frame's residuals (coding order, x y z per vertex).
+    #[cfg(test)]
     pub fn encode(&mut self, traversal: &Traversal, residuals: &[i32]) -> Vec<u8> {
         // a symbol and a sign per residual, most of the time
         let mut enc = RansEncoder::with_capacity(residuals.len() * 2);
+        self.encode_reusing(traversal, residuals, &mut enc)
+    }
+
+    /// [`RansCoder::encode`] with the operation buffers of `enc` (left empty, capacity
+    /// kept): frame after frame, nothing large is allocated.
+    pub fn encode_reusing(
+        &mut self,
+        traversal: &Traversal,
+        residuals: &[i32],
+        enc: &mut RansEncoder,
+    ) -> Vec<u8> {
         for (i, (&v, r)) in traversal
             .order()
             .iter()
@@ -173,7 +185,7 @@ impl RansCoder {
             }
         }
         self.end_frame();
-        enc.finish()
+        enc.finish_reusing()
     }
 
     /// Decodes one frame's residuals into `out` (coding order).

@@ -168,6 +168,8 @@ struct Op {
 #[derive(Clone, Debug, Default)]
 pub struct RansEncoder {
     ops: Vec<Op>,
+    /// scratch for [`RansEncoder::finish_reusing`]
+    words: Vec<u16>,
 }
 
 impl RansEncoder {
@@ -180,6 +182,7 @@ impl RansEncoder {
     pub fn with_capacity(ops: usize) -> Self {
         RansEncoder {
             ops: Vec::with_capacity(ops),
+            words: Vec::new(),
         }
     }
 
@@ -220,9 +223,16 @@ impl RansEncoder {
     }
 
     /// The stream: the final states, then the words in decoding order.
-    pub fn finish(self) -> Vec<u8> {
+    pub fn finish(mut self) -> Vec<u8> {
+        self.finish_reusing()
+    }
+
+    /// [`RansEncoder::finish`], leaving the encoder empty with its buffers kept, so that
+    /// coding frame after frame allocates nothing large.
+    pub fn finish_reusing(&mut self) -> Vec<u8> {
         let mut x = [RANS_L; LANES];
-        let mut words: Vec<u16> = Vec::with_capacity(self.ops.len() / 2 + 1);
+        let words = &mut self.words;
+        words.clear();
         for op in self.ops.iter().rev() {
             let lane = lane_index(usize::from(op.lane));
             let freq = u32::from(op.freq);
@@ -242,6 +252,7 @@ impl RansEncoder {
         for w in words.iter().rev() {
             out.extend_from_slice(&w.to_le_bytes());
         }
+        self.ops.clear();
         out
     }
 
