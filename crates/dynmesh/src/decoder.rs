@@ -921,10 +921,15 @@ fn decode_pipelined(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), 
     std::thread::scope(|s| {
         let (tx, rx) =
             std::sync::mpsc::sync_channel::<Result<DecodedResiduals, DecodeError>>(PIPELINE_DEPTH);
+        // residual buffers go back to the parser once reconstructed
+        let (back_tx, back_rx) = std::sync::mpsc::channel::<Vec<i32>>();
         let producer = s.spawn(move || {
             // the parser writes nothing into this buffer while reconstruction is deferred
             let mut unused = vec![0.0f32; n];
             loop {
+                if let (Ok(buf), Some(fd)) = (back_rx.try_recv(), dec.parser.frames.as_mut()) {
+                    fd.residuals = buf;
+                }
                 let item = match dec.next_frame_into(&mut unused) {
                     Ok(true) => match dec.parser.frames.as_mut().and_then(|f| f.pending.take()) {
                         Some(frame) => Ok(frame),
@@ -954,6 +959,7 @@ fn decode_pipelined(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), 
                     {
                         break Err(e);
                     }
+                    let _ = back_tx.send(frame.residuals);
                 }
                 Ok(Err(e)) => break Err(e),
                 // the parser reached the end properly
