@@ -34,6 +34,11 @@ enum CarryKind {
 }
 
 impl Carry {
+    /// True when this carry holds values of `kind` for `n` coding positions.
+    fn holds(&self, kind: CarryKind, n: usize) -> bool {
+        self.kind == kind && self.values.len() == n
+    }
+
     fn prepare(&mut self, kind: CarryKind, n: usize) {
         self.kind = kind;
         self.values.resize(n, [0.0; 3]);
@@ -285,7 +290,7 @@ fn mvavg_frame<P: Place>(
     sink: &mut P,
 ) -> Result<(), QuantiseError> {
     let n = traversal.order().len();
-    let have = carried.kind == CarryKind::Averages && carried.values.len() == n;
+    let have = carried.holds(CarryKind::Averages, n);
     carry.prepare(CarryKind::Averages, n);
     for (i, (&v, &stencil)) in traversal
         .order()
@@ -322,7 +327,7 @@ fn angle_frame<P: Place>(
     sink: &mut P,
 ) -> Result<(), QuantiseError> {
     let n = traversal.order().len();
-    let have = carried.kind == CarryKind::AngleCoords && carried.values.len() == n;
+    let have = carried.holds(CarryKind::AngleCoords, n);
     carry.prepare(CarryKind::AngleCoords, n);
     for (i, (&v, &stencil)) in traversal
         .order()

@@ -33,6 +33,30 @@ pub(crate) fn level(x: u32, max: usize) -> usize {
     ((32 - x.leading_zeros()) as usize).min(max)
 }
 
+/// The token and bucket model indexes of axis `k` from the activity `a` and the
+/// previous-frame magnitude `p` (shared with the rANS coding, which uses the same
+/// contexts).
+#[inline]
+pub(crate) fn models(k: usize, a: u32, p: u32) -> (usize, usize) {
+    let ln = level(a, N_LEVELS - 1);
+    let lp = level(p, P_LEVELS - 1);
+    ((k * N_LEVELS + ln) * P_LEVELS + lp, k * N_LEVELS + ln)
+}
+
+/// The activity of axis `k` (spec `spec/prediction-v2.md` section 3): `sum` is the
+/// axis-`k` magnitude sum over the `n` coded neighbours, `before` the vertex's axis
+/// `k - 1` magnitude in this frame, `p` its axis-`k` magnitude in the previous frame.
+#[inline]
+pub(crate) fn activity(k: usize, sum: u32, n: u32, before: u32, p: u32) -> u32 {
+    if n == 0 {
+        2 * p
+    } else if k == 0 {
+        2 * sum / n
+    } else {
+        (2 * sum + 2 * before) / (n + 1)
+    }
+}
+
 /// The coder's state, carried from frame to frame; encoder and decoder keep identical
 /// copies.
 #[derive(Clone, Debug)]
@@ -59,23 +83,16 @@ impl CtxCoder {
     #[inline]
     fn context(&self, v: u32, neighbours: &[u32], k: usize) -> (usize, usize) {
         let p = u32::from(self.prev_mag[v as usize * 3 + k]);
-        let n = if neighbours.is_empty() {
-            2 * p
+        let sum: u32 = neighbours
+            .iter()
+            .map(|&u| u32::from(self.cur_mag[u as usize * 3 + k]))
+            .sum();
+        let before = if k > 0 {
+            u32::from(self.cur_mag[v as usize * 3 + k - 1])
         } else {
-            let s: u32 = neighbours
-                .iter()
-                .map(|&u| u32::from(self.cur_mag[u as usize * 3 + k]))
-                .sum();
-            if k > 0 {
-                (2 * s + 2 * u32::from(self.cur_mag[v as usize * 3 + k - 1]))
-                    / (neighbours.len() as u32 + 1)
-            } else {
-                2 * s / neighbours.len() as u32
-            }
+            0
         };
-        let ln = level(n, N_LEVELS - 1);
-        let lp = level(p, P_LEVELS - 1);
-        ((k * N_LEVELS + ln) * P_LEVELS + lp, k * N_LEVELS + ln)
+        models(k, activity(k, sum, neighbours.len() as u32, before, p), p)
     }
 
     fn end_frame(&mut self) {

@@ -15,7 +15,9 @@ use crate::entropy::{
 use crate::error::DecodeError;
 use crate::traversal::Traversal;
 
-use crate::residuals_ctx::{end_error, level, BUCKETS, CONTEXTS, ESC, N_LEVELS, P_LEVELS, TOKENS};
+use crate::residuals_ctx::{
+    activity, end_error, models, BUCKETS, CONTEXTS, ESC, N_LEVELS, P_LEVELS, TOKENS,
+};
 
 /// The initial counts of the token models of neighbour level `ln`: `32 >> d` (at least
 /// 1) for a token at distance `d` from the magnitude the level suggests.
@@ -40,29 +42,6 @@ pub(crate) struct RansCoder {
     cur_mag: Vec<u16>,
     tokens: Vec<RansModel<16>>,
     buckets: Vec<RansModel<32>>,
-}
-
-/// The token and bucket model indexes of axis `k` from the activity `a` and the
-/// previous-frame magnitude `p`.
-#[inline]
-fn models(k: usize, a: u32, p: u32) -> (usize, usize) {
-    let ln = level(a, N_LEVELS - 1);
-    let lp = level(p, P_LEVELS - 1);
-    ((k * N_LEVELS + ln) * P_LEVELS + lp, k * N_LEVELS + ln)
-}
-
-/// The activity of axis `k` (spec `spec/prediction-v2.md` section 3): `sums[k]` is the
-/// axis-`k` magnitude sum over the `n` coded neighbours, `before` the vertex's axis
-/// `k - 1` magnitude in this frame, `p` its axis-`k` magnitude in the previous frame.
-#[inline]
-fn activity(k: usize, sum: u32, n: u32, before: u32, p: u32) -> u32 {
-    if n == 0 {
-        2 * p
-    } else if k == 0 {
-        2 * sum / n
-    } else {
-        (2 * sum + 2 * before) / (n + 1)
-    }
 }
 
 /// The rANS lane every operation uses (the stream has one state).
