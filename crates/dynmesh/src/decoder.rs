@@ -901,23 +901,23 @@ const PIPELINE_DEPTH: usize = 4;
 /// loop: a frame's reconstruction error before any error the parser met later.
 fn decode_pipelined(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), DecodeError> {
     let n = dec.frame_len();
-    let (header, traversal) = match dec.parser.frames.as_mut() {
+    // the reconstruction state moves to this thread (the parser no longer needs it);
+    // the traversal is read by both
+    let (header, traversal, mut state, mut blend) = match dec.parser.frames.as_mut() {
         Some(fd) => {
             fd.defer_reconstruction = true;
             match &fd.traversal {
-                Some(t) => (fd.header.clone(), t.clone()),
+                Some(t) => (
+                    fd.header.clone(),
+                    t.clone(),
+                    std::mem::replace(&mut fd.state, FrameState::new(0)),
+                    std::mem::replace(&mut fd.blend, BlendState::new(0)),
+                ),
                 None => return Err(DecodeError::Usage("not a predictive stream".into())),
             }
         }
         None => return Err(DecodeError::Usage("no frames to decode".into())),
     };
-    let v = header.vertex_count as usize;
-    let mut state = FrameState::new(v);
-    let mut blend = BlendState::new(if header.predictor_set.contains(&Predictor::Blend) {
-        v
-    } else {
-        0
-    });
     std::thread::scope(|s| {
         let (tx, rx) =
             std::sync::mpsc::sync_channel::<Result<DecodedResiduals, DecodeError>>(PIPELINE_DEPTH);
