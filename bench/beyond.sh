@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
 # Beyond the paper (issue 8): the paper's auto (angle + mvavg per frame, v1 residual
-# coding) against the new encoder, per sequence; JSON rows into docs/results/beyond/.
-# Usage: bash bench/beyond.sh [BITS] [NEW_PREDICTORS]
+# coding) against dynmesh's encoders, per sequence; JSON rows into docs/results/beyond/:
+#   NAME.paper.json    the paper's auto, v1 residuals
+#   NAME.default.json  the default encoder (auto, rANS residuals, rate-distortion optimised)
+#   NAME.blend.json    blend, rANS residuals, rate-distortion optimised
+#   NAME.new.json      blend, context residuals, rounding to the nearest index (idea 2)
+# Usage: bash bench/beyond.sh [BITS]; then python3 bench/beyond_table.py [SUFFIX]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BITS=${1:-8..19}
-NEW=${2:-blend}
 D=../shared/datasets
 OUT=docs/results/beyond
 mkdir -p "$OUT"
@@ -14,9 +17,10 @@ for s in chicken_crossing cow_elastic_cowheavy dance_briceno horse_gallop_sumner
     houdini_vellum_ssdr gall_dance/original gall_dog/original gall_handstand/original \
     dembones_bone_alembic lowpoly_cat_run/original/animation walking_cat_depraz/original/OBJ; do
     name=${s%%/*}
-    target/release/dynmesh sweep "$D/$s" --bits "$BITS" --predictors auto --auto-set angle,mvavg \
-        --residual-coding v1 --no-noise --json --name "$name" >"$OUT/$name.paper.json" 2>/dev/null
-    target/release/dynmesh sweep "$D/$s" --bits "$BITS" --predictors "$NEW" --auto-set blend,mvavg \
-        --residual-coding context --no-noise --json --name "$name" >"$OUT/$name.new.json" 2>/dev/null
+    sweep() { target/release/dynmesh sweep "$D/$s" --bits "$BITS" --no-noise --json --name "$name" "$@" 2>/dev/null; }
+    sweep --predictors auto --auto-set angle,mvavg --residual-coding v1 >"$OUT/$name.paper.json"
+    sweep --predictors auto --auto-set angle,mvavg >"$OUT/$name.default.json"
+    sweep --predictors blend >"$OUT/$name.blend.json"
+    sweep --predictors blend --residual-coding context --no-rdo >"$OUT/$name.new.json"
     echo "$name done"
 done

@@ -1,7 +1,10 @@
-"""Ratio of the new encoder's geometry bpvf to the paper's auto at equal KG (kg, per-frame
-centroid), interpolated linearly in (log KG, bpvf) between measured bits, like peers.md."""
+"""Ratio of an encoder's geometry bpvf to the paper's auto at equal KG (kg, per-frame
+centroid), interpolated linearly in (log KG, bpvf) between measured bits, like peers.md.
+Usage: python3 bench/beyond_table.py [DIR] [SUFFIX]; SUFFIX picks NAME.SUFFIX.json
+(default, blend or new; see bench/beyond.sh)."""
 import json, math, sys, glob, os
 D = sys.argv[1] if len(sys.argv) > 1 else "docs/results/beyond"
+SUFFIX = sys.argv[2] if len(sys.argv) > 2 else "default"
 TARGETS = [0.1, 0.03, 0.01]
 
 def curve(rows, pred):
@@ -20,7 +23,7 @@ print("|---|" + "---|" * len(TARGETS))
 for p in sorted(glob.glob(os.path.join(D, "*.paper.json"))):
     name = os.path.basename(p)[: -len(".paper.json")]
     paper = json.load(open(p))
-    new = json.load(open(p.replace(".paper.", ".new.")))
+    new = json.load(open(p.replace(".paper.", "." + SUFFIX + ".")))
     pp = curve(paper, "auto")
     preds = sorted({r["predictor"] for r in new})
     np_ = curve(new, preds[0])

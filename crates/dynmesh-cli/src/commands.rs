@@ -313,6 +313,7 @@ pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), St
         "max_error_rel": d.max_error_rel,
         "rmse_rel": d.rmse_rel,
         "step": stats.step,
+        "error_bound": stats.error_bound,
         "encode_seconds": encode_seconds,
         "decode_seconds": decode_seconds,
         "encode_vertex_frames_per_second": vf / encode_seconds.max(1e-12),

@@ -85,7 +85,7 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
         "bpvf",
         "kg",
         "max error",
-        "step/2",
+        "bound",
         "encode ms",
         "decode ms"
     );
@@ -128,7 +128,7 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
                 dynmesh::bpvf(bytes.len(), seq.vertex_count(), seq.frame_count()),
                 d.kg,
                 d.max_error,
-                stats.step / 2.0,
+                stats.error_bound,
                 te,
                 td
             );

@@ -167,6 +167,7 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         residual_coding,
         traversal,
         threads: c.threads,
+        rdo: !c.no_rdo,
     })
 }
 

@@ -125,7 +125,8 @@ pub struct CodecArgs {
     /// Quantisation: step = bounding-box diagonal / 2^N (default 12).
     #[arg(long, conflicts_with_all = ["step", "lossless"])]
     pub bits: Option<u32>,
-    /// Quantisation: an absolute step; every coordinate is decoded within step/2.
+    /// Quantisation: an absolute step; every coordinate is decoded within one step
+    /// (within step/2 with --no-rdo or --residual-coding v1).
     #[arg(long, conflicts_with = "lossless")]
     pub step: Option<f64>,
     /// Store frames losslessly (raw float32).
@@ -168,6 +169,12 @@ pub struct CodecArgs {
     /// is the same whatever the number.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Round every residual to the nearest step, so every coordinate decodes within
+    /// step/2. By default the encoder weighs bits against error residual by residual
+    /// (rate-distortion optimised quantisation: the same stream format, 0-20% smaller at
+    /// equal KG error, every coordinate within one step); v1 residuals always round.
+    #[arg(long)]
+    pub no_rdo: bool,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.
     #[arg(long, conflicts_with_all = ["bits", "step", "lossless", "max_error"])]
     pub target_kg: Option<f64>,

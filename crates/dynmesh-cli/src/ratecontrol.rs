@@ -2,9 +2,10 @@
 //! smallest stream meeting the target.
 //!
 //! - `--max-error E`: the predictive loop is closed (every prediction is made from
-//!   decoded positions), so each coordinate is decoded within `step / 2` of the input;
-//!   `step = 2E` is therefore the coarsest step that meets the bound, hence the smallest
-//!   file. The decoded result is checked (the `f32` output rounding can add half an ulp);
+//!   decoded positions), so each coordinate is decoded within `step / 2` of the input
+//!   when residuals are rounded to the nearest index, within `step` with the encoder's
+//!   rate-distortion optimisation. Both are tried (`step = 2E` rounding, `step = E`
+//!   optimised) and the smaller stream is kept. The decoded result is checked (the `f32` output rounding can add half an ulp);
 //!   if it misses, the step shrinks by twice the excess (then 4, 8, ... times) until it
 //!   meets the bound.
 //! - `--target-kg X` (`kg`, per-frame centroid): KG grows with the step (about in
@@ -37,6 +38,25 @@ fn probe(
     Ok((enc, d.kg, d.max_error))
 }
 
+/// The stream at `step`, shrunk until every decoded coordinate is within `e`.
+fn within_max_error(
+    seq: &Sequence,
+    o: (&EncodeOptions, ResidualCoding),
+    mut step: f64,
+    e: f64,
+) -> Result<Encoded, String> {
+    for i in 0..20 {
+        let (enc, _, max) = probe(seq, o, step)?;
+        if max <= e {
+            return Ok(enc);
+        }
+        // the f32 output rounding adds up to half an ulp of a coordinate: shrink by
+        // the excess, doubling the margin each time
+        step -= 2.0 * (max - e) * f64::from(1u32 << i);
+    }
+    Err(format!("no step meets --max-error {e}"))
+}
+
 /// Encodes as `codec` asks: with a fixed quantisation, or to a target.
 pub fn encode(
     seq: &Sequence,
@@ -49,17 +69,20 @@ pub fn encode(
         if !(e.is_finite() && e > 0.0) {
             return Err(format!("--max-error must be positive, not {e}"));
         }
-        let mut step = 2.0 * e;
-        for i in 0..20 {
-            let (enc, _, max) = probe(seq, o, step)?;
-            if max <= e {
-                return Ok(enc);
+        // rounding to the nearest index bounds the error by step/2; with the
+        // rate-distortion optimisation the bound is one step: try both, keep the smaller
+        let nearest = EncodeOptions {
+            rdo: false,
+            ..options.clone()
+        };
+        let mut best = within_max_error(seq, (&nearest, rc), 2.0 * e, e)?;
+        if options.rdo && rc != ResidualCoding::V1 {
+            let rdo = within_max_error(seq, o, e, e)?;
+            if rdo.0.len() < best.0.len() {
+                best = rdo;
             }
-            // the f32 output rounding adds up to half an ulp of a coordinate: shrink by
-            // the excess, doubling the margin each time
-            step -= 2.0 * (max - e) * f64::from(1u32 << i);
         }
-        return Err(format!("no step meets --max-error {e}"));
+        return Ok(best);
     }
     let Some(target) = codec.target_kg else {
         return encode_sequence_with(seq, options, rc);

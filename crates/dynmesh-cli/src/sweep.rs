@@ -83,6 +83,10 @@ pub struct SweepArgs {
     /// Residual coding of every grid point: v1, context or rans (default: the encoder's).
     #[arg(long)]
     pub residual_coding: Option<String>,
+    /// Round every residual to the nearest step (no rate-distortion optimisation; v1
+    /// residuals always round).
+    #[arg(long)]
+    pub no_rdo: bool,
 }
 
 /// One (predictor, bits) measurement.
@@ -101,6 +105,7 @@ struct Row {
     max_error: f64,
     max_error_rel: f64,
     rmse_rel: f64,
+    error_bound: f64,
     encode_seconds: f64,
     decode_seconds: f64,
     predictor_counts: Vec<(Predictor, usize)>,
@@ -150,6 +155,7 @@ const COLUMNS: &[&str] = &[
     "noise_eq2_over_uniform",
     "noise_gain",
     "noise_gain_theory",
+    "error_bound",
 ];
 
 /// Parses `6..16`, `6,8,10` or a mix; ranges are inclusive.
@@ -237,6 +243,7 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                 EncodeOptions {
                     quantisation: Quantisation::Bits(b),
                     predictor: choice.clone(),
+                    rdo: !args.no_rdo,
                     ..EncodeOptions::default()
                 },
             ));
@@ -365,6 +372,7 @@ fn measure(
         max_error: d.max_error,
         max_error_rel: d.max_error_rel,
         rmse_rel: d.rmse_rel,
+        error_bound: stats.error_bound,
         encode_seconds,
         decode_seconds,
         predictor_counts: stats.predictor_counts,
@@ -568,6 +576,7 @@ fn csv(name: &str, rows: &[Row]) -> String {
             fmt_opt(n.map(|n| n.eq2 / (r.step * r.step / 12.0))),
             fmt_opt(n.map(|n| n.gain())),
             fmt_opt(n.map(|n| n.theory)),
+            format!("{:.6e}", r.error_bound),
         ];
         s.push_str(&fields.join(","));
         s.push('\n');
@@ -597,6 +606,7 @@ fn row_json(name: &str, r: &Row) -> Value {
         "max_error": r.max_error,
         "max_error_rel": r.max_error_rel,
         "rmse_rel": r.rmse_rel,
+        "error_bound": r.error_bound,
         "encode_seconds": r.encode_seconds,
         "decode_seconds": r.decode_seconds,
         "predictor_counts": Value::Object(counts),

@@ -389,10 +389,10 @@ fn chicken_info_and_eval_with_every_predictor() {
             assert!(!r[k].is_null(), "{p}: field {k} missing");
         }
         let step = r["step"].as_f64().unwrap();
-        assert!(
-            r["max_error"].as_f64().unwrap() <= step / 2.0 * 1.0001,
-            "{p}"
-        );
+        let bound = r["error_bound"].as_f64().unwrap();
+        // one step with the rate-distortion optimisation (the default), half with v1
+        assert!(bound == step || bound == step / 2.0, "{p}: bound {bound}");
+        assert!(r["max_error"].as_f64().unwrap() <= bound * 1.0001, "{p}");
         let counts: u64 = r["predictor_counts"]
             .as_object()
             .unwrap()

@@ -27,9 +27,10 @@ fn load(rel: &str) -> Option<Sequence> {
     Some(read_sequence(&path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}")))
 }
 
-/// Asserts the error bound coordinate by coordinate: `step/2` plus the rounding of the
-/// output to f32 (half an ulp of the value) plus f64 slack.
-fn assert_within_bound(name: &str, what: &str, orig: &Sequence, dec: &Sequence, step: f64) {
+/// Asserts the error bound coordinate by coordinate: the encoder's bound (`step/2`, or
+/// one step with the rate-distortion optimisation) plus the rounding of the output to
+/// f32 (half an ulp of the value) plus f64 slack.
+fn assert_within_bound(name: &str, what: &str, orig: &Sequence, dec: &Sequence, limit: f64) {
     assert_eq!(
         orig.connectivity(),
         dec.connectivity(),
@@ -38,17 +39,17 @@ fn assert_within_bound(name: &str, what: &str, orig: &Sequence, dec: &Sequence, 
     assert_eq!(orig.frame_count(), dec.frame_count());
     for (i, (&a, &b)) in orig.positions().iter().zip(dec.positions()).enumerate() {
         let err = (f64::from(a) - f64::from(b)).abs();
-        let bound = step / 2.0 + f64::from(b.abs()) * f64::from(f32::EPSILON) + 1e-12;
+        let bound = limit + f64::from(b.abs()) * f64::from(f32::EPSILON) + 1e-12;
         assert!(
             err <= bound,
-            "{name} {what}: coordinate {i} off by {err} > {bound} (step {step})"
+            "{name} {what}: coordinate {i} off by {err} > {bound} (bound {limit})"
         );
     }
 }
 
 #[test]
-fn every_predictor_round_trips_within_half_a_step() {
-    if !common::heavy_tests_enabled("every_predictor_round_trips_within_half_a_step") {
+fn every_predictor_round_trips_within_its_error_bound() {
+    if !common::heavy_tests_enabled("every_predictor_round_trips_within_its_error_bound") {
         return;
     }
     for &(name, rel) in common::SEQUENCES {
@@ -64,22 +65,26 @@ fn every_predictor_round_trips_within_half_a_step() {
                 let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
                 assert_eq!(bytes.len(), stats.bytes);
                 let back = decode(&bytes, &DecodeOptions::default()).unwrap();
-                assert_within_bound(name, &what, &seq, &back, stats.step);
+                // the default optimises rate against distortion: within one step
+                assert_eq!(stats.error_bound, stats.step, "{name} {what}");
+                assert_within_bound(name, &what, &seq, &back, stats.error_bound);
                 let d = distortion(&seq, &back).unwrap();
                 assert!(
-                    d.max_error <= stats.step / 2.0 * 1.001 + 1e-6,
+                    d.max_error <= stats.error_bound * 1.001 + 1e-6,
                     "{name} {what}"
                 );
             }
         }
-        // an absolute step, too
+        // an absolute step, rounding to the nearest index: within half a step
         let options = EncodeOptions {
             quantisation: Quantisation::Step(1e-3),
+            rdo: false,
             ..EncodeOptions::default()
         };
         let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
-        assert_within_bound(name, "step 1e-3", &seq, &back, stats.step);
+        assert_eq!(stats.error_bound, stats.step / 2.0);
+        assert_within_bound(name, "step 1e-3", &seq, &back, stats.error_bound);
         eprintln!(
             "{name}: ok ({} vertices, {} frames)",
             seq.vertex_count(),

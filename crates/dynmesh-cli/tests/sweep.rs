@@ -78,7 +78,9 @@ fn sweep_writes_csv_json_and_svg() {
         let bits: u32 = f[col("bits")].parse().unwrap();
         let step: f64 = f[col("step")].parse().unwrap();
         let max_error: f64 = f[col("max_error")].parse().unwrap();
-        assert!(max_error <= step / 2.0 * 1.0001 + 1e-6, "{l}");
+        let bound: f64 = f[col("error_bound")].parse().unwrap();
+        assert!(bound > 0.0 && bound <= step * 1.0001, "{l}");
+        assert!(max_error <= bound * 1.0001 + 1e-6, "{l}");
         let noise = f[col("noise_gain")];
         // the noise analysis is made for single predictors only
         assert_eq!(noise.is_empty(), f[col("predictor")] == "auto", "{l}");

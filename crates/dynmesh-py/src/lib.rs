@@ -109,6 +109,7 @@ fn encode_options(
     predictor: &str,
     predictors: Option<Vec<String>>,
     spatial: &str,
+    rdo: bool,
 ) -> PyResult<EncodeOptions> {
     let given = usize::from(bits.is_some()) + usize::from(step.is_some()) + usize::from(lossless);
     if given > 1 {
@@ -151,6 +152,7 @@ fn encode_options(
         quantisation,
         predictor,
         spatial_predictor,
+        rdo,
         ..EncodeOptions::default()
     })
 }
@@ -185,18 +187,23 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     polygons, each a list or 1-D array of vertex indices. Kept exactly as given.
 /// bits / step / lossless: at most one. ``bits=N`` sets the quantisation step to the
 ///     bounding-box diagonal / 2^N (1..30; 12 when nothing is given); ``step`` sets it
-///     directly; ``lossless=True`` stores raw float32. Every decoded coordinate is
-///     within step/2 of the input (plus float32 rounding).
+///     directly; ``lossless=True`` stores raw float32. By default every decoded
+///     coordinate is within one step of the input; with ``rdo=False`` within step/2
+///     (plus float32 rounding in both cases).
 /// predictor: "auto" (per frame, the cheapest of ``predictors``) or one of
 ///     "angle", "mvavg", "elp", "parallelogram", "average".
 /// predictors: the candidates of "auto".
 /// spatial: first-frame predictor, "parallelogram" or "average".
+/// rdo: rate-distortion optimised quantisation (the default): the encoder may take a
+///     residual's index one step towards zero where that saves more bits than it
+///     costs in squared error. The stream format and decoders are the same.
+///     ``rdo=False`` rounds every residual to the nearest index.
 ///
 /// Raises ValueError for invalid input (shape, out-of-range index, NaN) or options,
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram"))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram", rdo=true))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -208,8 +215,9 @@ fn encode<'py>(
     predictor: &str,
     predictors: Option<Vec<String>>,
     spatial: &str,
+    rdo: bool,
 ) -> PyResult<Bound<'py, PyBytes>> {
-    let options = encode_options(bits, step, lossless, predictor, predictors, spatial)?;
+    let options = encode_options(bits, step, lossless, predictor, predictors, spatial, rdo)?;
     let seq = sequence_from(py, positions, faces)?;
     let bytes = py
         .detach(|| guard(|| dynmesh::encode(&seq, &options)))
@@ -410,12 +418,14 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 /// Encodes and decodes in memory and measures size, error and speed, like
 /// ``dynmesh eval --json``; the dict has the CLI's keys: vertices, frames, triangles,
 /// bytes, bytes_connectivity, bytes_frames, bpvf, bpvf_geometry, kg, kg_temporal,
-/// max_error, max_error_rel, rmse_rel, step, encode_seconds, decode_seconds,
-/// encode_vertex_frames_per_second, decode_vertex_frames_per_second, predictor_counts
-/// (a dict: predictor name -> frames), residual_bits, residual_entropy_bits,
-/// coder_overhead. Arguments and errors as for ``encode``.
+/// max_error, max_error_rel, rmse_rel, step, error_bound (every coordinate decodes
+/// within this of its input, before float32 rounding: step with rdo, step/2 without,
+/// 0 for lossless), encode_seconds, decode_seconds, encode_vertex_frames_per_second,
+/// decode_vertex_frames_per_second, predictor_counts (a dict: predictor name ->
+/// frames), residual_bits, residual_entropy_bits, coder_overhead. Arguments and errors
+/// as for ``encode``.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram"))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram", rdo=true))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -427,8 +437,9 @@ fn evaluate<'py>(
     predictor: &str,
     predictors: Option<Vec<String>>,
     spatial: &str,
+    rdo: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let options = encode_options(bits, step, lossless, predictor, predictors, spatial)?;
+    let options = encode_options(bits, step, lossless, predictor, predictors, spatial, rdo)?;
     let seq = sequence_from(py, positions, faces)?;
     let ev = py
         .detach(|| guard(|| run_evaluation(&seq, &options)))
@@ -461,6 +472,7 @@ fn evaluate<'py>(
     out.set_item("max_error_rel", d.max_error_rel)?;
     out.set_item("rmse_rel", d.rmse_rel)?;
     out.set_item("step", s.step)?;
+    out.set_item("error_bound", s.error_bound)?;
     out.set_item("encode_seconds", ev.encode_seconds)?;
     out.set_item("decode_seconds", ev.decode_seconds)?;
     out.set_item(

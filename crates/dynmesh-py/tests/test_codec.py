@@ -10,12 +10,13 @@ import dynmesh
 from conftest import wave_grid
 
 
-def bound(step, positions):
-    """step/2 plus float32 rounding of the reconstruction."""
-    return step / 2 + np.abs(positions).max() * np.finfo(np.float32).eps * 2
+def bound(step, positions, rdo=True):
+    """The codec's error bound plus float32 rounding of the reconstruction: one step by
+    default (rate-distortion optimised quantisation), step/2 with rdo=False."""
+    return (step if rdo else step / 2) + np.abs(positions).max() * np.finfo(np.float32).eps * 2
 
 
-def test_round_trip_within_half_step(grid):
+def test_round_trip_within_one_step(grid):
     positions, faces = grid
     data = dynmesh.encode(positions, faces, bits=12)
     assert isinstance(data, bytes)
@@ -180,7 +181,7 @@ def test_decoder_on_a_cut_stream_yields_complete_frames_then_raises(grid):
 CLI_EVAL_KEYS = {
     "vertices", "frames", "triangles", "bytes", "bytes_connectivity", "bytes_frames",
     "bpvf", "bpvf_geometry", "kg", "kg_temporal", "max_error", "max_error_rel", "rmse_rel",
-    "step", "encode_seconds", "decode_seconds", "encode_vertex_frames_per_second",
+    "step", "error_bound", "encode_seconds", "decode_seconds", "encode_vertex_frames_per_second",
     "decode_vertex_frames_per_second", "predictor_counts", "residual_bits",
     "residual_entropy_bits", "coder_overhead",
 }  # fmt: skip
@@ -196,11 +197,40 @@ def test_evaluate_keys_and_values(grid):
     assert r["bpvf"] == pytest.approx(r["bytes"] * 8 / (vertices * frames))
     assert r["bytes_frames"] + r["bytes_connectivity"] < r["bytes"]
     assert 0 < r["max_error"] <= bound(r["step"], positions)
+    assert r["error_bound"] == r["step"]  # rdo is on by default
     assert 0 < r["kg"] < 1 and 0 < r["rmse_rel"] <= r["max_error_rel"]
     assert sum(r["predictor_counts"].values()) == frames
     assert set(r["predictor_counts"]) <= {"parallelogram", "angle", "mvavg"}
     lossless = dynmesh.evaluate(positions, faces, lossless=True)
-    assert lossless["max_error"] == 0 and lossless["step"] == 0
+    assert lossless["max_error"] == lossless["step"] == lossless["error_bound"] == 0
+
+
+def test_rdo_off_rounds_to_the_nearest_step(grid):
+    positions, faces = grid
+    off = dynmesh.encode(positions, faces, bits=12, rdo=False)
+    on = dynmesh.encode(positions, faces, bits=12, rdo=True)
+    assert on == dynmesh.encode(positions, faces, bits=12)  # rdo=True is the default
+    step = dynmesh.Decoder(off).step
+    assert dynmesh.Decoder(on).step == step  # the same quantisation, other indices
+    back, _ = dynmesh.decode(off)
+    assert np.abs(back - positions).max() <= bound(step, positions, rdo=False)
+    back_on, _ = dynmesh.decode(on)
+    assert np.abs(back_on - positions).max() <= bound(step, positions)
+    # rdo trades error for bits: here 1907 bytes against 1991
+    assert len(on) <= len(off)
+    r_off = dynmesh.evaluate(positions, faces, bits=12, rdo=False)
+    r_on = dynmesh.evaluate(positions, faces, bits=12)
+    assert r_off["step"] == r_on["step"] == step
+    assert r_off["error_bound"] == step / 2
+    assert r_on["error_bound"] == step
+    assert (r_off["bytes"], r_on["bytes"]) == (len(off), len(on))
+    assert 0 < r_off["max_error"] <= bound(step, positions, rdo=False)
+    swept = dynmesh.sweep(positions, faces, bits=[12], predictors=["auto"], rdo=False)
+    assert swept[0]["bytes"] == len(off) and swept[0]["error_bound"] == step / 2
+    # lossless ignores rdo
+    assert dynmesh.encode(positions, faces, lossless=True, rdo=False) == dynmesh.encode(
+        positions, faces, lossless=True
+    )
 
 
 def test_topology(polygons):

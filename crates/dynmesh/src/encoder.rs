@@ -9,6 +9,7 @@ use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
 use crate::frame::{self, Carry, FrameParams, FrameState, QuantiseError};
 use crate::predict::{BlendState, Predictor};
 use crate::quant;
+use crate::rdo::{RateTable, RdoQuantiser};
 use crate::residuals::{self, Histograms};
 use crate::residuals_ctx::CtxCoder;
 use crate::residuals_rans::RansCoder;
@@ -18,7 +19,8 @@ use crate::traversal::Traversal;
 /// How coordinates are quantised.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Quantisation {
-    /// An absolute step `Δ`: every coordinate is decoded within `Δ/2`.
+    /// An absolute step `Δ`: every coordinate is decoded within `Δ/2`, or within `Δ`
+    /// with rate-distortion optimisation (`EncodeOptions::rdo`, the default).
     Step(f64),
     /// `Δ` = the diagonal of the whole sequence's bounding box / `2^bits` (1..=30).
     Bits(u32),
@@ -40,7 +42,8 @@ pub enum PredictorChoice {
 /// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), the rANS residual coding
 /// (context-modelled symbols, table-driven decoding), compressed connectivity with
 /// degree-driven contexts (`Degree`) restoring the input order, parallelogram for the
-/// first frame, the paper's region-growing traversal. The per-vertex `blend` predictor
+/// first frame, the paper's region-growing traversal, rate-distortion optimised
+/// quantisation (`rdo`: every coordinate within one step). The per-vertex `blend` predictor
 /// codes about 2% smaller on the chicken but decodes about half as fast, so it is an
 /// option, not the default (see `docs/results/beyond-the-paper.md`); so is predicting in
 /// the connectivity decoder's order (`TraversalKind::DecodingOrder`: 4.5% smaller on
@@ -83,6 +86,13 @@ pub struct EncodeOptions {
     /// parallelism; 1 runs everything on the calling thread. The stream is the same
     /// whatever the number.
     pub threads: usize,
+    /// Rate-distortion optimised quantisation (the default: on): where the nearest
+    /// index costs more in bits than it saves in squared error, a residual takes the
+    /// index one step towards zero (see `crate::rdo`). Streams and decoders are the
+    /// same; every coordinate decodes within one step of its input instead of half a
+    /// step. Applies to the `Rans` and `Context` residual codings; `V1` (the paper's)
+    /// always rounds to the nearest index.
+    pub rdo: bool,
 }
 
 impl EncodeOptions {
@@ -103,6 +113,7 @@ impl Default for EncodeOptions {
             residual_coding: ResidualCoding::Rans,
             traversal: TraversalKind::RegionGrowing,
             threads: 0,
+            rdo: true,
         }
     }
 }
@@ -131,6 +142,11 @@ pub struct EncodeStats {
     pub bytes_frames: usize,
     /// The quantisation step used (0 for lossless).
     pub step: f64,
+    /// Every coordinate decodes within this distance of its input (before the final
+    /// rounding of the output to `f32`): `step / 2` when residuals are rounded to the
+    /// nearest index, `step` with rate-distortion optimisation (`EncodeOptions::rdo`),
+    /// 0 for lossless.
+    pub error_bound: f64,
     /// How many frames each predictor coded, by predictor (frame 0 included).
     pub predictor_counts: Vec<(Predictor, usize)>,
     /// Bits of range-coded residual data (frame payloads less their fixed fields).
@@ -355,6 +371,9 @@ pub fn encode_with_coding(
                 n => n,
             };
             enc.coding = header.residual_coding;
+            let rdo = options.rdo && header.residual_coding != ResidualCoding::V1;
+            enc.rdo_lambda = if rdo { crate::rdo::RDO_LAMBDA } else { 0.0 };
+            stats.error_bound = if rdo { step } else { step / 2.0 };
             if enc.coding == ResidualCoding::Rans {
                 enc.rans = Some(RansCoder::new(traversal.order().len()));
             }
@@ -429,6 +448,8 @@ struct FrameEncoder<'t> {
     ctx: CtxCoder,
     /// The rANS coder's state (with [`ResidualCoding::Rans`] only).
     rans: Option<RansCoder>,
+    /// The rate-distortion multiplier (0: off).
+    rdo_lambda: f64,
     entropy_bits: f64,
     raw_bits: u64,
     residual_bits: u64,
@@ -458,6 +479,7 @@ impl<'t> FrameEncoder<'t> {
             blend: BlendState::new(n),
             ctx: CtxCoder::new(n),
             rans: None,
+            rdo_lambda: 0.0,
             entropy_bits: 0.0,
             raw_bits: 0,
             residual_bits: 0,
@@ -477,7 +499,12 @@ impl<'t> FrameEncoder<'t> {
         if self.scratch.len() < choices.len() {
             self.scratch.resize_with(choices.len(), Scratch::default);
         }
+        let rate = (self.rdo_lambda > 0.0).then(|| match (&self.rans, self.coding) {
+            (Some(r), ResidualCoding::Rans) => (r.rate_table(), r.prev_magnitudes()),
+            _ => (self.ctx.rate_table(), self.ctx.prev_magnitudes()),
+        });
         let shared = TrialInputs {
+            rate: rate.as_ref().map(|(t, p)| (t, *p, self.rdo_lambda)),
             traversal: self.traversal,
             step: self.step,
             origin: self.origin,
@@ -605,6 +632,8 @@ struct Scratch {
     /// anew in every trial made two threads barely faster than one: each frame's new
     /// worker thread grew and trimmed its malloc arena)
     rans_ops: RansEncoder,
+    /// the magnitudes chosen so far by the rate-distortion optimisation
+    rdo_mag: Vec<u16>,
 }
 
 /// What every trial of a frame reads.
@@ -620,6 +649,9 @@ struct TrialInputs<'a> {
     blend: &'a BlendState,
     ctx: &'a CtxCoder,
     rans: Option<&'a RansCoder>,
+    /// Rate-distortion optimisation: the coder's rate table, its previous-frame
+    /// magnitudes and the multiplier.
+    rate: Option<(&'a RateTable, &'a [u16], f64)>,
 }
 
 /// A coded trial: the payload and the coder state it leaves (`None`: unchanged).
@@ -642,6 +674,13 @@ fn run_trial(t: &TrialInputs<'_>, p: Predictor, sc: &mut Scratch) -> Result<Tria
     let mut blend = (p == Predictor::Blend).then(|| t.blend.clone());
     let mut no_blend = BlendState::new(0);
     sc.cur.resize(t.prev.len(), 0.0);
+    let mut rdo = t.rate.map(|(table, prev_mag, lambda)| RdoQuantiser {
+        table,
+        prev_mag,
+        cur_mag: &mut sc.rdo_mag,
+        traversal: t.traversal,
+        lambda,
+    });
     frame::quantise_frame(
         &params,
         t.traversal,
@@ -652,6 +691,7 @@ fn run_trial(t: &TrialInputs<'_>, p: Predictor, sc: &mut Scratch) -> Result<Tria
         &mut sc.carry,
         &mut sc.residuals,
         blend.as_mut().unwrap_or(&mut no_blend),
+        rdo.as_mut(),
     )?;
     let mut trial = Trial {
         predictor: p,

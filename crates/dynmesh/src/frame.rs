@@ -12,6 +12,7 @@
 
 use crate::predict::{self, angle, linear, BlendState, Predictor, Support};
 use crate::quant;
+use crate::rdo::RdoQuantiser;
 use crate::traversal::{Stencil, Traversal};
 
 /// What a frame leaves for the next one, per coding position.
@@ -108,26 +109,35 @@ trait Place {
     ) -> Result<(), QuantiseError>;
 }
 
-struct Quantise<'a> {
+struct Quantise<'a, 'r> {
     input: &'a [f32],
     step: f64,
     residuals: &'a mut Vec<i32>,
+    rdo: Option<&'a mut RdoQuantiser<'r>>,
 }
 
-impl Place for Quantise<'_> {
+impl Place for Quantise<'_, '_> {
     #[inline]
     fn place(
         &mut self,
-        _i: usize,
+        i: usize,
         v: u32,
         pred: [f64; 3],
         cur: &mut [f64],
     ) -> Result<(), QuantiseError> {
         let base = v as usize * 3;
+        let mut d = [0.0; 3];
+        let mut q = [0; 3];
         for k in 0..3 {
-            let d = f64::from(self.input[base + k]) - pred[k];
-            let q =
-                quant::quantise(d, self.step).ok_or(QuantiseError::ResidualRange(v as usize))?;
+            d[k] = f64::from(self.input[base + k]) - pred[k];
+            q[k] =
+                quant::quantise(d[k], self.step).ok_or(QuantiseError::ResidualRange(v as usize))?;
+        }
+        if let Some(rdo) = self.rdo.as_deref_mut() {
+            q = rdo.choose(i, v, d.map(|dk| dk / self.step), q);
+        }
+        for k in 0..3 {
+            let q = q[k];
             let r = quant::reconstruct(pred[k], q, self.step);
             // the decoder outputs f32 and rejects non-finite values
             if !(r as f32).is_finite() {
@@ -181,12 +191,17 @@ pub(crate) fn quantise_frame(
     carry: &mut Carry,
     residuals: &mut Vec<i32>,
     blend: &mut BlendState,
+    mut rdo: Option<&mut RdoQuantiser<'_>>,
 ) -> Result<(), QuantiseError> {
     residuals.clear();
+    if let Some(r) = rdo.as_deref_mut() {
+        r.start();
+    }
     let mut sink = Quantise {
         input,
         step: params.step,
         residuals,
+        rdo,
     };
     run(
         params, traversal, prev, carried, cur, carry, blend, &mut sink,
@@ -468,6 +483,7 @@ mod tests {
                     &mut enc.carry_cur,
                     &mut res,
                     &mut blend,
+                    None,
                 )
                 .unwrap();
                 reconstruct_frame(&params, &t, &res, &mut dec, &mut blend).unwrap();

@@ -49,6 +49,7 @@ pub mod limits;
 pub mod metrics;
 pub mod predict;
 pub mod quant;
+mod rdo;
 mod residuals;
 mod residuals_ctx;
 mod residuals_rans;

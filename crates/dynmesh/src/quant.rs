@@ -3,7 +3,9 @@
 //! `q(d) = floor(d / step + 1/2)` and `r(i) = i * step`, in `f64`. The quantiser runs in
 //! a closed loop: the encoder reconstructs each vertex exactly as the decoder will, and
 //! later predictions read only reconstructions, so the error of every coordinate is at
-//! most `step / 2` (before the final rounding of the output to `f32`).
+//! most `step / 2` (before the final rounding of the output to `f32`). The encoder's
+//! rate-distortion optimisation (`crate::rdo`) may then move an index one step towards
+//! zero, which bounds the error by `step` instead.
 
 /// The largest residual magnitude a stream may carry, in steps. The encoder refuses a
 /// step that would need more; the decoder never produces more.

@@ -14,6 +14,7 @@
 
 use crate::entropy::{AdaptiveModel, EntropyError, RangeDecoder, RangeEncoder, MAX_RESIDUAL};
 use crate::error::DecodeError;
+use crate::rdo::RateTable;
 use crate::traversal::Traversal;
 
 /// Magnitude tokens `0..ESC`, then the escape token `ESC`.
@@ -93,6 +94,20 @@ impl CtxCoder {
             0
         };
         models(k, activity(k, sum, neighbours.len() as u32, before, p), p)
+    }
+
+    /// What the models would spend on each token and on the escape's first bucket now
+    /// (for the encoder's rate-distortion optimisation).
+    pub fn rate_table(&self) -> RateTable {
+        RateTable::new(
+            |t, s| self.tokens.get(t).map_or(0.0, |m| m.cost_bits(s) as f32),
+            |b| self.buckets.get(b).map_or(0.0, |m| m.cost_bits(0) as f32),
+        )
+    }
+
+    /// The residual magnitudes of the previous frame, by vertex and axis.
+    pub fn prev_magnitudes(&self) -> &[u16] {
+        &self.prev_mag
     }
 
     fn end_frame(&mut self) {

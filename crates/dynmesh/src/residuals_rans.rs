@@ -13,6 +13,7 @@ use crate::entropy::{
     EntropyError, RansDecoder, RansEncoder, RansModel, MAX_RESIDUAL, STATE_BYTES,
 };
 use crate::error::DecodeError;
+use crate::rdo::RateTable;
 use crate::traversal::Traversal;
 
 use crate::residuals_ctx::{
@@ -110,6 +111,20 @@ impl RansCoder {
             }
         }
         s
+    }
+
+    /// What the models would spend on each token and on the escape's first bucket now
+    /// (for the encoder's rate-distortion optimisation).
+    pub fn rate_table(&self) -> RateTable {
+        RateTable::new(
+            |t, s| self.tokens.get(t).map_or(0.0, |m| m.bits(s)),
+            |b| self.buckets.get(b).map_or(0.0, |m| m.bits(0)),
+        )
+    }
+
+    /// The residual magnitudes of the previous frame, by vertex and axis.
+    pub fn prev_magnitudes(&self) -> &[u16] {
+        &self.prev_mag
     }
 
     fn end_frame(&mut self) {

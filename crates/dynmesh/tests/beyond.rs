@@ -1,5 +1,6 @@
 //! Bitstream version 2 features (spec `spec/prediction-v2.md`): the `blend` predictor
-//! and context-adaptive residual coding round-trip within step/2 on the awkward meshes,
+//! and context-adaptive residual coding round-trip within their error bound (step/2, one step with the
+//! encoder's rate-distortion optimisation) on the awkward meshes,
 //! deterministically, in every combination with the paper's predictors and v1 coding.
 
 mod common;
@@ -20,22 +21,29 @@ fn choices() -> Vec<PredictorChoice> {
 }
 
 fn check(seq: &Sequence, opts: &EncodeOptions, rc: ResidualCoding, what: &str) {
-    let enc = |o: &EncodeOptions| encode_with_coding(seq, o, rc, &mut |_| {}).map(|r| r.0);
-    let bytes = match enc(opts) {
+    let enc = |o: &EncodeOptions| encode_with_coding(seq, o, rc, &mut |_| {});
+    let (bytes, stats) = match enc(opts) {
         Ok(b) => b,
         // a step too fine for the residual range is a legitimate refusal
         Err(dynmesh::EncodeError::StepTooSmall { .. }) => return,
         Err(e) => panic!("{what}: encode: {e}"),
     };
-    assert_eq!(enc(opts).unwrap(), bytes, "{what}: not deterministic");
+    assert_eq!(enc(opts).unwrap().0, bytes, "{what}: not deterministic");
     let dec = decode(&bytes, &DecodeOptions::default()).unwrap_or_else(|e| panic!("{what}: {e}"));
     let step = dynmesh::Decoder::new(&bytes, &DecodeOptions::default())
         .map(|d| d.header().step)
         .unwrap_or(0.0);
     for (a, b) in seq.positions().iter().zip(dec.positions()) {
         let d = (f64::from(*a) - f64::from(*b)).abs();
-        // step/2 plus the f32 rounding of the output
-        let tol = step * 0.5 + f64::from(a.abs()) * 1.2e-7;
+        // step/2 (one step with the rate-distortion optimisation) plus the f32
+        // rounding of the output
+        let bound = if opts.rdo && rc != ResidualCoding::V1 {
+            step
+        } else {
+            step * 0.5
+        };
+        assert_eq!(stats.error_bound, bound, "{what}");
+        let tol = bound + f64::from(a.abs()) * 1.2e-7;
         assert!(d <= tol, "{what}: error {d} above {tol}");
     }
 }

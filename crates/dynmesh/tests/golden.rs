@@ -155,6 +155,8 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
         // the golden cases predate the context coder: they pin the version 1 residuals
         residual_coding: dynmesh::ResidualCoding::V1,
         traversal: TraversalKind::RegionGrowing,
+        // and predate the rate-distortion optimisation: they round to the nearest index
+        rdo: false,
         ..EncodeOptions::default()
     }
 }
@@ -339,6 +341,7 @@ fn rans_cases() -> Vec<Case> {
             residual_coding: dynmesh::ResidualCoding::Rans,
             connectivity: ConnectivityCoding::Compressed,
             traversal: TraversalKind::RegionGrowing,
+            rdo: false,
             ..EncodeOptions::default()
         },
     });
@@ -525,6 +528,7 @@ fn base_cases() -> Vec<Case> {
             spatial_predictor: Predictor::Average,
             residual_coding: dynmesh::ResidualCoding::V1,
             traversal: TraversalKind::RegionGrowing,
+            rdo: false,
             ..EncodeOptions::default()
         },
     });

@@ -100,11 +100,12 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
 
     #[test]
-    fn random_sequences_round_trip_within_half_a_step(
+    fn random_sequences_round_trip_within_the_error_bound(
         seq in sequence(),
         predictor in predictor(),
         bits in 2u32..20,
         coding in 0usize..3,
+        rdo in any::<bool>(),
     ) {
         let options = EncodeOptions {
             quantisation: Quantisation::Bits(bits),
@@ -114,14 +115,18 @@ proptest! {
                 dynmesh::ResidualCoding::Context,
                 dynmesh::ResidualCoding::Rans,
             ][coding],
+            rdo,
             ..EncodeOptions::default()
         };
         let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
         prop_assert_eq!(bytes.len(), stats.bytes);
+        // half a step rounding to the nearest index, one step with the optimisation
+        let optimised = rdo && coding != 0;
+        prop_assert_eq!(stats.error_bound, if optimised { stats.step } else { stats.step / 2.0 });
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
         prop_assert_eq!(back.connectivity(), seq.connectivity());
         for (&a, &b) in seq.positions().iter().zip(back.positions()) {
-            let bound = stats.step / 2.0 + f64::from(b.abs()) * f64::from(f32::EPSILON);
+            let bound = stats.error_bound + f64::from(b.abs()) * f64::from(f32::EPSILON);
             prop_assert!((f64::from(a) - f64::from(b)).abs() <= bound, "{} vs {} (step {})", a, b, stats.step);
         }
         // deterministic

@@ -68,7 +68,7 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
             let step = stats.step;
             assert!(step > 0.0, "{what}: step {step}");
             for (i, (&a, &b)) in seq.positions().iter().zip(back.positions()).enumerate() {
-                let tol = step / 2.0 + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
+                let tol = stats.error_bound + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
                 let err = (f64::from(a) - f64::from(b)).abs();
                 assert!(
                     err <= tol,
@@ -668,11 +668,11 @@ fn encode_with_30_bits_round_trips_or_says_step_too_small() {
 }
 
 #[test]
-fn distortion_of_a_round_trip_is_within_half_a_step() {
+fn distortion_of_a_round_trip_is_within_the_error_bound() {
     let mut rng = Rng::new(40);
     let seq = animate(&common::grid(9, 9, 0.2, &mut rng), Motion::Wobble, 5, 1);
     let step = 1e-3;
-    let bytes = encode(
+    let (bytes, stats) = encode_with_stats(
         &seq,
         &options(
             Quantisation::Step(step),
@@ -680,16 +680,17 @@ fn distortion_of_a_round_trip_is_within_half_a_step() {
         ),
     )
     .unwrap();
+    assert_eq!(stats.error_bound, step);
     let back = decode(&bytes, &DecodeOptions::default()).unwrap();
     let d = distortion(&seq, &back).unwrap();
-    assert!(d.max_error <= step / 2.0 + 1e-6, "{d:?}");
+    assert!(d.max_error <= step + 1e-6, "{d:?}");
     assert!(d.kg > 0.0 && d.kg < 1.0, "{d:?}");
     let (lo, hi) = seq.bounding_box();
     let diag = (0..3)
         .map(|k| (f64::from(hi[k]) - f64::from(lo[k])).powi(2))
         .sum::<f64>()
         .sqrt();
-    assert!(d.max_error_rel <= (3.0f64).sqrt() * (step / 2.0 + 1e-6) / diag);
+    assert!(d.max_error_rel <= (3.0f64).sqrt() * (step + 1e-6) / diag);
     assert!(d.rmse_rel <= d.max_error_rel);
     assert_eq!(distortion(&seq, &seq).unwrap().max_error, 0.0);
     let one = animate(&common::grid(9, 9, 0.2, &mut rng), Motion::OneFrame, 1, 1);
@@ -761,7 +762,7 @@ fn roundtrip_with_the_decoding_order_traversal_and_reorder() {
         let expect =
             reorder_vertices(&seq, &stats.vertex_map, back.connectivity().clone()).unwrap();
         for (i, (&a, &b)) in expect.positions().iter().zip(back.positions()).enumerate() {
-            let tol = stats.step / 2.0 + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
+            let tol = stats.error_bound + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
             assert!(
                 (f64::from(a) - f64::from(b)).abs() <= tol,
                 "{}: coordinate {i}",

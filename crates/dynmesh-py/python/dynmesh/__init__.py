@@ -2,8 +2,11 @@
 
 An animated mesh is F frames of V vertex positions over one fixed set of faces. dynmesh
 stores the faces once and codes the motion frame by frame with connectivity-guided
-predictive coding (Stefanoski and Ostermann, 2006); every decoded coordinate is within
-``step/2`` of the input.
+predictive coding (Stefanoski and Ostermann, 2006). By default every decoded coordinate
+is within one quantisation step of the input (rate-distortion optimisation: the encoder
+may take a residual's index one step towards zero where that saves more bits than it
+costs in squared error); with ``rdo=False`` within ``step/2`` (plus float32 rounding in
+both cases). :func:`evaluate` reports the bound as ``"error_bound"``.
 
 Positions are ndarrays of shape (frames, vertices, 3), float32 or float64 (converted to
 float32); faces are an (faces, 3) integer ndarray or a list of polygons. Decoded faces
@@ -79,6 +82,7 @@ def sweep(
     *,
     auto_predictors: Sequence[str] = ("angle", "mvavg"),
     spatial: str = "parallelogram",
+    rdo: bool = True,
 ) -> list[dict[str, Any]]:
     """Evaluates every predictor at every bit depth, for rate-distortion curves.
 
@@ -86,7 +90,9 @@ def sweep(
     one of :data:`PREDICTORS`) and a value of ``bits``, and returns the result dicts
     in that order, each with two more keys: ``"predictor"`` (the name: the label
     :func:`plot_rd` groups by) and ``"bits"``. ``auto_predictors`` is the candidate
-    set of ``"auto"``; ``spatial`` the first-frame predictor.
+    set of ``"auto"``; ``spatial`` the first-frame predictor; ``rdo`` turns
+    rate-distortion optimised quantisation on (the default) or off, as for
+    :func:`evaluate`.
 
     The positions are converted to a C-contiguous float32 array once, up front.
     """
@@ -106,6 +112,7 @@ def sweep(
                 predictor=name,
                 predictors=list(auto_predictors),
                 spatial=spatial,
+                rdo=rdo,
             )
             r["predictor"] = name
             r["bits"] = b

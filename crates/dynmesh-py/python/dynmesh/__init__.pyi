@@ -47,11 +47,15 @@ def encode(
     predictor: PredictorName = "auto",
     predictors: Optional[Sequence[str]] = ("angle", "mvavg"),
     spatial: SpatialName = "parallelogram",
+    rdo: bool = True,
 ) -> bytes:
     """Compresses an animated mesh into a dynmesh stream.
 
-    At most one of bits (default 12), step and lossless. Every decoded coordinate is
-    within step/2 of the input. Raises ValueError, TypeError or EncodeError.
+    At most one of bits (default 12), step and lossless. By default every decoded
+    coordinate is within one step of the input (rate-distortion optimisation: the
+    encoder may take a residual's index one step towards zero where that saves more
+    bits than it costs in squared error); with ``rdo=False`` within step/2 (plus
+    float32 rounding in both cases). Raises ValueError, TypeError or EncodeError.
     """
 
 def decode(data: BytesLike) -> tuple[npt.NDArray[np.float32], FacesOut]:
@@ -99,8 +103,14 @@ def evaluate(
     predictor: PredictorName = "auto",
     predictors: Optional[Sequence[str]] = ("angle", "mvavg"),
     spatial: SpatialName = "parallelogram",
+    rdo: bool = True,
 ) -> dict[str, Any]:
-    """Encodes and decodes in memory; the metrics of ``dynmesh eval --json`` as a dict."""
+    """Encodes and decodes in memory; the metrics of ``dynmesh eval --json`` as a dict.
+
+    Among them ``"error_bound"``: every coordinate decodes within this of its input
+    (before float32 rounding): the step with rdo, step/2 with ``rdo=False``, 0 when
+    lossless.
+    """
 
 def read(path: PathLike, mesh: Optional[PathLike] = None) -> tuple[npt.NDArray[np.float32], FacesOut]:
     """Reads frames directories, .pc2/.mdd (+ mesh), single meshes and .dmc streams."""
@@ -124,6 +134,7 @@ def sweep(
     *,
     auto_predictors: Sequence[str] = ("angle", "mvavg"),
     spatial: SpatialName = "parallelogram",
+    rdo: bool = True,
 ) -> list[dict[str, Any]]:
     """``evaluate`` for every predictor and bit depth; each dict gains predictor and bits."""
 

@@ -149,6 +149,13 @@ impl<const N: usize> RansModel<N> {
         s
     }
 
+    /// What coding `s` costs now, in bits (`12 - log2(freq)`; an unused symbol costs
+    /// as much as the rarest possible one).
+    pub fn bits(&self, s: usize) -> f32 {
+        let f = self.interval(s).1.max(1);
+        (PROB_BITS as f32) - (f as f32).log2()
+    }
+
     /// Symbols of the model.
     pub fn symbols(&self) -> usize {
         self.n

@@ -1,0 +1,142 @@
+//! Rate-distortion optimised quantisation (encoder only: streams and decoders are
+//! unchanged).
+//!
+//! The closed-loop quantiser of [`crate::quant`] rounds every residual to the nearest
+//! step. At low rates most residuals are 0 or ±1, and a ±1 whose value lies just past
+//! one half costs the token, the sign and a busier context for its neighbours, while
+//! it removes little error. With rate-distortion optimisation the encoder weighs, for
+//! each residual `x` (in steps) rounded to `q`, the index one step towards zero, `q'`,
+//! and keeps the one with the smaller cost
+//!
+//! ```text
+//! J(q) = (x - q)^2 + lambda * bits(q)
+//! ```
+//!
+//! where `bits` is what the residual coder's models would spend on that magnitude in
+//! its context at the start of the frame (token, escape bucket, sign). `q'` is only
+//! considered while `|x - q'| <= 1`, so every coordinate still decodes within one step
+//! of its input (within half a step without the optimisation).
+//!
+//! The models are those of the context and rANS residual codings (`residuals_ctx`,
+//! `residuals_rans`); the paper's order-0 coding (`residual_coding` 0) is quantised
+//! without the optimisation.
+
+use crate::residuals_ctx::{activity, models, BUCKETS, CONTEXTS, ESC, N_LEVELS, TOKENS};
+use crate::traversal::Traversal;
+
+/// The Lagrange multiplier of the encoder's rate-distortion optimisation, in squared
+/// steps per bit. `ln 2 / 6 ≈ 0.116` is the slope of an entropy-coded uniform
+/// quantiser at high rate; the closed loop makes a coarser reconstruction cost more
+/// (its error also enters the predictions of later vertices and frames), which the
+/// measured optimum reflects (`docs/results/beyond-the-paper.md`, "Idea 3").
+pub const RDO_LAMBDA: f64 = 0.1;
+
+/// Bits per magnitude token, per token model, and of the escape's first bucket, per
+/// bucket model, as the residual coder's models stand at the start of a frame.
+#[derive(Clone, Debug)]
+pub(crate) struct RateTable {
+    tokens: Vec<[f32; TOKENS]>,
+    bucket0: Vec<f32>,
+}
+
+impl RateTable {
+    /// A table from the bits of token `s` in model `t` and of bucket 0 in model `b`.
+    pub fn new(
+        token_bits: impl Fn(usize, usize) -> f32,
+        bucket0_bits: impl Fn(usize) -> f32,
+    ) -> Self {
+        RateTable {
+            tokens: (0..3 * CONTEXTS)
+                .map(|t| std::array::from_fn(|s| token_bits(t, s)))
+                .collect(),
+            bucket0: (0..3 * N_LEVELS).map(bucket0_bits).collect(),
+        }
+    }
+
+    /// Bits of magnitude `m <= ESC` with token model `t` and bucket model `b`, sign
+    /// included.
+    #[inline]
+    fn bits(&self, t: usize, b: usize, m: u32) -> f32 {
+        let token = self
+            .tokens
+            .get(t)
+            .and_then(|row| row.get(m as usize))
+            .copied()
+            .unwrap_or(0.0);
+        let escape = if m == ESC {
+            self.bucket0.get(b).copied().unwrap_or(0.0)
+        } else {
+            0.0
+        };
+        token + escape + if m != 0 { 1.0 } else { 0.0 }
+    }
+}
+
+/// The bucket models of the escape (`BUCKETS` symbols) are only read for bucket 0.
+const _: () = assert!(BUCKETS > 0);
+
+/// The per-frame state of the optimisation: the rate table, the residual magnitudes
+/// of the previous frame (by vertex and axis, as the coder keeps them) and those chosen
+/// so far in this frame.
+pub(crate) struct RdoQuantiser<'a> {
+    pub table: &'a RateTable,
+    pub prev_mag: &'a [u16],
+    pub cur_mag: &'a mut Vec<u16>,
+    pub traversal: &'a Traversal,
+    pub lambda: f64,
+}
+
+impl RdoQuantiser<'_> {
+    /// Prepares the magnitudes of this frame (one per vertex and axis).
+    pub fn start(&mut self) {
+        self.cur_mag.clear();
+        self.cur_mag.resize(self.prev_mag.len(), 0);
+    }
+
+    /// The indexes of vertex `v` at coding position `i`: for each axis `q[k]` (the
+    /// nearest index to `x[k]`, the residual in steps) or the index one step towards
+    /// zero.
+    #[inline]
+    pub fn choose(&mut self, i: usize, v: u32, x: [f64; 3], mut q: [i32; 3]) -> [i32; 3] {
+        let base = v as usize * 3;
+        // only magnitudes 1..=ESC have a cheaper neighbour within one step
+        if q.iter().any(|&qk| (1..=ESC).contains(&qk.unsigned_abs())) {
+            let nb = self.traversal.coded_neighbours(i);
+            let mut sums = [0u32; 3];
+            for &u in nb {
+                let u = u as usize * 3;
+                if let Some(m) = self.cur_mag.get(u..u + 3) {
+                    for (s, &mk) in sums.iter_mut().zip(m) {
+                        *s += u32::from(mk);
+                    }
+                }
+            }
+            let mut before = 0;
+            for k in 0..3 {
+                let p = self.prev_mag.get(base + k).map_or(0, |&m| u32::from(m));
+                let m = q[k].unsigned_abs();
+                if (1..=ESC).contains(&m) {
+                    let toward = q[k] - q[k].signum();
+                    let e0 = x[k] - f64::from(q[k]);
+                    let e1 = x[k] - f64::from(toward);
+                    if e1.abs() <= 1.0 {
+                        let a = activity(k, sums[k], nb.len() as u32, before, p);
+                        let (t, b) = models(k, a, p);
+                        let j0 = e0 * e0 + self.lambda * f64::from(self.table.bits(t, b, m));
+                        let j1 = e1 * e1 + self.lambda * f64::from(self.table.bits(t, b, m - 1));
+                        if j1 < j0 {
+                            q[k] = toward;
+                        }
+                    }
+                }
+                before = q[k].unsigned_abs().min(65535);
+            }
+        }
+        if let Some(slot) = self.cur_mag.get_mut(base..base + 3) {
+            for (s, &qk) in slot.iter_mut().zip(&q) {
+                *s = qk.unsigned_abs().min(65535) as u16;
+            }
+        }
+        q
+    }
+}
