@@ -20,6 +20,7 @@ struct Input {
     connectivity: u8,
     coding: u8,
     traversal: bool,
+    no_rdo: bool,
 }
 
 fuzz_target!(|input: Input| {
@@ -52,11 +53,13 @@ fuzz_target!(|input: Input| {
             1 => ConnectivityCoding::Compressed,
             _ => ConnectivityCoding::Simple,
         },
-        residual_coding: match input.coding % 3 {
+        residual_coding: match input.coding % 4 {
             0 => ResidualCoding::V1,
             1 => ResidualCoding::Context,
-            _ => ResidualCoding::Rans,
+            2 => ResidualCoding::Rans,
+            _ => ResidualCoding::RansNeighbour,
         },
+        rdo: !input.no_rdo,
         traversal: if input.traversal {
             TraversalKind::DecodingOrder
         } else {
@@ -70,9 +73,10 @@ fuzz_target!(|input: Input| {
     let back = decode(&bytes, &DecodeOptions::default()).expect("the encoder's own stream decodes");
     assert_eq!(back.connectivity(), seq.connectivity());
     for (&a, &b) in seq.positions().iter().zip(back.positions()) {
-        // step/2, plus the rounding to f32: relative for normal values, one subnormal
-        // spacing (2^-149) near zero
-        let bound = stats.step / 2.0
+        // the encoder's bound (step/2, or one step with the rate-distortion
+        // optimisation), plus the rounding to f32: relative for normal values, one
+        // subnormal spacing (2^-149) near zero
+        let bound = stats.error_bound
             + f64::from(b.abs()) * f64::from(f32::EPSILON) * 2.0
             + f64::from(f32::from_bits(1));
         assert!((f64::from(a) - f64::from(b)).abs() <= bound, "{a} vs {b}, step {}", stats.step);

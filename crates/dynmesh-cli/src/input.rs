@@ -189,8 +189,9 @@ pub fn residual_coding(
         Some("v1") => Ok(dynmesh::ResidualCoding::V1),
         Some("context") => Ok(dynmesh::ResidualCoding::Context),
         Some("rans") => Ok(dynmesh::ResidualCoding::Rans),
+        Some("rans-neighbour") => Ok(dynmesh::ResidualCoding::RansNeighbour),
         Some(r) => Err(format!(
-            "--residual-coding must be v1, context or rans, not {r}"
+            "--residual-coding must be v1, context, rans or rans-neighbour, not {r}"
         )),
     }
 }

@@ -153,10 +153,11 @@ pub struct CodecArgs {
     /// vertex indices.
     #[arg(long)]
     pub reorder: bool,
-    /// Residual coding: rans (the default: context-modelled symbols with table-driven
-    /// rANS, bitstream version 3), context (the same symbols with an adaptive range
-    /// coder, bitstream version 2: 0.2% smaller, 1.4x slower to decode) or v1 (the
-    /// paper's order-0 models).
+    /// Residual coding: rans-neighbour (the default: rans of each residual less a
+    /// per-frame share of its coded neighbours' mean residual, bitstream version 4),
+    /// rans (context-modelled symbols with table-driven rANS, bitstream version 3),
+    /// context (the same symbols with an adaptive range coder, bitstream version 2) or
+    /// v1 (the paper's order-0 models).
     #[arg(long)]
     pub residual_coding: Option<String>,
     /// Prediction order: region-growing (the default: the paper's breadth-first

@@ -80,7 +80,8 @@ pub struct SweepArgs {
     /// Print the rows as JSON (an array) instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Residual coding of every grid point: v1, context or rans (default: the encoder's).
+    /// Residual coding of every grid point: v1, context, rans or rans-neighbour (default:
+    /// the encoder's).
     #[arg(long)]
     pub residual_coding: Option<String>,
     /// Round every residual to the nearest step (no rate-distortion optimisation; v1
@@ -223,9 +224,10 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
         Some("v1") => Some(ResidualCoding::V1),
         Some("context") => Some(ResidualCoding::Context),
         Some("rans") => Some(ResidualCoding::Rans),
+        Some("rans-neighbour") => Some(ResidualCoding::RansNeighbour),
         Some(c) => {
             return Err(format!(
-                "--residual-coding must be v1, context or rans, not {c}"
+                "--residual-coding must be v1, context, rans or rans-neighbour, not {c}"
             ))
         }
     };

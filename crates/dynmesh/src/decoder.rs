@@ -269,7 +269,9 @@ impl Parser {
                     )),
                 };
                 let rans = match (&traversal, header.residual_coding) {
-                    (Some(t), ResidualCoding::Rans) => Some(RansCoder::new(t.order().len())),
+                    (Some(t), ResidualCoding::Rans | ResidualCoding::RansNeighbour) => {
+                        Some(RansCoder::new(t.order().len()))
+                    }
                     _ => None,
                 };
                 self.frames = Some(FrameDecoder {
@@ -478,6 +480,12 @@ impl FrameDecoder {
                     return Err(DecodeError::Usage("no rANS state".into()));
                 };
                 rans.decode(traversal, payload, at + 1, &mut self.residuals)?;
+            }
+            ResidualCoding::RansNeighbour => {
+                let Some(rans) = self.rans.as_mut() else {
+                    return Err(DecodeError::Usage("no rANS state".into()));
+                };
+                rans.decode_shifted(traversal, payload, at + 1, &mut self.residuals)?;
             }
         }
         let frame = DecodedResiduals {
@@ -832,6 +840,9 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
             ResidualCoding::V1 => MIN_PREDICTIVE_FRAME,
             ResidualCoding::Context => chunk::OVERHEAD as u64 + 1,
             ResidualCoding::Rans => chunk::OVERHEAD as u64 + 1 + crate::entropy::STATE_BYTES as u64,
+            ResidualCoding::RansNeighbour => {
+                chunk::OVERHEAD as u64 + 2 + crate::entropy::STATE_BYTES as u64
+            }
         },
     };
     let needed = min_frame

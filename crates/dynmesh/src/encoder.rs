@@ -38,9 +38,10 @@ pub enum PredictorChoice {
     Auto(Vec<Predictor>),
 }
 
-/// Encoder settings. The defaults (bitstream version 3): 12 bits, the paper's combined
+/// Encoder settings. The defaults (bitstream version 4): 12 bits, the paper's combined
 /// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), the rANS residual coding
-/// (context-modelled symbols, table-driven decoding), compressed connectivity with
+/// with neighbour shifts (context-modelled symbols, table-driven decoding), compressed
+/// connectivity with
 /// degree-driven contexts (`Degree`) restoring the input order, parallelogram for the
 /// first frame, the paper's region-growing traversal, rate-distortion optimised
 /// quantisation (`rdo`: every coordinate within one step). The per-vertex `blend` predictor
@@ -67,7 +68,10 @@ pub struct EncodeOptions {
     /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
     /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.
     pub reorder: bool,
-    /// How residuals are entropy coded: `Rans` (the default: the context coding's
+    /// How residuals are entropy coded: `RansNeighbour` (the default: `Rans` of each
+    /// residual less a per-frame share of its coded neighbours' mean residual,
+    /// bitstream version 4; 1–8% smaller than `Rans` where neighbouring residuals
+    /// agree, one byte per frame larger where they do not), `Rans` (the context coding's
     /// symbols with table-driven rANS, bitstream version 3), `Context` (adaptive range
     /// coding of the same symbols, bitstream version 2: 0.2% smaller on the chicken,
     /// 1.4× slower to decode) or `V1` (the paper's order-0 models; with `Simple`
@@ -110,7 +114,7 @@ impl Default for EncodeOptions {
             spatial_predictor: Predictor::Parallelogram,
             connectivity: ConnectivityCoding::Degree,
             reorder: false,
-            residual_coding: ResidualCoding::Rans,
+            residual_coding: ResidualCoding::RansNeighbour,
             traversal: TraversalKind::RegionGrowing,
             threads: 0,
             rdo: true,
@@ -296,10 +300,12 @@ pub fn encode_with_coding(
     // the oldest version with every feature the stream uses, so that every stream
     // stays byte for byte what earlier releases wrote for the same options (traversal 1
     // is a version 3 feature like the rANS residuals)
-    let residual_version = if header.residual_coding == ResidualCoding::Rans
+    let residual_version = if header.residual_coding == ResidualCoding::RansNeighbour {
+        BITSTREAM_VERSION
+    } else if header.residual_coding == ResidualCoding::Rans
         || header.traversal == TraversalKind::DecodingOrder
     {
-        BITSTREAM_VERSION
+        3
     } else if v2_prediction {
         2
     } else {
@@ -316,7 +322,7 @@ pub fn encode_with_coding(
         Some((v, c)) => {
             let (coding, version) = match v {
                 conn_coder::Variant::V1 => (ConnectivityCoding::Compressed, 2u16),
-                conn_coder::Variant::V2 => (ConnectivityCoding::Degree, BITSTREAM_VERSION),
+                conn_coder::Variant::V2 => (ConnectivityCoding::Degree, 3u16),
             };
             header.connectivity = coding;
             stats.connectivity = coding;
@@ -374,7 +380,10 @@ pub fn encode_with_coding(
             let rdo = options.rdo && header.residual_coding != ResidualCoding::V1;
             enc.rdo_lambda = if rdo { crate::rdo::RDO_LAMBDA } else { 0.0 };
             stats.error_bound = if rdo { step } else { step / 2.0 };
-            if enc.coding == ResidualCoding::Rans {
+            if matches!(
+                enc.coding,
+                ResidualCoding::Rans | ResidualCoding::RansNeighbour
+            ) {
                 enc.rans = Some(RansCoder::new(traversal.order().len()));
             }
             for (f, input) in seq.frames().enumerate() {
@@ -500,7 +509,9 @@ impl<'t> FrameEncoder<'t> {
             self.scratch.resize_with(choices.len(), Scratch::default);
         }
         let rate = (self.rdo_lambda > 0.0).then(|| match (&self.rans, self.coding) {
-            (Some(r), ResidualCoding::Rans) => (r.rate_table(), r.prev_magnitudes()),
+            (Some(r), ResidualCoding::Rans | ResidualCoding::RansNeighbour) => {
+                (r.rate_table(), r.prev_magnitudes())
+            }
             _ => (self.ctx.rate_table(), self.ctx.prev_magnitudes()),
         });
         let shared = TrialInputs {
@@ -720,6 +731,33 @@ fn run_trial(t: &TrialInputs<'_>, p: Predictor, sc: &mut Scratch) -> Result<Tria
                 .cloned()
                 .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
             trial.payload = coder.encode_reusing(t.traversal, &sc.residuals, &mut sc.rans_ops);
+            trial.rans = Some(coder);
+        }
+        ResidualCoding::RansNeighbour => {
+            let mut coder = t
+                .rans
+                .cloned()
+                .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
+            let (share, estimate, unshifted) =
+                coder.choose_share_estimated(t.traversal, &sc.residuals);
+            // where the estimate promises little, code the frame without shift as well
+            // and keep the smaller (the estimate can be wrong by a few percent)
+            let plain = (share > 0 && estimate > 0.97 * unshifted).then(|| coder.clone());
+            // choose_share only returns a share whose shifted residuals fit the coder
+            let mut bytes = coder
+                .encode_shifted(t.traversal, &sc.residuals, &mut sc.rans_ops, share)
+                .ok_or(QuantiseError::ResidualRange(0))?;
+            let mut share = share;
+            if let Some(mut plain) = plain {
+                let unshifted = plain.encode_reusing(t.traversal, &sc.residuals, &mut sc.rans_ops);
+                if unshifted.len() <= bytes.len() {
+                    (share, bytes, coder) = (0, unshifted, plain);
+                }
+            }
+            let mut payload = Vec::with_capacity(bytes.len() + 1);
+            payload.push(share);
+            payload.extend_from_slice(&bytes);
+            trial.payload = payload;
             trial.rans = Some(coder);
         }
     }

@@ -41,8 +41,32 @@ pub(crate) struct RansCoder {
     prev_mag: Vec<u16>,
     /// The same for the current frame (valid for vertices coded so far).
     cur_mag: Vec<u16>,
+    /// Residual coding 3: the current frame's residuals by vertex and axis (valid for
+    /// vertices coded so far); empty until a frame uses a share.
+    cur_res: Vec<i32>,
     tokens: Vec<RansModel<16>>,
     buckets: Vec<RansModel<32>>,
+}
+
+/// Residual coding 3: the largest share (in eighths) of the coded neighbours' mean
+/// residual that a frame may subtract from each residual.
+pub(crate) const MAX_SHARE: u8 = 8;
+
+/// `round(share / 8 * sum / n)` (halves up): what residual coding 3 subtracts from a
+/// residual whose `n` coded neighbours' residuals add up to `sum`; 0 without
+/// neighbours or share.
+#[inline]
+pub(crate) fn neighbour_shift(share: u8, sum: i64, n: usize) -> i64 {
+    if n == 0 || share == 0 || sum == 0 {
+        return 0;
+    }
+    // the same value in 32 bits where it fits (a shorter division on most CPUs)
+    if sum.unsigned_abs() < 1 << 20 && n < 1 << 16 {
+        let (sum, n) = (sum as i32, n as i32);
+        return i64::from((2 * i32::from(share) * sum + 8 * n).div_euclid(16 * n));
+    }
+    let n = n as i64;
+    (2 * i64::from(share) * sum + 8 * n).div_euclid(16 * n)
 }
 
 /// The rANS lane every operation uses (the stream has one state).
@@ -80,6 +104,21 @@ fn decode_escape(dec: &mut RansDecoder<'_>, bucket: &mut RansModel<32>) -> Optio
     (m <= MAX_RESIDUAL as u32).then_some(m)
 }
 
+/// The per-axis sums of `res` (residuals by vertex and axis) over `neighbours`.
+#[inline]
+fn residual_sums(res: &[i32], neighbours: &[u32]) -> [i64; 3] {
+    let mut sums = [0i64; 3];
+    for &u in neighbours {
+        let u = u as usize * 3;
+        if let Some(c) = res.get(u..u + 3) {
+            for (s, &x) in sums.iter_mut().zip(c) {
+                *s += i64::from(x);
+            }
+        }
+    }
+    sums
+}
+
 impl RansCoder {
     pub fn new(vertex_count: usize) -> Self {
         let mut tokens = Vec::with_capacity(3 * CONTEXTS);
@@ -93,6 +132,7 @@ impl RansCoder {
         RansCoder {
             prev_mag: vec![0; vertex_count * 3],
             cur_mag: vec![0; vertex_count * 3],
+            cur_res: Vec::new(),
             tokens,
             buckets: vec![RansModel::new(BUCKETS, &[]); 3 * N_LEVELS],
         }
@@ -147,6 +187,93 @@ impl RansCoder {
         residuals: &[i32],
         enc: &mut RansEncoder,
     ) -> Vec<u8> {
+        self.encode_shifted(traversal, residuals, enc, 0)
+            .unwrap_or_default()
+    }
+
+    /// The share (in eighths, `0..=MAX_SHARE`) of the coded neighbours' mean residual
+    /// to subtract from this frame's residuals: of 0, the least-squares fit and half of
+    /// it, the one with the smallest estimated cost (`log2(1 + |r|)` plus a sign bit per
+    /// shifted residual), whose shifted residuals all stay in the coder's range.
+    #[cfg(test)]
+    pub fn choose_share(&mut self, traversal: &Traversal, residuals: &[i32]) -> u8 {
+        self.choose_share_estimated(traversal, residuals).0
+    }
+
+    /// [`RansCoder::choose_share`] with the estimated costs of the chosen share and of
+    /// share 0 (in the estimate's bits).
+    pub fn choose_share_estimated(
+        &mut self,
+        traversal: &Traversal,
+        residuals: &[i32],
+    ) -> (u8, f64, f64) {
+        let order = traversal.order();
+        self.cur_res.clear();
+        self.cur_res.resize(order.len() * 3, 0);
+        // per residual: its value, its neighbours' sum and count
+        let mut terms: Vec<(i64, i64, usize)> = Vec::with_capacity(residuals.len());
+        let (mut xy, mut yy) = (0.0f64, 0.0f64);
+        for (i, (&v, r)) in order.iter().zip(residuals.chunks_exact(3)).enumerate() {
+            let nb = traversal.coded_neighbours(i);
+            let v = v as usize * 3;
+            let sums = residual_sums(&self.cur_res, nb);
+            for (k, (&x, &sum)) in r.iter().zip(&sums).enumerate() {
+                if !nb.is_empty() {
+                    let mean = sum as f64 / nb.len() as f64;
+                    xy += f64::from(x) * mean;
+                    yy += mean * mean;
+                }
+                terms.push((i64::from(x), sum, nb.len()));
+                if let Some(c) = self.cur_res.get_mut(v + k) {
+                    *c = x;
+                }
+            }
+        }
+        if yy <= 0.0 || xy <= 0.0 {
+            return (0, 0.0, 0.0);
+        }
+        let fit = (8.0 * xy / yy).round().clamp(0.0, f64::from(MAX_SHARE)) as u8;
+        let cost = |share: u8| -> Option<f64> {
+            let mut bits = 0.0;
+            for &(x, sum, n) in &terms {
+                let r = x - neighbour_shift(share, sum, n);
+                if r.abs() > i64::from(MAX_RESIDUAL) {
+                    return None;
+                }
+                if r != 0 {
+                    bits += 1.0 + (1.0 + r.unsigned_abs() as f64).log2();
+                }
+            }
+            Some(bits)
+        };
+        let zero = cost(0).unwrap_or(f64::INFINITY);
+        let mut best = (0u8, zero);
+        for share in [fit.div_ceil(2), fit] {
+            if share > 0 {
+                if let Some(c) = cost(share) {
+                    if c < best.1 {
+                        best = (share, c);
+                    }
+                }
+            }
+        }
+        (best.0, best.1, zero)
+    }
+
+    /// [`RansCoder::encode_reusing`] of each residual less `neighbour_shift(share, ..)`
+    /// of its coded neighbours' residuals (residual coding 3; `share` 0 codes exactly as
+    /// residual coding 2); `None` if a shifted residual leaves the coder's range.
+    pub fn encode_shifted(
+        &mut self,
+        traversal: &Traversal,
+        residuals: &[i32],
+        enc: &mut RansEncoder,
+        share: u8,
+    ) -> Option<Vec<u8>> {
+        if share > 0 {
+            self.cur_res.clear();
+            self.cur_res.resize(traversal.order().len() * 3, 0);
+        }
         for (i, (&v, r)) in traversal
             .order()
             .iter()
@@ -156,8 +283,30 @@ impl RansCoder {
             let nb = traversal.coded_neighbours(i);
             let sums = self.sums(nb);
             let v = v as usize * 3;
+            let mut shifted = [0i32; 3];
+            let res_sums = if share == 0 {
+                [0; 3]
+            } else {
+                residual_sums(&self.cur_res, nb)
+            };
+            for k in 0..3 {
+                shifted[k] = if share == 0 {
+                    r[k]
+                } else {
+                    let x = i64::from(r[k]) - neighbour_shift(share, res_sums[k], nb.len());
+                    if x.abs() > i64::from(MAX_RESIDUAL) {
+                        return None;
+                    }
+                    x as i32
+                };
+            }
+            if share > 0 {
+                if let Some(c) = self.cur_res.get_mut(v..v + 3) {
+                    c.copy_from_slice(r);
+                }
+            }
             let mut before = 0;
-            for (k, &x) in r.iter().enumerate() {
+            for (k, &x) in shifted.iter().enumerate() {
                 let p = u32::from(self.prev_mag[v + k]);
                 let (t, b) = models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
                 let m = x.unsigned_abs();
@@ -179,7 +328,7 @@ impl RansCoder {
             }
         }
         self.end_frame();
-        enc.finish_reusing()
+        Some(enc.finish_reusing())
     }
 
     /// Decodes one frame's residuals into `out` (coding order).
@@ -189,6 +338,49 @@ impl RansCoder {
         payload: &[u8],
         offset: usize,
         out: &mut Vec<i32>,
+    ) -> Result<(), DecodeError> {
+        self.decode_frame::<false>(traversal, payload, offset, out, 0)
+    }
+
+    /// Residual coding 3: decodes one frame's payload (the share byte, then the rANS
+    /// data) into `out` (coding order), adding back each residual's neighbour shift.
+    pub fn decode_shifted(
+        &mut self,
+        traversal: &Traversal,
+        payload: &[u8],
+        offset: usize,
+        out: &mut Vec<i32>,
+    ) -> Result<(), DecodeError> {
+        let Some((&share, rest)) = payload.split_first() else {
+            return Err(DecodeError::Truncated {
+                what: "a frame's neighbour share",
+                offset,
+            });
+        };
+        if share > MAX_SHARE {
+            return Err(DecodeError::Format {
+                what: format!("neighbour share {share} above {MAX_SHARE}"),
+                offset,
+            });
+        }
+        if share == 0 {
+            return self.decode_frame::<false>(traversal, rest, offset + 1, out, 0);
+        }
+        self.cur_res.clear();
+        self.cur_res.resize(traversal.order().len() * 3, 0);
+        self.decode_frame::<true>(traversal, rest, offset + 1, out, share)
+    }
+
+    /// The frame loop of both codings; `SHIFT` (with `share > 0` and `cur_res` sized)
+    /// adds each residual's neighbour shift.
+    #[inline(always)]
+    fn decode_frame<const SHIFT: bool>(
+        &mut self,
+        traversal: &Traversal,
+        payload: &[u8],
+        offset: usize,
+        out: &mut Vec<i32>,
+        share: u8,
     ) -> Result<(), DecodeError> {
         if payload.len() < STATE_BYTES {
             return Err(DecodeError::Truncated {
@@ -223,9 +415,29 @@ impl RansCoder {
             let (t, b) = models(2, activity(2, s2, n, m1, p2), p2);
             let (r2, m2) = decode_axis(&mut dec, &mut self.tokens, &mut self.buckets, t, b)
                 .ok_or_else(range)?;
-            out.extend_from_slice(&[r0, r1, r2]);
+            let r = [r0, r1, r2];
+            out.extend_from_slice(&r);
             if let Some(c) = self.cur_mag.get_mut(v..v + 3) {
                 c.copy_from_slice(&[m0 as u16, m1 as u16, m2 as u16]);
+            }
+        }
+        if SHIFT {
+            // a second pass, off the entropy decoder's serial chain: the residuals are
+            // the coded values plus their shifts, in coding order
+            for (i, (&v, r)) in order.iter().zip(out.chunks_exact_mut(3)).enumerate() {
+                let nb = traversal.coded_neighbours(i);
+                let sums = residual_sums(&self.cur_res, nb);
+                for (x, &sum) in r.iter_mut().zip(&sums) {
+                    let full = i64::from(*x) + neighbour_shift(share, sum, nb.len());
+                    if full.abs() > i64::from(MAX_RESIDUAL) {
+                        return Err(range());
+                    }
+                    *x = full as i32;
+                }
+                let v = v as usize * 3;
+                if let Some(c) = self.cur_res.get_mut(v..v + 3) {
+                    c.copy_from_slice(r);
+                }
             }
         }
         self.end_frame();
@@ -298,6 +510,101 @@ mod tests {
             dec.decode(&t, &bytes, 0, &mut out).unwrap();
             assert_eq!(&out, f);
         }
+    }
+
+    #[test]
+    fn neighbour_shift_rounds_halves_up() {
+        // share / 8 * sum / n, to the nearest integer, halves towards +infinity
+        assert_eq!(neighbour_shift(8, 3, 2), 2); // 1.5
+        assert_eq!(neighbour_shift(8, -3, 2), -1); // -1.5
+        assert_eq!(neighbour_shift(4, 5, 1), 3); // 2.5
+        assert_eq!(neighbour_shift(4, -5, 1), -2); // -2.5
+        assert_eq!(neighbour_shift(3, 10, 3), 1); // 1.25
+        assert_eq!(neighbour_shift(0, 100, 3), 0);
+        assert_eq!(neighbour_shift(8, 100, 0), 0);
+        // the 64-bit path agrees with the 32-bit one at their border
+        for sum in [
+            (1i64 << 20) - 1,
+            1 << 20,
+            -(1 << 20),
+            (1 << 20) + 7,
+            5 << 30,
+            -(5 << 30),
+        ] {
+            for n in [1usize, 3, 7, 70_000] {
+                let want = (2 * 8 * i128::from(sum) + 8 * n as i128).div_euclid(16 * n as i128);
+                assert_eq!(i128::from(neighbour_shift(8, sum, n)), want, "{sum} {n}");
+            }
+        }
+        for share in 0..=MAX_SHARE {
+            for n in 1..7usize {
+                for sum in -50i64..50 {
+                    let exact = f64::from(share) / 8.0 * sum as f64 / n as f64;
+                    let want = (exact + 0.5).floor() as i64;
+                    assert_eq!(neighbour_shift(share, sum, n), want, "{share} {sum} {n}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn shifted_frames_round_trip_with_every_share() {
+        let t = grid(9);
+        let n = t.order().len() * 3;
+        // spatially coherent residuals (a smooth field plus noise) and random ones
+        let mut r = rng(5);
+        let smooth: Vec<i32> = (0..n)
+            .map(|i| ((i / 3) % 9) as i32 - 4 + (r() % 3) as i32 - 1)
+            .collect();
+        let mut input = frames(4, n, 2);
+        input.push(smooth);
+        for share in 0..=MAX_SHARE {
+            let mut enc = RansCoder::new(t.order().len());
+            let mut dec = RansCoder::new(t.order().len());
+            let mut ops = RansEncoder::new();
+            let mut out = Vec::new();
+            for f in &input {
+                let mut payload = vec![share];
+                payload.extend(enc.encode_shifted(&t, f, &mut ops, share).unwrap());
+                dec.decode_shifted(&t, &payload, 0, &mut out).unwrap();
+                assert_eq!(&out, f, "share {share}");
+            }
+        }
+        // the encoder's choice fits, and on the coherent frame it is not 0
+        let mut enc = RansCoder::new(t.order().len());
+        let share = enc.choose_share(&t, &input[4]);
+        assert!(share > 0, "share {share}");
+        let mut ops = RansEncoder::new();
+        assert!(enc.encode_shifted(&t, &input[4], &mut ops, share).is_some());
+    }
+
+    #[test]
+    fn shifted_residuals_beyond_the_range_are_refused() {
+        let t = grid(3);
+        let n = t.order().len() * 3;
+        // neighbours at +MAX, the vertex at -MAX: shifted by share 8 it would leave the range
+        let f: Vec<i32> = (0..n)
+            .map(|i| {
+                if i / 3 == 1 {
+                    -MAX_RESIDUAL
+                } else {
+                    MAX_RESIDUAL
+                }
+            })
+            .collect();
+        let mut enc = RansCoder::new(t.order().len());
+        let mut ops = RansEncoder::new();
+        assert!(enc.clone().encode_shifted(&t, &f, &mut ops, 8).is_none());
+        // and choose_share never picks a share that does not fit
+        let share = enc.choose_share(&t, &f);
+        assert!(enc.encode_shifted(&t, &f, &mut ops, share).is_some());
+        // a share byte above 8 is refused
+        let mut dec = RansCoder::new(t.order().len());
+        let mut out = Vec::new();
+        assert!(dec
+            .decode_shifted(&t, &[9, 0, 0, 1, 0], 0, &mut out)
+            .is_err());
+        assert!(dec.decode_shifted(&t, &[], 0, &mut out).is_err());
     }
 
     #[test]

@@ -70,6 +70,7 @@ fn v2_features_round_trip_on_awkward_meshes() {
                     ResidualCoding::V1,
                     ResidualCoding::Context,
                     ResidualCoding::Rans,
+                    ResidualCoding::RansNeighbour,
                 ] {
                     for p in choices() {
                         let opts = EncodeOptions {
@@ -104,13 +105,14 @@ fn huge_residuals_use_the_exp_golomb_escape() {
 }
 
 #[test]
-fn rans_streams_are_version_3_and_need_it() {
+fn rans_streams_are_version_3_or_4_and_need_it() {
     let mesh = &awkward_meshes()[0];
     let seq = animate(mesh, Motion::Wobble, 4, 2);
     for rc in [
         ResidualCoding::V1,
         ResidualCoding::Context,
         ResidualCoding::Rans,
+        ResidualCoding::RansNeighbour,
     ] {
         // the version 2 connectivity coding and traversal, so that only the residual
         // coding decides
@@ -122,14 +124,16 @@ fn rans_streams_are_version_3_and_need_it() {
         };
         let bytes = encode(&seq, &opts).unwrap();
         let version = u16::from_le_bytes([bytes[8], bytes[9]]);
-        assert_eq!(
-            version,
-            if rc == ResidualCoding::Rans { 3 } else { 2 },
-            "{rc:?}"
-        );
-        if rc == ResidualCoding::Rans {
+        let expected = match rc {
+            ResidualCoding::Rans => 3,
+            ResidualCoding::RansNeighbour => 4,
+            _ => 2,
+        };
+        assert_eq!(version, expected, "{rc:?}");
+        if expected > 2 {
+            // residual_coding 2 is not defined in version 2, nor 3 in version 3
             let mut old = bytes.clone();
-            old[8] = 2; // residual_coding 2 is not defined in version 2
+            old[8] = (expected - 1) as u8;
             assert!(decode(&old, &DecodeOptions::default()).is_err());
             // every truncation is an error, never a panic
             for cut in (0..bytes.len()).step_by(7) {

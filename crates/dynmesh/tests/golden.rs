@@ -1,5 +1,5 @@
-//! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1,
-//! 2 and 3) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
+//! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1
+//! to 4) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
 //! what an existing file decodes to breaks these tests: that is a bitstream change and
 //! needs a new bitstream version, not new hashes.
 //!
@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 3] = [1, 2, 3];
+const VERSIONS: [u16; 4] = [1, 2, 3, 4];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -167,6 +167,9 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 /// `conn_coding = 2`, and (prefixed `rans_`) the predictive inputs with the compressed
 /// connectivity and the rANS residual coding.
 fn cases(v: u16) -> Vec<Case> {
+    if v == 4 {
+        return nbr_cases();
+    }
     let mut out = base_cases();
     for c in &mut out {
         c.options.connectivity = match v {
@@ -280,6 +283,77 @@ fn trav1_cases() -> Vec<Case> {
         }
         out.push(c);
     }
+    out
+}
+
+/// Version 4 files (prefixed `nbr_`): the predictive base inputs with the default
+/// encoder of bitstream version 4 (residual coding 3, the neighbour shifts, with the
+/// rate-distortion optimisation and `conn_coding = 2`), and a rigid rotation coded with
+/// `mvavg`, whose frames use non-zero shares.
+fn nbr_cases() -> Vec<Case> {
+    let mut out = Vec::new();
+    for mut c in base_cases() {
+        let name = match c.name {
+            "tetra_angle.dmc" => "nbr_tetra_angle.dmc",
+            "grid_auto.dmc" => "nbr_grid_auto.dmc",
+            "polygons_mvavg.dmc" => "nbr_polygons_mvavg.dmc",
+            "fin_parallelogram.dmc" => "nbr_fin_parallelogram.dmc",
+            "components_elp_average.dmc" => "nbr_components_elp_average.dmc",
+            _ => continue, // the lossless case has no residuals
+        };
+        c.name = name;
+        c.comment = match name {
+            "nbr_tetra_angle.dmc" => "tetra_angle.dmc's input with residual_coding 3 (neighbour shifts) and rate-distortion optimisation",
+            "nbr_grid_auto.dmc" => "grid_auto.dmc's input with residual_coding 3 (neighbour shifts) and rate-distortion optimisation",
+            "nbr_polygons_mvavg.dmc" => "polygons_mvavg.dmc's input with residual_coding 3 (neighbour shifts) and rate-distortion optimisation",
+            "nbr_fin_parallelogram.dmc" => "fin_parallelogram.dmc's input with residual_coding 3 (neighbour shifts) and rate-distortion optimisation",
+            _ => "components_elp_average.dmc's input with residual_coding 3 (neighbour shifts) and rate-distortion optimisation",
+        };
+        c.options.connectivity = ConnectivityCoding::Degree;
+        c.options.residual_coding = dynmesh::ResidualCoding::RansNeighbour;
+        c.options.rdo = true;
+        out.push(c);
+    }
+    // a 10 x 10 grid turning rigidly: neighbouring mvavg residuals agree, shares > 0
+    let n = 10u32;
+    let mut tris = Vec::new();
+    for y in 0..n - 1 {
+        for x in 0..n - 1 {
+            let i = y * n + x;
+            tris.push([i, i + 1, i + n]);
+            tris.push([i + 1, i + n + 1, i + n]);
+        }
+    }
+    // a rotation by (399/401, 40/401) (about 0.1 rad) per frame: + - * / only
+    let (c, sn) = (399.0f32 / 401.0, 40.0f32 / 401.0);
+    let mut frame: Vec<f32> = (0..n * n)
+        .flat_map(|i| {
+            let (x, y) = ((i % n) as f32 * 0.1, (i / n) as f32 * 0.1);
+            [x, y, 0.5 * x * (0.9 - x) * y]
+        })
+        .collect();
+    let mut frames = Vec::new();
+    for _ in 0..8 {
+        frames.push(frame.clone());
+        for p in frame.chunks_exact_mut(3) {
+            let (x, z) = (p[0], p[2]);
+            p[0] = x * c - z * sn;
+            p[2] = x * sn + z * c;
+        }
+    }
+    out.push(Case {
+        name: "nbr_grid_turning_mvavg.dmc",
+        comment: "10x10 curved grid turning rigidly (about 0.1 rad per frame), 8 frames, Fixed(Mvavg), Bits(14), residual_coding 3: frames with non-zero neighbour shares",
+        seq: Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap(),
+        options: EncodeOptions {
+            quantisation: Quantisation::Bits(14),
+            predictor: PredictorChoice::Fixed(Predictor::Mvavg),
+            residual_coding: dynmesh::ResidualCoding::RansNeighbour,
+            connectivity: ConnectivityCoding::Degree,
+            traversal: TraversalKind::RegionGrowing,
+            ..EncodeOptions::default()
+        },
+    });
     out
 }
 
@@ -864,8 +938,16 @@ fn golden_streams_match_their_generated_inputs() {
                 .unwrap()
                 .header()
                 .step;
+            // half a step, or one with the rate-distortion optimisation
+            let bound = if case.options.rdo
+                && case.options.residual_coding != dynmesh::ResidualCoding::V1
+            {
+                step
+            } else {
+                step / 2.0
+            };
             for (&a, &b) in case.seq.positions().iter().zip(back.positions()) {
-                let tol = step / 2.0 + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
+                let tol = bound + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
                 assert!(
                     (f64::from(a) - f64::from(b)).abs() <= tol,
                     "{}: {b} vs {a}",

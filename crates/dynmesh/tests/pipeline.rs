@@ -43,6 +43,7 @@ fn streams() -> Vec<(String, Vec<u8>)> {
             ResidualCoding::V1,
             ResidualCoding::Context,
             ResidualCoding::Rans,
+            ResidualCoding::RansNeighbour,
         ] {
             for predictor in [
                 PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),

@@ -104,7 +104,7 @@ proptest! {
         seq in sequence(),
         predictor in predictor(),
         bits in 2u32..20,
-        coding in 0usize..3,
+        coding in 0usize..4,
         rdo in any::<bool>(),
     ) {
         let options = EncodeOptions {
@@ -114,6 +114,7 @@ proptest! {
                 dynmesh::ResidualCoding::V1,
                 dynmesh::ResidualCoding::Context,
                 dynmesh::ResidualCoding::Rans,
+                dynmesh::ResidualCoding::RansNeighbour,
             ][coding],
             rdo,
             ..EncodeOptions::default()

@@ -274,13 +274,14 @@ fn decode_rejects_truncated_signature() {
 fn decode_rejects_unsupported_versions() {
     let good = small_stream();
     // version 2 adds the compressed connectivity and the features of
-    // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding
-    for v in [0u16, 4, 0x100, u16::MAX] {
+    // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding,
+    // version 4 the rANS coding with neighbour shifts
+    for v in [0u16, 5, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 3 },
+            DecodeError::UnsupportedVersion { found: v, max: 4 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
@@ -1163,4 +1164,69 @@ fn decode_accepts_traversal_1_only_from_version_3_and_with_prediction() {
         dec.header().traversal,
         dynmesh::TraversalKind::DecodingOrder
     );
+}
+
+/// A stream with residual coding 3 (the neighbour shifts, spec/residuals-rans.md
+/// section 7) whose frames after the first use a non-zero share: a rigid rotation,
+/// where mvavg's residuals of neighbouring vertices agree.
+fn neighbour_stream() -> Vec<u8> {
+    let mut rng = Rng::new(79);
+    let mesh = common::grid(10, 10, 0.1, &mut rng);
+    let seq = animate(&mesh, Motion::Rigid, 6, 5);
+    let options = EncodeOptions {
+        quantisation: Quantisation::Bits(14),
+        predictor: dynmesh::PredictorChoice::Fixed(dynmesh::Predictor::Mvavg),
+        residual_coding: dynmesh::ResidualCoding::RansNeighbour,
+        ..EncodeOptions::default()
+    };
+    encode(&seq, &options).unwrap()
+}
+
+#[test]
+fn decode_rejects_bad_neighbour_shares_and_truncated_frames() {
+    let good = neighbour_stream();
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 4);
+    let original = decode(&good, &dopts()).unwrap();
+    let (prefix, chunks) = split(&good);
+    let frames: Vec<usize> = (0..chunks.len())
+        .filter(|&i| &chunks[i].kind == b"FRAM")
+        .collect();
+    // FRAM payload: predictor id, share, rANS state and words
+    let shares: Vec<u8> = frames.iter().map(|&i| chunks[i].payload[1]).collect();
+    assert!(
+        shares[1..].iter().any(|&s| s > 0),
+        "no frame uses a share: {shares:?}"
+    );
+    for &f in &frames {
+        for bad in [9u8, 200, 255] {
+            let mut c = chunks.clone();
+            c[f].payload[1] = bad;
+            let b = join(&prefix, &c);
+            let err = try_decode(&b, "share").unwrap_err();
+            assert!(
+                matches!(err, DecodeError::Format { ref what, .. } if what.contains("share")),
+                "share {bad}: {err:?}"
+            );
+            let (_, streamed) = try_stream(&b, "share");
+            assert!(streamed.is_some(), "streaming accepted share {bad}");
+        }
+        // a frame cut after its predictor id, or after its share
+        for keep in [1, 2] {
+            let mut c = chunks.clone();
+            c[f].payload.truncate(keep);
+            let b = join(&prefix, &c);
+            assert!(
+                matches!(try_decode(&b, "cut"), Err(DecodeError::Truncated { .. })),
+                "cut to {keep}"
+            );
+        }
+        // another valid share decodes (to other positions) or is refused, never panics
+        let mut c = chunks.clone();
+        c[f].payload[1] = (c[f].payload[1] + 1) % 9;
+        let b = join(&prefix, &c);
+        let one = try_decode(&b, "other share");
+        let (_, err) = try_stream(&b, "other share");
+        assert_eq!(err.is_some(), one.is_err(), "streaming disagrees");
+    }
+    assert_eq!(decode(&good, &dopts()).unwrap(), original);
 }

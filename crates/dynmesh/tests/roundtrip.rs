@@ -97,6 +97,7 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     }
 
     let (version, chunks) = inspect(&bytes).unwrap();
+    // version 4 exactly when residual coding 3 (spec/residuals-rans.md section 7) is used,
     // version 3 exactly when conn_coding 2 (spec section 4.2.7) or the rANS residual
     // coding (spec/residuals-rans.md) is used, else version 2 exactly when a version 2
     // feature is used: the compressed connectivity (spec section 4.2) or the prediction
@@ -106,7 +107,11 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
         dynmesh::ConnectivityCoding::Compressed => 2,
         dynmesh::ConnectivityCoding::Simple => 1,
     };
-    let residual_version = if (opts.residual_coding() == dynmesh::ResidualCoding::Rans
+    let residual_version = if opts.residual_coding() == dynmesh::ResidualCoding::RansNeighbour
+        && opts.quantisation != Quantisation::Lossless
+    {
+        4
+    } else if (opts.residual_coding() == dynmesh::ResidualCoding::Rans
         || opts.traversal == dynmesh::TraversalKind::DecodingOrder)
         && opts.quantisation != Quantisation::Lossless
     {
@@ -714,6 +719,7 @@ fn roundtrip_with_the_decoding_order_traversal() {
                     ResidualCoding::V1,
                     ResidualCoding::Context,
                     ResidualCoding::Rans,
+                    ResidualCoding::RansNeighbour,
                 ] {
                     for p in [
                         PredictorChoice::Fixed(Predictor::Parallelogram),

@@ -16,6 +16,7 @@ fn thread_count_does_not_change_the_stream() {
             ResidualCoding::V1,
             ResidualCoding::Context,
             ResidualCoding::Rans,
+            ResidualCoding::RansNeighbour,
         ] {
             let set = vec![
                 Predictor::Angle,

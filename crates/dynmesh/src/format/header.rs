@@ -69,6 +69,10 @@ pub enum ResidualCoding {
     /// Table-driven interleaved rANS with count-driven tables (spec
     /// `spec/residuals-rans.md`; bitstream version 3).
     Rans = 2,
+    /// The rANS coding of each residual less a share of its coded neighbours' mean
+    /// residual, the share chosen per frame (spec `spec/residuals-rans.md` section 7;
+    /// bitstream version 4).
+    RansNeighbour = 3,
 }
 
 /// Length of the `HEAD` payload in bitstream version 1.
@@ -199,6 +203,7 @@ impl Header {
             (_, 0) => ResidualCoding::V1,
             (2.., 1) if coding == Coding::Predictive => ResidualCoding::Context,
             (3.., 2) if coding == Coding::Predictive => ResidualCoding::Rans,
+            (4.., 3) if coding == Coding::Predictive => ResidualCoding::RansNeighbour,
             (1, _) => return Err(bad("reserved bytes are not zero".into(), 22)),
             (_, c) => return Err(bad(format!("unknown residual_coding {c}"), 22)),
         };

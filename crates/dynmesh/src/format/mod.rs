@@ -24,8 +24,9 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// `spec/prediction-v2.md`); version 1 streams decode as before. Version 3 adds
 /// `conn_coding = 2` (degree-driven connectivity contexts, spec section 4.2.7) and
 /// `residual_coding = 2` (rANS, spec `spec/residuals-rans.md`); a stream is written as
-/// version 3 only when it uses one of them.
-pub const BITSTREAM_VERSION: u16 = 3;
+/// version 3 only when it uses one of them. Version 4 adds `residual_coding = 3` (rANS
+/// with neighbour shifts, spec `spec/residuals-rans.md` section 7).
+pub const BITSTREAM_VERSION: u16 = 4;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
 pub fn is_dynmesh(bytes: &[u8]) -> bool {
