@@ -645,6 +645,8 @@ struct Scratch {
     rans_ops: RansEncoder,
     /// the magnitudes chosen so far by the rate-distortion optimisation
     rdo_mag: Vec<u16>,
+    /// residual coding 3: the values coded for the residuals (each less its shift)
+    shifted: Vec<i32>,
 }
 
 /// What every trial of a frame reads.
@@ -738,16 +740,17 @@ fn run_trial(t: &TrialInputs<'_>, p: Predictor, sc: &mut Scratch) -> Result<Tria
                 .rans
                 .cloned()
                 .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
-            let (share, estimate, unshifted) =
-                coder.choose_share_estimated(t.traversal, &sc.residuals);
+            let (mut share, estimate, unshifted) =
+                coder.shift_frame(t.traversal, &sc.residuals, &mut sc.shifted);
             // where the estimate promises little, code the frame without shift as well
             // and keep the smaller (the estimate can be wrong by a few percent)
             let plain = (share > 0 && estimate > 0.97 * unshifted).then(|| coder.clone());
-            // choose_share only returns a share whose shifted residuals fit the coder
-            let mut bytes = coder
-                .encode_shifted(t.traversal, &sc.residuals, &mut sc.rans_ops, share)
-                .ok_or(QuantiseError::ResidualRange(0))?;
-            let mut share = share;
+            let values = if share > 0 {
+                &sc.shifted
+            } else {
+                &sc.residuals
+            };
+            let mut bytes = coder.encode_reusing(t.traversal, values, &mut sc.rans_ops);
             if let Some(mut plain) = plain {
                 let unshifted = plain.encode_reusing(t.traversal, &sc.residuals, &mut sc.rans_ops);
                 if unshifted.len() <= bytes.len() {

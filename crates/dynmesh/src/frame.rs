@@ -126,15 +126,15 @@ impl Place for Quantise<'_, '_> {
         cur: &mut [f64],
     ) -> Result<(), QuantiseError> {
         let base = v as usize * 3;
-        let mut d = [0.0; 3];
+        // the residuals in steps, divided once for the rounding and the optimisation
+        let mut x = [0.0; 3];
         let mut q = [0; 3];
         for k in 0..3 {
-            d[k] = f64::from(self.input[base + k]) - pred[k];
-            q[k] =
-                quant::quantise(d[k], self.step).ok_or(QuantiseError::ResidualRange(v as usize))?;
+            x[k] = (f64::from(self.input[base + k]) - pred[k]) / self.step;
+            q[k] = quant::quantise_steps(x[k]).ok_or(QuantiseError::ResidualRange(v as usize))?;
         }
         if let Some(rdo) = self.rdo.as_deref_mut() {
-            q = rdo.choose(i, v, d.map(|dk| dk / self.step), q);
+            q = rdo.choose(i, v, x, q);
         }
         for k in 0..3 {
             let q = q[k];

@@ -15,7 +15,13 @@ pub const MAX_RESIDUAL: i64 = (1 << 30) - 1;
 /// (and for non-finite input).
 #[inline]
 pub fn quantise(d: f64, step: f64) -> Option<i32> {
-    let x = d / step + 0.5;
+    quantise_steps(d / step)
+}
+
+/// [`quantise`] of a residual already divided by the step: `floor(x + 0.5)`.
+#[inline]
+pub fn quantise_steps(x: f64) -> Option<i32> {
+    let x = x + 0.5;
     // beyond this |floor(x)| exceeds MAX_RESIDUAL
     if x.is_nan() || x.abs() > (MAX_RESIDUAL + 1) as f64 {
         return None;

@@ -19,9 +19,11 @@
 //!
 //! The models are those of the context and rANS residual codings (`residuals_ctx`,
 //! `residuals_rans`); the paper's order-0 coding (`residual_coding` 0) is quantised
-//! without the optimisation.
+//! without the optimisation. With residual coding 3 the coder codes each residual less
+//! its neighbour shift, which is chosen after quantisation; the rates here are those of
+//! the unshifted residual (not modelled: the shift is not known yet).
 
-use crate::residuals_ctx::{activity, models, BUCKETS, CONTEXTS, ESC, N_LEVELS, TOKENS};
+use crate::residuals_ctx::{activity, magnitude_sums, models, CONTEXTS, ESC, N_LEVELS, TOKENS};
 use crate::traversal::Traversal;
 
 /// The Lagrange multiplier of the encoder's rate-distortion optimisation, in squared
@@ -72,9 +74,6 @@ impl RateTable {
     }
 }
 
-/// The bucket models of the escape (`BUCKETS` symbols) are only read for bucket 0.
-const _: () = assert!(BUCKETS > 0);
-
 /// The per-frame state of the optimisation: the rate table, the residual magnitudes
 /// of the previous frame (by vertex and axis, as the coder keeps them) and those chosen
 /// so far in this frame.
@@ -102,15 +101,7 @@ impl RdoQuantiser<'_> {
         // only magnitudes 1..=ESC have a cheaper neighbour within one step
         if q.iter().any(|&qk| (1..=ESC).contains(&qk.unsigned_abs())) {
             let nb = self.traversal.coded_neighbours(i);
-            let mut sums = [0u32; 3];
-            for &u in nb {
-                let u = u as usize * 3;
-                if let Some(m) = self.cur_mag.get(u..u + 3) {
-                    for (s, &mk) in sums.iter_mut().zip(m) {
-                        *s += u32::from(mk);
-                    }
-                }
-            }
+            let sums = magnitude_sums(self.cur_mag, nb);
             let mut before = 0;
             for k in 0..3 {
                 let p = self.prev_mag.get(base + k).map_or(0, |&m| u32::from(m));

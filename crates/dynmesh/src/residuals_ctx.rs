@@ -44,6 +44,22 @@ pub(crate) fn models(k: usize, a: u32, p: u32) -> (usize, usize) {
     ((k * N_LEVELS + ln) * P_LEVELS + lp, k * N_LEVELS + ln)
 }
 
+/// The per-axis sums of `mag` (magnitudes by vertex and axis) over `neighbours`: the
+/// `sum` of [`activity`] for the three axes of a vertex.
+#[inline]
+pub(crate) fn magnitude_sums(mag: &[u16], neighbours: &[u32]) -> [u32; 3] {
+    let mut s = [0u32; 3];
+    for &u in neighbours {
+        let u = u as usize * 3;
+        if let Some(m) = mag.get(u..u + 3) {
+            s[0] += u32::from(m[0]);
+            s[1] += u32::from(m[1]);
+            s[2] += u32::from(m[2]);
+        }
+    }
+    s
+}
+
 /// The activity of axis `k` (spec `spec/prediction-v2.md` section 3): `sum` is the
 /// axis-`k` magnitude sum over the `n` coded neighbours, `before` the vertex's axis
 /// `k - 1` magnitude in this frame, `p` its axis-`k` magnitude in the previous frame.

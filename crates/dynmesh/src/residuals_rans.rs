@@ -17,7 +17,7 @@ use crate::rdo::RateTable;
 use crate::traversal::Traversal;
 
 use crate::residuals_ctx::{
-    activity, end_error, models, BUCKETS, CONTEXTS, ESC, N_LEVELS, P_LEVELS, TOKENS,
+    activity, end_error, magnitude_sums, models, BUCKETS, CONTEXTS, ESC, N_LEVELS, P_LEVELS, TOKENS,
 };
 
 /// The initial counts of the token models of neighbour level `ln`: `32 >> d` (at least
@@ -104,6 +104,21 @@ fn decode_escape(dec: &mut RansDecoder<'_>, bucket: &mut RansModel<32>) -> Optio
     (m <= MAX_RESIDUAL as u32).then_some(m)
 }
 
+/// Residual coding 3: the coded values for `share` from [`RansCoder::shift_frame`]'s
+/// terms (each residual less its shift) into `out`; false if one leaves the range.
+fn shifted_values(terms: &[(i64, i64, usize)], share: u8, out: &mut Vec<i32>) -> bool {
+    out.clear();
+    out.reserve(terms.len());
+    for &(x, sum, n) in terms {
+        let c = x - neighbour_shift(share, sum, n);
+        if c.abs() > i64::from(MAX_RESIDUAL) {
+            return false;
+        }
+        out.push(c as i32);
+    }
+    true
+}
+
 /// The per-axis sums of `res` (residuals by vertex and axis) over `neighbours`.
 #[inline]
 fn residual_sums(res: &[i32], neighbours: &[u32]) -> [i64; 3] {
@@ -141,16 +156,7 @@ impl RansCoder {
     /// The axis magnitude sums over `neighbours` in this frame.
     #[inline]
     fn sums(&self, neighbours: &[u32]) -> [u32; 3] {
-        let mut s = [0u32; 3];
-        for &u in neighbours {
-            let u = u as usize * 3;
-            if let Some(m) = self.cur_mag.get(u..u + 3) {
-                s[0] += u32::from(m[0]);
-                s[1] += u32::from(m[1]);
-                s[2] += u32::from(m[2]);
-            }
-        }
-        s
+        magnitude_sums(&self.cur_mag, neighbours)
     }
 
     /// What the models would spend on each token and on the escape's first bucket now
@@ -180,53 +186,69 @@ impl RansCoder {
     }
 
     /// [`RansCoder::encode`] with the operation buffers of `enc` (left empty, capacity
-    /// kept): frame after frame, nothing large is allocated.
+    /// kept): frame after frame, nothing large is allocated. Residual coding 3 codes its
+    /// shifted values ([`RansCoder::shift_frame`]) with this too.
     pub fn encode_reusing(
         &mut self,
         traversal: &Traversal,
         residuals: &[i32],
         enc: &mut RansEncoder,
     ) -> Vec<u8> {
-        self.encode_shifted(traversal, residuals, enc, 0)
-            .unwrap_or_default()
+        for (i, (&v, r)) in traversal
+            .order()
+            .iter()
+            .zip(residuals.chunks_exact(3))
+            .enumerate()
+        {
+            let nb = traversal.coded_neighbours(i);
+            let sums = self.sums(nb);
+            let v = v as usize * 3;
+            let mut before = 0;
+            for (k, &x) in r.iter().enumerate() {
+                let p = u32::from(self.prev_mag[v + k]);
+                let (t, b) = models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
+                let m = x.unsigned_abs();
+                if m < ESC {
+                    enc.encode_symbol(LANE, &mut self.tokens[t], m as usize);
+                } else {
+                    enc.encode_symbol(LANE, &mut self.tokens[t], ESC as usize);
+                    let e1 = m - ESC + 1;
+                    let g = 31 - e1.leading_zeros();
+                    enc.encode_symbol(LANE, &mut self.buckets[b], g as usize);
+                    enc.encode_bits(LANE, e1 - (1 << g), g);
+                }
+                if m != 0 {
+                    enc.encode_bits(LANE, u32::from(x < 0), 1);
+                }
+                let m = m.min(65535);
+                self.cur_mag[v + k] = m as u16;
+                before = m;
+            }
+        }
+        self.end_frame();
+        enc.finish_reusing()
     }
 
-    /// The share (in eighths, `0..=MAX_SHARE`) of the coded neighbours' mean residual
-    /// to subtract from this frame's residuals: of 0, the least-squares fit and half of
-    /// it, the one with the smallest estimated cost (`log2(1 + |r|)` plus a sign bit per
-    /// shifted residual), whose shifted residuals all stay in the coder's range.
-    #[cfg(test)]
-    pub fn choose_share(&mut self, traversal: &Traversal, residuals: &[i32]) -> u8 {
-        self.choose_share_estimated(traversal, residuals).0
-    }
-
-    /// [`RansCoder::choose_share`] with the estimated costs of the chosen share and of
-    /// share 0 (in the estimate's bits).
-    pub fn choose_share_estimated(
+    /// Residual coding 3, encoder side: the share (in eighths, `0..=MAX_SHARE`) of the
+    /// coded neighbours' mean residual to subtract from this frame's residuals (coding
+    /// order) and, when it is not 0, the values to code in `coded` (each residual less
+    /// its shift). Of 0, the least-squares fit and half of it, the share with the
+    /// smallest estimated cost (`log2(1 + |c|)` plus a sign bit per non-zero value)
+    /// whose values all stay in the coder's range. Also returns the estimated costs of
+    /// that share and of share 0.
+    pub fn shift_frame(
         &mut self,
         traversal: &Traversal,
         residuals: &[i32],
+        coded: &mut Vec<i32>,
     ) -> (u8, f64, f64) {
-        let order = traversal.order();
-        self.cur_res.clear();
-        self.cur_res.resize(order.len() * 3, 0);
-        // per residual: its value, its neighbours' sum and count
-        let mut terms: Vec<(i64, i64, usize)> = Vec::with_capacity(residuals.len());
+        let terms = self.shift_terms(traversal, residuals);
         let (mut xy, mut yy) = (0.0f64, 0.0f64);
-        for (i, (&v, r)) in order.iter().zip(residuals.chunks_exact(3)).enumerate() {
-            let nb = traversal.coded_neighbours(i);
-            let v = v as usize * 3;
-            let sums = residual_sums(&self.cur_res, nb);
-            for (k, (&x, &sum)) in r.iter().zip(&sums).enumerate() {
-                if !nb.is_empty() {
-                    let mean = sum as f64 / nb.len() as f64;
-                    xy += f64::from(x) * mean;
-                    yy += mean * mean;
-                }
-                terms.push((i64::from(x), sum, nb.len()));
-                if let Some(c) = self.cur_res.get_mut(v + k) {
-                    *c = x;
-                }
+        for &(x, sum, n) in &terms {
+            if n > 0 {
+                let mean = sum as f64 / n as f64;
+                xy += x as f64 * mean;
+                yy += mean * mean;
             }
         }
         if yy <= 0.0 || xy <= 0.0 {
@@ -257,12 +279,38 @@ impl RansCoder {
                 }
             }
         }
+        // cost() has checked the range of a chosen share, so this always fills `coded`
+        if best.0 > 0 && !shifted_values(&terms, best.0, coded) {
+            return (0, zero, zero);
+        }
         (best.0, best.1, zero)
     }
 
-    /// [`RansCoder::encode_reusing`] of each residual less `neighbour_shift(share, ..)`
-    /// of its coded neighbours' residuals (residual coding 3; `share` 0 codes exactly as
-    /// residual coding 2); `None` if a shifted residual leaves the coder's range.
+    /// Per residual (coding order): its value, the sum of its coded neighbours'
+    /// residuals on its axis, and their count (`cur_res` serves as the residuals by
+    /// vertex).
+    fn shift_terms(&mut self, traversal: &Traversal, residuals: &[i32]) -> Vec<(i64, i64, usize)> {
+        let order = traversal.order();
+        self.cur_res.clear();
+        self.cur_res.resize(order.len() * 3, 0);
+        let mut terms = Vec::with_capacity(residuals.len());
+        for (i, (&v, r)) in order.iter().zip(residuals.chunks_exact(3)).enumerate() {
+            let nb = traversal.coded_neighbours(i);
+            let sums = residual_sums(&self.cur_res, nb);
+            for (&x, &sum) in r.iter().zip(&sums) {
+                terms.push((i64::from(x), sum, nb.len()));
+            }
+            let v = v as usize * 3;
+            if let Some(c) = self.cur_res.get_mut(v..v + 3) {
+                c.copy_from_slice(r);
+            }
+        }
+        terms
+    }
+
+    /// Codes `residuals` with residual coding 3 and the given `share` (the share byte
+    /// not included); `None` if a shifted value leaves the coder's range.
+    #[cfg(test)]
     pub fn encode_shifted(
         &mut self,
         traversal: &Traversal,
@@ -270,65 +318,16 @@ impl RansCoder {
         enc: &mut RansEncoder,
         share: u8,
     ) -> Option<Vec<u8>> {
-        if share > 0 {
-            self.cur_res.clear();
-            self.cur_res.resize(traversal.order().len() * 3, 0);
-        }
-        for (i, (&v, r)) in traversal
-            .order()
-            .iter()
-            .zip(residuals.chunks_exact(3))
-            .enumerate()
-        {
-            let nb = traversal.coded_neighbours(i);
-            let sums = self.sums(nb);
-            let v = v as usize * 3;
-            let mut shifted = [0i32; 3];
-            let res_sums = if share == 0 {
-                [0; 3]
-            } else {
-                residual_sums(&self.cur_res, nb)
-            };
-            for k in 0..3 {
-                shifted[k] = if share == 0 {
-                    r[k]
-                } else {
-                    let x = i64::from(r[k]) - neighbour_shift(share, res_sums[k], nb.len());
-                    if x.abs() > i64::from(MAX_RESIDUAL) {
-                        return None;
-                    }
-                    x as i32
-                };
-            }
-            if share > 0 {
-                if let Some(c) = self.cur_res.get_mut(v..v + 3) {
-                    c.copy_from_slice(r);
-                }
-            }
-            let mut before = 0;
-            for (k, &x) in shifted.iter().enumerate() {
-                let p = u32::from(self.prev_mag[v + k]);
-                let (t, b) = models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
-                let m = x.unsigned_abs();
-                if m < ESC {
-                    enc.encode_symbol(LANE, &mut self.tokens[t], m as usize);
-                } else {
-                    enc.encode_symbol(LANE, &mut self.tokens[t], ESC as usize);
-                    let e1 = m - ESC + 1;
-                    let g = 31 - e1.leading_zeros();
-                    enc.encode_symbol(LANE, &mut self.buckets[b], g as usize);
-                    enc.encode_bits(LANE, e1 - (1 << g), g);
-                }
-                if m != 0 {
-                    enc.encode_bits(LANE, u32::from(x < 0), 1);
-                }
-                let m = m.min(65535);
-                self.cur_mag[v + k] = m as u16;
-                before = m;
-            }
-        }
-        self.end_frame();
-        Some(enc.finish_reusing())
+        let terms = self.shift_terms(traversal, residuals);
+        let mut coded = Vec::new();
+        shifted_values(&terms, share, &mut coded)
+            .then(|| self.encode_reusing(traversal, &coded, enc))
+    }
+
+    /// The share [`RansCoder::shift_frame`] chooses.
+    #[cfg(test)]
+    pub fn choose_share(&mut self, traversal: &Traversal, residuals: &[i32]) -> u8 {
+        self.shift_frame(traversal, residuals, &mut Vec::new()).0
     }
 
     /// Decodes one frame's residuals into `out` (coding order).
