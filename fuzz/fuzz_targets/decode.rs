@@ -14,6 +14,7 @@ fuzz_target!(|data: &[u8]| {
             max_faces: 1 << 14,
             max_corners: 1 << 16,
             max_output_bytes: 1 << 24,
+            max_reference_bytes: 1 << 24,
         },
         threads: 1,
     };
@@ -22,11 +23,21 @@ fuzz_target!(|data: &[u8]| {
         assert!(seq.positions().iter().all(|c| c.is_finite()));
     }
     // the pipelined decoder gives the same frames, or the same error
-    let two = decode(data, &DecodeOptions { threads: 2, ..options });
+    let two = decode(
+        data,
+        &DecodeOptions {
+            threads: 2,
+            ..options
+        },
+    );
     match (&one, &two) {
         (Ok(a), Ok(b)) => {
             assert_eq!(a.connectivity(), b.connectivity());
-            assert!(a.positions().iter().zip(b.positions()).all(|(x, y)| x.to_bits() == y.to_bits()));
+            assert!(a
+                .positions()
+                .iter()
+                .zip(b.positions())
+                .all(|(x, y)| x.to_bits() == y.to_bits()));
         }
         (Err(a), Err(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}")),
         _ => panic!("one thread: {one:?}; two: {two:?}"),

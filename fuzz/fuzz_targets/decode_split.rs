@@ -13,6 +13,7 @@ fn options() -> DecodeOptions {
             max_faces: 1 << 14,
             max_corners: 1 << 16,
             max_output_bytes: 1 << 24,
+            max_reference_bytes: 1 << 24,
         },
         ..DecodeOptions::default()
     }

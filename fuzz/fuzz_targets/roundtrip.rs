@@ -1,5 +1,6 @@
-//! Arbitrary small meshes and motions encode, and decode within step/2 (or are refused
-//! with an error, never a panic).
+//! Arbitrary small meshes and motions encode, and decode within the encoder's error
+//! bound (or are refused with an error, never a panic); every residual coding, both
+//! traversals and long-term reference windows.
 #![no_main]
 
 use arbitrary::Arbitrary;
@@ -21,11 +22,12 @@ struct Input {
     coding: u8,
     traversal: bool,
     no_rdo: bool,
+    window: u8,
 }
 
 fuzz_target!(|input: Input| {
     let v = usize::from(input.vertices % 64) + 1;
-    let frames = usize::from(input.frames % 6) + 1;
+    let frames = usize::from(input.frames % 10) + 1;
     let faces: Vec<Vec<u32>> = input
         .faces
         .iter()
@@ -33,11 +35,18 @@ fuzz_target!(|input: Input| {
         .filter(|f| f.len() >= 3)
         .map(|f| f.iter().take(8).map(|&i| u32::from(i) % v as u32).collect())
         .collect();
-    let coords: Vec<f32> = input.coords.iter().copied().filter(|c| c.is_finite()).collect();
+    let coords: Vec<f32> = input
+        .coords
+        .iter()
+        .copied()
+        .filter(|c| c.is_finite())
+        .collect();
     if coords.is_empty() {
         return;
     }
-    let positions: Vec<f32> = (0..v * 3 * frames).map(|i| coords[i % coords.len()]).collect();
+    let positions: Vec<f32> = (0..v * 3 * frames)
+        .map(|i| coords[i % coords.len()])
+        .collect();
     let Ok(seq) = Sequence::new(v, Connectivity::from_polygons(&faces), positions) else {
         return;
     };
@@ -65,6 +74,13 @@ fuzz_target!(|input: Input| {
         } else {
             TraversalKind::RegionGrowing
         },
+        // long-term references: the encoder's choice, none, or explicit windows
+        reference_window: match input.window % 4 {
+            0 => 0,
+            1 => 1,
+            2 => 2,
+            _ => 256,
+        },
         ..EncodeOptions::default()
     };
     let Ok((bytes, stats)) = encode_with_stats(&seq, &options) else {
@@ -79,6 +95,10 @@ fuzz_target!(|input: Input| {
         let bound = stats.error_bound
             + f64::from(b.abs()) * f64::from(f32::EPSILON) * 2.0
             + f64::from(f32::from_bits(1));
-        assert!((f64::from(a) - f64::from(b)).abs() <= bound, "{a} vs {b}, step {}", stats.step);
+        assert!(
+            (f64::from(a) - f64::from(b)).abs() <= bound,
+            "{a} vs {b}, step {}",
+            stats.step
+        );
     }
 });

@@ -197,6 +197,8 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
         );
         let set: Vec<&str> = h.predictor_set.iter().map(|p| p.name()).collect();
         m.insert("predictor_set".into(), json!(set));
+        // long-term references (version 5): how many earlier frames a decoder keeps
+        m.insert("reference_window".into(), json!(h.reference_window));
     }
     m.insert(
         "bytes_signature_and_head".into(),
@@ -314,6 +316,8 @@ pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), St
         "rmse_rel": d.rmse_rel,
         "step": stats.step,
         "error_bound": stats.error_bound,
+        "reference_window": stats.reference_window,
+        "long_term_frames": stats.long_term_frames,
         "encode_seconds": encode_seconds,
         "decode_seconds": decode_seconds,
         "encode_vertex_frames_per_second": vf / encode_seconds.max(1e-12),

@@ -168,6 +168,7 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         traversal,
         threads: c.threads,
         rdo: !c.no_rdo,
+        reference_window: c.reference_window,
     })
 }
 

@@ -176,6 +176,14 @@ pub struct CodecArgs {
     /// equal KG error, every coordinate within one step); v1 residuals always round.
     #[arg(long)]
     pub no_rdo: bool,
+    /// Long-term references (bitstream version 5): how many previous frames a frame
+    /// may predict from. 0 (the default) lets the encoder look up to 64 frames back
+    /// (at most 64 MiB of kept frames for a decoder) for repeats such as the cycles of a
+    /// looping clip, and use them where they code smaller; 1 predicts from the previous
+    /// frame only (the streams of version 4); 2 to 256 looks that far back. With
+    /// `--residual-coding v1` (the paper's setup) 0 means 1.
+    #[arg(long, default_value_t = 0)]
+    pub reference_window: usize,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.
     #[arg(long, conflicts_with_all = ["bits", "step", "lossless", "max_error"])]
     pub target_kg: Option<f64>,

@@ -88,6 +88,10 @@ pub struct SweepArgs {
     /// residuals always round).
     #[arg(long)]
     pub no_rdo: bool,
+    /// Long-term references of every grid point: 0 (the default) the encoder's choice,
+    /// 1 the previous frame only, N up to N frames back.
+    #[arg(long, default_value_t = 0)]
+    pub reference_window: usize,
 }
 
 /// One (predictor, bits) measurement.
@@ -246,6 +250,7 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                     quantisation: Quantisation::Bits(b),
                     predictor: choice.clone(),
                     rdo: !args.no_rdo,
+                    reference_window: args.reference_window,
                     ..EncodeOptions::default()
                 },
             ));

@@ -281,6 +281,21 @@ fn convert_encode_decode_round_trip_through_every_format() {
     );
     assert_eq!(info["dmc"]["coding"], "predictive");
     assert_eq!(info["dmc"]["predictor_set"][0], "mvavg");
+    assert!(info["dmc"]["reference_window"]
+        .as_u64()
+        .is_some_and(|w| w >= 1));
+    // a window the format cannot name is refused with the reason
+    let out = dynmesh()
+        .args(["encode"])
+        .arg(&pc2)
+        .arg("-o")
+        .arg(dir.join("bad_window.dmc"))
+        .args(["--reference-window", "300"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("at most 256"), "{err}");
     dynmesh()
         .arg("decode")
         .arg(&dmc)

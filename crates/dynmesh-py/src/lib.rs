@@ -102,6 +102,7 @@ fn predictor_named(name: &str, what: &str) -> PyResult<Predictor> {
 
 /// The encoder options the keyword arguments ask for (exactly one of bits, step,
 /// lossless; bits=12 when none is given).
+#[allow(clippy::too_many_arguments)]
 fn encode_options(
     bits: Option<i64>,
     step: Option<f64>,
@@ -110,6 +111,7 @@ fn encode_options(
     predictors: Option<Vec<String>>,
     spatial: &str,
     rdo: bool,
+    reference_window: usize,
 ) -> PyResult<EncodeOptions> {
     let given = usize::from(bits.is_some()) + usize::from(step.is_some()) + usize::from(lossless);
     if given > 1 {
@@ -153,6 +155,7 @@ fn encode_options(
         predictor,
         spatial_predictor,
         rdo,
+        reference_window,
         ..EncodeOptions::default()
     })
 }
@@ -198,12 +201,16 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     residual's index one step towards zero where that saves more bits than it
 ///     costs in squared error. The stream format and decoders are the same.
 ///     ``rdo=False`` rounds every residual to the nearest index.
+/// reference_window: long-term references (bitstream version 5): 0 (the default) lets
+///     the encoder find frames that an earlier frame than the previous one predicts
+///     better (the cycles of a looping clip; up to 64 frames back), 1 predicts from the
+///     previous frame only, 2..256 looks that far back.
 ///
 /// Raises ValueError for invalid input (shape, out-of-range index, NaN) or options,
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram", rdo=true))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram", rdo=true, reference_window=0))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -216,8 +223,18 @@ fn encode<'py>(
     predictors: Option<Vec<String>>,
     spatial: &str,
     rdo: bool,
+    reference_window: usize,
 ) -> PyResult<Bound<'py, PyBytes>> {
-    let options = encode_options(bits, step, lossless, predictor, predictors, spatial, rdo)?;
+    let options = encode_options(
+        bits,
+        step,
+        lossless,
+        predictor,
+        predictors,
+        spatial,
+        rdo,
+        reference_window,
+    )?;
     let seq = sequence_from(py, positions, faces)?;
     let bytes = py
         .detach(|| guard(|| dynmesh::encode(&seq, &options)))
@@ -422,10 +439,12 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 /// within this of its input, before float32 rounding: step with rdo, step/2 without,
 /// 0 for lossless), encode_seconds, decode_seconds, encode_vertex_frames_per_second,
 /// decode_vertex_frames_per_second, predictor_counts (a dict: predictor name ->
-/// frames), residual_bits, residual_entropy_bits, coder_overhead. Arguments and errors
+/// frames), residual_bits, residual_entropy_bits, coder_overhead, reference_window and
+/// long_term_frames (frames predicted from an older frame than the previous one).
+/// Arguments and errors
 /// as for ``encode``.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram", rdo=true))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram", rdo=true, reference_window=0))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -438,8 +457,18 @@ fn evaluate<'py>(
     predictors: Option<Vec<String>>,
     spatial: &str,
     rdo: bool,
+    reference_window: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let options = encode_options(bits, step, lossless, predictor, predictors, spatial, rdo)?;
+    let options = encode_options(
+        bits,
+        step,
+        lossless,
+        predictor,
+        predictors,
+        spatial,
+        rdo,
+        reference_window,
+    )?;
     let seq = sequence_from(py, positions, faces)?;
     let ev = py
         .detach(|| guard(|| run_evaluation(&seq, &options)))
@@ -473,6 +502,8 @@ fn evaluate<'py>(
     out.set_item("rmse_rel", d.rmse_rel)?;
     out.set_item("step", s.step)?;
     out.set_item("error_bound", s.error_bound)?;
+    out.set_item("reference_window", s.reference_window)?;
+    out.set_item("long_term_frames", s.long_term_frames)?;
     out.set_item("encode_seconds", ev.encode_seconds)?;
     out.set_item("decode_seconds", ev.decode_seconds)?;
     out.set_item(

@@ -183,7 +183,7 @@ CLI_EVAL_KEYS = {
     "bpvf", "bpvf_geometry", "kg", "kg_temporal", "max_error", "max_error_rel", "rmse_rel",
     "step", "error_bound", "encode_seconds", "decode_seconds", "encode_vertex_frames_per_second",
     "decode_vertex_frames_per_second", "predictor_counts", "residual_bits",
-    "residual_entropy_bits", "coder_overhead",
+    "residual_entropy_bits", "coder_overhead", "reference_window", "long_term_frames",
 }  # fmt: skip
 
 
@@ -203,6 +203,29 @@ def test_evaluate_keys_and_values(grid):
     assert set(r["predictor_counts"]) <= {"parallelogram", "angle", "mvavg"}
     lossless = dynmesh.evaluate(positions, faces, lossless=True)
     assert lossless["max_error"] == lossless["step"] == lossless["error_bound"] == 0
+
+
+def test_long_term_references_on_a_looping_clip():
+    # the wave repeats every 4 frames while the grid drifts: frames 4.. predict from
+    # four frames back (bitstream version 5)
+    positions, faces = wave_grid(n=12, frames=10)
+    for f in range(10):
+        positions[f] = wave_grid(n=12, frames=f % 4 + 1)[0][f % 4]
+        positions[f, :, 0] += 0.01 * f
+    looped = dynmesh.evaluate(positions, faces, bits=12)
+    assert looped["reference_window"] >= 4 and looped["long_term_frames"] > 0
+    plain = dynmesh.evaluate(positions, faces, bits=12, reference_window=1)
+    assert plain["reference_window"] == 1 and plain["long_term_frames"] == 0
+    assert looped["bytes"] < plain["bytes"]
+    data = dynmesh.encode(positions, faces, bits=12)
+    assert data[8:10] == (5).to_bytes(2, "little")
+    back, _ = dynmesh.decode(data)
+    assert np.abs(back.astype(np.float64) - positions).max() <= looped["error_bound"] * (1 + 1e-6)
+    assert dynmesh.encode(positions, faces, bits=12, reference_window=1)[8:10] == (4).to_bytes(
+        2, "little"
+    )
+    with pytest.raises(ValueError, match="256"):
+        dynmesh.encode(positions, faces, reference_window=300)
 
 
 def test_rdo_off_rounds_to_the_nearest_step(grid):

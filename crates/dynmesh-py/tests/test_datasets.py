@@ -23,17 +23,20 @@ def test_chicken_crossing_bits_12():
     # rate-distortion optimised quantisation (the default): within one step
     assert err <= step + rounding
     # the README's "Results so far" row for the default (auto = angle + mvavg per frame,
-    # rANS residuals with neighbour shifts, degree-driven compressed connectivity, rdo)
+    # rANS residuals with neighbour shifts, degree-driven compressed connectivity, rdo,
+    # long-term references)
     # at 12 bits
     r = dynmesh.evaluate(positions, faces, bits=12)
     assert r["bytes"] == len(data)
     assert round(r["bpvf"], 2) == 2.10 and round(r["bpvf_geometry"], 2) == 2.04
-    assert round(r["kg"], 3) == 0.406 and round(r["kg_temporal"], 4) == 0.0651
+    # (13 of its frames predict from older frames: long-term references, version 5)
+    assert round(r["kg"], 3) == 0.407 and round(r["kg_temporal"], 4) == 0.0652
+    assert r["reference_window"] == 8 and r["long_term_frames"] == 13
     assert r["max_error"] == err and r["error_bound"] == step
     # rdo=False rounds every residual to the nearest index (within step/2): the
     # `--no-rdo` figures (the default residual coding, rounding to the nearest index)
     off = dynmesh.evaluate(positions, faces, bits=12, rdo=False)
-    assert round(off["bpvf"], 2) == 3.20 and round(off["bpvf_geometry"], 2) == 3.13
+    assert round(off["bpvf"], 2) == 3.19 and round(off["bpvf_geometry"], 2) == 3.12
     assert round(off["kg"], 3) == 0.351 and round(off["kg_temporal"], 4) == 0.0563
     assert off["error_bound"] == step / 2
     assert off["max_error"] <= step / 2 + rounding

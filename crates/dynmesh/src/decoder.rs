@@ -80,6 +80,8 @@ struct FrameDecoder {
     residuals: Vec<i32>,
     frames_decoded: u32,
     last_predictor: Option<Predictor>,
+    /// How many frames back the last predictive frame predicted from.
+    last_reference: Option<usize>,
     blend: BlendState,
     ctx: CtxCoder,
     /// With [`ResidualCoding::Rans`] only.
@@ -132,7 +134,7 @@ impl Parser {
                 Coding::Raw => 12 * u64::from(h.vertex_count),
                 // per residual: a 16-bit symbol, a sign, and a Rice code of at most
                 // 24 + 32 + 24 bits, so 97 bits; rounded up to 13 bytes
-                Coding::Predictive => 4 + 39 * u64::from(h.vertex_count) + 16,
+                Coding::Predictive => 5 + 39 * u64::from(h.vertex_count) + 16,
             },
             _ => 0,
         }
@@ -234,6 +236,14 @@ impl Parser {
                     header.corner_count.into(),
                     limits.max_corners,
                 )?;
+                // the frames kept for long-term references, beyond the previous one
+                check_limit(
+                    "bytes of kept reference frames",
+                    (u64::from(header.reference_window) - 1)
+                        .saturating_mul(u64::from(header.vertex_count))
+                        .saturating_mul(24),
+                    limits.max_reference_bytes,
+                )?;
                 self.header = Some(header);
                 self.stage = Stage::Conn;
                 Ok(Event::Progress)
@@ -275,7 +285,8 @@ impl Parser {
                     _ => None,
                 };
                 self.frames = Some(FrameDecoder {
-                    state: FrameState::new(if traversal.is_some() { v } else { 0 }),
+                    state: FrameState::new(if traversal.is_some() { v } else { 0 })
+                        .with_window(header.reference_window.into()),
                     header,
                     connectivity,
                     traversal,
@@ -283,6 +294,7 @@ impl Parser {
                     residuals: Vec::new(),
                     frames_decoded: 0,
                     last_predictor: None,
+                    last_reference: None,
                     blend: BlendState::new(if uses_blend { v } else { 0 }),
                     ctx: CtxCoder::new(if uses_ctx { v } else { 0 }),
                     rans,
@@ -446,6 +458,14 @@ impl FrameDecoder {
             });
         };
         let f = self.frames_decoded;
+        // long-term references (version 5): bit 7 of the id byte says that a reference
+        // byte follows
+        let window = u32::from(self.header.reference_window);
+        let (id, long) = if window > 1 {
+            (id & 0x7f, id & 0x80 != 0)
+        } else {
+            (id, false)
+        };
         let predictor = Predictor::from_id(id).filter(|p| {
             if f == 0 {
                 *p == self.header.spatial_predictor
@@ -461,11 +481,32 @@ impl FrameDecoder {
                 offset: at,
             });
         };
+        let (reference, payload, skip) = if long {
+            let Some((&r, rest)) = payload.split_first() else {
+                return Err(DecodeError::Truncated {
+                    what: "a frame's reference",
+                    offset: at + 1,
+                });
+            };
+            let distance = u32::from(r) + 2;
+            let reach = f.min(window);
+            if distance > reach {
+                return Err(DecodeError::Format {
+                    what: format!(
+                        "frame {f} predicts from {distance} frames back; at most {reach} possible"
+                    ),
+                    offset: at + 1,
+                });
+            }
+            (distance as usize, rest, 2)
+        } else {
+            (1, payload, 1)
+        };
         match self.header.residual_coding {
             ResidualCoding::V1 => {
                 self.hist = residuals::decode(
                     payload,
-                    at + 1,
+                    at + skip,
                     self.header.vertex_count as usize * 3,
                     &self.hist,
                     &mut self.residuals,
@@ -473,25 +514,26 @@ impl FrameDecoder {
             }
             ResidualCoding::Context => {
                 self.ctx
-                    .decode(traversal, payload, at + 1, &mut self.residuals)?;
+                    .decode(traversal, payload, at + skip, &mut self.residuals)?;
             }
             ResidualCoding::Rans => {
                 let Some(rans) = self.rans.as_mut() else {
                     return Err(DecodeError::Usage("no rANS state".into()));
                 };
-                rans.decode(traversal, payload, at + 1, &mut self.residuals)?;
+                rans.decode(traversal, payload, at + skip, &mut self.residuals)?;
             }
             ResidualCoding::RansNeighbour => {
                 let Some(rans) = self.rans.as_mut() else {
                     return Err(DecodeError::Usage("no rANS state".into()));
                 };
-                rans.decode_shifted(traversal, payload, at + 1, &mut self.residuals)?;
+                rans.decode_shifted(traversal, payload, at + skip, &mut self.residuals)?;
             }
         }
         let frame = DecodedResiduals {
             frame: f,
             offset: at,
             predictor,
+            reference,
             residuals: std::mem::take(&mut self.residuals),
         };
         if self.defer_reconstruction {
@@ -508,6 +550,7 @@ impl FrameDecoder {
         self.residuals = frame.residuals;
         result?;
         self.last_predictor = Some(predictor);
+        self.last_reference = Some(reference);
         Ok(())
     }
 }
@@ -519,6 +562,8 @@ struct DecodedResiduals {
     /// Stream offset of the frame's payload (for errors).
     offset: usize,
     predictor: Predictor,
+    /// How many frames back the frame predicts from (1: the previous frame).
+    reference: usize,
     residuals: Vec<i32>,
 }
 
@@ -539,12 +584,27 @@ impl DecodedResiduals {
             step: header.step,
             origin: header.origin.map(f64::from),
         };
-        frame::reconstruct_frame(&params, traversal, &self.residuals, state, blend).map_err(
-            |_| DecodeError::Format {
-                what: format!("frame {f} has fewer residuals than vertices"),
+        if self.reference > state.reach().max(1) {
+            return Err(DecodeError::Format {
+                what: format!(
+                    "frame {f} predicts from {} frames back, beyond the frames kept",
+                    self.reference
+                ),
                 offset: at,
-            },
-        )?;
+            });
+        }
+        frame::reconstruct_frame(
+            &params,
+            traversal,
+            &self.residuals,
+            state,
+            self.reference,
+            blend,
+        )
+        .map_err(|_| DecodeError::Format {
+            what: format!("frame {f} has fewer residuals than vertices"),
+            offset: at,
+        })?;
         // one test for the whole frame, so that the conversion loop vectorises
         let mut finite = true;
         for (o, &c) in out.iter_mut().zip(&state.cur) {
@@ -571,7 +631,8 @@ fn check_limit(what: &'static str, value: u64, limit: u64) -> Result<(), DecodeE
 }
 
 /// Decodes a stream held in memory, frame by frame, holding two frames of state
-/// (`O(V)`).
+/// (`O(V)`; with long-term references, bitstream version 5, the header's
+/// `reference_window` frames, capped by [`Limits::max_reference_bytes`]).
 ///
 /// [`Decoder::new`] reads everything up to the first frame; a stream cut short later
 /// still yields every complete frame before the cut, then a truncation error.
@@ -651,6 +712,14 @@ impl<'a> Decoder<'a> {
     /// The predictor of the frame decoded last (None for raw streams).
     pub fn last_predictor(&self) -> Option<Predictor> {
         self.parser.frames.as_ref().and_then(|f| f.last_predictor)
+    }
+
+    /// How many frames back the last decoded frame predicted from: 1 for the previous
+    /// frame (and for frame 0, which predicts spatially), more with a long-term
+    /// reference (bitstream version 5); `None` before the first frame and for lossless
+    /// streams.
+    pub fn last_reference(&self) -> Option<usize> {
+        self.parser.frames.as_ref().and_then(|f| f.last_reference)
     }
 
     /// Bytes of input not consumed yet.

@@ -4,12 +4,13 @@ use crate::entropy::RansEncoder;
 use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
 pub use crate::format::header::ConnectivityCoding;
-use crate::format::header::{Coding, Header, ResidualCoding, TraversalKind};
+use crate::format::header::{Coding, Header, ResidualCoding, TraversalKind, MAX_REFERENCE_WINDOW};
 use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
 use crate::frame::{self, Carry, FrameParams, FrameState, QuantiseError};
 use crate::predict::{BlendState, Predictor};
 use crate::quant;
 use crate::rdo::{RateTable, RdoQuantiser};
+use crate::references;
 use crate::residuals::{self, Histograms};
 use crate::residuals_ctx::CtxCoder;
 use crate::residuals_rans::RansCoder;
@@ -97,6 +98,16 @@ pub struct EncodeOptions {
     /// step. Applies to the `Rans` and `Context` residual codings; `V1` (the paper's)
     /// always rounds to the nearest index.
     pub rdo: bool,
+    /// Long-term references (bitstream version 5): how many previous frames a frame
+    /// may predict from. 0 (the default) lets the encoder choose: it looks up to 64
+    /// frames back (fewer where keeping them would cost a decoder more than 64 MiB)
+    /// for frames that an older frame predicts better than the previous one, as in
+    /// looping clips, tries those references too and keeps what codes smaller; where
+    /// it finds none, the stream is the one earlier versions wrote. With
+    /// [`ResidualCoding::V1`] (the paper's setup) 0 means 1. 1 uses the previous frame
+    /// only; 2 to 256 looks that far back (with any residual coding). A decoder keeps
+    /// the window's frames: `24 × V` bytes each.
+    pub reference_window: usize,
 }
 
 impl EncodeOptions {
@@ -118,6 +129,7 @@ impl Default for EncodeOptions {
             traversal: TraversalKind::RegionGrowing,
             threads: 0,
             rdo: true,
+            reference_window: 0,
         }
     }
 }
@@ -159,6 +171,10 @@ pub struct EncodeStats {
     /// axis (each frame's own symbol frequencies), plus the escape bits: what an ideal
     /// order-0 coder told each frame's statistics in advance would spend.
     pub residual_entropy_bits: f64,
+    /// The stream's reference window (1: every frame predicts from the previous one).
+    pub reference_window: usize,
+    /// Frames predicted from an older frame than the previous one.
+    pub long_term_frames: usize,
 }
 
 /// Encodes a sequence into a stream.
@@ -236,6 +252,12 @@ pub fn encode_with_coding(
             (Coding::Predictive, quant::step_for_bits(d, b))
         }
     };
+    if options.reference_window > usize::from(MAX_REFERENCE_WINDOW) {
+        return Err(EncodeError::InvalidOption(format!(
+            "the reference window is at most {MAX_REFERENCE_WINDOW} frames, not {}",
+            options.reference_window
+        )));
+    }
     let (spatial, candidates) = match &options.predictor {
         PredictorChoice::Fixed(p) if p.is_spatial() => (*p, vec![*p]),
         PredictorChoice::Fixed(p) => (options.spatial_predictor, vec![*p]),
@@ -277,6 +299,7 @@ pub fn encode_with_coding(
         } else {
             residual_coding
         },
+        reference_window: 1,
     };
 
     let mut header = header;
@@ -301,7 +324,7 @@ pub fn encode_with_coding(
     // stays byte for byte what earlier releases wrote for the same options (traversal 1
     // is a version 3 feature like the rANS residuals)
     let residual_version = if header.residual_coding == ResidualCoding::RansNeighbour {
-        BITSTREAM_VERSION
+        4
     } else if header.residual_coding == ResidualCoding::Rans
         || header.traversal == TraversalKind::DecodingOrder
     {
@@ -340,15 +363,35 @@ pub fn encode_with_coding(
             (version.max(residual_version), c.payload, seq)
         }
     };
+    // the traversal and the reference plan come first: the header names the window
+    let traversal = (coding == Coding::Predictive).then(|| {
+        Traversal::of_kind(
+            header.traversal,
+            seq.connectivity(),
+            seq.vertex_count(),
+            &face_order,
+        )
+    });
+    // the automatic choice leaves the paper's setup (v1 residuals) as the paper had it,
+    // as the rate-distortion optimisation does
+    let automatic = options.reference_window == 0 && header.residual_coding != ResidualCoding::V1;
+    let plan = match (&traversal, options.reference_window) {
+        (Some(t), w) if w >= 2 || automatic => {
+            let max = if w == 0 {
+                references::auto_max_window(seq.vertex_count())
+            } else {
+                w
+            };
+            references::plan(t, seq.frames(), max)
+        }
+        _ => references::Plan {
+            window: 1,
+            candidates: Vec::new(),
+        },
+    };
+    // the frames first: the header names the window the frames actually use
     let mut out = Vec::new();
-    out.extend_from_slice(&SIGNATURE);
-    out.extend_from_slice(&version.to_le_bytes());
-    write_chunk(&mut out, chunk::HEAD, &header.write());
-    stats.bytes_header = out.len() + chunk::OVERHEAD;
-    let conn_start = out.len();
-    write_chunk(&mut out, chunk::CONN, &conn_payload);
-    stats.bytes_connectivity = out.len() - conn_start;
-    let frames_start = out.len();
+    let mut used_window = 1;
 
     match coding {
         Coding::Raw => {
@@ -363,13 +406,14 @@ pub fn encode_with_coding(
             }
         }
         Coding::Predictive => {
-            let traversal = Traversal::of_kind(
-                header.traversal,
-                seq.connectivity(),
-                seq.vertex_count(),
-                &face_order,
-            );
+            let Some(traversal) = traversal else {
+                return Err(EncodeError::InvalidOption(
+                    "a predictive stream without a traversal".into(),
+                ));
+            };
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
+            enc.state = FrameState::new(traversal.order().len()).with_window(plan.window);
+            enc.plan = plan.candidates;
             enc.threads = match options.threads {
                 0 => std::thread::available_parallelism()
                     .map_or(1, |n| n.get())
@@ -404,13 +448,34 @@ pub fn encode_with_coding(
             }
             stats.residual_bits = enc.residual_bits;
             stats.residual_entropy_bits = enc.entropy_bits();
+            stats.long_term_frames = enc.long_term_frames;
+            used_window = enc.farthest_reference;
             stats.predictor_counts = enc.counts.into_iter().filter(|c| c.1 > 0).collect();
         }
     }
     if coding == Coding::Raw {
         stats.predictor_counts = Vec::new();
     }
-    stats.bytes_frames = out.len() - frames_start;
+    let frames = out;
+    // no frame used an older reference: no flag, and the stream of the version before
+    // (the frames' bytes are the same either way)
+    header.reference_window = u16::try_from(used_window).unwrap_or(MAX_REFERENCE_WINDOW);
+    stats.reference_window = used_window;
+    let version = if used_window > 1 {
+        version.max(BITSTREAM_VERSION)
+    } else {
+        version
+    };
+    let mut out = Vec::with_capacity(frames.len() + conn_payload.len() + 128);
+    out.extend_from_slice(&SIGNATURE);
+    out.extend_from_slice(&version.to_le_bytes());
+    write_chunk(&mut out, chunk::HEAD, &header.write());
+    stats.bytes_header = out.len() + chunk::OVERHEAD;
+    let conn_start = out.len();
+    write_chunk(&mut out, chunk::CONN, &conn_payload);
+    stats.bytes_connectivity = out.len() - conn_start;
+    stats.bytes_frames = frames.len();
+    out.extend_from_slice(&frames);
     write_chunk(&mut out, chunk::DEND, &[]);
     stats.bytes = out.len();
     Ok((out, stats))
@@ -462,6 +527,13 @@ struct FrameEncoder<'t> {
     entropy_bits: f64,
     raw_bits: u64,
     residual_bits: u64,
+    /// Per frame: the older reference to try as well (0: none; see `crate::references`).
+    plan: Vec<usize>,
+    /// Frames coded so far.
+    frame: usize,
+    long_term_frames: usize,
+    /// The farthest reference a coded frame used (1: the previous frame only).
+    farthest_reference: usize,
 }
 
 impl<'t> FrameEncoder<'t> {
@@ -492,6 +564,10 @@ impl<'t> FrameEncoder<'t> {
             entropy_bits: 0.0,
             raw_bits: 0,
             residual_bits: 0,
+            plan: Vec::new(),
+            frame: 0,
+            long_term_frames: 0,
+            farthest_reference: 1,
         }
     }
 
@@ -500,10 +576,26 @@ impl<'t> FrameEncoder<'t> {
     /// fewest bytes wins, the first on a tie. With more than one candidate the trials
     /// run on up to `threads` threads; the result does not depend on how many.
     fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, QuantiseError> {
-        let choices: Vec<Predictor> = if self.state.has_prev {
-            self.candidates.clone()
+        // (predictor, reference distance): the previous frame's trials first, so that a
+        // tie keeps the previous frame
+        let mut choices: Vec<Choice> = if self.state.has_prev {
+            self.candidates.iter().map(|&p| (p, 1)).collect()
         } else {
-            vec![self.spatial]
+            vec![(self.spatial, 1)]
+        };
+        let older = self.plan.get(self.frame).copied().unwrap_or(0);
+        let long = match self.state.reference(older) {
+            Some(frame) if older >= 2 => {
+                // (a spatial predictor does not read the reference)
+                choices.extend(
+                    self.candidates
+                        .iter()
+                        .filter(|p| !p.is_spatial())
+                        .map(|&p| (p, older)),
+                );
+                Some(frame)
+            }
+            _ => None,
         };
         if self.scratch.len() < choices.len() {
             self.scratch.resize_with(choices.len(), Scratch::default);
@@ -522,6 +614,7 @@ impl<'t> FrameEncoder<'t> {
             input,
             prev: &self.state.prev,
             carried: &self.state.carry_prev,
+            long,
             coding: self.coding,
             hist: &self.hist,
             blend: &self.blend,
@@ -536,13 +629,13 @@ impl<'t> FrameEncoder<'t> {
             let threads = self.threads;
             std::thread::scope(|s| {
                 // candidates dealt round-robin to `threads` workers; this thread is one
-                let mut work: Vec<Vec<(usize, Predictor, &mut Scratch)>> = (0..threads
+                let mut work: Vec<Vec<(usize, Choice, &mut Scratch)>> = (0..threads
                     .min(choices.len()))
                     .map(|_| Vec::new())
                     .collect();
                 let workers = work.len();
-                for (j, (&p, sc)) in choices.iter().zip(scratch.iter_mut()).enumerate() {
-                    work[j % workers].push((j, p, sc));
+                for (j, (&c, sc)) in choices.iter().zip(scratch.iter_mut()).enumerate() {
+                    work[j % workers].push((j, c, sc));
                 }
                 let shared = &shared;
                 let mut mine = work.remove(0);
@@ -574,7 +667,7 @@ impl<'t> FrameEncoder<'t> {
             choices
                 .iter()
                 .zip(scratch.iter_mut())
-                .map(|(&p, sc)| run_trial(&shared, p, sc))
+                .map(|(&c, sc)| run_trial(&shared, c, sc))
                 .collect()
         };
         let mut best: Option<(usize, Trial)> = None;
@@ -609,6 +702,7 @@ impl<'t> FrameEncoder<'t> {
             0
         };
         let (p, payload, hist, raw_bits) = (t.predictor, t.payload, t.hist, t.raw_bits);
+        let distance = choices[j].1;
         self.hist = hist;
         self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();
         self.raw_bits += raw_bits;
@@ -617,8 +711,18 @@ impl<'t> FrameEncoder<'t> {
             c.1 += 1;
         }
         self.state.advance();
-        let mut out = Vec::with_capacity(payload.len() + 1);
-        out.push(p.id());
+        self.frame += 1;
+        let mut out = Vec::with_capacity(payload.len() + 2);
+        if distance > 1 {
+            // (version 5) bit 7: a reference byte follows, distance - 2; the distance is
+            // at most the window, so at most 256
+            out.push(p.id() | 0x80);
+            out.push(u8::try_from(distance - 2).unwrap_or(u8::MAX));
+            self.long_term_frames += 1;
+            self.farthest_reference = self.farthest_reference.max(distance);
+        } else {
+            out.push(p.id());
+        }
         out.extend_from_slice(&payload);
         Ok(out)
     }
@@ -649,6 +753,9 @@ struct Scratch {
     shifted: Vec<i32>,
 }
 
+/// A trial: a predictor and the distance of its reference (1: the previous frame).
+type Choice = (Predictor, usize);
+
 /// What every trial of a frame reads.
 struct TrialInputs<'a> {
     traversal: &'a Traversal,
@@ -657,6 +764,8 @@ struct TrialInputs<'a> {
     input: &'a [f32],
     prev: &'a [f64],
     carried: &'a Carry,
+    /// The older reference some trials predict from.
+    long: Option<&'a [f64]>,
     coding: ResidualCoding,
     hist: &'a Histograms,
     blend: &'a BlendState,
@@ -678,7 +787,17 @@ struct Trial {
     rans: Option<RansCoder>,
 }
 
-fn run_trial(t: &TrialInputs<'_>, p: Predictor, sc: &mut Scratch) -> Result<Trial, QuantiseError> {
+fn run_trial(
+    t: &TrialInputs<'_>,
+    (p, distance): Choice,
+    sc: &mut Scratch,
+) -> Result<Trial, QuantiseError> {
+    // what the previous frame carries describes the previous frame only
+    let nothing = Carry::default();
+    let (prev, carried) = match (distance, t.long) {
+        (2.., Some(frame)) => (frame, &nothing),
+        _ => (t.prev, t.carried),
+    };
     let params = FrameParams {
         predictor: p,
         step: t.step,
@@ -698,8 +817,8 @@ fn run_trial(t: &TrialInputs<'_>, p: Predictor, sc: &mut Scratch) -> Result<Tria
         &params,
         t.traversal,
         t.input,
-        t.prev,
-        t.carried,
+        prev,
+        carried,
         &mut sc.cur,
         &mut sc.carry,
         &mut sc.residuals,

@@ -49,8 +49,9 @@ impl Carry {
     }
 }
 
-/// Reconstructed positions of the previous and the current frame, in `f64`, and what
-/// each frame carries to the next.
+/// Reconstructed positions of the previous and the current frame, in `f64`, what each
+/// frame carries to the next, and (with long-term references, bitstream version 5) the
+/// frames before the previous one that a frame may predict from.
 #[derive(Clone, Debug)]
 pub(crate) struct FrameState {
     pub prev: Vec<f64>,
@@ -59,6 +60,12 @@ pub(crate) struct FrameState {
     pub carry_cur: Carry,
     /// True once a frame has been reconstructed (so `prev` is meaningful after a swap).
     pub has_prev: bool,
+    /// Frames `f - 2, f - 3, ...` (newest first), at most `window - 1` of them.
+    older: std::collections::VecDeque<Vec<f64>>,
+    /// The farthest frame a frame may predict from (1: the previous one only).
+    window: usize,
+    /// Frames reconstructed so far.
+    frames: usize,
 }
 
 impl FrameState {
@@ -69,14 +76,54 @@ impl FrameState {
             carry_prev: Carry::default(),
             carry_cur: Carry::default(),
             has_prev: false,
+            older: std::collections::VecDeque::new(),
+            window: 1,
+            frames: 0,
         }
     }
 
-    /// Makes the current frame the previous one.
+    /// Keeps the last `window` frames (at least 1) for the next frames to predict from.
+    pub fn with_window(mut self, window: usize) -> Self {
+        self.window = window.max(1);
+        self
+    }
+
+    /// How far back the next frame may reach: `min(frames reconstructed, window)`.
+    pub fn reach(&self) -> usize {
+        self.frames.min(self.window)
+    }
+
+    /// The frame `distance` frames before the next one (1: the previous frame), or
+    /// `None` beyond [`FrameState::reach`].
+    pub fn reference(&self, distance: usize) -> Option<&[f64]> {
+        match distance {
+            0 => None,
+            _ if distance > self.reach() => None,
+            1 => Some(&self.prev),
+            d => self.older.get(d - 2).map(|f| f.as_slice()),
+        }
+    }
+
+    /// Makes the current frame the previous one (and the previous one the newest of
+    /// the older frames, when the window keeps them).
     pub fn advance(&mut self) {
-        std::mem::swap(&mut self.prev, &mut self.cur);
+        if self.window > 1 && self.has_prev {
+            // the oldest kept frame's buffer becomes the next current one
+            let recycled = if self.older.len() + 1 >= self.window {
+                self.older.pop_back()
+            } else {
+                None
+            };
+            let next = recycled.unwrap_or_else(|| vec![0.0; self.cur.len()]);
+            let cur = std::mem::replace(&mut self.cur, next);
+            let prev = std::mem::replace(&mut self.prev, cur);
+            self.older.push_front(prev);
+        } else {
+            std::mem::swap(&mut self.prev, &mut self.cur);
+        }
         std::mem::swap(&mut self.carry_prev, &mut self.carry_cur);
         self.has_prev = true;
+        self.frames += 1;
     }
 }
 
@@ -209,23 +256,35 @@ pub(crate) fn quantise_frame(
 }
 
 /// Decoder side: reconstructs every vertex into `state.cur` from residuals in coding
-/// order (`3 × vertex count` of them); fails only when there are fewer residuals.
+/// order (`3 × vertex count` of them), predicting from the frame `reference` frames
+/// back (1: the previous one; the caller checks it against [`FrameState::reach`]);
+/// fails only when there are fewer residuals.
 pub(crate) fn reconstruct_frame(
     params: &FrameParams,
     traversal: &Traversal,
     residuals: &[i32],
     state: &mut FrameState,
+    reference: usize,
     blend: &mut BlendState,
 ) -> Result<(), QuantiseError> {
     let mut sink = Apply {
         residuals,
         step: params.step,
     };
+    // what the previous frame carries describes the previous frame only
+    let nothing = Carry::default();
+    let (prev, carried) = match reference {
+        0 | 1 => (&state.prev, &state.carry_prev),
+        d => match state.older.get(d - 2) {
+            Some(f) => (f, &nothing),
+            None => return Err(QuantiseError::ResidualRange(0)),
+        },
+    };
     run(
         params,
         traversal,
-        &state.prev,
-        &state.carry_prev,
+        prev,
+        carried,
         &mut state.cur,
         &mut state.carry_cur,
         blend,
@@ -486,7 +545,7 @@ mod tests {
                     None,
                 )
                 .unwrap();
-                reconstruct_frame(&params, &t, &res, &mut dec, &mut blend).unwrap();
+                reconstruct_frame(&params, &t, &res, &mut dec, 1, &mut blend).unwrap();
                 assert_eq!(enc.cur, dec.cur, "frame {f}");
                 out.push((res, dec.cur.clone()));
                 enc.advance();
@@ -507,6 +566,6 @@ mod tests {
             origin: [0.0; 3],
         };
         let mut blend = BlendState::new(0);
-        assert!(reconstruct_frame(&params, &t, &[0; 5], &mut s, &mut blend).is_err());
+        assert!(reconstruct_frame(&params, &t, &[0; 5], &mut s, 1, &mut blend).is_err());
     }
 }

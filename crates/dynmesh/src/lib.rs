@@ -50,6 +50,7 @@ pub mod metrics;
 pub mod predict;
 pub mod quant;
 mod rdo;
+mod references;
 mod residuals;
 mod residuals_ctx;
 mod residuals_rans;

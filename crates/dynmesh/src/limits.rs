@@ -16,6 +16,10 @@ pub struct Limits {
     /// Most bytes of decoded positions a one-shot [`crate::decode`] may allocate
     /// (`frames * vertices * 12`). Default: 2^31 (2 GiB).
     pub max_output_bytes: u64,
+    /// Most bytes of earlier frames a stream with long-term references (bitstream
+    /// version 5) may make the decoder keep: `(reference_window - 1) * vertices * 24`.
+    /// Default: 2^30 (1 GiB).
+    pub max_reference_bytes: u64,
 }
 
 impl Default for Limits {
@@ -26,6 +30,7 @@ impl Default for Limits {
             max_faces: 1 << 26,
             max_corners: 1 << 28,
             max_output_bytes: 1 << 31,
+            max_reference_bytes: 1 << 30,
         }
     }
 }
@@ -39,6 +44,7 @@ impl Limits {
             max_faces: u64::MAX,
             max_corners: u64::MAX,
             max_output_bytes: u64::MAX,
+            max_reference_bytes: u64::MAX,
         }
     }
 }

@@ -120,6 +120,9 @@ fn rans_streams_are_version_3_or_4_and_need_it() {
             residual_coding: rc,
             connectivity: ConnectivityCoding::Compressed,
             traversal: dynmesh::TraversalKind::RegionGrowing,
+            // (the unwobbled frame 0 is nearer to later frames than they are to each
+            // other: the default would use long-term references, version 5)
+            reference_window: 1,
             ..EncodeOptions::default()
         };
         let bytes = encode(&seq, &opts).unwrap();

@@ -1,5 +1,5 @@
 //! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1
-//! to 4) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
+//! to 5) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
 //! what an existing file decodes to breaks these tests: that is a bitstream change and
 //! needs a new bitstream version, not new hashes.
 //!
@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 4] = [1, 2, 3, 4];
+const VERSIONS: [u16; 5] = [1, 2, 3, 4, 5];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -133,6 +133,20 @@ fn rotate(p: [f32; 3], k: usize) -> [f32; 3] {
     q.map(|c| c as f32)
 }
 
+/// A `w x h` vertex grid's triangles, two a cell, the diagonal from the cell's low
+/// corner.
+fn grid_triangles(w: u32, h: u32) -> Vec<[u32; 3]> {
+    let mut tris = Vec::new();
+    for y in 0..h - 1 {
+        for x in 0..w - 1 {
+            let v = y * w + x;
+            tris.push([v, v + 1, v + w + 1]);
+            tris.push([v, v + w + 1, v + w]);
+        }
+    }
+    tris
+}
+
 fn frames_of(
     rest: &[f32],
     count: usize,
@@ -167,6 +181,19 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 /// `conn_coding = 2`, and (prefixed `rans_`) the predictive inputs with the compressed
 /// connectivity and the rANS residual coding.
 fn cases(v: u16) -> Vec<Case> {
+    if v == 5 {
+        return ref_cases();
+    }
+    let mut out = cases_before_references(v);
+    // these versions predate long-term references: every frame predicts from the
+    // previous one, as their encoder did
+    for c in &mut out {
+        c.options.reference_window = 1;
+    }
+    out
+}
+
+fn cases_before_references(v: u16) -> Vec<Case> {
     if v == 4 {
         return nbr_cases();
     }
@@ -357,6 +384,71 @@ fn nbr_cases() -> Vec<Case> {
     out
 }
 
+/// Version 5 files (prefixed `ref_`): a bumpy grid whose motion repeats every four
+/// frames while the whole grid drifts, coded by the default encoder (long-term
+/// references chosen automatically), with a fixed `angle` and an explicit window, and
+/// rounding to the nearest index with the version 2 residual coding.
+fn ref_cases() -> Vec<Case> {
+    let (w, h) = (8u32, 7u32);
+    let tris = grid_triangles(w, h);
+    let mut rng = Rng(0x05EE_D0F1_00F5_u64);
+    let rest: Vec<f32> = (0..w * h)
+        .flat_map(|v| {
+            let (x, y) = ((v % w) as f32 / 8.0, (v / w) as f32 / 8.0);
+            [x, y, rng.coord() / 16.0]
+        })
+        .collect();
+    let bend = [0.0f32, 0.25, 0.5, 0.25];
+    let frames = frames_of(&rest, 13, |t, _, p| {
+        let b = bend[t % 4];
+        // a bend that repeats every 4 frames, a drift that does not
+        [p[0] + 0.0625 * t as f32, p[1], p[2] + b * p[0] * p[0]]
+    });
+    let seq = Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap();
+    vec![
+        Case {
+            name: "ref_grid_loop_auto.dmc",
+            comment: "8x7 bumpy grid, 13 frames bending with period 4 while drifting, the default encoder of version 5 (auto, long-term references chosen by the encoder)",
+            seq: seq.clone(),
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "ref_grid_loop_angle.dmc",
+            comment: "ref_grid_loop_auto.dmc's input, Fixed(Angle), Bits(14), reference_window 8",
+            seq: seq.clone(),
+            options: EncodeOptions {
+                quantisation: Quantisation::Bits(14),
+                predictor: PredictorChoice::Fixed(Predictor::Angle),
+                reference_window: 8,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "ref_grid_loop_blend.dmc",
+            comment: "ref_grid_loop_auto.dmc's input, Fixed(Blend), Bits(12), reference_window 4",
+            seq: seq.clone(),
+            options: EncodeOptions {
+                predictor: PredictorChoice::Fixed(Predictor::Blend),
+                reference_window: 4,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "ref_grid_loop_mvavg_context.dmc",
+            comment: "ref_grid_loop_auto.dmc's input, Fixed(Mvavg), Bits(12), residual_coding 1 (context), conn_coding 1, rounding to the nearest index, reference_window 4",
+            seq,
+            options: EncodeOptions {
+                predictor: PredictorChoice::Fixed(Predictor::Mvavg),
+                residual_coding: dynmesh::ResidualCoding::Context,
+                connectivity: ConnectivityCoding::Compressed,
+                rdo: false,
+                reference_window: 4,
+                ..EncodeOptions::default()
+            },
+        },
+    ]
+}
+
 fn rans_cases() -> Vec<Case> {
     let names: [(&str, &str); 5] = [
         ("tetra_angle.dmc", "rans_tetra_angle.dmc"),
@@ -446,14 +538,7 @@ fn base_cases() -> Vec<Case> {
 
     // 2. 6x5 grid with bumps, 5 frames of wobble, auto over angle and mvavg
     let (w, h) = (6u32, 5u32);
-    let mut tris = Vec::new();
-    for y in 0..h - 1 {
-        for x in 0..w - 1 {
-            let v = y * w + x;
-            tris.push([v, v + 1, v + w + 1]);
-            tris.push([v, v + w + 1, v + w]);
-        }
-    }
+    let tris = grid_triangles(w, h);
     let mut rng = Rng(0x1234_5678_9ABC_DEF1);
     let mut rest = Vec::new();
     for y in 0..h {
@@ -1084,5 +1169,32 @@ fn golden_files_carry_their_directory_version() {
             let version = u16::from_le_bytes([bytes[8], bytes[9]]);
             assert_eq!(version, v, "{}: version {version} in v{v}/", e.name);
         }
+    }
+}
+
+#[test]
+fn golden_version_5_files_predict_from_older_frames() {
+    for e in read_manifest(5) {
+        let bytes = fs::read(golden_dir(5).join(&e.name)).unwrap();
+        let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+        assert!(dec.header().reference_window > 1, "{}", e.name);
+        let mut buf = vec![0.0f32; dec.frame_len()];
+        let mut references = Vec::new();
+        while dec.next_frame_into(&mut buf).unwrap() {
+            references.push(dec.last_reference().unwrap());
+        }
+        assert_eq!(references[0], 1, "{}", e.name);
+        assert!(
+            references.iter().any(|&d| d > 1),
+            "{}: {references:?}",
+            e.name
+        );
+        assert!(
+            references
+                .iter()
+                .all(|&d| d <= usize::from(dec.header().reference_window)),
+            "{}",
+            e.name
+        );
     }
 }

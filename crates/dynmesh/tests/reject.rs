@@ -110,6 +110,7 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
         connectivity: dynmesh::ConnectivityCoding::Simple,
         residual_coding: dynmesh::ResidualCoding::V1,
         traversal: dynmesh::TraversalKind::RegionGrowing,
+        reference_window: 1,
         ..EncodeOptions::default()
     }
 }
@@ -275,13 +276,13 @@ fn decode_rejects_unsupported_versions() {
     let good = small_stream();
     // version 2 adds the compressed connectivity and the features of
     // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding,
-    // version 4 the rANS coding with neighbour shifts
-    for v in [0u16, 5, 0x100, u16::MAX] {
+    // version 4 the rANS coding with neighbour shifts, version 5 long-term references
+    for v in [0u16, 6, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 4 },
+            DecodeError::UnsupportedVersion { found: v, max: 5 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
@@ -387,9 +388,9 @@ fn decode_never_returns_different_data_after_any_single_bit_flip() {
                 let what = format!("flip byte {byte} bit {bit}");
                 check_flip(&good, &original, &b, &what);
                 // the version field has no checksum, and a version 1 or 2 stream
-                // relabelled as version 3 is a valid version 3 stream (check_flip saw
-                // the same data); every other flip must be refused
-                let relabelled = byte == 8 && good[8] < 3 && b[8] == 3;
+                // relabelled as version 3 or 5 is a valid stream of that version
+                // (check_flip saw the same data); every other flip must be refused
+                let relabelled = byte == 8 && good[8] < 3 && (b[8] == 3 || b[8] == 5);
                 if !relabelled {
                     assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
                 }
@@ -1008,6 +1009,7 @@ fn decode_refuses_streams_over_the_limits() {
         max_faces: h.face_count.into(),
         max_corners: h.corner_count.into(),
         max_output_bytes: u64::from(h.vertex_count) * u64::from(h.frame_count) * 12,
+        max_reference_bytes: 0,
     };
     assert!(decode(
         &good,
@@ -1057,6 +1059,9 @@ fn rans_stream() -> Vec<u8> {
         quantisation: Quantisation::Bits(12),
         connectivity: dynmesh::ConnectivityCoding::Simple,
         residual_coding: dynmesh::ResidualCoding::Rans,
+        // the frame layout of version 3 (frame 0 has no wobble, so the others are
+        // nearer to it than to each other: the default would reach back to it)
+        reference_window: 1,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1228,5 +1233,157 @@ fn decode_rejects_bad_neighbour_shares_and_truncated_frames() {
         let (_, err) = try_stream(&b, "other share");
         assert_eq!(err.is_some(), one.is_err(), "streaming disagrees");
     }
+    assert_eq!(decode(&good, &dopts()).unwrap(), original);
+}
+
+// ---------------------------------------------------------------------------------
+// long-term references (bitstream version 5)
+
+/// A grid bending with period 3 while it drifts, 10 frames, `Fixed(Mvavg)`: frames 3..
+/// predict from three frames back.
+fn reference_stream() -> Vec<u8> {
+    let mut rng = Rng::new(81);
+    let mesh = common::grid(8, 8, 0.05, &mut rng);
+    let frames: Vec<Vec<f32>> = (0..10)
+        .map(|f| {
+            let bend = [0.0f32, 0.3, -0.2][f % 3];
+            mesh.rest
+                .chunks_exact(3)
+                .flat_map(|p| [p[0] + 0.05 * f as f32, p[1], p[2] + bend * p[0] * p[1]])
+                .collect()
+        })
+        .collect();
+    let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
+    let options = EncodeOptions {
+        predictor: PredictorChoice::Fixed(Predictor::Mvavg),
+        ..EncodeOptions::default()
+    };
+    encode(&seq, &options).unwrap()
+}
+
+#[test]
+fn decode_rejects_bad_long_term_references() {
+    let good = reference_stream();
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 5);
+    let original = decode(&good, &dopts()).unwrap();
+    let (prefix, chunks) = split(&good);
+    // HEAD: flags bit 1 and the window after the 52 bytes
+    let head = &chunks[HEAD].payload;
+    assert_eq!(head.len(), 54);
+    assert_eq!(head[17] & 2, 2);
+    let window = u16::from_le_bytes([head[52], head[53]]);
+    assert!(window >= 3, "window {window}");
+    let frames: Vec<usize> = (0..chunks.len())
+        .filter(|&i| &chunks[i].kind == b"FRAM")
+        .collect();
+    let long: Vec<usize> = frames
+        .iter()
+        .copied()
+        .filter(|&i| chunks[i].payload[0] & 0x80 != 0)
+        .collect();
+    assert!(!long.is_empty(), "no frame uses an older reference");
+    let refused = |b: &[u8], what: &str, needle: &str| {
+        match try_decode(b, what) {
+            Err(DecodeError::Format { what: w, .. }) => {
+                assert!(w.contains(needle), "{what}: {w}")
+            }
+            other => panic!("{what}: {other:?}"),
+        }
+        let (_, streamed) = try_stream(b, what);
+        assert!(
+            streamed.is_some(),
+            "{what}: the streaming decoder accepted it"
+        );
+    };
+    for (k, &i) in frames.iter().enumerate() {
+        let reach = k.min(usize::from(window));
+        // a reference beyond the frames decoded or the window
+        for distance in [reach + 1, usize::from(window) + 1, 257] {
+            if distance < 2 {
+                continue;
+            }
+            let mut c = chunks.clone();
+            let p = &mut c[i].payload;
+            if p[0] & 0x80 == 0 {
+                p[0] |= 0x80;
+                p.insert(1, (distance - 2) as u8);
+            } else {
+                p[1] = (distance - 2) as u8;
+            }
+            refused(
+                &join(&prefix, &c),
+                &format!("frame {k} distance {distance}"),
+                "frames back",
+            );
+        }
+        // cut right after the id of a frame that names a reference
+        if long.contains(&i) {
+            let mut c = chunks.clone();
+            c[i].payload.truncate(1);
+            assert!(
+                matches!(
+                    try_decode(&join(&prefix, &c), "cut"),
+                    Err(DecodeError::Truncated { .. })
+                ),
+                "frame {k} cut after its id"
+            );
+            // another valid reference decodes (to other positions) or is refused
+            let mut c = chunks.clone();
+            c[i].payload[1] = (c[i].payload[1] + 1) % (reach as u8 - 1);
+            let b = join(&prefix, &c);
+            let one = try_decode(&b, "other reference");
+            let (_, err) = try_stream(&b, "other reference");
+            assert_eq!(err.is_some(), one.is_err(), "streaming disagrees");
+        }
+    }
+    // window 0, 1 and 257 are not windows
+    for w in [0u16, 1, 257, u16::MAX] {
+        let b = rewrite(&good, HEAD, |p| p[52..54].copy_from_slice(&w.to_le_bytes()));
+        refused(&b, &format!("window {w}"), "reference_window");
+    }
+    // without the flag, a reference frame's id names no predictor (and the HEAD is
+    // then two bytes too long)
+    let b = rewrite(&good, HEAD, |p| {
+        p[17] &= !2;
+        p.truncate(52);
+    });
+    refused(&b, "no flag", "predictor");
+    let b = rewrite(&good, HEAD, |p| p[17] &= !2);
+    refused(&b, "no flag, 54 bytes", "HEAD is 54 bytes");
+    let b = rewrite(&good, HEAD, |p| p.truncate(52));
+    refused(&b, "flag, 52 bytes", "HEAD is 52 bytes");
+    // version 4 has no such flag
+    let mut b = good.clone();
+    b[8..10].copy_from_slice(&4u16.to_le_bytes());
+    refused(&b, "version 4", "HEAD is 54 bytes");
+    // a raw stream cannot have references
+    let raw = small_raw_stream();
+    let (mut rp, rc) = split(&raw);
+    rp[8..10].copy_from_slice(&5u16.to_le_bytes());
+    let mut rc = rc;
+    rc[HEAD].payload[17] |= 2;
+    rc[HEAD].payload.extend_from_slice(&2u16.to_le_bytes());
+    refused(&join(&rp, &rc), "raw", "raw coding");
+    // the kept frames count against the limit
+    let h = Decoder::new(&good, &dopts()).unwrap().header().clone();
+    let kept = (u64::from(h.reference_window) - 1) * u64::from(h.vertex_count) * 24;
+    let limited = |max: u64| DecodeOptions {
+        limits: Limits {
+            max_reference_bytes: max,
+            ..Limits::default()
+        },
+        ..DecodeOptions::default()
+    };
+    match decode(&good, &limited(kept - 1)) {
+        Err(DecodeError::LimitExceeded { what, .. }) => {
+            assert_eq!(what, "bytes of kept reference frames")
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(
+        Decoder::new(&good, &limited(kept - 1)),
+        Err(DecodeError::LimitExceeded { .. })
+    ));
+    assert_eq!(decode(&good, &limited(kept)).unwrap(), original);
     assert_eq!(decode(&good, &dopts()).unwrap(), original);
 }

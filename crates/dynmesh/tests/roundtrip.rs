@@ -121,9 +121,21 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     } else {
         1
     };
+    // version 5 exactly when frames predict from older frames (long-term references)
+    let reference_version = if stats.reference_window > 1 { 5 } else { 1 };
+    if stats.reference_window > 1 {
+        assert!(
+            opts.quantisation != Quantisation::Lossless
+                && (opts.reference_window >= 2
+                    || (opts.reference_window == 0
+                        && opts.residual_coding() != dynmesh::ResidualCoding::V1)),
+            "{what}: references not asked for"
+        );
+        assert!(stats.long_term_frames > 0, "{what}: an unused window");
+    }
     assert_eq!(
         version,
-        conn_version.max(residual_version),
+        conn_version.max(residual_version).max(reference_version),
         "{what}: version"
     );
     let kinds: Vec<&str> = chunks.iter().map(|c| c.kind.as_str()).collect();

@@ -75,8 +75,16 @@ pub enum ResidualCoding {
     RansNeighbour = 3,
 }
 
-/// Length of the `HEAD` payload in bitstream version 1.
+/// Length of the `HEAD` payload in bitstream version 1 (and later, without long-term
+/// references).
 pub const HEAD_LEN: usize = 52;
+
+/// Length of the `HEAD` payload with long-term references (`flags` bit 1, bitstream
+/// version 5): [`HEAD_LEN`] and the `u16` reference window.
+pub const HEAD_LEN_REFERENCES: usize = HEAD_LEN + 2;
+
+/// The largest reference window: a frame's reference byte counts up to 256 frames back.
+pub const MAX_REFERENCE_WINDOW: u16 = 256;
 
 /// The decoded `HEAD` chunk.
 #[derive(Clone, Debug, PartialEq)]
@@ -107,9 +115,15 @@ pub struct Header {
     pub predictor_set: Vec<Predictor>,
     /// Residual entropy coding (version 2 and later; [`ResidualCoding::V1`] in version 1).
     pub residual_coding: ResidualCoding,
+    /// The farthest frame a predictive frame may predict from: 1 (every version) means
+    /// the previous frame only; 2 to [`MAX_REFERENCE_WINDOW`] (bitstream version 5,
+    /// `flags` bit 1) lets each frame name one of that many previous frames in its
+    /// reference byte.
+    pub reference_window: u16,
 }
 
 const FLAG_TIMING: u8 = 1;
+const FLAG_REFERENCES: u8 = 2;
 
 impl Header {
     /// Serialises to the `HEAD` payload.
@@ -120,11 +134,12 @@ impl Header {
         w.u32(self.face_count);
         w.u32(self.corner_count);
         w.u8(self.coding as u8);
+        let references = self.coding == Coding::Predictive && self.reference_window > 1;
         w.u8(if self.timing.is_some() {
             FLAG_TIMING
         } else {
             0
-        });
+        } | if references { FLAG_REFERENCES } else { 0 });
         w.u8(self.traversal as u8);
         w.u8(match self.coding {
             Coding::Raw => 0,
@@ -150,6 +165,9 @@ impl Header {
             w.f32(c);
         }
         debug_assert_eq!(w.bytes.len(), HEAD_LEN);
+        if references {
+            w.u16(self.reference_window);
+        }
         w.bytes
     }
 
@@ -160,11 +178,23 @@ impl Header {
             what,
             offset: offset + at,
         };
-        if payload.len() != HEAD_LEN {
+        // flags (offset 17) say whether the reference window follows the 52 bytes
+        let references = version >= 5 && payload.get(17).is_some_and(|f| f & FLAG_REFERENCES != 0);
+        let expected = if references {
+            HEAD_LEN_REFERENCES
+        } else {
+            HEAD_LEN
+        };
+        if payload.len() != expected {
             return Err(bad(
                 format!(
-                    "HEAD is {} bytes long; version 1 requires {HEAD_LEN}",
-                    payload.len()
+                    "HEAD is {} bytes long; {expected} expected{}",
+                    payload.len(),
+                    if references {
+                        " with long-term references"
+                    } else {
+                        ""
+                    }
                 ),
                 0,
             ));
@@ -180,7 +210,12 @@ impl Header {
             c => return Err(bad(format!("unknown coding {c}"), 16)),
         };
         let flags = r.u8()?;
-        if flags & !FLAG_TIMING != 0 {
+        let known_flags = if version >= 5 {
+            FLAG_TIMING | FLAG_REFERENCES
+        } else {
+            FLAG_TIMING
+        };
+        if flags & !known_flags != 0 {
             return Err(bad(format!("unknown flags 0x{flags:02x}"), 17));
         }
         let traversal = match (version, r.u8()?) {
@@ -211,6 +246,21 @@ impl Header {
         let tstep = r.f32()?;
         let step = r.f64()?;
         let origin = [r.f32()?, r.f32()?, r.f32()?];
+        let reference_window = if references {
+            let w = r.u16()?;
+            if coding != Coding::Predictive {
+                return Err(bad("raw coding with long-term references".into(), 17));
+            }
+            if !(2..=MAX_REFERENCE_WINDOW).contains(&w) {
+                return Err(bad(
+                    format!("reference_window {w} is not 2 to {MAX_REFERENCE_WINDOW}"),
+                    52,
+                ));
+            }
+            w
+        } else {
+            1
+        };
         if vertex_count == 0 {
             return Err(bad("vertex_count is 0".into(), 0));
         }
@@ -272,6 +322,7 @@ impl Header {
             spatial_predictor,
             predictor_set,
             residual_coding,
+            reference_window,
         })
     }
 }

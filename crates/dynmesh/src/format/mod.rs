@@ -25,8 +25,10 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// `conn_coding = 2` (degree-driven connectivity contexts, spec section 4.2.7) and
 /// `residual_coding = 2` (rANS, spec `spec/residuals-rans.md`); a stream is written as
 /// version 3 only when it uses one of them. Version 4 adds `residual_coding = 3` (rANS
-/// with neighbour shifts, spec `spec/residuals-rans.md` section 7).
-pub const BITSTREAM_VERSION: u16 = 4;
+/// with neighbour shifts, spec `spec/residuals-rans.md` section 7). Version 5 adds
+/// long-term references (`HEAD` flags bit 1 and the reference window, a reference byte
+/// in every predictive frame; spec `spec/README.md` sections 3 and 7).
+pub const BITSTREAM_VERSION: u16 = 5;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
 pub fn is_dynmesh(bytes: &[u8]) -> bool {
