@@ -11,15 +11,15 @@ D=${DATASETS:-../shared/datasets}
 cargo build --release -p dynmesh-cli --locked
 B=target/release/dynmesh
 R=docs/results
-$B sweep "$D/chicken_crossing" --name chicken_crossing --bits 6..16 --residual-coding v1 \
+$B sweep "$D/chicken_crossing" --name chicken_crossing --bits 6..16 --residual-coding v1 --auto-set angle,mvavg \
   --csv $R/chicken_crossing.csv --plot $R/chicken_crossing.svg > $R/chicken_crossing.txt
-$B sweep "$D/chicken_crossing" --name chicken_crossing --bits 6..16 --residual-coding v1 \
+$B sweep "$D/chicken_crossing" --name chicken_crossing --bits 6..16 --residual-coding v1 --auto-set angle,mvavg \
   --no-noise --kg kg_temporal \
   --plot $R/chicken_crossing-kg_temporal.svg > /dev/null
 for pair in cow_elastic_cowheavy:cow_elastic_cowheavy dance_briceno:dance_briceno \
   horse_gallop_sumner:horse_gallop_sumner/original; do
   n=${pair%%:*}
-  $B sweep "$D/${pair#*:}" --name "$n" --bits 6..16 --residual-coding v1 --csv $R/$n.csv --plot $R/$n.svg > $R/$n.txt
+  $B sweep "$D/${pair#*:}" --name "$n" --bits 6..16 --residual-coding v1 --auto-set angle,mvavg --csv $R/$n.csv --plot $R/$n.svg > $R/$n.txt
 done
 if [ -x .venv-bench/bin/python ]; then
   for n in chicken_crossing cow_elastic_cowheavy dance_briceno horse_gallop_sumner; do

@@ -50,8 +50,10 @@ fuzz_target!(|input: Input| {
     let Ok(seq) = Sequence::new(v, Connectivity::from_polygons(&faces), positions) else {
         return;
     };
-    let predictor = match input.predictor % 7 {
+    let predictor = match input.predictor % 9 {
         6 => PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        7 => PredictorChoice::Fixed(Predictor::Mvavg2),
+        8 => PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg, Predictor::Mvavg2]),
         p => PredictorChoice::Fixed(Predictor::ALL[usize::from(p) % 5]),
     };
     let options = EncodeOptions {

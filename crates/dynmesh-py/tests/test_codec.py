@@ -200,7 +200,7 @@ def test_evaluate_keys_and_values(grid):
     assert r["error_bound"] == r["step"]  # rdo is on by default
     assert 0 < r["kg"] < 1 and 0 < r["rmse_rel"] <= r["max_error_rel"]
     assert sum(r["predictor_counts"].values()) == frames
-    assert set(r["predictor_counts"]) <= {"parallelogram", "angle", "mvavg"}
+    assert set(r["predictor_counts"]) <= {"parallelogram", "angle", "mvavg", "mvavg2"}
     lossless = dynmesh.evaluate(positions, faces, lossless=True)
     assert lossless["max_error"] == lossless["step"] == lossless["error_bound"] == 0
 
@@ -217,13 +217,16 @@ def test_long_term_references_on_a_looping_clip():
     plain = dynmesh.evaluate(positions, faces, bits=12, reference_window=1)
     assert plain["reference_window"] == 1 and plain["long_term_frames"] == 0
     assert looped["bytes"] < plain["bytes"]
-    data = dynmesh.encode(positions, faces, bits=12)
+    data = dynmesh.encode(positions, faces, bits=12, predictors=["angle", "mvavg"])
     assert data[8:10] == (5).to_bytes(2, "little")
     back, _ = dynmesh.decode(data)
     assert np.abs(back.astype(np.float64) - positions).max() <= looped["error_bound"] * (1 + 1e-6)
-    assert dynmesh.encode(positions, faces, bits=12, reference_window=1)[8:10] == (4).to_bytes(
-        2, "little"
+    plain_v4 = dynmesh.encode(
+        positions, faces, bits=12, reference_window=1, predictors=["angle", "mvavg"]
     )
+    assert plain_v4[8:10] == (4).to_bytes(2, "little")
+    # the default auto set holds mvavg2: version 6
+    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (6).to_bytes(2, "little")
     with pytest.raises(ValueError, match="256"):
         dynmesh.encode(positions, faces, reference_window=300)
 

@@ -29,9 +29,10 @@ def test_chicken_crossing_bits_12():
     r = dynmesh.evaluate(positions, faces, bits=12)
     assert r["bytes"] == len(data)
     assert round(r["bpvf"], 2) == 2.10 and round(r["bpvf_geometry"], 2) == 2.04
-    # (13 of its frames predict from older frames: long-term references, version 5)
+    # (12 of its frames predict from older frames: long-term references, version 5;
+    # 4 use mvavg2, version 6)
     assert round(r["kg"], 3) == 0.407 and round(r["kg_temporal"], 4) == 0.0652
-    assert r["reference_window"] == 8 and r["long_term_frames"] == 13
+    assert r["reference_window"] == 8 and r["long_term_frames"] == 12
     assert r["max_error"] == err and r["error_bound"] == step
     # rdo=False rounds every residual to the nearest index (within step/2): the
     # `--no-rdo` figures (the default residual coding, rounding to the nearest index)

@@ -285,8 +285,16 @@ impl Parser {
                     _ => None,
                 };
                 self.frames = Some(FrameDecoder {
-                    state: FrameState::new(if traversal.is_some() { v } else { 0 })
-                        .with_window(header.reference_window.into()),
+                    // (a second-order predictor reads the frame before the previous one)
+                    state: FrameState::new(if traversal.is_some() { v } else { 0 }).with_window(
+                        usize::from(header.reference_window).max(
+                            if header.predictor_set.iter().any(|p| p.is_second_order()) {
+                                2
+                            } else {
+                                1
+                            },
+                        ),
+                    ),
                     header,
                     connectivity,
                     traversal,
@@ -502,6 +510,15 @@ impl FrameDecoder {
         } else {
             (1, payload, 1)
         };
+        if predictor.is_second_order() && (f < 2 || reference != 1) {
+            return Err(DecodeError::Format {
+                what: format!(
+                    "frame {f} names {} (frames 2 and later, from the previous frame only)",
+                    predictor.name()
+                ),
+                offset: at,
+            });
+        }
         match self.header.residual_coding {
             ResidualCoding::V1 => {
                 self.hist = residuals::decode(

@@ -5,7 +5,7 @@ use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
 pub use crate::format::header::ConnectivityCoding;
 use crate::format::header::{Coding, Header, ResidualCoding, TraversalKind, MAX_REFERENCE_WINDOW};
-use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
+use crate::format::{conn_coder, connectivity, SIGNATURE};
 use crate::frame::{self, Carry, FrameParams, FrameState, QuantiseError};
 use crate::predict::{BlendState, Predictor};
 use crate::quant;
@@ -40,7 +40,9 @@ pub enum PredictorChoice {
 }
 
 /// Encoder settings. The defaults (bitstream version 4): 12 bits, the paper's combined
-/// predictor (`Auto(vec![Angle, Mvavg])`, chosen per frame), the rANS residual coding
+/// predictor extended by second-order motion-vector averaging (`Auto(vec![Angle, Mvavg,
+/// Mvavg2])`, chosen per frame; the paper's is `Auto(vec![Angle, Mvavg])`), the rANS
+/// residual coding
 /// with neighbour shifts (context-modelled symbols, table-driven decoding), compressed
 /// connectivity with
 /// degree-driven contexts (`Degree`) restoring the input order, parallelogram for the
@@ -121,7 +123,11 @@ impl Default for EncodeOptions {
     fn default() -> Self {
         EncodeOptions {
             quantisation: Quantisation::Bits(12),
-            predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+            predictor: PredictorChoice::Auto(vec![
+                Predictor::Angle,
+                Predictor::Mvavg,
+                Predictor::Mvavg2,
+            ]),
             spatial_predictor: Predictor::Parallelogram,
             connectivity: ConnectivityCoding::Degree,
             reorder: false,
@@ -293,7 +299,15 @@ pub fn encode_with_coding(
             bbox_min
         },
         spatial_predictor: spatial,
-        predictor_set: candidates.clone(),
+        // a second-order predictor cannot code frame 1: mvavg does
+        predictor_set: {
+            let mut set = candidates.clone();
+            if set.iter().any(|p| p.is_second_order()) && !set.contains(&Predictor::Mvavg) {
+                set.push(Predictor::Mvavg);
+                set.sort();
+            }
+            set
+        },
         residual_coding: if coding == Coding::Raw {
             ResidualCoding::V1
         } else {
@@ -412,7 +426,13 @@ pub fn encode_with_coding(
                 ));
             };
             let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
-            enc.state = FrameState::new(traversal.order().len()).with_window(plan.window);
+            let second_order = enc.candidates.iter().any(|p| p.is_second_order());
+            let window = if second_order {
+                plan.window.max(2)
+            } else {
+                plan.window
+            };
+            enc.state = FrameState::new(traversal.order().len()).with_window(window);
             enc.plan = plan.candidates;
             enc.threads = match options.threads {
                 0 => std::thread::available_parallelism()
@@ -461,8 +481,12 @@ pub fn encode_with_coding(
     // (the frames' bytes are the same either way)
     header.reference_window = u16::try_from(used_window).unwrap_or(MAX_REFERENCE_WINDOW);
     stats.reference_window = used_window;
-    let version = if used_window > 1 {
-        version.max(BITSTREAM_VERSION)
+    let version = if coding == Coding::Predictive
+        && header.predictor_set.iter().any(|p| p.is_second_order())
+    {
+        version.max(6)
+    } else if used_window > 1 {
+        version.max(5)
     } else {
         version
     };
@@ -578,11 +602,20 @@ impl<'t> FrameEncoder<'t> {
     fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, QuantiseError> {
         // (predictor, reference distance): the previous frame's trials first, so that a
         // tie keeps the previous frame
+        // a second-order predictor needs the frame before the previous one
+        let prev2 = self.state.reference(2);
         let mut choices: Vec<Choice> = if self.state.has_prev {
-            self.candidates.iter().map(|&p| (p, 1)).collect()
+            self.candidates
+                .iter()
+                .filter(|p| prev2.is_some() || !p.is_second_order())
+                .map(|&p| (p, 1))
+                .collect()
         } else {
             vec![(self.spatial, 1)]
         };
+        if choices.is_empty() {
+            choices.push((Predictor::Mvavg, 1));
+        }
         let older = self.plan.get(self.frame).copied().unwrap_or(0);
         let long = match self.state.reference(older) {
             Some(frame) if older >= 2 => {
@@ -590,7 +623,7 @@ impl<'t> FrameEncoder<'t> {
                 choices.extend(
                     self.candidates
                         .iter()
-                        .filter(|p| !p.is_spatial())
+                        .filter(|p| !p.is_spatial() && !p.is_second_order())
                         .map(|&p| (p, older)),
                 );
                 Some(frame)
@@ -613,6 +646,7 @@ impl<'t> FrameEncoder<'t> {
             origin: self.origin,
             input,
             prev: &self.state.prev,
+            prev2,
             carried: &self.state.carry_prev,
             long,
             coding: self.coding,
@@ -763,6 +797,8 @@ struct TrialInputs<'a> {
     origin: [f64; 3],
     input: &'a [f32],
     prev: &'a [f64],
+    /// The frame before the previous one (from frame 2 on, where kept).
+    prev2: Option<&'a [f64]>,
     carried: &'a Carry,
     /// The older reference some trials predict from.
     long: Option<&'a [f64]>,
@@ -818,6 +854,7 @@ fn run_trial(
         t.traversal,
         t.input,
         prev,
+        if distance == 1 { t.prev2 } else { None },
         carried,
         &mut sc.cur,
         &mut sc.carry,

@@ -233,6 +233,7 @@ pub(crate) fn quantise_frame(
     traversal: &Traversal,
     input: &[f32],
     prev: &[f64],
+    prev2: Option<&[f64]>,
     carried: &Carry,
     cur: &mut [f64],
     carry: &mut Carry,
@@ -251,7 +252,7 @@ pub(crate) fn quantise_frame(
         rdo,
     };
     run(
-        params, traversal, prev, carried, cur, carry, blend, &mut sink,
+        params, traversal, prev, prev2, carried, cur, carry, blend, &mut sink,
     )
 }
 
@@ -280,10 +281,16 @@ pub(crate) fn reconstruct_frame(
             None => return Err(QuantiseError::ResidualRange(0)),
         },
     };
+    // (second-order predictors: the frame before the previous one)
+    let prev2 = match reference {
+        0 | 1 => state.older.front().map(Vec::as_slice),
+        _ => None,
+    };
     run(
         params,
         traversal,
         prev,
+        prev2,
         carried,
         &mut state.cur,
         &mut state.carry_cur,
@@ -298,6 +305,7 @@ fn run<P: Place>(
     params: &FrameParams,
     traversal: &Traversal,
     prev: &[f64],
+    prev2: Option<&[f64]>,
     carried: &Carry,
     cur: &mut [f64],
     carry: &mut Carry,
@@ -305,7 +313,14 @@ fn run<P: Place>(
     sink: &mut P,
 ) -> Result<(), QuantiseError> {
     match params.predictor {
-        Predictor::Mvavg => mvavg_frame(traversal, prev, carried, cur, carry, sink),
+        Predictor::Mvavg => {
+            mvavg_frame::<P, false>(traversal, prev, &[], carried, cur, carry, sink)
+        }
+        Predictor::Mvavg2 => match prev2 {
+            Some(q) => mvavg_frame::<P, true>(traversal, prev, q, carried, cur, carry, sink),
+            // (callers check that frames 2 and later use it)
+            None => Err(QuantiseError::ResidualRange(0)),
+        },
         Predictor::Angle => angle_frame(traversal, prev, carried, cur, carry, sink),
         Predictor::Blend => {
             carry.kind = CarryKind::Nothing;
@@ -353,11 +368,14 @@ fn predict_generic(
     }
 }
 
-/// Motion-vector averaging (`predict_temporal` for `Mvavg`), with the previous frame's
-/// neighbour averages carried.
-fn mvavg_frame<P: Place>(
+/// Motion-vector averaging (`predict_temporal` for `Mvavg`) and, with `SECOND` and
+/// `prev2` (frame `f - 2`), its second order (`Mvavg2`: plus the change of the vertex's offset from its
+/// coded neighbours' mean between frames `f - 2` and `f - 1`); the previous frame's
+/// neighbour averages carried either way. Stencils other than a gate predict as `mvavg`.
+fn mvavg_frame<P: Place, const SECOND: bool>(
     traversal: &Traversal,
     prev: &[f64],
+    prev2: &[f64],
     carried: &Carry,
     cur: &mut [f64],
     carry: &mut Carry,
@@ -381,7 +399,13 @@ fn mvavg_frame<P: Place>(
                 linear::average(prev, nb)
             };
             carry.values[i] = now;
-            predict::motion(now, before, predict::at(prev, v))
+            let p = predict::at(prev, v);
+            if SECOND {
+                let older = linear::average(prev2, nb);
+                predict::second_order(now, before, older, p, predict::at(prev2, v))
+            } else {
+                predict::motion(now, before, p)
+            }
         } else {
             predict::predict_temporal(Predictor::Mvavg, &support(traversal, i), prev, cur)
         };
@@ -512,13 +536,19 @@ mod tests {
             Angle,
             Mvavg,
             Angle,
+            Mvavg2,
+            Mvavg2,
+            Mvavg,
+            Mvavg2,
+            Angle,
         ];
         let (t, frames) = scene(plan.len());
         let mut results = Vec::new();
         for keep in [true, false] {
             let v = t.order().len();
-            let mut enc = FrameState::new(v);
-            let mut dec = FrameState::new(v);
+            // (mvavg2 reads the frame before the previous one)
+            let mut enc = FrameState::new(v).with_window(2);
+            let mut dec = FrameState::new(v).with_window(2);
             let mut out = Vec::new();
             for (f, &p) in plan.iter().enumerate() {
                 if !keep {
@@ -532,11 +562,13 @@ mod tests {
                 };
                 let mut res = Vec::new();
                 let mut blend = BlendState::new(v);
+                let prev2 = enc.reference(2).map(<[f64]>::to_vec);
                 quantise_frame(
                     &params,
                     &t,
                     &frames[f],
                     &enc.prev,
+                    prev2.as_deref(),
                     &enc.carry_prev,
                     &mut enc.cur,
                     &mut enc.carry_cur,

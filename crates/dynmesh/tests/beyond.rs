@@ -121,8 +121,10 @@ fn rans_streams_are_version_3_or_4_and_need_it() {
             connectivity: ConnectivityCoding::Compressed,
             traversal: dynmesh::TraversalKind::RegionGrowing,
             // (the unwobbled frame 0 is nearer to later frames than they are to each
-            // other: the default would use long-term references, version 5)
+            // other: the default would use long-term references, version 5; and its
+            // mvavg2 is version 6)
             reference_window: 1,
+            predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
             ..EncodeOptions::default()
         };
         let bytes = encode(&seq, &opts).unwrap();

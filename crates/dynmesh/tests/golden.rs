@@ -1,5 +1,5 @@
 //! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1
-//! to 5) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
+//! to 6) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
 //! what an existing file decodes to breaks these tests: that is a bitstream change and
 //! needs a new bitstream version, not new hashes.
 //!
@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 5] = [1, 2, 3, 4, 5];
+const VERSIONS: [u16; 6] = [1, 2, 3, 4, 5, 6];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -181,14 +181,26 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 /// `conn_coding = 2`, and (prefixed `rans_`) the predictive inputs with the compressed
 /// connectivity and the rANS residual coding.
 fn cases(v: u16) -> Vec<Case> {
-    if v == 5 {
-        return ref_cases();
+    if v == 6 {
+        return second_order_cases();
     }
-    let mut out = cases_before_references(v);
-    // these versions predate long-term references: every frame predicts from the
-    // previous one, as their encoder did
+    let mut out = if v == 5 {
+        ref_cases()
+    } else {
+        cases_before_references(v)
+    };
+    // these versions predate mvavg2: their encoder's default auto set was angle and
+    // mvavg
     for c in &mut out {
-        c.options.reference_window = 1;
+        if c.options.predictor == EncodeOptions::default().predictor {
+            c.options.predictor = PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]);
+        }
+    }
+    if v < 5 {
+        // and long-term references: every frame predicts from the previous one
+        for c in &mut out {
+            c.options.reference_window = 1;
+        }
     }
     out
 }
@@ -443,6 +455,78 @@ fn ref_cases() -> Vec<Case> {
                 connectivity: ConnectivityCoding::Compressed,
                 rdo: false,
                 reference_window: 4,
+                ..EncodeOptions::default()
+            },
+        },
+    ]
+}
+
+/// Version 6 files (prefixed `o2_`): a grid bending ever faster (a smooth deformation
+/// that second-order prediction follows), coded with a fixed `mvavg2` (frame 1 with
+/// `mvavg`), with the default encoder (auto over angle, mvavg and mvavg2), and with
+/// `mvavg2`, long-term references and the version 2 residual coding together.
+fn second_order_cases() -> Vec<Case> {
+    let (w, h) = (9u32, 6u32);
+    let tris = grid_triangles(w, h);
+    let mut rng = Rng(0x0D0E_0F10_1112_1314);
+    let rest: Vec<f32> = (0..w * h)
+        .flat_map(|v| {
+            let (x, y) = ((v % w) as f32 / 8.0, (v / w) as f32 / 8.0);
+            [x, y, rng.coord() / 32.0]
+        })
+        .collect();
+    let frames = frames_of(&rest, 10, |t, _, p| {
+        let b = 0.01 * (t * t) as f32;
+        [
+            p[0] + 0.03125 * t as f32,
+            p[1] + b * p[0] * p[1],
+            p[2] + b * p[0] * p[0],
+        ]
+    });
+    let seq = Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap();
+    // the same input coming back to its first frames: references and mvavg2 together
+    let mut looped = frames.clone();
+    looped.extend(frames[..6].iter().cloned());
+    let looped = Sequence::from_frames(Connectivity::from_triangles(&tris), &looped).unwrap();
+    vec![
+        Case {
+            name: "o2_grid_bending_mvavg2.dmc",
+            comment: "9x6 bumpy grid bending quadratically in time while drifting, 10 frames, Fixed(Mvavg2) (frame 1 mvavg), Bits(14)",
+            seq: seq.clone(),
+            options: EncodeOptions {
+                quantisation: Quantisation::Bits(14),
+                predictor: PredictorChoice::Fixed(Predictor::Mvavg2),
+                reference_window: 1,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "o2_grid_bending_auto.dmc",
+            comment: "o2_grid_bending_mvavg2.dmc's input, the default encoder of version 6 (auto over angle, mvavg, mvavg2)",
+            seq,
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "o2_grid_loop_mvavg2_context.dmc",
+            comment: "o2_grid_bending_mvavg2.dmc's 10 frames then its first 6 again, Auto([Mvavg, Mvavg2]), residual_coding 1 (context), reference_window 16, rounding to the nearest index",
+            seq: looped.clone(),
+            options: EncodeOptions {
+                predictor: PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Mvavg2]),
+                residual_coding: dynmesh::ResidualCoding::Context,
+                reference_window: 16,
+                rdo: false,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "o2_grid_loop_mvavg2_v1.dmc",
+            comment: "o2_grid_loop_mvavg2_context.dmc's input, Fixed(Mvavg2), residual_coding 0 (v1), conn_coding 0, Step(0.001)",
+            seq: looped,
+            options: EncodeOptions {
+                quantisation: Quantisation::Step(0.001),
+                predictor: PredictorChoice::Fixed(Predictor::Mvavg2),
+                residual_coding: dynmesh::ResidualCoding::V1,
+                connectivity: ConnectivityCoding::Simple,
                 ..EncodeOptions::default()
             },
         },
@@ -1032,7 +1116,8 @@ fn golden_streams_match_their_generated_inputs() {
                 step / 2.0
             };
             for (&a, &b) in case.seq.positions().iter().zip(back.positions()) {
-                let tol = bound + 2.0 * f64::from(f32::EPSILON) * f64::from(a).abs();
+                // (the output's rounding to f32 is relative to the decoded value)
+                let tol = bound + 2.0 * f64::from(f32::EPSILON) * f64::from(a.abs().max(b.abs()));
                 assert!(
                     (f64::from(a) - f64::from(b)).abs() <= tol,
                     "{}: {b} vs {a}",
@@ -1196,5 +1281,21 @@ fn golden_version_5_files_predict_from_older_frames() {
             "{}",
             e.name
         );
+    }
+}
+
+#[test]
+fn golden_version_6_files_use_mvavg2() {
+    for e in read_manifest(6) {
+        let bytes = fs::read(golden_dir(6).join(&e.name)).unwrap();
+        let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+        let mut buf = vec![0.0f32; dec.frame_len()];
+        let mut used = Vec::new();
+        while dec.next_frame_into(&mut buf).unwrap() {
+            used.push(dec.last_predictor().unwrap());
+        }
+        assert!(used.contains(&Predictor::Mvavg2), "{}: {used:?}", e.name);
+        // never before frame 2
+        assert!(!used[..2].contains(&Predictor::Mvavg2), "{}", e.name);
     }
 }

@@ -183,12 +183,17 @@ fn without_repeats_the_stream_is_the_previous_versions() {
     let mut rng = Rng::new(3);
     let mesh = common::grid(7, 7, 0.1, &mut rng);
     let seq = common::animate(&mesh, common::Motion::Rigid, 9, 1);
-    let auto = encode_with_stats(&seq, &EncodeOptions::default()).unwrap();
+    // (version 4's auto set: mvavg2 is version 6)
+    let v4 = EncodeOptions {
+        predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        ..EncodeOptions::default()
+    };
+    let auto = encode_with_stats(&seq, &v4).unwrap();
     let off = encode(
         &seq,
         &EncodeOptions {
             reference_window: 1,
-            ..EncodeOptions::default()
+            ..v4.clone()
         },
     )
     .unwrap();
@@ -261,6 +266,8 @@ fn the_papers_setup_has_no_automatic_references() {
     let options = EncodeOptions {
         residual_coding: ResidualCoding::V1,
         connectivity: dynmesh::ConnectivityCoding::Simple,
+        // the paper's auto set (mvavg2 would make it version 6)
+        predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
         ..EncodeOptions::default()
     };
     let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();

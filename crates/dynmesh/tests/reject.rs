@@ -276,13 +276,14 @@ fn decode_rejects_unsupported_versions() {
     let good = small_stream();
     // version 2 adds the compressed connectivity and the features of
     // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding,
-    // version 4 the rANS coding with neighbour shifts, version 5 long-term references
-    for v in [0u16, 6, 0x100, u16::MAX] {
+    // version 4 the rANS coding with neighbour shifts, version 5 long-term references,
+    // version 6 mvavg2
+    for v in [0u16, 7, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 5 },
+            DecodeError::UnsupportedVersion { found: v, max: 6 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
@@ -1060,8 +1061,10 @@ fn rans_stream() -> Vec<u8> {
         connectivity: dynmesh::ConnectivityCoding::Simple,
         residual_coding: dynmesh::ResidualCoding::Rans,
         // the frame layout of version 3 (frame 0 has no wobble, so the others are
-        // nearer to it than to each other: the default would reach back to it)
+        // nearer to it than to each other: the default would reach back to it), and
+        // version 3's auto set
         reference_window: 1,
+        predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1385,5 +1388,74 @@ fn decode_rejects_bad_long_term_references() {
         Err(DecodeError::LimitExceeded { .. })
     ));
     assert_eq!(decode(&good, &limited(kept)).unwrap(), original);
+    assert_eq!(decode(&good, &dopts()).unwrap(), original);
+}
+
+// ---------------------------------------------------------------------------------
+// mvavg2 (bitstream version 6)
+
+#[test]
+fn decode_rejects_mvavg2_where_it_cannot_predict() {
+    // version 1 layout apart from the version and the predictor: FRAM = id, k[3], data
+    let mut rng = Rng::new(83);
+    let mesh = common::grid(7, 7, 0.05, &mut rng);
+    let seq = animate(&mesh, Motion::Rigid, 5, 2);
+    let good = encode(
+        &seq,
+        &opts(
+            Quantisation::Bits(12),
+            PredictorChoice::Fixed(Predictor::Mvavg2),
+        ),
+    )
+    .unwrap();
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 6);
+    let original = decode(&good, &dopts()).unwrap();
+    let (prefix, chunks) = split(&good);
+    let frames: Vec<usize> = (0..chunks.len())
+        .filter(|&i| &chunks[i].kind == b"FRAM")
+        .collect();
+    let ids: Vec<u8> = frames.iter().map(|&i| chunks[i].payload[0]).collect();
+    assert_eq!(ids, [1, 4, 7, 7, 7], "parallelogram, mvavg, then mvavg2");
+    // frame 1 has no frame before its previous one
+    let mut c = chunks.clone();
+    c[frames[1]].payload[0] = 7;
+    match try_decode(&join(&prefix, &c), "frame 1") {
+        Err(DecodeError::Format { what, .. }) => assert!(what.contains("mvavg2"), "{what}"),
+        other => panic!("{other:?}"),
+    }
+    let (_, err) = try_stream(&join(&prefix, &c), "frame 1");
+    assert!(err.is_some());
+    // version 5 has no predictor 7
+    let mut b = good.clone();
+    b[8..10].copy_from_slice(&5u16.to_le_bytes());
+    match try_decode(&b, "version 5") {
+        Err(DecodeError::Format { what, .. }) => assert!(what.contains("predictor_set"), "{what}"),
+        other => panic!("{other:?}"),
+    }
+    // nor from an older reference: a looping clip with references and mvavg2
+    let frames_of_loop: Vec<Vec<f32>> = (0..12).map(|f| seq.frame(f % 4).to_vec()).collect();
+    let looped = Sequence::from_frames(mesh.faces.clone(), &frames_of_loop).unwrap();
+    let refs = encode(
+        &looped,
+        &EncodeOptions {
+            predictor: PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Mvavg2]),
+            reference_window: 8,
+            ..opts(
+                Quantisation::Bits(12),
+                PredictorChoice::Fixed(Predictor::Mvavg),
+            )
+        },
+    )
+    .unwrap();
+    let (rp, rc) = split(&refs);
+    let long = (0..rc.len())
+        .find(|&i| &rc[i].kind == b"FRAM" && rc[i].payload[0] & 0x80 != 0)
+        .expect("a frame from an older reference");
+    let mut c = rc.clone();
+    c[long].payload[0] = 0x80 | 7;
+    match try_decode(&join(&rp, &c), "long reference") {
+        Err(DecodeError::Format { what, .. }) => assert!(what.contains("mvavg2"), "{what}"),
+        other => panic!("{other:?}"),
+    }
     assert_eq!(decode(&good, &dopts()).unwrap(), original);
 }

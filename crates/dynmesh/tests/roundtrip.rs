@@ -121,8 +121,15 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     } else {
         1
     };
-    // version 5 exactly when frames predict from older frames (long-term references)
+    // version 5 exactly when frames predict from older frames (long-term references),
+    // version 6 exactly when the header allows mvavg2
     let reference_version = if stats.reference_window > 1 { 5 } else { 1 };
+    let uses_mvavg2 = opts.quantisation != Quantisation::Lossless
+        && match &opts.predictor {
+            PredictorChoice::Fixed(p) => *p == Predictor::Mvavg2,
+            PredictorChoice::Auto(set) => set.contains(&Predictor::Mvavg2),
+        };
+    let reference_version = if uses_mvavg2 { 6 } else { reference_version };
     if stats.reference_window > 1 {
         assert!(
             opts.quantisation != Quantisation::Lossless

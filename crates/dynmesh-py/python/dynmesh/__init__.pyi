@@ -11,7 +11,9 @@ __version__: str
 #: The predictor names ``encode`` accepts besides ``"auto"``.
 PREDICTORS: tuple[str, ...]
 
-PredictorName = Literal["auto", "angle", "mvavg", "elp", "parallelogram", "average"]
+PredictorName = Literal[
+    "auto", "angle", "mvavg", "mvavg2", "elp", "parallelogram", "average", "blend"
+]
 SpatialName = Literal["parallelogram", "average"]
 FormatName = Literal["obj", "off", "ply", "ply-binary", "ply-ascii", "pc2", "mdd", "dmc"]
 
@@ -45,9 +47,10 @@ def encode(
     step: Optional[float] = None,
     lossless: bool = False,
     predictor: PredictorName = "auto",
-    predictors: Optional[Sequence[str]] = ("angle", "mvavg"),
+    predictors: Optional[Sequence[str]] = ("angle", "mvavg", "mvavg2"),
     spatial: SpatialName = "parallelogram",
     rdo: bool = True,
+    reference_window: int = 0,
 ) -> bytes:
     """Compresses an animated mesh into a dynmesh stream.
 
@@ -101,9 +104,10 @@ def evaluate(
     step: Optional[float] = None,
     lossless: bool = False,
     predictor: PredictorName = "auto",
-    predictors: Optional[Sequence[str]] = ("angle", "mvavg"),
+    predictors: Optional[Sequence[str]] = ("angle", "mvavg", "mvavg2"),
     spatial: SpatialName = "parallelogram",
     rdo: bool = True,
+    reference_window: int = 0,
 ) -> dict[str, Any]:
     """Encodes and decodes in memory; the metrics of ``dynmesh eval --json`` as a dict.
 
@@ -132,7 +136,7 @@ def sweep(
     bits: Iterable[int] = ...,
     predictors: Sequence[str] = ("auto", "mvavg", "angle"),
     *,
-    auto_predictors: Sequence[str] = ("angle", "mvavg"),
+    auto_predictors: Sequence[str] = ("angle", "mvavg", "mvavg2"),
     spatial: SpatialName = "parallelogram",
     rdo: bool = True,
 ) -> list[dict[str, Any]]:

@@ -293,7 +293,9 @@ impl Header {
                     .filter(|p| set_bits & (1 << p.id()) != 0)
                     .collect();
                 let known = set.iter().fold(0u8, |m, p| m | 1 << p.id());
-                if set.is_empty() || known != set_bits {
+                // mvavg2 (id 7) is a version 6 predictor
+                let too_new = version < 6 && set.iter().any(|p| p.is_second_order());
+                if set.is_empty() || known != set_bits || too_new {
                     return Err(bad(
                         format!("predictor_set 0x{set_bits:02x} is invalid"),
                         20,
