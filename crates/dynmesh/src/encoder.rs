@@ -646,7 +646,7 @@ impl<'t> FrameEncoder<'t> {
             origin: self.origin,
             input,
             prev: &self.state.prev,
-            prev2,
+            prev2: prev2.map(|q| (q, &self.state.carry_prev2)),
             carried: &self.state.carry_prev,
             long,
             coding: self.coding,
@@ -797,8 +797,9 @@ struct TrialInputs<'a> {
     origin: [f64; 3],
     input: &'a [f32],
     prev: &'a [f64],
-    /// The frame before the previous one (from frame 2 on, where kept).
-    prev2: Option<&'a [f64]>,
+    /// The frame before the previous one (from frame 2 on, where kept) and what it
+    /// carried.
+    prev2: Option<(&'a [f64], &'a Carry)>,
     carried: &'a Carry,
     /// The older reference some trials predict from.
     long: Option<&'a [f64]>,

@@ -58,6 +58,8 @@ pub(crate) struct FrameState {
     pub cur: Vec<f64>,
     pub carry_prev: Carry,
     pub carry_cur: Carry,
+    /// What frame `f - 2` carried (read by `mvavg2`).
+    pub carry_prev2: Carry,
     /// True once a frame has been reconstructed (so `prev` is meaningful after a swap).
     pub has_prev: bool,
     /// Frames `f - 2, f - 3, ...` (newest first), at most `window - 1` of them.
@@ -75,6 +77,7 @@ impl FrameState {
             cur: vec![0.0; vertex_count * 3],
             carry_prev: Carry::default(),
             carry_cur: Carry::default(),
+            carry_prev2: Carry::default(),
             has_prev: false,
             older: std::collections::VecDeque::new(),
             window: 1,
@@ -121,6 +124,8 @@ impl FrameState {
         } else {
             std::mem::swap(&mut self.prev, &mut self.cur);
         }
+        // the carries move one frame back; the oldest one's buffers are reused
+        std::mem::swap(&mut self.carry_prev2, &mut self.carry_prev);
         std::mem::swap(&mut self.carry_prev, &mut self.carry_cur);
         self.has_prev = true;
         self.frames += 1;
@@ -233,7 +238,7 @@ pub(crate) fn quantise_frame(
     traversal: &Traversal,
     input: &[f32],
     prev: &[f64],
-    prev2: Option<&[f64]>,
+    prev2: Option<(&[f64], &Carry)>,
     carried: &Carry,
     cur: &mut [f64],
     carry: &mut Carry,
@@ -281,9 +286,12 @@ pub(crate) fn reconstruct_frame(
             None => return Err(QuantiseError::ResidualRange(0)),
         },
     };
-    // (second-order predictors: the frame before the previous one)
+    // (second-order predictors: the frame before the previous one, and its carry)
     let prev2 = match reference {
-        0 | 1 => state.older.front().map(Vec::as_slice),
+        0 | 1 => state
+            .older
+            .front()
+            .map(|f| (f.as_slice(), &state.carry_prev2)),
         _ => None,
     };
     run(
@@ -305,7 +313,7 @@ fn run<P: Place>(
     params: &FrameParams,
     traversal: &Traversal,
     prev: &[f64],
-    prev2: Option<&[f64]>,
+    prev2: Option<(&[f64], &Carry)>,
     carried: &Carry,
     cur: &mut [f64],
     carry: &mut Carry,
@@ -313,9 +321,15 @@ fn run<P: Place>(
     sink: &mut P,
 ) -> Result<(), QuantiseError> {
     match params.predictor {
-        Predictor::Mvavg => {
-            mvavg_frame::<P, false>(traversal, prev, &[], carried, cur, carry, sink)
-        }
+        Predictor::Mvavg => mvavg_frame::<P, false>(
+            traversal,
+            prev,
+            (&[], &Carry::default()),
+            carried,
+            cur,
+            carry,
+            sink,
+        ),
         Predictor::Mvavg2 => match prev2 {
             Some(q) => mvavg_frame::<P, true>(traversal, prev, q, carried, cur, carry, sink),
             // (callers check that frames 2 and later use it)
@@ -370,12 +384,13 @@ fn predict_generic(
 
 /// Motion-vector averaging (`predict_temporal` for `Mvavg`) and, with `SECOND` and
 /// `prev2` (frame `f - 2`), its second order (`Mvavg2`: plus the change of the vertex's offset from its
-/// coded neighbours' mean between frames `f - 2` and `f - 1`); the previous frame's
-/// neighbour averages carried either way. Stencils other than a gate predict as `mvavg`.
+/// coded neighbours' mean between frames `f - 2` and `f - 1`); the neighbour averages
+/// of the previous frame (and of frame `f - 2`) carried where those frames computed
+/// them. Stencils other than a gate predict as `mvavg`.
 fn mvavg_frame<P: Place, const SECOND: bool>(
     traversal: &Traversal,
     prev: &[f64],
-    prev2: &[f64],
+    (prev2, carried2): (&[f64], &Carry),
     carried: &Carry,
     cur: &mut [f64],
     carry: &mut Carry,
@@ -383,6 +398,8 @@ fn mvavg_frame<P: Place, const SECOND: bool>(
 ) -> Result<(), QuantiseError> {
     let n = traversal.order().len();
     let have = carried.holds(CarryKind::Averages, n);
+    // frame f - 2's own neighbour averages, when it computed them
+    let have2 = SECOND && carried2.holds(CarryKind::Averages, n);
     carry.prepare(CarryKind::Averages, n);
     for (i, (&v, &stencil)) in traversal
         .order()
@@ -401,7 +418,11 @@ fn mvavg_frame<P: Place, const SECOND: bool>(
             carry.values[i] = now;
             let p = predict::at(prev, v);
             if SECOND {
-                let older = linear::average(prev2, nb);
+                let older = if have2 {
+                    carried2.values[i]
+                } else {
+                    linear::average(prev2, nb)
+                };
                 predict::second_order(now, before, older, p, predict::at(prev2, v))
             } else {
                 predict::motion(now, before, p)
@@ -554,6 +575,8 @@ mod tests {
                 if !keep {
                     enc.carry_prev = Carry::default();
                     dec.carry_prev = Carry::default();
+                    enc.carry_prev2 = Carry::default();
+                    dec.carry_prev2 = Carry::default();
                 }
                 let params = FrameParams {
                     predictor: p,
@@ -563,12 +586,13 @@ mod tests {
                 let mut res = Vec::new();
                 let mut blend = BlendState::new(v);
                 let prev2 = enc.reference(2).map(<[f64]>::to_vec);
+                let carry2 = enc.carry_prev2.clone();
                 quantise_frame(
                     &params,
                     &t,
                     &frames[f],
                     &enc.prev,
-                    prev2.as_deref(),
+                    prev2.as_deref().map(|q| (q, &carry2)),
                     &enc.carry_prev,
                     &mut enc.cur,
                     &mut enc.carry_cur,

@@ -265,7 +265,9 @@ impl Sequence {
             });
         }
         validate_faces(&connectivity, vertex_count)?;
-        if let Some(i) = positions.iter().position(|c| !c.is_finite()) {
+        // one test for the whole buffer (the loop vectorises), then find the culprit
+        if !positions.iter().fold(true, |ok, c| ok & c.is_finite()) {
+            let i = positions.iter().position(|c| !c.is_finite()).unwrap_or(0);
             return Err(SequenceError::NonFinite {
                 frame: i / (vertex_count * 3),
                 vertex: (i / 3) % vertex_count,
