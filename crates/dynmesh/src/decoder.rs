@@ -601,15 +601,6 @@ impl DecodedResiduals {
             step: header.step,
             origin: header.origin.map(f64::from),
         };
-        if self.reference > state.reach().max(1) {
-            return Err(DecodeError::Format {
-                what: format!(
-                    "frame {f} predicts from {} frames back, beyond the frames kept",
-                    self.reference
-                ),
-                offset: at,
-            });
-        }
         frame::reconstruct_frame(
             &params,
             traversal,
@@ -618,8 +609,13 @@ impl DecodedResiduals {
             self.reference,
             blend,
         )
-        .map_err(|_| DecodeError::Format {
-            what: format!("frame {f} has fewer residuals than vertices"),
+        .map_err(|e| DecodeError::Format {
+            what: match e {
+                frame::QuantiseError::NoReference => {
+                    format!("frame {f} predicts from a frame the decoder does not keep")
+                }
+                _ => format!("frame {f} has fewer residuals than vertices"),
+            },
             offset: at,
         })?;
         // one test for the whole frame, so that the conversion loop vectorises

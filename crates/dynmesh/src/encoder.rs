@@ -389,8 +389,10 @@ pub fn encode_with_coding(
     // the automatic choice leaves the paper's setup (v1 residuals) as the paper had it,
     // as the rate-distortion optimisation does
     let automatic = options.reference_window == 0 && header.residual_coding != ResidualCoding::V1;
+    // (a spatial predictor reads no earlier frame: nothing to plan)
+    let temporal = candidates.iter().any(|p| !p.is_spatial());
     let plan = match (&traversal, options.reference_window) {
-        (Some(t), w) if w >= 2 || automatic => {
+        (Some(t), w) if temporal && (w >= 2 || automatic) => {
             let max = if w == 0 {
                 references::auto_max_window(seq.vertex_count())
             } else {
@@ -425,14 +427,14 @@ pub fn encode_with_coding(
                     "a predictive stream without a traversal".into(),
                 ));
             };
-            let mut enc = FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates);
-            let second_order = enc.candidates.iter().any(|p| p.is_second_order());
-            let window = if second_order {
+            // (a second-order predictor reads the frame before the previous one)
+            let window = if candidates.iter().any(|p| p.is_second_order()) {
                 plan.window.max(2)
             } else {
                 plan.window
             };
-            enc.state = FrameState::new(traversal.order().len()).with_window(window);
+            let mut enc =
+                FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates, window);
             enc.plan = plan.candidates;
             enc.threads = match options.threads {
                 0 => std::thread::available_parallelism()
@@ -462,6 +464,10 @@ pub fn encode_with_coding(
                         frame: f,
                         vertex,
                     },
+                    // (the trials name only kept frames)
+                    QuantiseError::NoReference => EncodeError::InvalidOption(format!(
+                        "frame {f}: its reference frame is not kept"
+                    )),
                 })?;
                 write_chunk(&mut out, chunk::FRAM, &payload);
                 progress(f + 1);
@@ -567,6 +573,7 @@ impl<'t> FrameEncoder<'t> {
         origin: [f32; 3],
         spatial: Predictor,
         candidates: Vec<Predictor>,
+        window: usize,
     ) -> Self {
         let n = traversal.order().len();
         FrameEncoder {
@@ -575,7 +582,7 @@ impl<'t> FrameEncoder<'t> {
             origin: origin.map(f64::from),
             spatial,
             candidates,
-            state: FrameState::new(n),
+            state: FrameState::new(n).with_window(window),
             hist: [[0; 8]; 3],
             scratch: Vec::new(),
             threads: 1,

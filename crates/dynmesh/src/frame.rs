@@ -147,6 +147,8 @@ pub(crate) enum QuantiseError {
     ResidualRange(usize),
     /// A reconstruction of this vertex falls outside the `f32` range.
     Overflow(usize),
+    /// The frame predicted from (or, for `mvavg2`, the one before it) is not kept.
+    NoReference,
 }
 
 /// What happens to a vertex once predicted: the encoder quantises its input position,
@@ -283,7 +285,7 @@ pub(crate) fn reconstruct_frame(
         0 | 1 => (&state.prev, &state.carry_prev),
         d => match state.older.get(d - 2) {
             Some(f) => (f, &nothing),
-            None => return Err(QuantiseError::ResidualRange(0)),
+            None => return Err(QuantiseError::NoReference),
         },
     };
     // (second-order predictors: the frame before the previous one, and its carry)
@@ -332,8 +334,7 @@ fn run<P: Place>(
         ),
         Predictor::Mvavg2 => match prev2 {
             Some(q) => mvavg_frame::<P, true>(traversal, prev, q, carried, cur, carry, sink),
-            // (callers check that frames 2 and later use it)
-            None => Err(QuantiseError::ResidualRange(0)),
+            None => Err(QuantiseError::NoReference),
         },
         Predictor::Angle => angle_frame(traversal, prev, carried, cur, carry, sink),
         Predictor::Blend => {
