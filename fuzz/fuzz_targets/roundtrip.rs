@@ -50,10 +50,12 @@ fuzz_target!(|input: Input| {
     let Ok(seq) = Sequence::new(v, Connectivity::from_polygons(&faces), positions) else {
         return;
     };
-    let predictor = match input.predictor % 9 {
+    let predictor = match input.predictor % 11 {
         6 => PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
         7 => PredictorChoice::Fixed(Predictor::Mvavg2),
         8 => PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg, Predictor::Mvavg2]),
+        9 => PredictorChoice::Fixed(Predictor::Mvrot),
+        10 => PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Mvavg2, Predictor::Mvrot]),
         p => PredictorChoice::Fixed(Predictor::ALL[usize::from(p) % 5]),
     };
     let options = EncodeOptions {

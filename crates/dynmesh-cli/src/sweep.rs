@@ -55,7 +55,7 @@ pub struct SweepArgs {
     pub predictors: Vec<String>,
     /// The set `auto` chooses from per frame (the encoder's default set; the paper's is
     /// angle,mvavg).
-    #[arg(long, default_value = "angle,mvavg,mvavg2", value_delimiter = ',')]
+    #[arg(long, default_value = "mvavg,mvavg2,mvrot", value_delimiter = ',')]
     pub auto_set: Vec<String>,
     /// Write the rows as CSV (with a header row) to this file.
     #[arg(long)]
@@ -474,8 +474,9 @@ fn predict_gate(
             }
             _ => elp(),
         },
-        // state-dependent or reading two frames back: not analysed (noise() skips them)
-        Predictor::Blend | Predictor::Mvavg2 => [f64::NAN; 3],
+        // state-dependent, reading two frames back or a wider support: not analysed
+        // (noise() skips them)
+        Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot => [f64::NAN; 3],
     }
 }
 
@@ -489,12 +490,12 @@ fn coefficient_energy(p: Predictor, nb: usize) -> f64 {
         // cur neighbours 1/n, prev neighbours -1/n, prev v 1 (a vertex in both sets
         // does not occur: the lists hold other vertices than v)
         Predictor::Mvavg => 1.0 + 2.0 / n,
-        Predictor::Angle | Predictor::Blend | Predictor::Mvavg2 => f64::NAN,
+        Predictor::Angle | Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot => f64::NAN,
     }
 }
 
 fn noise(original: &Sequence, decoded: &Sequence, t: &Traversal, p: Predictor) -> Option<Noise> {
-    if p == Predictor::Blend || p == Predictor::Mvavg2 {
+    if matches!(p, Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot) {
         return None;
     }
     let to64 = |f: &[f32]| f.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();

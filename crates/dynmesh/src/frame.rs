@@ -10,7 +10,7 @@
 //! operations on the same inputs), so predictions are bit-identical either way; the
 //! carry only halves the work.
 
-use crate::predict::{self, angle, linear, BlendState, Predictor, Support};
+use crate::predict::{self, angle, linear, rotation, BlendState, Predictor, Support};
 use crate::quant;
 use crate::rdo::RdoQuantiser;
 use crate::traversal::{Stencil, Traversal};
@@ -323,17 +323,16 @@ fn run<P: Place>(
     sink: &mut P,
 ) -> Result<(), QuantiseError> {
     match params.predictor {
-        Predictor::Mvavg => mvavg_frame::<P, false>(
-            traversal,
-            prev,
-            (&[], &Carry::default()),
-            carried,
-            cur,
-            carry,
-            sink,
-        ),
+        Predictor::Mvavg | Predictor::Mvrot => {
+            let none = (&[][..], &Carry::default());
+            if params.predictor == Predictor::Mvavg {
+                mvavg_frame::<P, MVAVG>(traversal, prev, none, carried, cur, carry, sink)
+            } else {
+                mvavg_frame::<P, MVROT>(traversal, prev, none, carried, cur, carry, sink)
+            }
+        }
         Predictor::Mvavg2 => match prev2 {
-            Some(q) => mvavg_frame::<P, true>(traversal, prev, q, carried, cur, carry, sink),
+            Some(q) => mvavg_frame::<P, MVAVG2>(traversal, prev, q, carried, cur, carry, sink),
             None => Err(QuantiseError::NoReference),
         },
         Predictor::Angle => angle_frame(traversal, prev, carried, cur, carry, sink),
@@ -383,12 +382,19 @@ fn predict_generic(
     }
 }
 
-/// Motion-vector averaging (`predict_temporal` for `Mvavg`) and, with `SECOND` and
-/// `prev2` (frame `f - 2`), its second order (`Mvavg2`: plus the change of the vertex's offset from its
-/// coded neighbours' mean between frames `f - 2` and `f - 1`); the neighbour averages
-/// of the previous frame (and of frame `f - 2`) carried where those frames computed
-/// them. Stencils other than a gate predict as `mvavg`.
-fn mvavg_frame<P: Place, const SECOND: bool>(
+/// [`mvavg_frame`]'s kinds: `mvavg`, `mvavg2`, `mvrot`.
+const MVAVG: u8 = 0;
+const MVAVG2: u8 = 1;
+const MVROT: u8 = 2;
+
+/// Motion-vector averaging (`predict_temporal` for `Mvavg`) and its two refinements,
+/// which share its neighbour averages: with `MVAVG2` and `prev2` (frame `f - 2`), the
+/// second order (plus the change of the vertex's offset from its coded neighbours'
+/// mean between frames `f - 2` and `f - 1`); with `MVROT`, the offset turned by the
+/// rotation of the vertex's rotation support from the previous frame to this one. The
+/// neighbour averages of the previous frame (and of frame `f - 2`) are carried where
+/// those frames computed them. Stencils other than a gate predict as `mvavg`.
+fn mvavg_frame<P: Place, const KIND: u8>(
     traversal: &Traversal,
     prev: &[f64],
     (prev2, carried2): (&[f64], &Carry),
@@ -400,7 +406,7 @@ fn mvavg_frame<P: Place, const SECOND: bool>(
     let n = traversal.order().len();
     let have = carried.holds(CarryKind::Averages, n);
     // frame f - 2's own neighbour averages, when it computed them
-    let have2 = SECOND && carried2.holds(CarryKind::Averages, n);
+    let have2 = KIND == MVAVG2 && carried2.holds(CarryKind::Averages, n);
     carry.prepare(CarryKind::Averages, n);
     for (i, (&v, &stencil)) in traversal
         .order()
@@ -418,13 +424,22 @@ fn mvavg_frame<P: Place, const SECOND: bool>(
             };
             carry.values[i] = now;
             let p = predict::at(prev, v);
-            if SECOND {
+            if KIND == MVAVG2 {
                 let older = if have2 {
                     carried2.values[i]
                 } else {
                     linear::average(prev2, nb)
                 };
                 predict::second_order(now, before, older, p, predict::at(prev2, v))
+            } else if KIND == MVROT {
+                rotation::predict(
+                    prev.as_chunks::<3>().0,
+                    cur.as_chunks::<3>().0,
+                    traversal.rotation_support(i),
+                    now,
+                    before,
+                    p,
+                )
             } else {
                 predict::motion(now, before, p)
             }

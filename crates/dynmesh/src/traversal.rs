@@ -32,6 +32,7 @@
 //! prediction order falls out of decoding the connectivity.
 
 use crate::format::header::TraversalKind;
+use crate::predict::MAX_ROTATION_SUPPORT;
 use crate::sequence::Connectivity;
 
 /// How one vertex is predicted: which already coded vertices it may use.
@@ -73,6 +74,8 @@ pub struct Traversal {
     neighbour_starts: Vec<u32>,
     neighbours: Vec<u32>,
     regions: usize,
+    /// The rotation supports (`mvrot`), built on first use.
+    rotation: std::sync::OnceLock<RotationSupport>,
 }
 
 impl Traversal {
@@ -281,6 +284,7 @@ impl Traversal {
             neighbour_starts,
             neighbours: Vec::new(),
             regions: 0,
+            rotation: std::sync::OnceLock::new(),
         }
     }
 
@@ -309,6 +313,18 @@ impl Traversal {
     /// The neighbours of the i-th coded vertex that were coded before it.
     pub fn coded_neighbours(&self, i: usize) -> &[u32] {
         &self.neighbours[self.neighbour_starts[i] as usize..self.neighbour_starts[i + 1] as usize]
+    }
+
+    /// The rotation support of the i-th coded vertex (spec section 5.2): its coded
+    /// neighbours in [`Traversal::coded_neighbours`] order, then, while there are fewer
+    /// than [`MAX_ROTATION_SUPPORT`], the other vertices coded before it that share an
+    /// edge with one of its coded neighbours, the latest coded first; at most
+    /// [`MAX_ROTATION_SUPPORT`] in all. Built for every vertex on the first call (time
+    /// linear in the corners: each neighbour contributes at most 2 ×
+    /// [`MAX_ROTATION_SUPPORT`] candidates, found by a binary search).
+    pub fn rotation_support(&self, i: usize) -> &[u32] {
+        let r = self.rotation.get_or_init(|| RotationSupport::new(self));
+        &r.list[r.starts[i] as usize..r.starts[i + 1] as usize]
     }
 
     /// Number of regions grown (edge-connected components of the triangles); for the
@@ -363,12 +379,113 @@ impl<'t> EdgeTable<'t> {
 
     /// Triangles on edge `(a, b)` in increasing index. The triangles are not degenerate,
     /// so a triangle around `a` that also holds `b` has `(a, b)` as one of its sides.
+    /// The shorter of the two vertices' lists is searched (both are in increasing
+    /// index), so a high-valence hub costs its neighbours nothing.
     fn triangles_on(&self, a: u32, b: u32) -> impl Iterator<Item = &u32> + '_ {
-        let around =
-            &self.list[self.starts[a as usize] as usize..self.starts[a as usize + 1] as usize];
-        around
+        let around = |v: u32| {
+            &self.list[self.starts[v as usize] as usize..self.starts[v as usize + 1] as usize]
+        };
+        let (short, other) = if around(b).len() < around(a).len() {
+            (around(b), a)
+        } else {
+            (around(a), b)
+        };
+        short
             .iter()
-            .filter(move |&&t| self.triangles[t as usize].contains(&b))
+            .filter(move |&&t| self.triangles[t as usize].contains(&other))
+    }
+}
+
+/// Every coding position's rotation support, as one CSR list.
+#[derive(Clone, Debug, Default)]
+struct RotationSupport {
+    starts: Vec<u32>,
+    list: Vec<u32>,
+}
+
+impl RotationSupport {
+    fn new(t: &Traversal) -> Self {
+        const K: usize = MAX_ROTATION_SUPPORT;
+        let n = t.order.len();
+        let mut rank = vec![0u32; n];
+        for (i, &v) in t.order.iter().enumerate() {
+            rank[v as usize] = i as u32;
+        }
+        // for each position j, its neighbours coded later, as positions (ascending, as
+        // filled), and its neighbours coded earlier, the latest K by position
+        let mut later_starts = vec![0u32; n + 1];
+        for i in 0..n {
+            for &u in t.coded_neighbours(i) {
+                later_starts[rank[u as usize] as usize + 1] += 1;
+            }
+        }
+        for j in 0..n {
+            later_starts[j + 1] += later_starts[j];
+        }
+        let mut fill = later_starts.clone();
+        let mut later = vec![0u32; later_starts[n] as usize];
+        let mut earlier_starts = Vec::with_capacity(n + 1);
+        earlier_starts.push(0u32);
+        let mut earlier: Vec<u32> = Vec::new();
+        let mut scratch: Vec<u32> = Vec::new();
+        for i in 0..n {
+            for &u in t.coded_neighbours(i) {
+                let j = rank[u as usize] as usize;
+                later[fill[j] as usize] = i as u32;
+                fill[j] += 1;
+            }
+            scratch.clear();
+            scratch.extend(t.coded_neighbours(i).iter().map(|&u| rank[u as usize]));
+            scratch.sort_unstable_by(|a, b| b.cmp(a));
+            earlier.extend(scratch.iter().take(K));
+            earlier_starts.push(earlier.len() as u32);
+        }
+
+        let mut starts = Vec::with_capacity(n + 1);
+        starts.push(0u32);
+        let mut list: Vec<u32> = Vec::with_capacity(n * 8);
+        // seen[p] == i + 1: position p is already a candidate (or a neighbour) of i
+        let mut seen = vec![0u32; n];
+        let mut candidates: Vec<u32> = Vec::new();
+        for i in 0..n {
+            let nb = t.coded_neighbours(i);
+            list.extend(nb.iter().take(K));
+            if nb.len() < K {
+                let stamp = i as u32 + 1;
+                for &u in nb {
+                    seen[rank[u as usize] as usize] = stamp;
+                }
+                // enough from each list that the top `K - nb.len()` of their union,
+                // after dropping the neighbours themselves, is among them
+                let take = K;
+                candidates.clear();
+                for &u in nb {
+                    let j = rank[u as usize] as usize;
+                    let e = &earlier[earlier_starts[j] as usize..earlier_starts[j + 1] as usize];
+                    let l = &later[later_starts[j] as usize..later_starts[j + 1] as usize];
+                    let below = l.partition_point(|&p| (p as usize) < i);
+                    for &p in e
+                        .iter()
+                        .take(take)
+                        .chain(l[..below].iter().rev().take(take))
+                    {
+                        if seen[p as usize] != stamp {
+                            seen[p as usize] = stamp;
+                            candidates.push(p);
+                        }
+                    }
+                }
+                candidates.sort_unstable_by(|a, b| b.cmp(a));
+                list.extend(
+                    candidates
+                        .iter()
+                        .take(K - nb.len())
+                        .map(|&p| t.order[p as usize]),
+                );
+            }
+            starts.push(list.len() as u32);
+        }
+        RotationSupport { starts, list }
     }
 }
 
@@ -555,6 +672,95 @@ mod tests {
             check_stencils_use_coded_vertices(&t, 13);
             let last: Vec<u32> = t.order()[t.order().len() - 4..].to_vec();
             assert_eq!(last, vec![7, 8, 11, 12]);
+        }
+    }
+
+    /// The rotation support as spec section 5.2 defines it, by brute force.
+    fn support_by_definition(t: &Traversal, i: usize) -> Vec<u32> {
+        let n = t.order().len();
+        let mut pos = vec![0usize; n];
+        for (k, &v) in t.order().iter().enumerate() {
+            pos[v as usize] = k;
+        }
+        let adjacent = |u: u32, w: u32| {
+            t.coded_neighbours(pos[u as usize]).contains(&w)
+                || t.coded_neighbours(pos[w as usize]).contains(&u)
+        };
+        let nb = t.coded_neighbours(i);
+        let mut s: Vec<u32> = nb.iter().copied().take(MAX_ROTATION_SUPPORT).collect();
+        for p in (0..i).rev() {
+            if s.len() >= MAX_ROTATION_SUPPORT {
+                break;
+            }
+            let w = t.order()[p];
+            if !nb.contains(&w) && nb.iter().any(|&u| adjacent(u, w)) {
+                s.push(w);
+            }
+        }
+        s
+    }
+
+    fn check_supports(t: &Traversal) {
+        for i in 0..t.order().len() {
+            assert_eq!(
+                t.rotation_support(i),
+                support_by_definition(t, i).as_slice(),
+                "position {i}"
+            );
+        }
+    }
+
+    #[test]
+    fn rotation_supports_follow_their_definition() {
+        let mut tris = Vec::new();
+        for y in 0..5u32 {
+            for x in 0..6u32 {
+                let v = y * 7 + x;
+                tris.push([v, v + 1, v + 8]);
+                tris.push([v, v + 8, v + 7]);
+            }
+        }
+        let grid = Traversal::new(&Connectivity::from_triangles(&tris), 42);
+        check_supports(&grid);
+        // an interior vertex late in the order has a full support of coded vertices
+        let i = 30;
+        let s = grid.rotation_support(i);
+        assert!(s.len() > grid.coded_neighbours(i).len(), "{s:?}");
+        check_supports(&Traversal::new(&awkward(), 13));
+        check_supports(&Traversal::decoding_order(&awkward(), 13, &[6, 5, 4]));
+        // a fan of 40 triangles around vertex 0: high valence, caps at 16
+        let fan: Vec<[u32; 3]> = (1..=40u32).map(|k| [0, k, k % 40 + 1]).collect();
+        let t = Traversal::new(&Connectivity::from_triangles(&fan), 41);
+        check_supports(&t);
+        assert!((0..41).all(|i| t.rotation_support(i).len() <= MAX_ROTATION_SUPPORT));
+        assert!((0..41).any(|i| t.rotation_support(i).len() == MAX_ROTATION_SUPPORT));
+    }
+
+    #[test]
+    fn rotation_supports_of_a_huge_fan_are_built_in_linear_time() {
+        // every rim vertex is adjacent to the hub: a quadratic construction would
+        // visit 10^10 pairs here
+        let n = 100_000u32;
+        let fan: Vec<[u32; 3]> = (1..=n).map(|k| [0, k, k % n + 1]).collect();
+        let t = Traversal::new(&Connectivity::from_triangles(&fan), n as usize + 1);
+        let last = t.order().len() - 1;
+        assert!(t.rotation_support(last).len() <= MAX_ROTATION_SUPPORT);
+        // spot checks against the definition (cheap for a vertex with 2-3 neighbours)
+        for i in [3usize, 1000, 50_000, last] {
+            let nb = t.coded_neighbours(i);
+            let s = t.rotation_support(i);
+            assert_eq!(&s[..nb.len().min(16)], &nb[..nb.len().min(16)]);
+            let mut pos = vec![0usize; t.order().len()];
+            for (k, &v) in t.order().iter().enumerate() {
+                pos[v as usize] = k;
+            }
+            // the extras are coded before i, from the latest down
+            let extra: Vec<usize> = s[nb.len().min(16)..]
+                .iter()
+                .map(|&w| pos[w as usize])
+                .collect();
+            assert!(extra.iter().all(|&p| p < i));
+            assert!(extra.windows(2).all(|w| w[0] > w[1]), "{extra:?}");
         }
     }
 }

@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 6] = [1, 2, 3, 4, 5, 6];
+const VERSIONS: [u16; 7] = [1, 2, 3, 4, 5, 6, 7];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -181,19 +181,24 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 /// `conn_coding = 2`, and (prefixed `rans_`) the predictive inputs with the compressed
 /// connectivity and the rANS residual coding.
 fn cases(v: u16) -> Vec<Case> {
-    if v == 6 {
-        return second_order_cases();
+    if v == 7 {
+        return rotation_cases();
     }
-    let mut out = if v == 5 {
-        ref_cases()
-    } else {
-        cases_before_references(v)
+    let mut out = match v {
+        6 => second_order_cases(),
+        5 => ref_cases(),
+        _ => cases_before_references(v),
     };
-    // these versions predate mvavg2: their encoder's default auto set was angle and
-    // mvavg
+    // these versions predate mvrot (and those before 6 mvavg2): their encoder's default
+    // auto set was angle, mvavg and (version 6) mvavg2
+    let auto = if v == 6 {
+        vec![Predictor::Angle, Predictor::Mvavg, Predictor::Mvavg2]
+    } else {
+        vec![Predictor::Angle, Predictor::Mvavg]
+    };
     for c in &mut out {
         if c.options.predictor == EncodeOptions::default().predictor {
-            c.options.predictor = PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]);
+            c.options.predictor = PredictorChoice::Auto(auto.clone());
         }
     }
     if v < 5 {
@@ -527,6 +532,84 @@ fn second_order_cases() -> Vec<Case> {
                 predictor: PredictorChoice::Fixed(Predictor::Mvavg2),
                 residual_coding: dynmesh::ResidualCoding::V1,
                 connectivity: ConnectivityCoding::Simple,
+                ..EncodeOptions::default()
+            },
+        },
+    ]
+}
+
+/// Version 7 files (prefixed `rot_`): a bumpy grid whose halves turn about different
+/// axes while it bends, so that each neighbourhood rotates (where `mvrot` wins), coded
+/// with a fixed `mvrot`, by the default encoder, and, coming back to its first frames,
+/// with long-term references and the version 2 residual coding.
+fn rotation_cases() -> Vec<Case> {
+    let (w, h) = (9u32, 8u32);
+    let tris = grid_triangles(w, h);
+    let mut rng = Rng(0x0707_0707_1234_5678);
+    let rest: Vec<f32> = (0..w * h)
+        .flat_map(|v| {
+            let (x, y) = ((v % w) as f32 / 8.0, (v / w) as f32 / 8.0);
+            [x, y, rng.coord() / 32.0]
+        })
+        .collect();
+    let frames = frames_of(&rest, 10, |t, _, p| {
+        // turn about y by an angle growing along x (a bend that rotates each patch);
+        // cos and sin from the rational half-angle form, so that the input is the same
+        // on every platform
+        let u = 0.04 * t as f64 * f64::from(p[0]);
+        let (c, s) = ((1.0 - u * u) / (1.0 + u * u), 2.0 * u / (1.0 + u * u));
+        let (x, z) = (f64::from(p[0]), f64::from(p[2]));
+        [
+            (c * x + s * z) as f32 + 0.015625 * t as f32,
+            p[1],
+            (c * z - s * x) as f32,
+        ]
+    });
+    let seq = Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap();
+    let mut looped = frames.clone();
+    looped.extend(frames[..5].iter().cloned());
+    let looped = Sequence::from_frames(Connectivity::from_triangles(&tris), &looped).unwrap();
+    let seq_v1 = seq.clone();
+    vec![
+        Case {
+            name: "rot_grid_turning_mvrot.dmc",
+            comment: "9x8 bumpy grid turning about y by an angle growing along x and in time, 10 frames, Fixed(Mvrot), Bits(14)",
+            seq: seq.clone(),
+            options: EncodeOptions {
+                quantisation: Quantisation::Bits(14),
+                predictor: PredictorChoice::Fixed(Predictor::Mvrot),
+                reference_window: 1,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "rot_grid_turning_auto.dmc",
+            comment: "rot_grid_turning_mvrot.dmc's input, the default encoder of version 7 (auto over mvavg, mvavg2, mvrot)",
+            seq,
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "rot_grid_loop_mvrot_context.dmc",
+            comment: "rot_grid_turning_mvrot.dmc's 10 frames then its first 5 again, Auto([Mvavg, Mvrot]), residual_coding 1 (context), reference_window 16, rounding to the nearest index",
+            seq: looped,
+            options: EncodeOptions {
+                predictor: PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Mvrot]),
+                residual_coding: dynmesh::ResidualCoding::Context,
+                reference_window: 16,
+                rdo: false,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "rot_grid_turning_mvrot_v1.dmc",
+            comment: "rot_grid_turning_mvrot.dmc's input, Fixed(Mvrot), residual_coding 0 (v1), conn_coding 0, Step(0.001)",
+            seq: seq_v1,
+            options: EncodeOptions {
+                quantisation: Quantisation::Step(0.001),
+                predictor: PredictorChoice::Fixed(Predictor::Mvrot),
+                residual_coding: dynmesh::ResidualCoding::V1,
+                connectivity: ConnectivityCoding::Simple,
+                reference_window: 1,
                 ..EncodeOptions::default()
             },
         },
@@ -1281,6 +1364,25 @@ fn golden_version_5_files_predict_from_older_frames() {
             "{}",
             e.name
         );
+    }
+}
+
+#[test]
+fn golden_version_7_files_use_mvrot() {
+    for e in read_manifest(7) {
+        let bytes = fs::read(golden_dir(7).join(&e.name)).unwrap();
+        let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+        assert!(
+            dec.header().predictor_set.contains(&Predictor::Mvrot),
+            "{}",
+            e.name
+        );
+        let mut buf = vec![0.0f32; dec.frame_len()];
+        let mut used = Vec::new();
+        while dec.next_frame_into(&mut buf).unwrap() {
+            used.push(dec.last_predictor().unwrap());
+        }
+        assert!(used.contains(&Predictor::Mvrot), "{}: {used:?}", e.name);
     }
 }
 

@@ -277,13 +277,13 @@ fn decode_rejects_unsupported_versions() {
     // version 2 adds the compressed connectivity and the features of
     // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding,
     // version 4 the rANS coding with neighbour shifts, version 5 long-term references,
-    // version 6 mvavg2
-    for v in [0u16, 7, 0x100, u16::MAX] {
+    // version 6 mvavg2, version 7 mvrot
+    for v in [0u16, 8, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 6 },
+            DecodeError::UnsupportedVersion { found: v, max: 7 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
@@ -1358,7 +1358,7 @@ fn decode_rejects_bad_long_term_references() {
     // version 4 has no such flag
     let mut b = good.clone();
     b[8..10].copy_from_slice(&4u16.to_le_bytes());
-    refused(&b, "version 4", "HEAD is 54 bytes");
+    refused(&b, "version 4", "unknown flags 0x02");
     // a raw stream cannot have references
     let raw = small_raw_stream();
     let (mut rp, rc) = split(&raw);
@@ -1393,6 +1393,122 @@ fn decode_rejects_bad_long_term_references() {
 
 // ---------------------------------------------------------------------------------
 // mvavg2 (bitstream version 6)
+
+#[test]
+fn decode_rejects_bad_mvrot_headers() {
+    let mut rng = Rng::new(84);
+    let mesh = common::grid(7, 7, 0.05, &mut rng);
+    let seq = animate(&mesh, Motion::Wobble, 4, 2);
+    let good = encode(
+        &seq,
+        &opts(
+            Quantisation::Bits(12),
+            PredictorChoice::Fixed(Predictor::Mvrot),
+        ),
+    )
+    .unwrap();
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 7);
+    let original = decode(&good, &dopts()).unwrap();
+    let (prefix, chunks) = split(&good);
+    assert_eq!(&chunks[0].kind, b"HEAD");
+    // 52 bytes, then predictor_set_high (bit 0: mvrot); flags bit 2
+    assert_eq!(chunks[0].payload.len(), 53);
+    assert_eq!(chunks[0].payload[17] & 4, 4);
+    assert_eq!(chunks[0].payload[20], 0, "no predictor below id 8");
+    assert_eq!(chunks[0].payload[52], 1);
+    let ids: Vec<u8> = chunks
+        .iter()
+        .filter(|c| &c.kind == b"FRAM")
+        .map(|c| c.payload[0])
+        .collect();
+    assert_eq!(ids, [1, 8, 8, 8], "parallelogram, then mvrot");
+    let expect = |bytes: &[u8], what: &str, needle: &str| match try_decode(bytes, what) {
+        Err(DecodeError::Format { what: w, .. }) => assert!(w.contains(needle), "{what}: {w}"),
+        other => panic!("{what}: {other:?}"),
+    };
+    let head = |f: &dyn Fn(&mut Vec<u8>)| {
+        let mut c = chunks.clone();
+        f(&mut c[0].payload);
+        join(&prefix, &c)
+    };
+    // version 6 knows neither the flag nor id 8
+    let mut b = good.clone();
+    b[8..10].copy_from_slice(&6u16.to_le_bytes());
+    expect(&b, "version 6", "flags");
+    // the flag without its byte, the byte without its flag
+    expect(
+        &head(&|p| p.truncate(52)),
+        "no high byte",
+        "HEAD is 52 bytes long; 53",
+    );
+    expect(
+        &head(&|p| p[17] &= !4),
+        "no flag",
+        "HEAD is 53 bytes long; 52",
+    );
+    // a zero or unknown high byte
+    expect(
+        &head(&|p| p[52] = 0),
+        "zero high byte",
+        "predictor_set_high is 0",
+    );
+    expect(&head(&|p| p[52] = 3), "id 9", "predictor_set_high 0x03");
+    // a set naming nothing below 8 and nothing above: the high byte is required
+    expect(
+        &head(&|p| {
+            p.truncate(52);
+            p[17] &= !4;
+        }),
+        "empty set",
+        "predictor_set 0x00",
+    );
+    // a frame naming mvrot where the set does not
+    let mvavg = encode(
+        &seq,
+        &opts(
+            Quantisation::Bits(12),
+            PredictorChoice::Fixed(Predictor::Mvavg),
+        ),
+    )
+    .unwrap();
+    let (mp, mut mc) = split(&mvavg);
+    let second = (0..mc.len())
+        .filter(|&i| &mc[i].kind == b"FRAM")
+        .nth(1)
+        .unwrap();
+    mc[second].payload[0] = 8;
+    match try_decode(&join(&mp, &mc), "mvrot not in the set") {
+        Err(DecodeError::Format { .. }) => {}
+        other => panic!("{other:?}"),
+    }
+    // with both fields: the window first, then the high byte
+    let frames_of_loop: Vec<Vec<f32>> = (0..10).map(|f| seq.frame(f % 3).to_vec()).collect();
+    let looped = Sequence::from_frames(mesh.faces.clone(), &frames_of_loop).unwrap();
+    let refs = encode(
+        &looped,
+        &EncodeOptions {
+            reference_window: 8,
+            ..opts(
+                Quantisation::Bits(12),
+                PredictorChoice::Fixed(Predictor::Mvrot),
+            )
+        },
+    )
+    .unwrap();
+    let (rp, rc) = split(&refs);
+    assert_eq!(rc[0].payload.len(), 55);
+    assert_eq!(rc[0].payload[17] & 6, 6);
+    assert_eq!(rc[0].payload[54], 1);
+    assert!(rc
+        .iter()
+        .any(|c| &c.kind == b"FRAM" && c.payload[0] == 0x80 | 8));
+    let mut c = rc.clone();
+    c[0].payload.swap(52, 54);
+    assert!(try_decode(&join(&rp, &c), "fields swapped").is_err());
+    assert_eq!(decode(&refs, &dopts()).unwrap().frame_count(), 10);
+    // and the untouched stream still decodes
+    assert_eq!(decode(&good, &dopts()).unwrap(), original);
+}
 
 #[test]
 fn decode_rejects_mvavg2_where_it_cannot_predict() {

@@ -122,14 +122,22 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
         1
     };
     // version 5 exactly when frames predict from older frames (long-term references),
-    // version 6 exactly when the header allows mvavg2
+    // version 6 exactly when the header allows mvavg2, version 7 when it allows mvrot
     let reference_version = if stats.reference_window > 1 { 5 } else { 1 };
-    let uses_mvavg2 = opts.quantisation != Quantisation::Lossless
-        && match &opts.predictor {
-            PredictorChoice::Fixed(p) => *p == Predictor::Mvavg2,
-            PredictorChoice::Auto(set) => set.contains(&Predictor::Mvavg2),
-        };
-    let reference_version = if uses_mvavg2 { 6 } else { reference_version };
+    let allows = |q: Predictor| {
+        opts.quantisation != Quantisation::Lossless
+            && match &opts.predictor {
+                PredictorChoice::Fixed(p) => *p == q,
+                PredictorChoice::Auto(set) => set.contains(&q),
+            }
+    };
+    let reference_version = if allows(Predictor::Mvrot) {
+        7
+    } else if allows(Predictor::Mvavg2) {
+        6
+    } else {
+        reference_version
+    };
     if stats.reference_window > 1 {
         assert!(
             opts.quantisation != Quantisation::Lossless

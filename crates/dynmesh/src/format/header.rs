@@ -83,6 +83,10 @@ pub const HEAD_LEN: usize = 52;
 /// version 5): [`HEAD_LEN`] and the `u16` reference window.
 pub const HEAD_LEN_REFERENCES: usize = HEAD_LEN + 2;
 
+/// Length the `predictor_set_high` byte adds to the `HEAD` payload (`flags` bit 2,
+/// bitstream version 7): predictors with ids 8 to 15.
+pub const HEAD_LEN_PREDICTORS_HIGH: usize = 1;
+
 /// The largest reference window: a frame's reference byte counts up to 256 frames back.
 pub const MAX_REFERENCE_WINDOW: u16 = 256;
 
@@ -124,6 +128,16 @@ pub struct Header {
 
 const FLAG_TIMING: u8 = 1;
 const FLAG_REFERENCES: u8 = 2;
+const FLAG_PREDICTORS_HIGH: u8 = 4;
+
+/// The `predictor_set` bytes of `set`: bit `id` of the low byte for ids below 8, bit
+/// `id - 8` of the high byte for ids 8 to 15.
+fn predictor_bits(set: &[Predictor]) -> (u8, u8) {
+    set.iter().fold((0, 0), |(low, high), p| match p.id() {
+        id @ 0..=7 => (low | 1 << id, high),
+        id => (low, high | 1 << (id - 8)),
+    })
+}
 
 impl Header {
     /// Serialises to the `HEAD` payload.
@@ -135,22 +149,26 @@ impl Header {
         w.u32(self.corner_count);
         w.u8(self.coding as u8);
         let references = self.coding == Coding::Predictive && self.reference_window > 1;
+        let (set, set_high) = if self.coding == Coding::Predictive {
+            predictor_bits(&self.predictor_set)
+        } else {
+            (0, 0)
+        };
         w.u8(if self.timing.is_some() {
             FLAG_TIMING
         } else {
             0
-        } | if references { FLAG_REFERENCES } else { 0 });
+        } | if references { FLAG_REFERENCES } else { 0 }
+            | if set_high != 0 {
+                FLAG_PREDICTORS_HIGH
+            } else {
+                0
+            });
         w.u8(self.traversal as u8);
         w.u8(match self.coding {
             Coding::Raw => 0,
             Coding::Predictive => self.spatial_predictor.id(),
         });
-        let mut set = 0u8;
-        if self.coding == Coding::Predictive {
-            for p in &self.predictor_set {
-                set |= 1 << p.id();
-            }
-        }
         w.u8(set);
         w.u8(self.connectivity as u8);
         w.u16(self.residual_coding as u16);
@@ -168,6 +186,9 @@ impl Header {
         if references {
             w.u16(self.reference_window);
         }
+        if set_high != 0 {
+            w.u8(set_high);
+        }
         w.bytes
     }
 
@@ -179,19 +200,42 @@ impl Header {
             offset: offset + at,
         };
         // flags (offset 17) say whether the reference window follows the 52 bytes
-        let references = version >= 5 && payload.get(17).is_some_and(|f| f & FLAG_REFERENCES != 0);
+        let known_flags = match version {
+            7.. => FLAG_TIMING | FLAG_REFERENCES | FLAG_PREDICTORS_HIGH,
+            5.. => FLAG_TIMING | FLAG_REFERENCES,
+            _ => FLAG_TIMING,
+        };
+        // (flags first: they say how long the payload is)
+        if let Some(&flags) = payload.get(17) {
+            if flags & !known_flags != 0 {
+                return Err(bad(format!("unknown flags 0x{flags:02x}"), 17));
+            }
+        }
+        let flag =
+            |bit: u8, since: u16| version >= since && payload.get(17).is_some_and(|f| f & bit != 0);
+        let references = flag(FLAG_REFERENCES, 5);
+        let predictors_high = flag(FLAG_PREDICTORS_HIGH, 7);
         let expected = if references {
             HEAD_LEN_REFERENCES
         } else {
             HEAD_LEN
+        } + if predictors_high {
+            HEAD_LEN_PREDICTORS_HIGH
+        } else {
+            0
         };
         if payload.len() != expected {
             return Err(bad(
                 format!(
-                    "HEAD is {} bytes long; {expected} expected{}",
+                    "HEAD is {} bytes long; {expected} expected{}{}",
                     payload.len(),
                     if references {
                         " with long-term references"
+                    } else {
+                        ""
+                    },
+                    if predictors_high {
+                        " with predictor_set_high"
                     } else {
                         ""
                     }
@@ -210,14 +254,6 @@ impl Header {
             c => return Err(bad(format!("unknown coding {c}"), 16)),
         };
         let flags = r.u8()?;
-        let known_flags = if version >= 5 {
-            FLAG_TIMING | FLAG_REFERENCES
-        } else {
-            FLAG_TIMING
-        };
-        if flags & !known_flags != 0 {
-            return Err(bad(format!("unknown flags 0x{flags:02x}"), 17));
-        }
         let traversal = match (version, r.u8()?) {
             (_, 0) => TraversalKind::RegionGrowing,
             (3.., 1) if coding == Coding::Predictive => TraversalKind::DecodingOrder,
@@ -261,6 +297,23 @@ impl Header {
         } else {
             1
         };
+        let set_high = if predictors_high {
+            let at = if references {
+                HEAD_LEN_REFERENCES
+            } else {
+                HEAD_LEN
+            };
+            let high = r.u8()?;
+            if coding != Coding::Predictive {
+                return Err(bad("raw coding with predictor_set_high".into(), 17));
+            }
+            if high == 0 {
+                return Err(bad("predictor_set_high is 0 with its flag set".into(), at));
+            }
+            high
+        } else {
+            0
+        };
         if vertex_count == 0 {
             return Err(bad("vertex_count is 0".into(), 0));
         }
@@ -277,7 +330,7 @@ impl Header {
         };
         let (spatial_predictor, predictor_set) = match coding {
             Coding::Raw => {
-                if spatial_id != 0 || set_bits != 0 || step != 0.0 {
+                if spatial_id != 0 || set_bits != 0 || set_high != 0 || step != 0.0 {
                     return Err(bad("raw coding with prediction parameters set".into(), 19));
                 }
                 (Predictor::Parallelogram, Vec::new())
@@ -290,14 +343,24 @@ impl Header {
                     })?;
                 let set: Vec<Predictor> = Predictor::ALL
                     .into_iter()
-                    .filter(|p| set_bits & (1 << p.id()) != 0)
+                    .filter(|p| match p.id() {
+                        id @ 0..=7 => set_bits & (1 << id) != 0,
+                        id => set_high & (1 << (id - 8)) != 0,
+                    })
                     .collect();
-                let known = set.iter().fold(0u8, |m, p| m | 1 << p.id());
-                // mvavg2 (id 7) is a version 6 predictor
+                let known = predictor_bits(&set);
+                // mvavg2 (id 7) is a version 6 predictor (ids 8 and up need version 7's
+                // flag, checked above)
                 let too_new = version < 6 && set.iter().any(|p| p.is_second_order());
-                if set.is_empty() || known != set_bits || too_new {
+                if set.is_empty() || known != (set_bits, set_high) || too_new {
                     return Err(bad(
-                        format!("predictor_set 0x{set_bits:02x} is invalid"),
+                        if set_high == 0 {
+                            format!("predictor_set 0x{set_bits:02x} is invalid")
+                        } else {
+                            format!(
+                                "predictor_set 0x{set_bits:02x} with predictor_set_high 0x{set_high:02x} is invalid"
+                            )
+                        },
                         20,
                     ));
                 }

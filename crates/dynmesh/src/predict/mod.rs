@@ -15,8 +15,10 @@
 mod adaptive;
 pub(crate) mod angle;
 pub(crate) mod linear;
+pub(crate) mod rotation;
 
 pub(crate) use adaptive::BlendState;
+pub use rotation::MAX_ROTATION_SUPPORT;
 
 use crate::traversal::Stencil;
 
@@ -42,11 +44,15 @@ pub enum Predictor {
     /// deformation continues; bitstream version 6). Frames 2 and later, predicting
     /// from the previous frame.
     Mvavg2 = 7,
+    /// Rotation-compensated motion-vector averaging: mvavg with the vertex's offset
+    /// from its coded neighbours' mean turned by the rotation that best maps its wider
+    /// coded neighbourhood from the previous frame onto this one (bitstream version 7).
+    Mvrot = 8,
 }
 
 impl Predictor {
     /// Every predictor, by id.
-    pub const ALL: [Predictor; 7] = [
+    pub const ALL: [Predictor; 8] = [
         Predictor::Parallelogram,
         Predictor::Average,
         Predictor::Elp,
@@ -54,6 +60,7 @@ impl Predictor {
         Predictor::Angle,
         Predictor::Blend,
         Predictor::Mvavg2,
+        Predictor::Mvrot,
     ];
 
     /// The bitstream id.
@@ -76,6 +83,7 @@ impl Predictor {
             Predictor::Angle => "angle",
             Predictor::Blend => "blend",
             Predictor::Mvavg2 => "mvavg2",
+            Predictor::Mvrot => "mvrot",
         }
     }
 
@@ -194,7 +202,7 @@ pub(crate) fn predict_temporal(
         ),
         Stencil::Gate { a, b, c } => match predictor {
             // (mvavg2 without the frame before the previous one: mvavg)
-            Predictor::Mvavg | Predictor::Mvavg2 => motion(
+            Predictor::Mvavg | Predictor::Mvavg2 | Predictor::Mvrot => motion(
                 linear::average(cur, s.neighbours),
                 linear::average(prev, s.neighbours),
                 v_prev,

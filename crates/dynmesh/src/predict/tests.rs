@@ -150,3 +150,81 @@ fn names_and_ids_round_trip() {
     }
     assert_eq!(Predictor::from_id(0), None);
 }
+
+/// Positions of a small bumpy patch, and the same patch turned about `axis` and moved.
+fn patch_and_turned(axis: [f64; 3], angle: f64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let patch: Vec<[f64; 3]> = (0..9)
+        .map(|k| {
+            let (x, y) = ((k % 3) as f64, (k / 3) as f64);
+            [
+                x * 0.5 + 3.0,
+                y * 0.5 - 1.0,
+                0.1 * ((x * y) % 2.0) + 0.05 * x,
+            ]
+        })
+        .collect();
+    let turned = patch
+        .iter()
+        .map(|&p| rotate(p, axis, angle, [0.25, -1.0, 2.0]))
+        .collect();
+    (patch, turned)
+}
+
+#[test]
+fn mvrot_is_exact_under_rigid_motion() {
+    for (axis, angle) in [
+        ([0.0, 0.0, 1.0], 0.3),
+        ([1.0, 2.0, -0.5], 1.1),
+        ([0.3, -0.2, 0.9], 2.9),
+        ([1.0, 0.0, 0.0], 0.0),
+    ] {
+        let (p, c) = patch_and_turned(axis, angle);
+        // vertex 4 predicted from the others
+        let support = [0u32, 1, 2, 3, 5, 6, 7, 8];
+        let nb = [1u32, 3, 5];
+        let before = linear::average_of(&p, &nb);
+        let now = linear::average_of(&c, &nb);
+        let pred = rotation::predict(&p, &c, &support, now, before, p[4]);
+        assert!(
+            close(pred, c[4], 1e-12),
+            "{axis:?} {angle}: {pred:?} {:?}",
+            c[4]
+        );
+        // mvavg misses the turn
+        let mv = motion(now, before, p[4]);
+        assert!(angle == 0.0 || !close(mv, c[4], 1e-3));
+    }
+}
+
+#[test]
+fn mvrot_falls_back_to_mvavg_where_the_fit_is_degenerate() {
+    let p = vec![[1.0, 2.0, 3.0]; 4];
+    let c = vec![[1.5, 2.0, 3.0]; 4];
+    let support = [0u32, 1, 2];
+    let (now, before) = ([1.5, 2.0, 3.0], [1.0, 2.0, 3.0]);
+    let v = [1.0, 2.5, 3.0];
+    // no spread
+    assert_eq!(
+        rotation::predict(&p, &c, &support, now, before, v),
+        motion(now, before, v)
+    );
+    // non-finite values and coordinates whose squares overflow
+    for bad in [f64::NAN, f64::INFINITY, 1e200] {
+        let mut q = p.clone();
+        q[1] = [bad, 0.0, 1.0];
+        let pred = rotation::predict(&q, &c, &support, now, before, v);
+        assert_eq!(pred, motion(now, before, v), "{bad}");
+    }
+    // collinear points: the turn about the line is unknown, but the prediction is
+    // finite and exact for points on the line
+    let line: Vec<[f64; 3]> = (0..4).map(|k| [k as f64, 0.0, 0.0]).collect();
+    let moved: Vec<[f64; 3]> = line
+        .iter()
+        .map(|&q| rotate(q, [0.0, 0.0, 1.0], 0.5, [0.0; 3]))
+        .collect();
+    let nb = [0u32, 1, 2];
+    let b = linear::average_of(&line, &nb);
+    let n = linear::average_of(&moved, &nb);
+    let pred = rotation::predict(&line, &moved, &nb, n, b, line[3]);
+    assert!(close(pred, moved[3], 1e-9), "{pred:?} {:?}", moved[3]);
+}
