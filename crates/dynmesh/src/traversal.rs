@@ -455,20 +455,16 @@ impl RotationSupport {
                 for &u in nb {
                     seen[rank[u as usize] as usize] = stamp;
                 }
-                // enough from each list that the top `K - nb.len()` of their union,
-                // after dropping the neighbours themselves, is among them
-                let take = K;
+                // K from each list (the earlier ones hold at most K), so that the top
+                // `K - nb.len()` of their union, after dropping the neighbours
+                // themselves, is among them
                 candidates.clear();
                 for &u in nb {
                     let j = rank[u as usize] as usize;
                     let e = &earlier[earlier_starts[j] as usize..earlier_starts[j + 1] as usize];
                     let l = &later[later_starts[j] as usize..later_starts[j + 1] as usize];
                     let below = l.partition_point(|&p| (p as usize) < i);
-                    for &p in e
-                        .iter()
-                        .take(take)
-                        .chain(l[..below].iter().rev().take(take))
-                    {
+                    for &p in e.iter().chain(l[..below].iter().rev().take(K)) {
                         if seen[p as usize] != stamp {
                             seen[p as usize] = stamp;
                             candidates.push(p);
@@ -746,14 +742,14 @@ mod tests {
         let last = t.order().len() - 1;
         assert!(t.rotation_support(last).len() <= MAX_ROTATION_SUPPORT);
         // spot checks against the definition (cheap for a vertex with 2-3 neighbours)
+        let mut pos = vec![0usize; t.order().len()];
+        for (k, &v) in t.order().iter().enumerate() {
+            pos[v as usize] = k;
+        }
         for i in [3usize, 1000, 50_000, last] {
             let nb = t.coded_neighbours(i);
             let s = t.rotation_support(i);
             assert_eq!(&s[..nb.len().min(16)], &nb[..nb.len().min(16)]);
-            let mut pos = vec![0usize; t.order().len()];
-            for (k, &v) in t.order().iter().enumerate() {
-                pos[v as usize] = k;
-            }
             // the extras are coded before i, from the latest down
             let extra: Vec<usize> = s[nb.len().min(16)..]
                 .iter()

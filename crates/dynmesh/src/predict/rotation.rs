@@ -18,7 +18,7 @@
 //! written here, so encoder and decoder compute the same bits; where the fit is
 //! degenerate (no spread, or a non-finite value) the prediction is `mvavg`'s.
 
-use super::motion;
+use super::{add, motion, sub};
 
 /// The most vertices a rotation support holds.
 pub const MAX_ROTATION_SUPPORT: usize = 16;
@@ -59,8 +59,7 @@ pub(crate) fn rotate(
     let mut h = [[0.0f64; 3]; 3];
     for &w in support {
         let (p, c) = (prev[w as usize], cur[w as usize]);
-        let a = [p[0] - before[0], p[1] - before[1], p[2] - before[2]];
-        let b = [c[0] - now[0], c[1] - now[1], c[2] - now[2]];
+        let (a, b) = (sub(p, before), sub(c, now));
         for r in 0..3 {
             sa[r] += a[r];
             sb[r] += b[r];
@@ -179,9 +178,9 @@ pub(crate) fn predict(
     before: [f64; 3],
     p: [f64; 3],
 ) -> [f64; 3] {
-    let offset = [p[0] - before[0], p[1] - before[1], p[2] - before[2]];
+    let offset = sub(p, before);
     match rotate(prev, cur, support, (before, now), offset) {
-        Some(r) => [now[0] + r[0], now[1] + r[1], now[2] + r[2]],
+        Some(r) => add(now, r),
         None => motion(now, before, p),
     }
 }
