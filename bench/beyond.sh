@@ -2,7 +2,7 @@
 # Beyond the paper (issue 8): the paper's auto (angle + mvavg per frame, v1 residual
 # coding) against dynmesh's encoders, per sequence; JSON rows into docs/results/beyond/:
 #   NAME.paper.json    the paper's auto, v1 residuals
-#   NAME.default.json  the default encoder (auto over angle, mvavg, mvavg2, rANS residuals
+#   NAME.default.json  the default encoder (auto over mvavg, mvavg2, mvrot-fast, rANS residuals
 #                      with neighbour shifts, rate-distortion optimised, long-term references)
 #   NAME.blend.json    blend, rANS residuals, rate-distortion optimised
 #   NAME.new.json      blend, context residuals, rounding to the nearest index (idea 2)

@@ -133,15 +133,16 @@ pub struct CodecArgs {
     #[arg(long)]
     pub lossless: bool,
     /// Predictor: auto (the default: each frame tries --predictors and keeps the
-    /// smallest), blend (per-vertex adaptive), mvrot, mvavg, mvavg2, angle, elp,
-    /// parallelogram or average. The paper's setup: `--predictor auto --predictors
+    /// smallest), blend (per-vertex adaptive), mvrot-fast, mvrot, mvavg, mvavg2, angle,
+    /// elp, parallelogram or average. The paper's setup: `--predictor auto --predictors
     /// angle,mvavg --residual-coding v1`.
     #[arg(long, default_value = "auto")]
     pub predictor: String,
     /// The set auto chooses from per frame (comma-separated). The default: mvavg,
-    /// mvavg2 (second-order, bitstream version 6) and mvrot (the offset turned by the
-    /// neighbourhood's rotation, version 7); the paper's is angle,mvavg.
-    #[arg(long, default_value = "mvavg,mvavg2,mvrot", value_delimiter = ',')]
+    /// mvavg2 (second-order, bitstream version 6) and mvrot-fast (the offset turned by
+    /// the neighbourhood's rotation, version 8; mvrot, version 7, is the same with a
+    /// slower fit); the paper's is angle,mvavg.
+    #[arg(long, default_value = "mvavg,mvavg2,mvrot-fast", value_delimiter = ',')]
     pub predictors: Vec<String>,
     /// Spatial predictor of the first frame: parallelogram or average.
     #[arg(long, default_value = "parallelogram")]

@@ -55,7 +55,7 @@ pub struct SweepArgs {
     pub predictors: Vec<String>,
     /// The set `auto` chooses from per frame (the encoder's default set; the paper's is
     /// angle,mvavg).
-    #[arg(long, default_value = "mvavg,mvavg2,mvrot", value_delimiter = ',')]
+    #[arg(long, default_value = "mvavg,mvavg2,mvrot-fast", value_delimiter = ',')]
     pub auto_set: Vec<String>,
     /// Write the rows as CSV (with a header row) to this file.
     #[arg(long)]
@@ -476,7 +476,9 @@ fn predict_gate(
         },
         // state-dependent, reading two frames back or a wider support: not analysed
         // (noise() skips them)
-        Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot => [f64::NAN; 3],
+        Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot | Predictor::MvrotFast => {
+            [f64::NAN; 3]
+        }
     }
 }
 
@@ -490,12 +492,19 @@ fn coefficient_energy(p: Predictor, nb: usize) -> f64 {
         // cur neighbours 1/n, prev neighbours -1/n, prev v 1 (a vertex in both sets
         // does not occur: the lists hold other vertices than v)
         Predictor::Mvavg => 1.0 + 2.0 / n,
-        Predictor::Angle | Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot => f64::NAN,
+        Predictor::Angle
+        | Predictor::Blend
+        | Predictor::Mvavg2
+        | Predictor::Mvrot
+        | Predictor::MvrotFast => f64::NAN,
     }
 }
 
 fn noise(original: &Sequence, decoded: &Sequence, t: &Traversal, p: Predictor) -> Option<Noise> {
-    if matches!(p, Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot) {
+    if matches!(
+        p,
+        Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot | Predictor::MvrotFast
+    ) {
         return None;
     }
     let to64 = |f: &[f32]| f.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();

@@ -130,7 +130,7 @@ fn encode_options(
         Quantisation::Bits(b)
     };
     let predictor = if predictor.trim().eq_ignore_ascii_case("auto") {
-        // (the encoder's default set: mvavg, mvavg2, mvrot)
+        // (the encoder's default set: mvavg, mvavg2, mvrot-fast)
         let names = predictors.unwrap_or_else(|| match EncodeOptions::default().predictor {
             PredictorChoice::Auto(set) => set.iter().map(|p| p.name().to_string()).collect(),
             PredictorChoice::Fixed(p) => vec![p.name().to_string()],
@@ -198,8 +198,8 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     coordinate is within one step of the input; with ``rdo=False`` within step/2
 ///     (plus float32 rounding in both cases).
 /// predictor: "auto" (per frame, the cheapest of ``predictors``) or one of
-///     "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average", "blend".
-/// predictors: the candidates of "auto" (default ["mvavg", "mvavg2", "mvrot"]; the
+///     "mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average", "blend".
+/// predictors: the candidates of "auto" (default ["mvavg", "mvavg2", "mvrot-fast"]; the
 ///     paper's combined predictor is ["angle", "mvavg"]).
 /// spatial: first-frame predictor, "parallelogram" or "average".
 /// rdo: rate-distortion optimised quantisation (the default): the encoder may take a

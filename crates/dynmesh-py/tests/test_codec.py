@@ -200,7 +200,7 @@ def test_evaluate_keys_and_values(grid):
     assert r["error_bound"] == r["step"]  # rdo is on by default
     assert 0 < r["kg"] < 1 and 0 < r["rmse_rel"] <= r["max_error_rel"]
     assert sum(r["predictor_counts"].values()) == frames
-    assert set(r["predictor_counts"]) <= {"parallelogram", "mvavg", "mvavg2", "mvrot"}
+    assert set(r["predictor_counts"]) <= {"parallelogram", "mvavg", "mvavg2", "mvrot-fast"}
     lossless = dynmesh.evaluate(positions, faces, lossless=True)
     assert lossless["max_error"] == lossless["step"] == lossless["error_bound"] == 0
 
@@ -225,8 +225,11 @@ def test_long_term_references_on_a_looping_clip():
         positions, faces, bits=12, reference_window=1, predictors=["angle", "mvavg"]
     )
     assert plain_v4[8:10] == (4).to_bytes(2, "little")
-    # the default auto set holds mvrot: version 7 (mvavg2 without it: version 6)
-    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (7).to_bytes(2, "little")
+    # the default auto set holds mvrot-fast: version 8 (mvrot: 7; mvavg2 without
+    # either: 6)
+    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (8).to_bytes(2, "little")
+    v7 = dynmesh.encode(positions, faces, bits=12, predictors=["mvavg", "mvavg2", "mvrot"])
+    assert v7[8:10] == (7).to_bytes(2, "little")
     v6 = dynmesh.encode(positions, faces, bits=12, predictors=["angle", "mvavg", "mvavg2"])
     assert v6[8:10] == (6).to_bytes(2, "little")
     with pytest.raises(ValueError, match="256"):

@@ -24,6 +24,9 @@ pub(crate) struct Carry {
     values: Vec<[f64; 3]>,
     /// `AngleCoords`: false where the gate's local frame was degenerate.
     valid: Vec<bool>,
+    /// `mvrot-fast`'s per-vertex fit terms of the frame (by vertex id): scratch, read by
+    /// no other frame; kept only so that its buffer is reused.
+    moments: Vec<rotation::Moments>,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -127,6 +130,8 @@ impl FrameState {
         // the carries move one frame back; the oldest one's buffers are reused
         std::mem::swap(&mut self.carry_prev2, &mut self.carry_prev);
         std::mem::swap(&mut self.carry_prev, &mut self.carry_cur);
+        // mvrot-fast's scratch stays with the current frame: one buffer, not three
+        std::mem::swap(&mut self.carry_cur.moments, &mut self.carry_prev.moments);
         self.has_prev = true;
         self.frames += 1;
     }
@@ -323,16 +328,17 @@ fn run<P: Place>(
     sink: &mut P,
 ) -> Result<(), QuantiseError> {
     match params.predictor {
-        Predictor::Mvavg | Predictor::Mvrot => {
+        Predictor::Mvavg | Predictor::Mvrot | Predictor::MvrotFast => {
             let none = (&[][..], &Carry::default());
-            if params.predictor == Predictor::Mvavg {
-                mvavg_frame::<P, MVAVG>(traversal, prev, none, carried, cur, carry, sink)
-            } else {
-                mvavg_frame::<P, MVROT>(traversal, prev, none, carried, cur, carry, sink)
+            let frames = (prev, none, carried);
+            match params.predictor {
+                Predictor::Mvavg => mvavg_frame::<P, MVAVG>(traversal, frames, cur, carry, sink),
+                Predictor::Mvrot => mvavg_frame::<P, MVROT>(traversal, frames, cur, carry, sink),
+                _ => mvavg_frame::<P, MVROT_FAST>(traversal, frames, cur, carry, sink),
             }
         }
         Predictor::Mvavg2 => match prev2 {
-            Some(q) => mvavg_frame::<P, MVAVG2>(traversal, prev, q, carried, cur, carry, sink),
+            Some(q) => mvavg_frame::<P, MVAVG2>(traversal, (prev, q, carried), cur, carry, sink),
             None => Err(QuantiseError::NoReference),
         },
         Predictor::Angle => angle_frame(traversal, prev, carried, cur, carry, sink),
@@ -382,23 +388,24 @@ fn predict_generic(
     }
 }
 
-/// [`mvavg_frame`]'s kinds: `mvavg`, `mvavg2`, `mvrot`.
+/// [`mvavg_frame`]'s kinds: `mvavg`, `mvavg2`, `mvrot`, `mvrot-fast`.
 const MVAVG: u8 = 0;
 const MVAVG2: u8 = 1;
 const MVROT: u8 = 2;
+const MVROT_FAST: u8 = 3;
 
 /// Motion-vector averaging (`predict_temporal` for `Mvavg`) and its two refinements,
 /// which share its neighbour averages: with `MVAVG2` and `prev2` (frame `f - 2`), the
 /// second order (plus the change of the vertex's offset from its coded neighbours'
 /// mean between frames `f - 2` and `f - 1`); with `MVROT`, the offset turned by the
-/// rotation of the vertex's rotation support from the previous frame to this one. The
-/// neighbour averages of the previous frame (and of frame `f - 2`) are carried where
-/// those frames computed them. Stencils other than a gate predict as `mvavg`.
+/// rotation of the vertex's rotation support from the previous frame to this one
+/// (`MVROT_FAST`: the same from each vertex's [`rotation::Moments`], kept in
+/// `carry.moments` by vertex id as the vertices are reconstructed). The neighbour
+/// averages of the previous frame (and of frame `f - 2`) are carried where those frames
+/// computed them. Stencils other than a gate predict as `mvavg`.
 fn mvavg_frame<P: Place, const KIND: u8>(
     traversal: &Traversal,
-    prev: &[f64],
-    (prev2, carried2): (&[f64], &Carry),
-    carried: &Carry,
+    (prev, (prev2, carried2), carried): (&[f64], (&[f64], &Carry), &Carry),
     cur: &mut [f64],
     carry: &mut Carry,
     sink: &mut P,
@@ -408,6 +415,17 @@ fn mvavg_frame<P: Place, const KIND: u8>(
     // frame f - 2's own neighbour averages, when it computed them
     let have2 = KIND == MVAVG2 && carried2.holds(CarryKind::Averages, n);
     carry.prepare(CarryKind::Averages, n);
+    let mut moments = std::mem::take(&mut carry.moments);
+    // the frames' origins: the first vertex in coding order
+    let (mut origin_prev, mut origin_cur) = ([0.0; 3], [0.0; 3]);
+    if KIND == MVROT_FAST {
+        // every entry a fit reads is written earlier in this frame (supports hold coded
+        // vertices only), so the buffer is not cleared
+        moments.resize(cur.len() / 3, [0.0; rotation::MOMENT_TERMS]);
+        if let Some(&first) = traversal.order().first() {
+            origin_prev = predict::at(prev, first);
+        }
+    }
     for (i, (&v, &stencil)) in traversal
         .order()
         .iter()
@@ -440,14 +458,30 @@ fn mvavg_frame<P: Place, const KIND: u8>(
                     before,
                     p,
                 )
+            } else if KIND == MVROT_FAST {
+                rotation::predict_fast(&moments, traversal.rotation_support(i), now, before, p)
             } else {
                 predict::motion(now, before, p)
             }
         } else {
             predict::predict_temporal(Predictor::Mvavg, &support(traversal, i), prev, cur)
         };
-        sink.place(i, v, pred, cur)?;
+        let placed = sink.place(i, v, pred, cur);
+        if KIND == MVROT_FAST && placed.is_ok() {
+            let c = predict::at(cur, v);
+            if i == 0 {
+                origin_cur = c;
+            }
+            if let Some(m) = moments.get_mut(v as usize) {
+                *m = rotation::moments(predict::at(prev, v), c, (origin_prev, origin_cur));
+            }
+        }
+        if let Err(e) = placed {
+            carry.moments = moments;
+            return Err(e);
+        }
     }
+    carry.moments = moments;
     Ok(())
 }
 

@@ -5,8 +5,9 @@
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Limits {
     /// Most vertices per frame. Default: 2^22 (the decoder's state is about 100 bytes a
-    /// vertex, up to 68 more for the rotation supports of a stream using `mvrot`, so
-    /// the default caps it near 400 to 700 MiB).
+    /// vertex, up to 68 more for the rotation supports of a stream using `mvrot` or
+    /// `mvrot-fast` and 136 more for `mvrot-fast`'s per-vertex moments, so the default
+    /// caps it near 400 MiB to 1.2 GiB).
     pub max_vertices: u64,
     /// Most frames. Default: 2^22.
     pub max_frames: u64,

@@ -1,5 +1,5 @@
 //! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1
-//! to 6) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
+//! to 8) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
 //! what an existing file decodes to breaks these tests: that is a bitstream change and
 //! needs a new bitstream version, not new hashes.
 //!
@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 7] = [1, 2, 3, 4, 5, 6, 7];
+const VERSIONS: [u16; 8] = [1, 2, 3, 4, 5, 6, 7, 8];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -181,20 +181,22 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 /// `conn_coding = 2`, and (prefixed `rans_`) the predictive inputs with the compressed
 /// connectivity and the rANS residual coding.
 fn cases(v: u16) -> Vec<Case> {
-    if v == 7 {
-        return rotation_cases();
+    if v == 8 {
+        return fast_rotation_cases();
     }
     let mut out = match v {
+        7 => rotation_cases(),
         6 => second_order_cases(),
         5 => ref_cases(),
         _ => cases_before_references(v),
     };
-    // these versions predate mvrot (and those before 6 mvavg2): their encoder's default
-    // auto set was angle, mvavg and (version 6) mvavg2
-    let auto = if v == 6 {
-        vec![Predictor::Angle, Predictor::Mvavg, Predictor::Mvavg2]
-    } else {
-        vec![Predictor::Angle, Predictor::Mvavg]
+    // these versions predate mvrot-fast (and those before 7 mvrot, before 6 mvavg2):
+    // their encoder's default auto set was mvavg, mvavg2 and mvrot (version 7), angle,
+    // mvavg and mvavg2 (version 6), angle and mvavg (before)
+    let auto = match v {
+        7 => vec![Predictor::Mvavg, Predictor::Mvavg2, Predictor::Mvrot],
+        6 => vec![Predictor::Angle, Predictor::Mvavg, Predictor::Mvavg2],
+        _ => vec![Predictor::Angle, Predictor::Mvavg],
     };
     for c in &mut out {
         if c.options.predictor == EncodeOptions::default().predictor {
@@ -543,32 +545,7 @@ fn second_order_cases() -> Vec<Case> {
 /// with a fixed `mvrot`, by the default encoder, and, coming back to its first frames,
 /// with long-term references and the version 2 residual coding.
 fn rotation_cases() -> Vec<Case> {
-    let (w, h) = (9u32, 8u32);
-    let tris = grid_triangles(w, h);
-    let mut rng = Rng(0x0707_0707_1234_5678);
-    let rest: Vec<f32> = (0..w * h)
-        .flat_map(|v| {
-            let (x, y) = ((v % w) as f32 / 8.0, (v / w) as f32 / 8.0);
-            [x, y, rng.coord() / 32.0]
-        })
-        .collect();
-    let frames = frames_of(&rest, 10, |t, _, p| {
-        // turn about y by an angle growing along x (a bend that rotates each patch);
-        // cos and sin from the rational half-angle form, so that the input is the same
-        // on every platform
-        let u = 0.04 * t as f64 * f64::from(p[0]);
-        let (c, s) = ((1.0 - u * u) / (1.0 + u * u), 2.0 * u / (1.0 + u * u));
-        let (x, z) = (f64::from(p[0]), f64::from(p[2]));
-        [
-            (c * x + s * z) as f32 + 0.015625 * t as f32,
-            p[1],
-            (c * z - s * x) as f32,
-        ]
-    });
-    let seq = Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap();
-    let mut looped = frames.clone();
-    looped.extend(frames[..5].iter().cloned());
-    let looped = Sequence::from_frames(Connectivity::from_triangles(&tris), &looped).unwrap();
+    let (seq, looped) = rotation_inputs();
     let seq_v1 = seq.clone();
     vec![
         Case {
@@ -614,6 +591,91 @@ fn rotation_cases() -> Vec<Case> {
             },
         },
     ]
+}
+
+/// Version 8 files (prefixed `fast_`): the inputs of the version 7 files coded with
+/// `mvrot-fast`, fixed, by the default encoder, coming back to the first frames with
+/// long-term references and the version 2 residual coding, and with the paper's
+/// residual and connectivity coding.
+fn fast_rotation_cases() -> Vec<Case> {
+    let (seq, looped) = rotation_inputs();
+    let seq_v1 = seq.clone();
+    vec![
+        Case {
+            name: "fast_grid_turning_mvrot_fast.dmc",
+            comment: "rot_grid_turning_mvrot.dmc's input, Fixed(MvrotFast), Bits(14)",
+            seq: seq.clone(),
+            options: EncodeOptions {
+                quantisation: Quantisation::Bits(14),
+                predictor: PredictorChoice::Fixed(Predictor::MvrotFast),
+                reference_window: 1,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "fast_grid_turning_auto.dmc",
+            comment: "rot_grid_turning_mvrot.dmc's input, the default encoder of version 8 (auto over mvavg, mvavg2, mvrot-fast)",
+            seq,
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "fast_grid_loop_context.dmc",
+            comment: "rot_grid_loop_mvrot_context.dmc's input, Auto([Mvavg, MvrotFast]), residual_coding 1 (context), reference_window 16, rounding to the nearest index",
+            seq: looped,
+            options: EncodeOptions {
+                predictor: PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::MvrotFast]),
+                residual_coding: dynmesh::ResidualCoding::Context,
+                reference_window: 16,
+                rdo: false,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "fast_grid_turning_mvrot_fast_v1.dmc",
+            comment: "rot_grid_turning_mvrot.dmc's input, Fixed(MvrotFast), residual_coding 0 (v1), conn_coding 0, Step(0.001)",
+            seq: seq_v1,
+            options: EncodeOptions {
+                quantisation: Quantisation::Step(0.001),
+                predictor: PredictorChoice::Fixed(Predictor::MvrotFast),
+                residual_coding: dynmesh::ResidualCoding::V1,
+                connectivity: ConnectivityCoding::Simple,
+                reference_window: 1,
+                ..EncodeOptions::default()
+            },
+        },
+    ]
+}
+
+/// The grid of the rotation cases turning for 10 frames, and the same followed by its
+/// first 5 frames again.
+fn rotation_inputs() -> (Sequence, Sequence) {
+    let (w, h) = (9u32, 8u32);
+    let tris = grid_triangles(w, h);
+    let mut rng = Rng(0x0707_0707_1234_5678);
+    let rest: Vec<f32> = (0..w * h)
+        .flat_map(|v| {
+            let (x, y) = ((v % w) as f32 / 8.0, (v / w) as f32 / 8.0);
+            [x, y, rng.coord() / 32.0]
+        })
+        .collect();
+    let frames = frames_of(&rest, 10, |t, _, p| {
+        // turn about y by an angle growing along x (a bend that rotates each patch);
+        // cos and sin from the rational half-angle form, so that the input is the same
+        // on every platform
+        let u = 0.04 * t as f64 * f64::from(p[0]);
+        let (c, s) = ((1.0 - u * u) / (1.0 + u * u), 2.0 * u / (1.0 + u * u));
+        let (x, z) = (f64::from(p[0]), f64::from(p[2]));
+        [
+            (c * x + s * z) as f32 + 0.015625 * t as f32,
+            p[1],
+            (c * z - s * x) as f32,
+        ]
+    });
+    let seq = Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap();
+    let mut looped = frames.clone();
+    looped.extend(frames[..5].iter().cloned());
+    let looped = Sequence::from_frames(Connectivity::from_triangles(&tris), &looped).unwrap();
+    (seq, looped)
 }
 
 fn rans_cases() -> Vec<Case> {
@@ -1367,23 +1429,30 @@ fn golden_version_5_files_predict_from_older_frames() {
     }
 }
 
-#[test]
-fn golden_version_7_files_use_mvrot() {
-    for e in read_manifest(7) {
-        let bytes = fs::read(golden_dir(7).join(&e.name)).unwrap();
+/// Every golden file of version `v` names `p` in its predictor set and codes frames
+/// with it.
+fn assert_version_files_use(v: u16, p: Predictor) {
+    for e in read_manifest(v) {
+        let bytes = fs::read(golden_dir(v).join(&e.name)).unwrap();
         let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-        assert!(
-            dec.header().predictor_set.contains(&Predictor::Mvrot),
-            "{}",
-            e.name
-        );
+        assert!(dec.header().predictor_set.contains(&p), "{}", e.name);
         let mut buf = vec![0.0f32; dec.frame_len()];
         let mut used = Vec::new();
         while dec.next_frame_into(&mut buf).unwrap() {
             used.push(dec.last_predictor().unwrap());
         }
-        assert!(used.contains(&Predictor::Mvrot), "{}: {used:?}", e.name);
+        assert!(used.contains(&p), "{}: {used:?}", e.name);
     }
+}
+
+#[test]
+fn golden_version_7_files_use_mvrot() {
+    assert_version_files_use(7, Predictor::Mvrot);
+}
+
+#[test]
+fn golden_version_8_files_use_mvrot_fast() {
+    assert_version_files_use(8, Predictor::MvrotFast);
 }
 
 #[test]

@@ -170,6 +170,28 @@ fn try_decode(bytes: &[u8], what: &str) -> Result<Sequence, DecodeError> {
     }
 }
 
+/// Asserts that decoding `bytes` fails with a format error whose text holds `needle`.
+fn expect_format_error(bytes: &[u8], what: &str, needle: &str) {
+    match try_decode(bytes, what) {
+        Err(DecodeError::Format { what: w, .. }) => assert!(w.contains(needle), "{what}: {w}"),
+        other => panic!("{what}: {other:?}"),
+    }
+}
+
+/// A 7 × 7 grid wobbling for 4 frames (from `seed`) coded at 12 bits with a fixed
+/// `p`: the grid, its frames and the stream.
+fn wobbling_grid_stream(seed: u64, p: Predictor) -> (common::Mesh, Sequence, Vec<u8>) {
+    let mut rng = Rng::new(seed);
+    let mesh = common::grid(7, 7, 0.05, &mut rng);
+    let seq = animate(&mesh, Motion::Wobble, 4, 2);
+    let stream = encode(
+        &seq,
+        &opts(Quantisation::Bits(12), PredictorChoice::Fixed(p)),
+    )
+    .unwrap();
+    (mesh, seq, stream)
+}
+
 /// Streams every frame it can: the frames before the first error, and the error.
 fn try_stream(bytes: &[u8], what: &str) -> (Vec<Vec<f32>>, Option<DecodeError>) {
     let r = catch_unwind(AssertUnwindSafe(|| {
@@ -277,13 +299,13 @@ fn decode_rejects_unsupported_versions() {
     // version 2 adds the compressed connectivity and the features of
     // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding,
     // version 4 the rANS coding with neighbour shifts, version 5 long-term references,
-    // version 6 mvavg2, version 7 mvrot
-    for v in [0u16, 8, 0x100, u16::MAX] {
+    // version 6 mvavg2, version 7 mvrot, version 8 mvrot-fast
+    for v in [0u16, 9, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 7 },
+            DecodeError::UnsupportedVersion { found: v, max: 8 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
@@ -1396,17 +1418,7 @@ fn decode_rejects_bad_long_term_references() {
 
 #[test]
 fn decode_rejects_bad_mvrot_headers() {
-    let mut rng = Rng::new(84);
-    let mesh = common::grid(7, 7, 0.05, &mut rng);
-    let seq = animate(&mesh, Motion::Wobble, 4, 2);
-    let good = encode(
-        &seq,
-        &opts(
-            Quantisation::Bits(12),
-            PredictorChoice::Fixed(Predictor::Mvrot),
-        ),
-    )
-    .unwrap();
+    let (mesh, seq, good) = wobbling_grid_stream(84, Predictor::Mvrot);
     assert_eq!(u16::from_le_bytes([good[8], good[9]]), 7);
     let original = decode(&good, &dopts()).unwrap();
     let (prefix, chunks) = split(&good);
@@ -1422,10 +1434,7 @@ fn decode_rejects_bad_mvrot_headers() {
         .map(|c| c.payload[0])
         .collect();
     assert_eq!(ids, [1, 8, 8, 8], "parallelogram, then mvrot");
-    let expect = |bytes: &[u8], what: &str, needle: &str| match try_decode(bytes, what) {
-        Err(DecodeError::Format { what: w, .. }) => assert!(w.contains(needle), "{what}: {w}"),
-        other => panic!("{what}: {other:?}"),
-    };
+    let expect = expect_format_error;
     let head = |f: &dyn Fn(&mut Vec<u8>)| {
         let mut c = chunks.clone();
         f(&mut c[0].payload);
@@ -1507,6 +1516,71 @@ fn decode_rejects_bad_mvrot_headers() {
     assert!(try_decode(&join(&rp, &c), "fields swapped").is_err());
     assert_eq!(decode(&refs, &dopts()).unwrap().frame_count(), 10);
     // and the untouched stream still decodes
+    assert_eq!(decode(&good, &dopts()).unwrap(), original);
+}
+
+#[test]
+fn decode_rejects_bad_mvrot_fast_headers() {
+    let (_, seq, good) = wobbling_grid_stream(85, Predictor::MvrotFast);
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 8);
+    let original = decode(&good, &dopts()).unwrap();
+    let (prefix, chunks) = split(&good);
+    // predictor_set_high bit 1: mvrot-fast
+    assert_eq!(chunks[0].payload.len(), 53);
+    assert_eq!(chunks[0].payload[52], 2);
+    let ids: Vec<u8> = chunks
+        .iter()
+        .filter(|c| &c.kind == b"FRAM")
+        .map(|c| c.payload[0])
+        .collect();
+    assert_eq!(ids, [1, 9, 9, 9], "parallelogram, then mvrot-fast");
+    let expect = expect_format_error;
+    // version 7 knows the high byte but not id 9
+    let mut b = good.clone();
+    b[8..10].copy_from_slice(&7u16.to_le_bytes());
+    expect(&b, "version 7", "predictor_set_high 0x02");
+    // unknown id 10
+    let mut c = chunks.clone();
+    c[0].payload[52] = 6;
+    expect(&join(&prefix, &c), "id 10", "predictor_set_high 0x06");
+    // a frame naming mvrot where only mvrot-fast is allowed, and the other way round
+    let mut c = chunks.clone();
+    let second = (0..c.len())
+        .filter(|&i| &c[i].kind == b"FRAM")
+        .nth(1)
+        .unwrap();
+    c[second].payload[0] = 8;
+    assert!(matches!(
+        try_decode(&join(&prefix, &c), "mvrot not in the set"),
+        Err(DecodeError::Format { .. })
+    ));
+    let (_, _, slow) = wobbling_grid_stream(85, Predictor::Mvrot);
+    let (sp, mut sc) = split(&slow);
+    let second = (0..sc.len())
+        .filter(|&i| &sc[i].kind == b"FRAM")
+        .nth(1)
+        .unwrap();
+    sc[second].payload[0] = 9;
+    let mut v8 = join(&sp, &sc);
+    assert!(matches!(
+        try_decode(&v8, "mvrot-fast not in the set"),
+        Err(DecodeError::Format { .. })
+    ));
+    // (the same bytes as version 8 still name only mvrot)
+    v8[8..10].copy_from_slice(&8u16.to_le_bytes());
+    assert!(try_decode(&v8, "mvrot-fast not in a version 8 set").is_err());
+    // both rotation predictors in one set
+    let both = encode(
+        &seq,
+        &opts(
+            Quantisation::Bits(12),
+            PredictorChoice::Auto(vec![Predictor::Mvrot, Predictor::MvrotFast]),
+        ),
+    )
+    .unwrap();
+    let (_, bc) = split(&both);
+    assert_eq!(bc[0].payload[52], 3);
+    assert_eq!(decode(&both, &dopts()).unwrap().frame_count(), 4);
     assert_eq!(decode(&good, &dopts()).unwrap(), original);
 }
 

@@ -122,7 +122,8 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
         1
     };
     // version 5 exactly when frames predict from older frames (long-term references),
-    // version 6 exactly when the header allows mvavg2, version 7 when it allows mvrot
+    // version 6 exactly when the header allows mvavg2, version 7 when it allows mvrot,
+    // version 8 when it allows mvrot-fast
     let reference_version = if stats.reference_window > 1 { 5 } else { 1 };
     let allows = |q: Predictor| {
         opts.quantisation != Quantisation::Lossless
@@ -131,7 +132,9 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
                 PredictorChoice::Auto(set) => set.contains(&q),
             }
     };
-    let reference_version = if allows(Predictor::Mvrot) {
+    let reference_version = if allows(Predictor::MvrotFast) {
+        8
+    } else if allows(Predictor::Mvrot) {
         7
     } else if allows(Predictor::Mvavg2) {
         6

@@ -58,7 +58,7 @@ __all__ = [
 ]
 
 #: The predictor names ``encode`` accepts (besides ``"auto"``).
-PREDICTORS = ("mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average")
+PREDICTORS = ("mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average")
 
 _LABELS = {
     "kg": "KG error (%)",
@@ -80,7 +80,7 @@ def sweep(
     bits: Iterable[int] = range(6, 17),
     predictors: Sequence[str] = ("auto", "mvavg", "angle"),
     *,
-    auto_predictors: Sequence[str] = ("mvavg", "mvavg2", "mvrot"),
+    auto_predictors: Sequence[str] = ("mvavg", "mvavg2", "mvrot-fast"),
     spatial: str = "parallelogram",
     rdo: bool = True,
 ) -> list[dict[str, Any]]:

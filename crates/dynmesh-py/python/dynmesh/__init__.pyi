@@ -12,7 +12,7 @@ __version__: str
 PREDICTORS: tuple[str, ...]
 
 PredictorName = Literal[
-    "auto", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average", "blend"
+    "auto", "mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average", "blend"
 ]
 SpatialName = Literal["parallelogram", "average"]
 FormatName = Literal["obj", "off", "ply", "ply-binary", "ply-ascii", "pc2", "mdd", "dmc"]
@@ -47,7 +47,7 @@ def encode(
     step: Optional[float] = None,
     lossless: bool = False,
     predictor: PredictorName = "auto",
-    predictors: Optional[Sequence[str]] = ("mvavg", "mvavg2", "mvrot"),
+    predictors: Optional[Sequence[str]] = ("mvavg", "mvavg2", "mvrot-fast"),
     spatial: SpatialName = "parallelogram",
     rdo: bool = True,
     reference_window: int = 0,
@@ -104,7 +104,7 @@ def evaluate(
     step: Optional[float] = None,
     lossless: bool = False,
     predictor: PredictorName = "auto",
-    predictors: Optional[Sequence[str]] = ("mvavg", "mvavg2", "mvrot"),
+    predictors: Optional[Sequence[str]] = ("mvavg", "mvavg2", "mvrot-fast"),
     spatial: SpatialName = "parallelogram",
     rdo: bool = True,
     reference_window: int = 0,
@@ -136,7 +136,7 @@ def sweep(
     bits: Iterable[int] = ...,
     predictors: Sequence[str] = ("auto", "mvavg", "angle"),
     *,
-    auto_predictors: Sequence[str] = ("mvavg", "mvavg2", "mvrot"),
+    auto_predictors: Sequence[str] = ("mvavg", "mvavg2", "mvrot-fast"),
     spatial: SpatialName = "parallelogram",
     rdo: bool = True,
 ) -> list[dict[str, Any]]:

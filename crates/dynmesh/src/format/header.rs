@@ -349,9 +349,10 @@ impl Header {
                     })
                     .collect();
                 let known = predictor_bits(&set);
-                // mvavg2 (id 7) is a version 6 predictor (ids 8 and up need version 7's
-                // flag, checked above)
-                let too_new = version < 6 && set.iter().any(|p| p.is_second_order());
+                // mvavg2 (id 7) is a version 6 predictor, mvrot-fast (id 9) a version 8
+                // one (ids 8 and up need version 7's flag, checked above)
+                let too_new = (version < 6 && set.iter().any(|p| p.is_second_order()))
+                    || (version < 8 && set.contains(&Predictor::MvrotFast));
                 if set.is_empty() || known != (set_bits, set_high) || too_new {
                     return Err(bad(
                         if set_high == 0 {

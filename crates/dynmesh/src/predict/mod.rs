@@ -48,11 +48,17 @@ pub enum Predictor {
     /// from its coded neighbours' mean turned by the rotation that best maps its wider
     /// coded neighbourhood from the previous frame onto this one (bitstream version 7).
     Mvrot = 8,
+    /// `mvrot` with a cheaper fit (bitstream version 8): the support's cross-covariance
+    /// from terms each vertex computes once a frame, and the rotation by one step of
+    /// inverse iteration from an upper bound of the eigenvalue instead of six matrix
+    /// squarings. About a third less decoding time than `mvrot`, for the same sizes
+    /// within about 1%.
+    MvrotFast = 9,
 }
 
 impl Predictor {
     /// Every predictor, by id.
-    pub const ALL: [Predictor; 8] = [
+    pub const ALL: [Predictor; 9] = [
         Predictor::Parallelogram,
         Predictor::Average,
         Predictor::Elp,
@@ -61,6 +67,7 @@ impl Predictor {
         Predictor::Blend,
         Predictor::Mvavg2,
         Predictor::Mvrot,
+        Predictor::MvrotFast,
     ];
 
     /// The bitstream id.
@@ -84,6 +91,7 @@ impl Predictor {
             Predictor::Blend => "blend",
             Predictor::Mvavg2 => "mvavg2",
             Predictor::Mvrot => "mvrot",
+            Predictor::MvrotFast => "mvrot-fast",
         }
     }
 

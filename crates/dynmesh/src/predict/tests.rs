@@ -170,6 +170,28 @@ fn patch_and_turned(axis: [f64; 3], angle: f64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>
     (patch, turned)
 }
 
+/// Four points on the x axis, and the same turned about z.
+fn turned_line() -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let line: Vec<[f64; 3]> = (0..4).map(|k| [k as f64, 0.0, 0.0]).collect();
+    let moved = line
+        .iter()
+        .map(|&q| rotate(q, [0.0, 0.0, 1.0], 0.5, [0.0; 3]))
+        .collect();
+    (line, moved)
+}
+
+/// A gate's support, its coded neighbours' means now and before, and the vertex.
+type Gate = ([u32; 3], ([f64; 3], [f64; 3]), [f64; 3]);
+
+/// A gate over three points that all sit at one place (no spread).
+fn flat_gate() -> Gate {
+    (
+        [0, 1, 2],
+        ([1.5, 2.0, 3.0], [1.0, 2.0, 3.0]),
+        [1.0, 2.5, 3.0],
+    )
+}
+
 #[test]
 fn mvrot_is_exact_under_rigid_motion() {
     for (axis, angle) in [
@@ -198,11 +220,8 @@ fn mvrot_is_exact_under_rigid_motion() {
 
 #[test]
 fn mvrot_falls_back_to_mvavg_where_the_fit_is_degenerate() {
-    let p = vec![[1.0, 2.0, 3.0]; 4];
-    let c = vec![[1.5, 2.0, 3.0]; 4];
-    let support = [0u32, 1, 2];
-    let (now, before) = ([1.5, 2.0, 3.0], [1.0, 2.0, 3.0]);
-    let v = [1.0, 2.5, 3.0];
+    let (p, c) = (vec![[1.0, 2.0, 3.0]; 4], vec![[1.5, 2.0, 3.0]; 4]);
+    let (support, (now, before), v) = flat_gate();
     // no spread
     assert_eq!(
         rotation::predict(&p, &c, &support, now, before, v),
@@ -217,14 +236,145 @@ fn mvrot_falls_back_to_mvavg_where_the_fit_is_degenerate() {
     }
     // collinear points: the turn about the line is unknown, but the prediction is
     // finite and exact for points on the line
-    let line: Vec<[f64; 3]> = (0..4).map(|k| [k as f64, 0.0, 0.0]).collect();
-    let moved: Vec<[f64; 3]> = line
-        .iter()
-        .map(|&q| rotate(q, [0.0, 0.0, 1.0], 0.5, [0.0; 3]))
-        .collect();
+    let (line, moved) = turned_line();
     let nb = [0u32, 1, 2];
     let b = linear::average_of(&line, &nb);
     let n = linear::average_of(&moved, &nb);
     let pred = rotation::predict(&line, &moved, &nb, n, b, line[3]);
     assert!(close(pred, moved[3], 1e-9), "{pred:?} {:?}", moved[3]);
+}
+
+/// `mvrot-fast` for vertex `v` at `p[v]`, every vertex's moments taken about `origins`.
+fn fast(
+    p: &[[f64; 3]],
+    c: &[[f64; 3]],
+    support: &[u32],
+    (now, before): ([f64; 3], [f64; 3]),
+    v: [f64; 3],
+    origins: ([f64; 3], [f64; 3]),
+) -> [f64; 3] {
+    let moments: Vec<_> = p
+        .iter()
+        .zip(c)
+        .map(|(&a, &b)| rotation::moments(a, b, origins))
+        .collect();
+    rotation::predict_fast(&moments, support, now, before, v)
+}
+
+#[test]
+fn mvrot_fast_is_exact_under_rigid_motion() {
+    for (axis, angle) in [
+        ([0.0, 0.0, 1.0], 0.3),
+        ([1.0, 2.0, -0.5], 1.1),
+        ([0.3, -0.2, 0.9], 2.9),
+        ([0.0, 1.0, 0.0], std::f64::consts::PI),
+        ([1.0, 0.0, 0.0], 0.0),
+    ] {
+        let (p, c) = patch_and_turned(axis, angle);
+        let support = [0u32, 1, 2, 3, 5, 6, 7, 8];
+        let nb = [1u32, 3, 5];
+        let before = linear::average_of(&p, &nb);
+        let now = linear::average_of(&c, &nb);
+        // the origins (the first coded vertex) do not change the fit
+        for origins in [
+            (p[0], c[0]),
+            ([0.0; 3], [0.0; 3]),
+            (p[8], [100.0, -50.0, 7.0]),
+        ] {
+            let pred = fast(&p, &c, &support, (now, before), p[4], origins);
+            assert!(
+                close(pred, c[4], 1e-9),
+                "{axis:?} {angle}: {pred:?} {:?}",
+                c[4]
+            );
+        }
+    }
+}
+
+#[test]
+fn mvrot_fast_stays_close_to_mvrot_on_deformed_patches() {
+    // a turned patch with a deformation of about a tenth of its spacing: the two fits
+    // differ, but both turn the offset by nearly the same rotation
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut noise = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for (axis, angle) in [([0.0, 0.0, 1.0], 0.4), ([1.0, 2.0, -0.5], 1.3)] {
+        let (p, mut c) = patch_and_turned(axis, angle);
+        for q in c.iter_mut() {
+            for x in q.iter_mut() {
+                *x += 0.05 * noise();
+            }
+        }
+        let support = [0u32, 1, 2, 3, 5, 6, 7, 8];
+        let nb = [1u32, 3, 5];
+        let before = linear::average_of(&p, &nb);
+        let now = linear::average_of(&c, &nb);
+        let slow = rotation::predict(&p, &c, &support, now, before, p[4]);
+        let quick = fast(&p, &c, &support, (now, before), p[4], (p[0], c[0]));
+        assert!(close(quick, slow, 0.02), "{quick:?} {slow:?}");
+        // and far better than mvavg's, which misses the turn
+        let mv = motion(now, before, p[4]);
+        let err = |x: [f64; 3]| (0..3).map(|k| (x[k] - c[4][k]).abs()).fold(0.0, f64::max);
+        assert!(err(quick) < 0.5 * err(mv), "{} {}", err(quick), err(mv));
+    }
+}
+
+#[test]
+fn mvrot_fast_falls_back_to_mvavg_where_the_fit_is_degenerate() {
+    let (p, c) = (vec![[1.0, 2.0, 3.0]; 4], vec![[1.5, 2.0, 3.0]; 4]);
+    let (support, (now, before), v) = flat_gate();
+    let origins = (p[0], c[0]);
+    // no spread, and no support
+    assert_eq!(
+        fast(&p, &c, &support, (now, before), v, origins),
+        motion(now, before, v)
+    );
+    assert_eq!(
+        fast(&p, &c, &[], (now, before), v, origins),
+        motion(now, before, v)
+    );
+    // a support vertex without moments
+    assert_eq!(
+        fast(&p, &c, &[0, 9], (now, before), v, origins),
+        motion(now, before, v)
+    );
+    // non-finite values and coordinates whose squares overflow
+    for bad in [f64::NAN, f64::INFINITY, 1e200] {
+        let mut q = p.clone();
+        q[1] = [bad, 0.0, 1.0];
+        let pred = fast(&q, &c, &support, (now, before), v, origins);
+        assert_eq!(pred, motion(now, before, v), "{bad}");
+    }
+    // collinear points: Horn's largest eigenvalue is double, the adjugate vanishes, and
+    // the prediction is mvavg's (mvrot's squarings pick some quaternion of the pair)
+    let (line, moved) = turned_line();
+    let nb = [0u32, 1, 2];
+    let b = linear::average_of(&line, &nb);
+    let n = linear::average_of(&moved, &nb);
+    let pred = fast(&line, &moved, &nb, (n, b), line[3], (line[0], moved[0]));
+    assert_eq!(pred, motion(n, b, line[3]));
+    // a nearly collinear strip still turns
+    let strip: Vec<[f64; 3]> = (0..6)
+        .map(|k| [(k / 2) as f64, 0.01 * (k % 2) as f64, 0.0])
+        .collect();
+    let turned: Vec<[f64; 3]> = strip
+        .iter()
+        .map(|&q| rotate(q, [0.0, 0.0, 1.0], 0.5, [1.0, 2.0, 3.0]))
+        .collect();
+    let nb = [0u32, 1, 2, 3];
+    let b = linear::average_of(&strip, &nb);
+    let n = linear::average_of(&turned, &nb);
+    let pred = fast(
+        &strip,
+        &turned,
+        &[0, 1, 2, 3, 4],
+        (n, b),
+        strip[5],
+        (strip[0], turned[0]),
+    );
+    assert!(close(pred, turned[5], 1e-9), "{pred:?} {:?}", turned[5]);
 }
