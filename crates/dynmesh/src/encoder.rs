@@ -611,9 +611,12 @@ impl<'t> FrameEncoder<'t> {
     }
 
     /// Codes one frame, or says which vertex the step does not work for. Each
-    /// candidate predictor is a trial (quantise, then entropy code); the trial with the
-    /// fewest bytes wins, the first on a tie. With more than one candidate the trials
-    /// run on up to `threads` threads; the result does not depend on how many.
+    /// candidate predictor is a trial: quantised, then (with the rate-distortion
+    /// optimisation, on frames of [`ESTIMATE_MIN_VERTICES`] or more, only where its
+    /// estimated bits are within [`ESTIMATE_MARGIN`] of the smallest estimate) entropy
+    /// coded; the coded trial with the fewest bytes wins, the first on a tie. With more
+    /// than one candidate the trials run on up to `threads` threads; the result does
+    /// not depend on how many.
     fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, QuantiseError> {
         // (predictor, reference distance): the previous frame's trials first, so that a
         // tie keeps the previous frame
@@ -670,58 +673,41 @@ impl<'t> FrameEncoder<'t> {
             ctx: &self.ctx,
             rans: self.rans.as_ref(),
         };
-        let scratch = &mut self.scratch[..choices.len()];
         let parallel = self.threads > 1
             && choices.len() > 1
             && self.traversal.order().len() >= PARALLEL_MIN_VERTICES;
-        let results: Vec<Result<Trial, QuantiseError>> = if parallel {
-            let threads = self.threads;
-            std::thread::scope(|s| {
-                // candidates dealt round-robin to `threads` workers; this thread is one
-                let mut work: Vec<Vec<(usize, Choice, &mut Scratch)>> = (0..threads
-                    .min(choices.len()))
-                    .map(|_| Vec::new())
-                    .collect();
-                let workers = work.len();
-                for (j, (&c, sc)) in choices.iter().zip(scratch.iter_mut()).enumerate() {
-                    work[j % workers].push((j, c, sc));
-                }
-                let shared = &shared;
-                let mut mine = work.remove(0);
-                let handles: Vec<_> = work
-                    .into_iter()
-                    .map(|w| {
-                        s.spawn(move || {
-                            w.into_iter()
-                                .map(|(j, p, sc)| (j, run_trial(shared, p, sc)))
-                                .collect::<Vec<_>>()
-                        })
-                    })
-                    .collect();
-                let mut all: Vec<(usize, Result<Trial, QuantiseError>)> = mine
-                    .drain(..)
-                    .map(|(j, p, sc)| (j, run_trial(shared, p, sc)))
-                    .collect();
-                for h in handles {
-                    match h.join() {
-                        Ok(r) => all.extend(r),
-                        // a trial cannot panic on valid state; report it as a failure
-                        Err(_) => all.push((usize::MAX, Err(QuantiseError::ResidualRange(0)))),
-                    }
-                }
-                all.sort_by_key(|r| r.0);
-                all.into_iter().map(|r| r.1).collect()
+        let threads = if parallel { self.threads } else { 1 };
+        // every candidate is quantised; with the optimisation's rate table each gets an
+        // estimate of its bits, and only those within ESTIMATE_MARGIN of the smallest
+        // estimate are entropy coded (the rest could only win if the estimate were that
+        // far off); the smallest coded trial wins, the first on a tie
+        let all: Vec<usize> = (0..choices.len()).collect();
+        // (a trial cannot panic on valid state; should one, it fails the frame)
+        let lost = QuantiseError::ResidualRange(0);
+        let quantised = on_threads(threads, &all, &choices, &mut self.scratch, |c, sc| {
+            quantise_trial(&shared, c, sc)
+        })
+        .ok_or(lost)?;
+        let mut estimates = Vec::with_capacity(choices.len());
+        for r in quantised {
+            estimates.push(r?);
+        }
+        // (small frames are coded exhaustively: their estimates err more, and coding
+        // them costs little)
+        let least = estimates.iter().copied().fold(f64::INFINITY, f64::min);
+        let exhaustive = self.traversal.order().len() < ESTIMATE_MIN_VERTICES;
+        let coded: Vec<usize> = (0..choices.len())
+            .filter(|&j| {
+                let e = estimates[j];
+                exhaustive || e.is_nan() || e <= least * (1.0 + ESTIMATE_MARGIN)
             })
-        } else {
-            choices
-                .iter()
-                .zip(scratch.iter_mut())
-                .map(|(&c, sc)| run_trial(&shared, c, sc))
-                .collect()
-        };
+            .collect();
+        let trials = on_threads(threads, &coded, &choices, &mut self.scratch, |c, sc| {
+            code_trial(&shared, c, sc)
+        })
+        .ok_or(lost)?;
         let mut best: Option<(usize, Trial)> = None;
-        for (j, r) in results.into_iter().enumerate() {
-            let t = r?;
+        for (&j, t) in coded.iter().zip(trials) {
             if best
                 .as_ref()
                 .is_none_or(|b| t.payload.len() < b.1.payload.len())
@@ -800,6 +786,8 @@ struct Scratch {
     rdo_mag: Vec<u16>,
     /// residual coding 3: the values coded for the residuals (each less its shift)
     shifted: Vec<i32>,
+    /// the blend state a `blend` trial left
+    blend: Option<BlendState>,
 }
 
 /// A trial: a predictor and the distance of its reference (1: the previous frame).
@@ -839,11 +827,14 @@ struct Trial {
     rans: Option<RansCoder>,
 }
 
-fn run_trial(
+/// A trial's first half: predicts and quantises the frame with `(p, distance)` into
+/// `sc`; returns the estimated bits of its residuals (NaN without the rate table:
+/// every trial is then coded).
+fn quantise_trial(
     t: &TrialInputs<'_>,
     (p, distance): Choice,
     sc: &mut Scratch,
-) -> Result<Trial, QuantiseError> {
+) -> Result<f64, QuantiseError> {
     // what the previous frame carries describes the previous frame only
     let nothing = Carry::default();
     let (prev, carried) = match (distance, t.long) {
@@ -878,12 +869,23 @@ fn run_trial(
         blend.as_mut().unwrap_or(&mut no_blend),
         rdo.as_mut(),
     )?;
+    sc.blend = blend;
+    Ok(match t.rate {
+        Some((table, prev_mag, _)) => {
+            table.estimate(t.traversal, &sc.residuals, prev_mag, &sc.rdo_mag)
+        }
+        None => f64::NAN,
+    })
+}
+
+/// A trial's second half: entropy codes the residuals [`quantise_trial`] left in `sc`.
+fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
     let mut trial = Trial {
         predictor: p,
         payload: Vec::new(),
         hist: *t.hist,
         raw_bits: 0,
-        blend,
+        blend: sc.blend.take(),
         ctx: None,
         rans: None,
     };
@@ -936,7 +938,66 @@ fn run_trial(
             trial.rans = Some(coder);
         }
     }
-    Ok(trial)
+    trial
+}
+
+/// How far above the smallest estimate a trial's estimate may be and the trial still
+/// be entropy coded (the estimates use the models of the frame's start). Measured at
+/// 12 bits: 0 costs the lowpoly cat 5.6%, 0.02 and 0.05 cost at most 0.3% on the
+/// shared sequences of 2048 vertices and more (`docs/optimization-notes.md`).
+const ESTIMATE_MARGIN: f64 = 0.02;
+
+/// Frames of fewer vertices entropy code every trial (the lowpoly cat, 398 vertices,
+/// lost 0.6% to the estimates).
+const ESTIMATE_MIN_VERTICES: usize = 2048;
+
+/// `f(choices[j], scratch[j])` for every `j` of `which` (in that order), on up to
+/// `threads` threads (this one included); the results do not depend on how many.
+/// `None` if a worker thread panicked.
+fn on_threads<R: Send>(
+    threads: usize,
+    which: &[usize],
+    choices: &[Choice],
+    scratch: &mut [Scratch],
+    f: impl Fn(Choice, &mut Scratch) -> R + Sync,
+) -> Option<Vec<R>> {
+    let mut work: Vec<(usize, Choice, &mut Scratch)> = scratch
+        .iter_mut()
+        .enumerate()
+        .filter(|(j, _)| which.contains(j))
+        .map(|(j, sc)| (j, choices[j], sc))
+        .collect();
+    let workers = threads.min(work.len()).max(1);
+    if workers == 1 {
+        return Some(work.into_iter().map(|(_, c, sc)| f(c, sc)).collect());
+    }
+    // dealt round-robin to the workers
+    let mut dealt: Vec<Vec<(usize, Choice, &mut Scratch)>> =
+        (0..workers).map(|_| Vec::new()).collect();
+    for (n, w) in work.drain(..).enumerate() {
+        dealt[n % workers].push(w);
+    }
+    let f = &f;
+    let mut all: Vec<(usize, R)> = std::thread::scope(|s| -> Option<Vec<(usize, R)>> {
+        let mut mine = dealt.remove(0);
+        let handles: Vec<_> = dealt
+            .into_iter()
+            .map(|w| {
+                s.spawn(move || {
+                    w.into_iter()
+                        .map(|(j, c, sc)| (j, f(c, sc)))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        let mut all: Vec<(usize, R)> = mine.drain(..).map(|(j, c, sc)| (j, f(c, sc))).collect();
+        for h in handles {
+            all.extend(h.join().ok()?);
+        }
+        Some(all)
+    })?;
+    all.sort_by_key(|r| r.0);
+    Some(all.into_iter().map(|r| r.1).collect())
 }
 
 /// `-sum(n_s log2(n_s / n))` over a histogram.

@@ -74,6 +74,42 @@ impl RateTable {
     }
 }
 
+impl RateTable {
+    /// What the residual coder would spend on `residuals` (coding order, x y z per
+    /// vertex) with the models as they stand at the start of the frame: the sum of
+    /// [`RateTable::bits`] in each residual's context, an escaped magnitude counted as
+    /// its token, its first bucket and twice its bucket's raw bits. `mag` holds the
+    /// frame's magnitudes by vertex and axis (as [`RdoQuantiser`] leaves them),
+    /// `prev_mag` the previous frame's. An estimate for choosing between trials: the
+    /// models adapt within the frame and residual coding 3 codes shifted values.
+    pub fn estimate(
+        &self,
+        traversal: &Traversal,
+        residuals: &[i32],
+        prev_mag: &[u16],
+        mag: &[u16],
+    ) -> f64 {
+        let mut bits = 0.0f64;
+        for (v, nb, r) in traversal.with_values(residuals) {
+            let sums = magnitude_sums(mag, nb);
+            let base = v as usize * 3;
+            let mut before = 0;
+            for (k, &x) in r.iter().enumerate() {
+                let p = prev_mag.get(base + k).map_or(0, |&m| u32::from(m));
+                let m = x.unsigned_abs();
+                let (t, b) = models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
+                bits += f64::from(self.bits(t, b, m.min(ESC)));
+                if m >= ESC {
+                    let g = 31 - (m - ESC + 1).leading_zeros();
+                    bits += 2.0 * f64::from(g);
+                }
+                before = m.min(65535);
+            }
+        }
+        bits
+    }
+}
+
 /// The per-frame state of the optimisation: the rate table, the residual magnitudes
 /// of the previous frame (by vertex and axis, as the coder keeps them) and those chosen
 /// so far in this frame.

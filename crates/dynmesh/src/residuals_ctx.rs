@@ -133,13 +133,7 @@ impl CtxCoder {
     /// Codes one frame's residuals (coding order, x y z per vertex).
     pub fn encode(&mut self, traversal: &Traversal, residuals: &[i32]) -> Vec<u8> {
         let mut enc = RangeEncoder::new();
-        for (i, (&v, r)) in traversal
-            .order()
-            .iter()
-            .zip(residuals.chunks_exact(3))
-            .enumerate()
-        {
-            let nb = traversal.coded_neighbours(i);
+        for (v, nb, r) in traversal.with_values(residuals) {
             for (k, &x) in r.iter().enumerate() {
                 let (t, b) = self.context(v, nb, k);
                 let m = x.unsigned_abs();

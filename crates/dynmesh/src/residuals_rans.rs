@@ -194,13 +194,7 @@ impl RansCoder {
         residuals: &[i32],
         enc: &mut RansEncoder,
     ) -> Vec<u8> {
-        for (i, (&v, r)) in traversal
-            .order()
-            .iter()
-            .zip(residuals.chunks_exact(3))
-            .enumerate()
-        {
-            let nb = traversal.coded_neighbours(i);
+        for (v, nb, r) in traversal.with_values(residuals) {
             let sums = self.sums(nb);
             let v = v as usize * 3;
             let mut before = 0;
@@ -508,6 +502,36 @@ mod tests {
             let bytes = enc.encode(&t, f);
             dec.decode(&t, &bytes, 0, &mut out).unwrap();
             assert_eq!(&out, f);
+        }
+    }
+
+    #[test]
+    fn rate_table_estimates_what_a_frame_codes_to() {
+        // the estimate auto ranks its trials by: the frame's bits from the models of
+        // its start, within a few percent of what the adapting coder writes
+        let t = grid(24);
+        let n = t.order().len();
+        let input = frames(8, n * 3, 7);
+        let mut coder = RansCoder::new(n);
+        for (f, frame) in input.iter().enumerate() {
+            let table = coder.rate_table();
+            let prev = coder.prev_magnitudes().to_vec();
+            let mut mag = vec![0u16; n * 3];
+            for (&v, r) in t.order().iter().zip(frame.chunks_exact(3)) {
+                for (k, &x) in r.iter().enumerate() {
+                    mag[v as usize * 3 + k] = x.unsigned_abs().min(65535) as u16;
+                }
+            }
+            let estimate = table.estimate(&t, frame, &prev, &mag);
+            let bits = (coder.encode(&t, frame).len() * 8) as f64;
+            if f >= 2 {
+                // (the first frames train the models, which start from priors)
+                let ratio = estimate / bits;
+                assert!(
+                    (0.9..1.1).contains(&ratio),
+                    "frame {f}: {estimate} / {bits}"
+                );
+            }
         }
     }
 

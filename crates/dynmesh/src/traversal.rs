@@ -315,6 +315,19 @@ impl Traversal {
         &self.neighbours[self.neighbour_starts[i] as usize..self.neighbour_starts[i + 1] as usize]
     }
 
+    /// The vertices in coding order with their coded neighbours and their three values
+    /// of `values` (coding order, x y z per vertex: a frame's residuals).
+    pub fn with_values<'a>(
+        &'a self,
+        values: &'a [i32],
+    ) -> impl Iterator<Item = (u32, &'a [u32], &'a [i32])> + 'a {
+        self.order
+            .iter()
+            .zip(values.chunks_exact(3))
+            .enumerate()
+            .map(|(i, (&v, r))| (v, self.coded_neighbours(i), r))
+    }
+
     /// The rotation support of the i-th coded vertex (spec section 5.2): its coded
     /// neighbours in [`Traversal::coded_neighbours`] order, then, while there are fewer
     /// than [`MAX_ROTATION_SUPPORT`], the other vertices coded before it that share an
