@@ -27,10 +27,10 @@ def test_chicken_crossing_bits_12():
     # connectivity, rdo, long-term references) at 12 bits
     r = dynmesh.evaluate(positions, faces, bits=12)
     assert r["bytes"] == len(data)
-    assert round(r["bpvf"], 2) == 1.76 and round(r["bpvf_geometry"], 2) == 1.69
+    assert round(r["bpvf"], 2) == 1.76 and round(r["bpvf_geometry"], 2) == 1.70
     # (14 of its frames predict from older frames: long-term references, version 5;
-    # 188 use mvrot-fast, version 8)
-    assert r["predictor_counts"]["mvrot-fast"] == 188
+    # 190 use mvrot-fast, version 8)
+    assert r["predictor_counts"]["mvrot-fast"] == 190
     assert round(r["kg"], 3) == 0.408 and round(r["kg_temporal"], 4) == 0.0654
     assert r["reference_window"] == 8 and r["long_term_frames"] == 14
     assert r["max_error"] == err and r["error_bound"] == step

@@ -572,6 +572,9 @@ struct FrameEncoder<'t> {
     long_term_frames: usize,
     /// The farthest reference a coded frame used (1: the previous frame only).
     farthest_reference: usize,
+    /// Per candidate (see [`PRUNE_MARGIN`]): the frame from which it is tried again,
+    /// and how many of its trials in a row were estimated far above the best.
+    rest: Vec<(usize, u32)>,
 }
 
 impl<'t> FrameEncoder<'t> {
@@ -607,6 +610,7 @@ impl<'t> FrameEncoder<'t> {
             frame: 0,
             long_term_frames: 0,
             farthest_reference: 1,
+            rest: Vec::new(),
         }
     }
 
@@ -614,7 +618,9 @@ impl<'t> FrameEncoder<'t> {
     /// candidate predictor is a trial: quantised, then (with the rate-distortion
     /// optimisation, on frames of [`ESTIMATE_MIN_VERTICES`] or more, only where its
     /// estimated bits are within [`ESTIMATE_MARGIN`] of the smallest estimate) entropy
-    /// coded; the coded trial with the fewest bytes wins, the first on a tie. With more
+    /// coded; the coded trial with the fewest bytes wins, the first on a tie. On such
+    /// frames a candidate that keeps losing by far rests for a few frames
+    /// ([`PRUNE_MARGIN`]). With more
     /// than one candidate the trials run on up to `threads` threads; the result does
     /// not depend on how many.
     fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, QuantiseError> {
@@ -622,12 +628,30 @@ impl<'t> FrameEncoder<'t> {
         // tie keeps the previous frame
         // a second-order predictor needs the frame before the previous one
         let prev2 = self.state.reference(2);
+        // estimates (below) need the optimisation's rate table; small frames are coded
+        // exhaustively
+        let estimating =
+            self.rdo_lambda > 0.0 && self.traversal.order().len() >= ESTIMATE_MIN_VERTICES;
+        self.rest.resize(self.candidates.len(), (0, 0));
+        let usable = |p: &Predictor| prev2.is_some() || !p.is_second_order();
         let mut choices: Vec<Choice> = if self.state.has_prev {
-            self.candidates
+            let awake: Vec<Choice> = self
+                .candidates
                 .iter()
-                .filter(|p| prev2.is_some() || !p.is_second_order())
-                .map(|&p| (p, 1))
-                .collect()
+                .zip(&self.rest)
+                .filter(|(p, r)| usable(p) && !(estimating && self.frame < r.0))
+                .map(|(&p, _)| (p, 1))
+                .collect();
+            if awake.is_empty() {
+                // (all resting: the last frame's best was an older reference)
+                self.candidates
+                    .iter()
+                    .filter(|p| usable(p))
+                    .map(|&p| (p, 1))
+                    .collect()
+            } else {
+                awake
+            }
         } else {
             vec![(self.spatial, 1)]
         };
@@ -695,13 +719,19 @@ impl<'t> FrameEncoder<'t> {
         // (small frames are coded exhaustively: their estimates err more, and coding
         // them costs little)
         let least = estimates.iter().copied().fold(f64::INFINITY, f64::min);
-        let exhaustive = self.traversal.order().len() < ESTIMATE_MIN_VERTICES;
         let coded: Vec<usize> = (0..choices.len())
             .filter(|&j| {
                 let e = estimates[j];
-                exhaustive || e.is_nan() || e <= least * (1.0 + ESTIMATE_MARGIN)
+                !estimating || e.is_nan() || e <= least * (1.0 + ESTIMATE_MARGIN)
             })
             .collect();
+        if estimating && self.state.has_prev {
+            let losses = choices.iter().zip(&estimates).map(|(&(p, d), &e)| {
+                let lost = e > least * (1.0 + PRUNE_MARGIN);
+                (p, d, lost)
+            });
+            rest_losers(&mut self.rest, &self.candidates, self.frame, losses);
+        }
         let trials = on_threads(threads, &coded, &choices, &mut self.scratch, |c, sc| {
             code_trial(&shared, c, sc)
         })
@@ -946,6 +976,46 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
 /// 12 bits: 0 costs the lowpoly cat 5.6%, 0.02 and 0.05 cost at most 0.3% on the
 /// shared sequences of 2048 vertices and more (`docs/optimization-notes.md`).
 const ESTIMATE_MARGIN: f64 = 0.02;
+
+/// Sends the candidates whose previous-frame trial lost by far (`(predictor,
+/// reference distance, lost)`) to rest from `frame` on: for 1, 2, then 4 frames at a
+/// time while they keep losing; a trial that did not lose wakes its candidate for good.
+fn rest_losers(
+    rest: &mut [(usize, u32)],
+    candidates: &[Predictor],
+    frame: usize,
+    trials: impl Iterator<Item = (Predictor, usize, bool)>,
+) {
+    for (p, distance, lost) in trials {
+        let Some(r) = candidates
+            .iter()
+            .position(|&c| c == p)
+            .and_then(|ci| rest.get_mut(ci))
+        else {
+            continue;
+        };
+        if distance != 1 {
+            continue;
+        }
+        if lost {
+            r.1 = r.1.saturating_add(1);
+            r.0 = frame + 1 + (1usize << (r.1 - 1).min(PRUNE_DOUBLINGS));
+        } else {
+            r.1 = 0;
+        }
+    }
+}
+
+/// A candidate whose trial is estimated more than this above the best trial is not
+/// tried for the next frame; if it loses again when tried, for 2 frames, then 4 (it is
+/// always retried within [`PRUNE_DOUBLINGS`] doublings). Measured at 12 bits on the
+/// chicken, whose frames switch between mvavg and mvrot-fast: 0.5 costs it 0.05% (0.15%
+/// with the context residual coding), 0.25 cost 2.6% with the context coding, and 0.10
+/// with up to 16 frames of rest 7.7%; no other shared sequence changed.
+const PRUNE_MARGIN: f64 = 0.5;
+
+/// The longest rest is `2^PRUNE_DOUBLINGS` frames.
+const PRUNE_DOUBLINGS: u32 = 2;
 
 /// Frames of fewer vertices entropy code every trial (the lowpoly cat, 398 vertices,
 /// lost 0.6% to the estimates).

@@ -379,6 +379,54 @@ fn auto_is_never_larger_than_its_best_member_by_more_than_header_bits() {
     }
 }
 
+#[test]
+fn auto_retries_a_resting_candidate_within_a_few_frames() {
+    // a 48 x 48 grid (above the size where auto estimates and rests its losers): 30
+    // frames of a bumpy surface translating (mvavg exact, parallelogram far worse, so
+    // it rests, longer and longer), then 14 frames of the flat grid under a new shear
+    // every frame (parallelogram exact on any affine image of the plane, mvavg not)
+    let mut rng = Rng::new(31);
+    let mesh = common::grid(48, 48, 0.05, &mut rng);
+    let frames: Vec<Vec<f32>> = (0..44)
+        .map(|f| {
+            let (a, b) = (rng.range(0.8, 1.2) as f32, rng.range(-0.3, 0.3) as f32);
+            mesh.rest
+                .chunks_exact(3)
+                .flat_map(|p| {
+                    if f < 30 {
+                        [p[0] + 0.01 * f as f32, p[1], p[2]]
+                    } else {
+                        [a * p[0] + b * p[1], p[1], 0.0]
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
+    let auto = PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Parallelogram]);
+    let (_, stats) =
+        dynmesh::encode_with_stats(&seq, &options(Quantisation::Bits(12), auto)).unwrap();
+    let count = |p: Predictor| {
+        stats
+            .predictor_counts
+            .iter()
+            .find(|c| c.0 == p)
+            .map_or(0, |c| c.1)
+    };
+    // frame 0 is parallelogram anyway; of the 14 sheared frames at most the first 4
+    // pass while it rests (rests never exceed 4 frames)
+    assert!(
+        count(Predictor::Mvavg) >= 29,
+        "{:?}",
+        stats.predictor_counts
+    );
+    assert!(
+        count(Predictor::Parallelogram) >= 11,
+        "{:?}",
+        stats.predictor_counts
+    );
+}
+
 // ---------------------------------------------------------------------------------
 // the predictors' strengths
 
