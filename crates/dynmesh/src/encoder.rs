@@ -495,9 +495,7 @@ pub fn encode_with_coding(
         version.max(8)
     } else if predictive && header.predictor_set.contains(&Predictor::Mvrot) {
         version.max(7)
-    } else if coding == Coding::Predictive
-        && header.predictor_set.iter().any(|p| p.is_second_order())
-    {
+    } else if predictive && header.predictor_set.iter().any(|p| p.is_second_order()) {
         version.max(6)
     } else if used_window > 1 {
         version.max(5)
@@ -620,9 +618,8 @@ impl<'t> FrameEncoder<'t> {
     /// estimated bits are within [`ESTIMATE_MARGIN`] of the smallest estimate) entropy
     /// coded; the coded trial with the fewest bytes wins, the first on a tie. On such
     /// frames a candidate that keeps losing by far rests for a few frames
-    /// ([`PRUNE_MARGIN`]). With more
-    /// than one candidate the trials run on up to `threads` threads; the result does
-    /// not depend on how many.
+    /// ([`PRUNE_MARGIN`]). With more than one candidate the trials run on up to
+    /// `threads` threads; the result does not depend on how many.
     fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, QuantiseError> {
         // (predictor, reference distance): the previous frame's trials first, so that a
         // tie keeps the previous frame
@@ -707,11 +704,13 @@ impl<'t> FrameEncoder<'t> {
         // far off); the smallest coded trial wins, the first on a tie
         let all: Vec<usize> = (0..choices.len()).collect();
         // (a trial cannot panic on valid state; should one, it fails the frame)
-        let lost = QuantiseError::ResidualRange(0);
+        let panicked = QuantiseError::ResidualRange(0);
+        // (one candidate needs no estimate)
+        let estimate = estimating && choices.len() > 1;
         let quantised = on_threads(threads, &all, &choices, &mut self.scratch, |c, sc| {
-            quantise_trial(&shared, c, sc)
+            quantise_trial(&shared, c, sc, estimate)
         })
-        .ok_or(lost)?;
+        .ok_or(panicked)?;
         let mut estimates = Vec::with_capacity(choices.len());
         for r in quantised {
             estimates.push(r?);
@@ -735,7 +734,7 @@ impl<'t> FrameEncoder<'t> {
         let trials = on_threads(threads, &coded, &choices, &mut self.scratch, |c, sc| {
             code_trial(&shared, c, sc)
         })
-        .ok_or(lost)?;
+        .ok_or(panicked)?;
         let mut best: Option<(usize, Trial)> = None;
         for (&j, t) in coded.iter().zip(trials) {
             if best
@@ -858,12 +857,13 @@ struct Trial {
 }
 
 /// A trial's first half: predicts and quantises the frame with `(p, distance)` into
-/// `sc`; returns the estimated bits of its residuals (NaN without the rate table:
-/// every trial is then coded).
+/// `sc`; returns the estimated bits of its residuals when asked to `estimate` (NaN
+/// otherwise or without the rate table: the trial is then coded).
 fn quantise_trial(
     t: &TrialInputs<'_>,
     (p, distance): Choice,
     sc: &mut Scratch,
+    estimate: bool,
 ) -> Result<f64, QuantiseError> {
     // what the previous frame carries describes the previous frame only
     let nothing = Carry::default();
@@ -901,10 +901,10 @@ fn quantise_trial(
     )?;
     sc.blend = blend;
     Ok(match t.rate {
-        Some((table, prev_mag, _)) => {
+        Some((table, prev_mag, _)) if estimate => {
             table.estimate(t.traversal, &sc.residuals, prev_mag, &sc.rdo_mag)
         }
-        None => f64::NAN,
+        _ => f64::NAN,
     })
 }
 
@@ -978,15 +978,16 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
 const ESTIMATE_MARGIN: f64 = 0.02;
 
 /// Sends the candidates whose previous-frame trial lost by far (`(predictor,
-/// reference distance, lost)`) to rest from `frame` on: for 1, 2, then 4 frames at a
-/// time while they keep losing; a trial that did not lose wakes its candidate for good.
+/// reference distance, lost)`; trials of older references do not count) to rest from
+/// `frame` on: for 1, 2, then 4 frames at a time while they keep losing; a trial that
+/// did not lose wakes its candidate for good.
 fn rest_losers(
     rest: &mut [(usize, u32)],
     candidates: &[Predictor],
     frame: usize,
     trials: impl Iterator<Item = (Predictor, usize, bool)>,
 ) {
-    for (p, distance, lost) in trials {
+    for (p, _, lost) in trials.filter(|t| t.1 == 1) {
         let Some(r) = candidates
             .iter()
             .position(|&c| c == p)
@@ -994,9 +995,6 @@ fn rest_losers(
         else {
             continue;
         };
-        if distance != 1 {
-            continue;
-        }
         if lost {
             r.1 = r.1.saturating_add(1);
             r.0 = frame + 1 + (1usize << (r.1 - 1).min(PRUNE_DOUBLINGS));

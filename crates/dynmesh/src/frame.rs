@@ -415,7 +415,7 @@ fn mvavg_frame<P: Place, const KIND: u8>(
     // frame f - 2's own neighbour averages, when it computed them
     let have2 = KIND == MVAVG2 && carried2.holds(CarryKind::Averages, n);
     carry.prepare(CarryKind::Averages, n);
-    let mut moments = std::mem::take(&mut carry.moments);
+    let moments = &mut carry.moments;
     // the frames' origins: the first vertex in coding order
     let (mut origin_prev, mut origin_cur) = ([0.0; 3], [0.0; 3]);
     if KIND == MVROT_FAST {
@@ -459,15 +459,15 @@ fn mvavg_frame<P: Place, const KIND: u8>(
                     p,
                 )
             } else if KIND == MVROT_FAST {
-                rotation::predict_fast(&moments, traversal.rotation_support(i), now, before, p)
+                rotation::predict_fast(moments, traversal.rotation_support(i), now, before, p)
             } else {
                 predict::motion(now, before, p)
             }
         } else {
             predict::predict_temporal(Predictor::Mvavg, &support(traversal, i), prev, cur)
         };
-        let placed = sink.place(i, v, pred, cur);
-        if KIND == MVROT_FAST && placed.is_ok() {
+        sink.place(i, v, pred, cur)?;
+        if KIND == MVROT_FAST {
             let c = predict::at(cur, v);
             if i == 0 {
                 origin_cur = c;
@@ -476,12 +476,7 @@ fn mvavg_frame<P: Place, const KIND: u8>(
                 *m = rotation::moments(predict::at(prev, v), c, (origin_prev, origin_cur));
             }
         }
-        if let Err(e) = placed {
-            carry.moments = moments;
-            return Err(e);
-        }
     }
-    carry.moments = moments;
     Ok(())
 }
 

@@ -92,6 +92,21 @@ pub(crate) fn rotate(
     Some(apply(q, offset))
 }
 
+/// Horn's symmetric matrix `N(h)` of cross-covariance `h` (`Sxy = h[0][1]` and so on),
+/// each entry computed as written in spec section 6.3.
+#[inline]
+fn horn_matrix(h: &[[f64; 3]; 3]) -> [[f64; 4]; 4] {
+    let [[sxx, sxy, sxz], [syx, syy, syz], [szx, szy, szz]] = *h;
+    let (a01, a02, a03) = (syz - szy, szx - sxz, sxy - syx);
+    let (a12, a13, a23) = (sxy + syx, szx + sxz, syz + szy);
+    [
+        [(sxx + syy) + szz, a01, a02, a03],
+        [a01, (sxx - syy) - szz, a12, a13],
+        [a02, a12, (syy - sxx) - szz, a23],
+        [a03, a13, a23, (szz - sxx) - syy],
+    ]
+}
+
 /// `m * m` for symmetric `m`, rows in and out; entry `(r, s)` is `((m[r][0] m[0][s] +
 /// m[r][1] m[1][s]) + m[r][2] m[2][s]) + m[r][3] m[3][s]` (so the result is symmetric
 /// bit for bit: the products of `(s, r)` are the same numbers).
@@ -122,23 +137,15 @@ fn square(m: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
 /// stay between `2^-256` and 1 and need no further scaling.
 #[inline]
 fn dominant_quaternion(h: &[[f64; 3]; 3], norm: f64) -> Option<[f64; 4]> {
-    let [[sxx, sxy, sxz], [syx, syy, syz], [szx, szy, szz]] = *h;
     let shift = 2.0 * norm;
     let unit = 1.0 / (8.0 * norm);
-    let (d0, d1, d2, d3) = (
-        (((sxx + syy) + szz) + shift) * unit,
-        (((sxx - syy) - szz) + shift) * unit,
-        (((syy - sxx) - szz) + shift) * unit,
-        (((szz - sxx) - syy) + shift) * unit,
-    );
-    let (a01, a02, a03) = ((syz - szy) * unit, (szx - sxz) * unit, (sxy - syx) * unit);
-    let (a12, a13, a23) = ((sxy + syx) * unit, (szx + sxz) * unit, (syz + szy) * unit);
-    let mut m = [
-        [d0, a01, a02, a03],
-        [a01, d1, a12, a13],
-        [a02, a12, d2, a23],
-        [a03, a13, a23, d3],
-    ];
+    let mut m = horn_matrix(h);
+    for (k, row) in m.iter_mut().enumerate() {
+        row[k] += shift;
+        for x in row.iter_mut() {
+            *x *= unit;
+        }
+    }
     for _ in 0..SQUARINGS {
         m = square(&m);
     }
@@ -192,8 +199,8 @@ pub(crate) fn predict(
 }
 
 /// The terms one vertex adds to a `mvrot-fast` fit (predictor id 9, bitstream version
-/// 8; spec `spec/README.md` section 6.3): with `a` its position in the previous frame and `b` in this
-/// one, both less their frame's origin, `[a, b, a[r] * b[s] row by row, |a|², |b|²]`.
+/// 8; spec `spec/README.md` section 6.3): with `a` its position in the previous frame
+/// and `b` in this one, both less their frame's origin, `[a, b, a[r] * b[s] row by row, |a|², |b|²]`.
 /// Each vertex's are computed once a frame, when it is reconstructed, and a fit adds
 /// up its support's instead of re-centring every point.
 pub(crate) type Moments = [f64; MOMENT_TERMS];
@@ -232,7 +239,7 @@ const SQRT_3: f64 = 1.732_050_807_568_877_2;
 /// (nearly) repeated eigenvalue, where the column is rounding noise, comes this low.
 const ADJUGATE_FLOOR: f64 = 1.0 / (1u64 << 40) as f64;
 
-/// The support rows kept by each cofactor: all of `0..4` but one.
+/// The rows (or columns) a cofactor keeps of a 4 × 4 matrix: all of `0..4` but one.
 const KEEP: [[usize; 3]; 4] = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]];
 
 /// The cofactor `(-1)^(i+j) det(a without row i and column j)`, the 3 × 3 determinant
@@ -262,24 +269,13 @@ fn cofactor(a: &[[f64; 4]; 4], i: usize, j: usize) -> f64 {
 #[inline]
 fn bound_quaternion(h: &[[f64; 3]; 3], norm: f64, bound: f64) -> Option<[f64; 4]> {
     let unit = 1.0 / norm;
-    let [[sxx, sxy, sxz], [syx, syy, syz], [szx, szy, szz]] = h.map(|r| r.map(|x| x * unit));
     let l = bound * unit;
     // written so that NaN takes the bound too
     let l = if l <= SQRT_3 { l } else { SQRT_3 };
-    let (d0, d1, d2, d3) = (
-        ((sxx + syy) + szz) - l,
-        ((sxx - syy) - szz) - l,
-        ((syy - sxx) - szz) - l,
-        ((szz - sxx) - syy) - l,
-    );
-    let (a01, a02, a03) = (syz - szy, szx - sxz, sxy - syx);
-    let (a12, a13, a23) = (sxy + syx, szx + sxz, syz + szy);
-    let a = [
-        [d0, a01, a02, a03],
-        [a01, d1, a12, a13],
-        [a02, a12, d2, a23],
-        [a03, a13, a23, d3],
-    ];
+    let mut a = horn_matrix(&h.map(|r| r.map(|x| x * unit)));
+    for (k, row) in a.iter_mut().enumerate() {
+        row[k] -= l;
+    }
     let diag = [
         cofactor(&a, 0, 0),
         cofactor(&a, 1, 1),
