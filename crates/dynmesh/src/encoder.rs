@@ -13,7 +13,7 @@ use crate::rdo::{RateTable, RdoQuantiser};
 use crate::references;
 use crate::residuals::{self, Histograms};
 use crate::residuals_ctx::CtxCoder;
-use crate::residuals_rans::RansCoder;
+use crate::residuals_rans::{RansCoder, ShiftBuffers};
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 
@@ -814,7 +814,7 @@ struct Scratch {
     /// the magnitudes chosen so far by the rate-distortion optimisation
     rdo_mag: Vec<u16>,
     /// residual coding 3: the values coded for the residuals (each less its shift)
-    shifted: Vec<i32>,
+    shift: ShiftBuffers,
     /// the blend state a `blend` trial left
     blend: Option<BlendState>,
 }
@@ -945,12 +945,12 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
                 .cloned()
                 .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
             let (mut share, estimate, unshifted) =
-                coder.shift_frame(t.traversal, &sc.residuals, &mut sc.shifted);
+                coder.shift_frame(t.traversal, &sc.residuals, &mut sc.shift);
             // where the estimate promises little, code the frame without shift as well
             // and keep the smaller (the estimate can be wrong by a few percent)
             let plain = (share > 0 && estimate > 0.97 * unshifted).then(|| coder.clone());
             let values = if share > 0 {
-                &sc.shifted
+                &sc.shift.coded
             } else {
                 &sc.residuals
             };

@@ -104,9 +104,49 @@ fn decode_escape(dec: &mut RansDecoder<'_>, bucket: &mut RansModel<32>) -> Optio
     (m <= MAX_RESIDUAL as u32).then_some(m)
 }
 
+/// Residual coding 3, encoder side: a residual (coding order), the sum of its coded
+/// neighbours' residuals on its axis and their count.
+type Term = (i64, i64, usize);
+
+/// Residual coding 3, encoder side: [`RansCoder::shift_frame`]'s buffers, kept from
+/// frame to frame. `coded` receives the values to code.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct ShiftBuffers {
+    terms: Vec<Term>,
+    pub coded: Vec<i32>,
+}
+
+/// [`RansCoder::shift_frame`]'s estimated cost of a value `r`: `1 + log2(1 + |r|)` bits
+/// when `r != 0`, from a table for small magnitudes (the same values as computed).
+struct ValueBits([f64; 64]);
+
+impl ValueBits {
+    fn new() -> Self {
+        ValueBits(std::array::from_fn(|m| ValueBits::compute(m as u64)))
+    }
+
+    #[inline]
+    fn compute(m: u64) -> f64 {
+        if m == 0 {
+            0.0
+        } else {
+            1.0 + (1.0 + m as f64).log2()
+        }
+    }
+
+    #[inline]
+    fn of(&self, r: i64) -> f64 {
+        let m = r.unsigned_abs();
+        self.0
+            .get(m as usize)
+            .copied()
+            .unwrap_or_else(|| ValueBits::compute(m))
+    }
+}
+
 /// Residual coding 3: the coded values for `share` from [`RansCoder::shift_frame`]'s
 /// terms (each residual less its shift) into `out`; false if one leaves the range.
-fn shifted_values(terms: &[(i64, i64, usize)], share: u8, out: &mut Vec<i32>) -> bool {
+fn shifted_values(terms: &[Term], share: u8, out: &mut Vec<i32>) -> bool {
     out.clear();
     out.reserve(terms.len());
     for &(x, sum, n) in terms {
@@ -234,37 +274,42 @@ impl RansCoder {
         &mut self,
         traversal: &Traversal,
         residuals: &[i32],
-        coded: &mut Vec<i32>,
+        buffers: &mut ShiftBuffers,
     ) -> (u8, f64, f64) {
-        let terms = self.shift_terms(traversal, residuals);
-        let (mut xy, mut yy) = (0.0f64, 0.0f64);
-        for &(x, sum, n) in &terms {
-            if n > 0 {
+        let ShiftBuffers { terms, coded } = buffers;
+        self.shift_terms(traversal, residuals, terms);
+        let bits = ValueBits::new();
+        // the fit's sums and share 0's cost in one pass; a term without neighbours or
+        // with a zero sum adds (+-)0 to the sums, which changes neither
+        let (mut xy, mut yy, mut zero) = (0.0f64, 0.0f64, 0.0f64);
+        for &(x, sum, n) in terms.iter() {
+            if n > 0 && sum != 0 {
                 let mean = sum as f64 / n as f64;
                 xy += x as f64 * mean;
                 yy += mean * mean;
             }
+            zero += bits.of(x);
         }
         if yy <= 0.0 || xy <= 0.0 {
             return (0, 0.0, 0.0);
         }
         let fit = (8.0 * xy / yy).round().clamp(0.0, f64::from(MAX_SHARE)) as u8;
         let cost = |share: u8| -> Option<f64> {
-            let mut bits = 0.0;
-            for &(x, sum, n) in &terms {
+            let mut total = 0.0;
+            for &(x, sum, n) in terms.iter() {
                 let r = x - neighbour_shift(share, sum, n);
                 if r.abs() > i64::from(MAX_RESIDUAL) {
                     return None;
                 }
-                if r != 0 {
-                    bits += 1.0 + (1.0 + r.unsigned_abs() as f64).log2();
-                }
+                total += bits.of(r);
             }
-            Some(bits)
+            Some(total)
         };
-        let zero = cost(0).unwrap_or(f64::INFINITY);
         let mut best = (0u8, zero);
-        for share in [fit.div_ceil(2), fit] {
+        let half = fit.div_ceil(2);
+        // the fit may be its own half (1): each share is costed once
+        let shares = if half == fit { [half, 0] } else { [half, fit] };
+        for share in shares {
             if share > 0 {
                 if let Some(c) = cost(share) {
                     if c < best.1 {
@@ -274,22 +319,22 @@ impl RansCoder {
             }
         }
         // cost() has checked the range of a chosen share, so this always fills `coded`
-        if best.0 > 0 && !shifted_values(&terms, best.0, coded) {
+        if best.0 > 0 && !shifted_values(terms, best.0, coded) {
             return (0, zero, zero);
         }
         (best.0, best.1, zero)
     }
 
-    /// Per residual (coding order): its value, the sum of its coded neighbours'
-    /// residuals on its axis, and their count (`cur_res` serves as the residuals by
-    /// vertex).
-    fn shift_terms(&mut self, traversal: &Traversal, residuals: &[i32]) -> Vec<(i64, i64, usize)> {
+    /// Per residual (coding order), into `terms`: its value, the sum of its coded
+    /// neighbours' residuals on its axis, and their count (`cur_res` serves as the
+    /// residuals by vertex).
+    fn shift_terms(&mut self, traversal: &Traversal, residuals: &[i32], terms: &mut Vec<Term>) {
         let order = traversal.order();
         self.cur_res.clear();
         self.cur_res.resize(order.len() * 3, 0);
-        let mut terms = Vec::with_capacity(residuals.len());
-        for (i, (&v, r)) in order.iter().zip(residuals.chunks_exact(3)).enumerate() {
-            let nb = traversal.coded_neighbours(i);
+        terms.clear();
+        terms.reserve(residuals.len());
+        for (v, nb, r) in traversal.with_values(residuals) {
             let sums = residual_sums(&self.cur_res, nb);
             for (&x, &sum) in r.iter().zip(&sums) {
                 terms.push((i64::from(x), sum, nb.len()));
@@ -299,7 +344,6 @@ impl RansCoder {
                 c.copy_from_slice(r);
             }
         }
-        terms
     }
 
     /// Codes `residuals` with residual coding 3 and the given `share` (the share byte
@@ -312,7 +356,8 @@ impl RansCoder {
         enc: &mut RansEncoder,
         share: u8,
     ) -> Option<Vec<u8>> {
-        let terms = self.shift_terms(traversal, residuals);
+        let mut terms = Vec::new();
+        self.shift_terms(traversal, residuals, &mut terms);
         let mut coded = Vec::new();
         shifted_values(&terms, share, &mut coded)
             .then(|| self.encode_reusing(traversal, &coded, enc))
@@ -321,7 +366,8 @@ impl RansCoder {
     /// The share [`RansCoder::shift_frame`] chooses.
     #[cfg(test)]
     pub fn choose_share(&mut self, traversal: &Traversal, residuals: &[i32]) -> u8 {
-        self.shift_frame(traversal, residuals, &mut Vec::new()).0
+        self.shift_frame(traversal, residuals, &mut ShiftBuffers::default())
+            .0
     }
 
     /// Decodes one frame's residuals into `out` (coding order).
@@ -568,6 +614,23 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn value_bits_table_holds_the_computed_costs() {
+        let bits = ValueBits::new();
+        for r in -200i64..=200 {
+            let expected = if r == 0 {
+                0.0
+            } else {
+                1.0 + (1.0 + r.unsigned_abs() as f64).log2()
+            };
+            assert_eq!(bits.of(r).to_bits(), expected.to_bits(), "{r}");
+        }
+        assert_eq!(
+            bits.of(i64::from(MAX_RESIDUAL)),
+            ValueBits::compute(MAX_RESIDUAL as u64)
+        );
     }
 
     #[test]

@@ -250,7 +250,12 @@ impl RansEncoder {
                 words.push(s as u16);
                 s >>= 16;
             }
-            x[lane] = ((s / freq) << scale) + (s % freq) + u32::from(op.cum);
+            // raw bits (frequency 1) need no division: the same state, one shift
+            x[lane] = if freq == 1 {
+                (s << scale) + u32::from(op.cum)
+            } else {
+                ((s / freq) << scale) + (s % freq) + u32::from(op.cum)
+            };
         }
         let mut out = Vec::with_capacity(STATE_BYTES + 2 * words.len());
         for s in x {
