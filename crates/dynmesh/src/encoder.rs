@@ -885,6 +885,8 @@ fn quantise_trial(
         cur_mag: &mut sc.rdo_mag,
         traversal: t.traversal,
         lambda,
+        estimating: estimate,
+        bits: 0.0,
     });
     frame::quantise_frame(
         &params,
@@ -900,10 +902,8 @@ fn quantise_trial(
         rdo.as_mut(),
     )?;
     sc.blend = blend;
-    Ok(match t.rate {
-        Some((table, prev_mag, _)) if estimate => {
-            table.estimate(t.traversal, &sc.residuals, prev_mag, &sc.rdo_mag)
-        }
+    Ok(match rdo {
+        Some(r) if estimate => r.bits,
         _ => f64::NAN,
     })
 }

@@ -75,6 +75,19 @@ impl RateTable {
 }
 
 impl RateTable {
+    /// Adds to `total` the estimated bits of a residual of magnitude `m` with token
+    /// model `t` and bucket model `b`: [`RateTable::bits`] of its token (and first
+    /// bucket when it escapes), then twice its bucket's raw bits (two additions, in
+    /// that order).
+    #[inline]
+    fn add_residual_bits(&self, total: &mut f64, t: usize, b: usize, m: u32) {
+        *total += f64::from(self.bits(t, b, m.min(ESC)));
+        if m >= ESC {
+            let g = 31 - (m - ESC + 1).leading_zeros();
+            *total += 2.0 * f64::from(g);
+        }
+    }
+
     /// What the residual coder would spend on `residuals` (coding order, x y z per
     /// vertex) with the models as they stand at the start of the frame: the sum of
     /// [`RateTable::bits`] in each residual's context, an escaped magnitude counted as
@@ -82,6 +95,7 @@ impl RateTable {
     /// frame's magnitudes by vertex and axis (as [`RdoQuantiser`] leaves them),
     /// `prev_mag` the previous frame's. An estimate for choosing between trials: the
     /// models adapt within the frame and residual coding 3 codes shifted values.
+    #[cfg(test)]
     pub fn estimate(
         &self,
         traversal: &Traversal,
@@ -98,11 +112,7 @@ impl RateTable {
                 let p = prev_mag.get(base + k).map_or(0, |&m| u32::from(m));
                 let m = x.unsigned_abs();
                 let (t, b) = models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
-                bits += f64::from(self.bits(t, b, m.min(ESC)));
-                if m >= ESC {
-                    let g = 31 - (m - ESC + 1).leading_zeros();
-                    bits += 2.0 * f64::from(g);
-                }
+                self.add_residual_bits(&mut bits, t, b, m);
                 before = m.min(65535);
             }
         }
@@ -112,13 +122,19 @@ impl RateTable {
 
 /// The per-frame state of the optimisation: the rate table, the residual magnitudes
 /// of the previous frame (by vertex and axis, as the coder keeps them) and those chosen
-/// so far in this frame.
+/// so far in this frame. With `estimating`, it also adds up what the chosen residuals
+/// cost ([`RdoQuantiser::bits`]): the same sum, in the same order, as
+/// [`RateTable::estimate`] of the frame, without a second pass over it.
 pub(crate) struct RdoQuantiser<'a> {
     pub table: &'a RateTable,
     pub prev_mag: &'a [u16],
     pub cur_mag: &'a mut Vec<u16>,
     pub traversal: &'a Traversal,
     pub lambda: f64,
+    pub estimating: bool,
+    /// With `estimating`, the estimated bits of the residuals chosen since
+    /// [`RdoQuantiser::start`].
+    pub bits: f64,
 }
 
 impl RdoQuantiser<'_> {
@@ -126,6 +142,7 @@ impl RdoQuantiser<'_> {
     pub fn start(&mut self) {
         self.cur_mag.clear();
         self.cur_mag.resize(self.prev_mag.len(), 0);
+        self.bits = 0.0;
     }
 
     /// The indexes of vertex `v` at coding position `i`: for each axis `q[k]` (the
@@ -135,20 +152,22 @@ impl RdoQuantiser<'_> {
     pub fn choose(&mut self, i: usize, v: u32, x: [f64; 3], mut q: [i32; 3]) -> [i32; 3] {
         let base = v as usize * 3;
         // only magnitudes 1..=ESC have a cheaper neighbour within one step
-        if q.iter().any(|&qk| (1..=ESC).contains(&qk.unsigned_abs())) {
+        if self.estimating || q.iter().any(|&qk| (1..=ESC).contains(&qk.unsigned_abs())) {
             let nb = self.traversal.coded_neighbours(i);
             let sums = magnitude_sums(self.cur_mag, nb);
             let mut before = 0;
             for k in 0..3 {
                 let p = self.prev_mag.get(base + k).map_or(0, |&m| u32::from(m));
+                let context = || models(k, activity(k, sums[k], nb.len() as u32, before, p), p);
                 let m = q[k].unsigned_abs();
+                let mut models_used = None;
                 if (1..=ESC).contains(&m) {
                     let toward = q[k] - q[k].signum();
                     let e0 = x[k] - f64::from(q[k]);
                     let e1 = x[k] - f64::from(toward);
                     if e1.abs() <= 1.0 {
-                        let a = activity(k, sums[k], nb.len() as u32, before, p);
-                        let (t, b) = models(k, a, p);
+                        let (t, b) = context();
+                        models_used = Some((t, b));
                         let j0 = e0 * e0 + self.lambda * f64::from(self.table.bits(t, b, m));
                         let j1 = e1 * e1 + self.lambda * f64::from(self.table.bits(t, b, m - 1));
                         if j1 < j0 {
@@ -156,7 +175,12 @@ impl RdoQuantiser<'_> {
                         }
                     }
                 }
-                before = q[k].unsigned_abs().min(65535);
+                let m = q[k].unsigned_abs();
+                if self.estimating {
+                    let (t, b) = models_used.unwrap_or_else(context);
+                    self.table.add_residual_bits(&mut self.bits, t, b, m);
+                }
+                before = m.min(65535);
             }
         }
         if let Some(slot) = self.cur_mag.get_mut(base..base + 3) {
@@ -165,5 +189,55 @@ impl RdoQuantiser<'_> {
             }
         }
         q
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::residuals_rans::tests::grid;
+
+    #[test]
+    fn the_running_estimate_is_the_frames_estimate() {
+        // a 12 x 12 grid, residuals in steps from small to escaped
+        let traversal = grid(12);
+        let count = traversal.order().len();
+        let table = RateTable::new(
+            |t, s| 0.5 + ((t * 7 + s * 3) % 11) as f32 * 0.37,
+            |b| 1.0 + b as f32 * 0.1,
+        );
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let prev_mag: Vec<u16> = (0..count * 3).map(|_| (next() % 40) as u16).collect();
+        let mut cur_mag = Vec::new();
+        let mut rdo = RdoQuantiser {
+            table: &table,
+            prev_mag: &prev_mag,
+            cur_mag: &mut cur_mag,
+            traversal: &traversal,
+            lambda: RDO_LAMBDA,
+            estimating: true,
+            bits: f64::NAN,
+        };
+        rdo.start();
+        let mut residuals = Vec::new();
+        for (i, &v) in traversal.order().iter().enumerate() {
+            let x: [f64; 3] = std::array::from_fn(|_| {
+                let r = next();
+                let scale = [0.7, 3.0, 40.0][(r % 3) as usize];
+                ((r >> 8) % 20_000) as f64 / 10_000.0 * scale - scale
+            });
+            let q = x.map(|xk| crate::quant::quantise_steps(xk).unwrap());
+            residuals.extend_from_slice(&rdo.choose(i, v, x, q));
+        }
+        let running = rdo.bits;
+        let whole = table.estimate(&traversal, &residuals, &prev_mag, &cur_mag);
+        assert!(running > 0.0);
+        assert_eq!(running.to_bits(), whole.to_bits(), "{running} {whole}");
     }
 }

@@ -486,7 +486,7 @@ impl RansCoder {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::sequence::Connectivity;
 
@@ -501,7 +501,8 @@ mod tests {
         }
     }
 
-    fn grid(n: u32) -> Traversal {
+    /// The traversal of an `n` × `n` grid of triangle pairs.
+    pub(crate) fn grid(n: u32) -> Traversal {
         let mut tris = Vec::new();
         for y in 0..n - 1 {
             for x in 0..n - 1 {
