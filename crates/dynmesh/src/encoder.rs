@@ -813,7 +813,8 @@ struct Scratch {
     rans_ops: RansEncoder,
     /// the magnitudes chosen so far by the rate-distortion optimisation
     rdo_mag: Vec<u16>,
-    /// residual coding 3: the values coded for the residuals (each less its shift)
+    /// residual coding 3: the share choice's buffers, with the values coded for the
+    /// residuals (each less its shift)
     shift: ShiftBuffers,
     /// the blend state a `blend` trial left
     blend: Option<BlendState>,

@@ -195,6 +195,7 @@ impl RdoQuantiser<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::entropy::testutil::XorShift;
     use crate::residuals_rans::tests::grid;
 
     #[test]
@@ -206,14 +207,8 @@ mod tests {
             |t, s| 0.5 + ((t * 7 + s * 3) % 11) as f32 * 0.37,
             |b| 1.0 + b as f32 * 0.1,
         );
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        let prev_mag: Vec<u16> = (0..count * 3).map(|_| (next() % 40) as u16).collect();
+        let mut rng = XorShift::new(0x2545_f491_4f6c_dd1d);
+        let prev_mag: Vec<u16> = (0..count * 3).map(|_| rng.below(40) as u16).collect();
         let mut cur_mag = Vec::new();
         let mut rdo = RdoQuantiser {
             table: &table,
@@ -228,9 +223,8 @@ mod tests {
         let mut residuals = Vec::new();
         for (i, &v) in traversal.order().iter().enumerate() {
             let x: [f64; 3] = std::array::from_fn(|_| {
-                let r = next();
-                let scale = [0.7, 3.0, 40.0][(r % 3) as usize];
-                ((r >> 8) % 20_000) as f64 / 10_000.0 * scale - scale
+                let scale = [0.7, 3.0, 40.0][rng.below(3) as usize];
+                f64::from(rng.below(20_000)) / 10_000.0 * scale - scale
             });
             let q = x.map(|xk| crate::quant::quantise_steps(xk).unwrap());
             residuals.extend_from_slice(&rdo.choose(i, v, x, q));

@@ -147,6 +147,17 @@ fn grid_triangles(w: u32, h: u32) -> Vec<[u32; 3]> {
     tris
 }
 
+/// A `w x h` vertex grid of spacing 1/8 in x and y, bumped in z by `rng`'s
+/// coordinates divided by `bump` (one draw per vertex, in vertex order).
+fn bumpy_grid(w: u32, h: u32, rng: &mut Rng, bump: f32) -> Vec<f32> {
+    (0..w * h)
+        .flat_map(|v| {
+            let (x, y) = ((v % w) as f32 / 8.0, (v / w) as f32 / 8.0);
+            [x, y, rng.coord() / bump]
+        })
+        .collect()
+}
+
 fn frames_of(
     rest: &[f32],
     count: usize,
@@ -410,13 +421,7 @@ fn nbr_cases() -> Vec<Case> {
 fn ref_cases() -> Vec<Case> {
     let (w, h) = (8u32, 7u32);
     let tris = grid_triangles(w, h);
-    let mut rng = Rng(0x05EE_D0F1_00F5_u64);
-    let rest: Vec<f32> = (0..w * h)
-        .flat_map(|v| {
-            let (x, y) = ((v % w) as f32 / 8.0, (v / w) as f32 / 8.0);
-            [x, y, rng.coord() / 16.0]
-        })
-        .collect();
+    let rest = bumpy_grid(w, h, &mut Rng(0x05EE_D0F1_00F5_u64), 16.0);
     let bend = [0.0f32, 0.25, 0.5, 0.25];
     let frames = frames_of(&rest, 13, |t, _, p| {
         let b = bend[t % 4];
@@ -475,13 +480,7 @@ fn ref_cases() -> Vec<Case> {
 fn second_order_cases() -> Vec<Case> {
     let (w, h) = (9u32, 6u32);
     let tris = grid_triangles(w, h);
-    let mut rng = Rng(0x0D0E_0F10_1112_1314);
-    let rest: Vec<f32> = (0..w * h)
-        .flat_map(|v| {
-            let (x, y) = ((v % w) as f32 / 8.0, (v / w) as f32 / 8.0);
-            [x, y, rng.coord() / 32.0]
-        })
-        .collect();
+    let rest = bumpy_grid(w, h, &mut Rng(0x0D0E_0F10_1112_1314), 32.0);
     let frames = frames_of(&rest, 10, |t, _, p| {
         let b = 0.01 * (t * t) as f32;
         [
@@ -651,13 +650,7 @@ fn fast_rotation_cases() -> Vec<Case> {
 fn rotation_inputs() -> (Sequence, Sequence) {
     let (w, h) = (9u32, 8u32);
     let tris = grid_triangles(w, h);
-    let mut rng = Rng(0x0707_0707_1234_5678);
-    let rest: Vec<f32> = (0..w * h)
-        .flat_map(|v| {
-            let (x, y) = ((v % w) as f32 / 8.0, (v / w) as f32 / 8.0);
-            [x, y, rng.coord() / 32.0]
-        })
-        .collect();
+    let rest = bumpy_grid(w, h, &mut Rng(0x0707_0707_1234_5678), 32.0);
     let frames = frames_of(&rest, 10, |t, _, p| {
         // turn about y by an angle growing along x (a bend that rotates each patch);
         // cos and sin from the rational half-angle form, so that the input is the same

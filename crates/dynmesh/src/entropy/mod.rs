@@ -22,7 +22,7 @@ mod model;
 mod rans;
 mod residual;
 #[cfg(test)]
-mod testutil;
+pub(crate) mod testutil;
 
 use std::fmt;
 
