@@ -17,7 +17,8 @@ use crate::rdo::RateTable;
 use crate::traversal::Traversal;
 
 use crate::residuals_ctx::{
-    activity, end_error, magnitude_sums, models, BUCKETS, CONTEXTS, ESC, N_LEVELS, P_LEVELS, TOKENS,
+    activity, divide_small, end_error, magnitude_sums, models, BUCKETS, CONTEXTS, ESC, N_LEVELS,
+    P_LEVELS, SMALL_DIVISORS, TOKENS,
 };
 
 /// The initial counts of the token models of neighbour level `ln`: `32 >> d` (at least
@@ -57,16 +58,29 @@ pub(crate) const MAX_SHARE: u8 = 8;
 /// neighbours or share.
 #[inline]
 pub(crate) fn neighbour_shift(share: u8, sum: i64, n: usize) -> i64 {
+    if sum.unsigned_abs() < 1 << 20 && n < SMALL_DIVISORS {
+        // floor((2 share sum + 8 n) / 16 n) = floor(floor((share sum + 4 n) / 8) / n),
+        // with |share sum + 4 n| < 2^28 for every u8 share; without a branch on the
+        // data: a zero share or sum gives floor(floor(n / 2) / n) = 0
+        let y = (i64::from(share) * sum + 4 * n as i64) >> 3;
+        return floor_div_small(y, n);
+    }
     if n == 0 || share == 0 || sum == 0 {
         return 0;
     }
-    // the same value in 32 bits where it fits (a shorter division on most CPUs)
-    if sum.unsigned_abs() < 1 << 20 && n < 1 << 16 {
-        let (sum, n) = (sum as i32, n as i32);
-        return i64::from((2 * i32::from(share) * sum + 8 * n).div_euclid(16 * n));
-    }
     let n = n as i64;
     (2 * i64::from(share) * sum + 8 * n).div_euclid(16 * n)
+}
+
+/// `floor(y / n)` for `|y| < 2^25` and `n` in `1..SMALL_DIVISORS`, and 0 for `n = 0`,
+/// without a division or a branch: a negative `y` is `!u` for `u = -y - 1 >= 0`, and
+/// `floor(!u / n) = !floor(u / n)`.
+#[inline]
+fn floor_div_small(y: i64, n: usize) -> i64 {
+    let neg = y >> 63;
+    let u = (y ^ neg) as u32;
+    let any = -i64::from(n != 0);
+    (i64::from(divide_small(u, n)) ^ neg) & any
 }
 
 /// The rANS lane every operation uses (the stream has one state).
@@ -125,7 +139,8 @@ impl ValueBits {
         ValueBits(std::array::from_fn(|m| ValueBits::compute(m as u64)))
     }
 
-    #[inline]
+    #[cold]
+    #[inline(never)]
     fn compute(m: u64) -> f64 {
         if m == 0 {
             0.0
@@ -277,48 +292,35 @@ impl RansCoder {
         buffers: &mut ShiftBuffers,
     ) -> (u8, f64, f64) {
         let ShiftBuffers { terms, coded } = buffers;
-        self.shift_terms(traversal, residuals, terms);
         let bits = ValueBits::new();
-        // the fit's sums and share 0's cost in one pass; a term without neighbours or
-        // with a zero sum adds (+-)0 to the sums, which changes neither
-        let (mut xy, mut yy, mut zero) = (0.0f64, 0.0f64, 0.0f64);
-        for &(x, sum, n) in terms.iter() {
-            if n > 0 && sum != 0 {
-                let mean = sum as f64 / n as f64;
-                xy += x as f64 * mean;
-                yy += mean * mean;
-            }
-            zero += bits.of(x);
-        }
+        let [xy, yy, zero] = self.shift_terms(traversal, residuals, terms, &bits);
         if yy <= 0.0 || xy <= 0.0 {
             return (0, 0.0, 0.0);
         }
         let fit = (8.0 * xy / yy).round().clamp(0.0, f64::from(MAX_SHARE)) as u8;
-        let cost = |share: u8| -> Option<f64> {
-            let mut total = 0.0;
-            for &(x, sum, n) in terms.iter() {
-                let r = x - neighbour_shift(share, sum, n);
-                if r.abs() > i64::from(MAX_RESIDUAL) {
-                    return None;
-                }
-                total += bits.of(r);
-            }
-            Some(total)
-        };
-        let mut best = (0u8, zero);
         let half = fit.div_ceil(2);
-        // the fit may be its own half (1): each share is costed once
-        let shares = if half == fit { [half, 0] } else { [half, fit] };
-        for share in shares {
-            if share > 0 {
-                if let Some(c) = cost(share) {
-                    if c < best.1 {
-                        best = (share, c);
-                    }
-                }
+        // the costs of both shares in one pass, each added up in coding order as if
+        // alone; a share whose values leave the coder's range is out (the fit may be
+        // its own half, 1: it is then costed once)
+        let (mut cost_half, mut cost_fit) = (0.0f64, 0.0f64);
+        let (mut half_ok, mut fit_ok) = (half > 0, fit > half);
+        for &(x, sum, n) in terms.iter() {
+            let (rh, rf) = (
+                x - neighbour_shift(half, sum, n),
+                x - neighbour_shift(fit, sum, n),
+            );
+            half_ok &= rh.abs() <= i64::from(MAX_RESIDUAL);
+            fit_ok &= rf.abs() <= i64::from(MAX_RESIDUAL);
+            cost_half += bits.of(rh);
+            cost_fit += bits.of(rf);
+        }
+        let mut best = (0u8, zero);
+        for (share, ok, cost) in [(half, half_ok, cost_half), (fit, fit_ok, cost_fit)] {
+            if ok && cost < best.1 {
+                best = (share, cost);
             }
         }
-        // cost() has checked the range of a chosen share, so this always fills `coded`
+        // a chosen share has had its range checked, so this always fills `coded`
         if best.0 > 0 && !shifted_values(terms, best.0, coded) {
             return (0, zero, zero);
         }
@@ -327,23 +329,43 @@ impl RansCoder {
 
     /// Per residual (coding order), into `terms`: its value, the sum of its coded
     /// neighbours' residuals on its axis, and their count (`cur_res` serves as the
-    /// residuals by vertex).
-    fn shift_terms(&mut self, traversal: &Traversal, residuals: &[i32], terms: &mut Vec<Term>) {
+    /// residuals by vertex). Returns, added up in the same order, the least-squares
+    /// fit's sums `x * mean` and `mean * mean` (`mean = sum / n`) and share 0's
+    /// estimated cost. A term without neighbours or with a zero sum adds (+-)0 to the
+    /// fit's sums, which changes neither (they start at +0, and a sum of non-zero
+    /// terms is never -0).
+    fn shift_terms(
+        &mut self,
+        traversal: &Traversal,
+        residuals: &[i32],
+        terms: &mut Vec<Term>,
+        bits: &ValueBits,
+    ) -> [f64; 3] {
         let order = traversal.order();
         self.cur_res.clear();
         self.cur_res.resize(order.len() * 3, 0);
         terms.clear();
         terms.reserve(residuals.len());
+        let (mut xy, mut yy, mut zero) = (0.0f64, 0.0f64, 0.0f64);
         for (v, nb, r) in traversal.with_values(residuals) {
             let sums = residual_sums(&self.cur_res, nb);
+            let n = nb.len();
             for (&x, &sum) in r.iter().zip(&sums) {
-                terms.push((i64::from(x), sum, nb.len()));
+                let x = i64::from(x);
+                // without a branch on the data: with a zero sum (always so without
+                // neighbours) the mean is 0
+                let mean = sum as f64 / n.max(1) as f64;
+                xy += x as f64 * mean;
+                yy += mean * mean;
+                zero += bits.of(x);
+                terms.push((x, sum, n));
             }
             let v = v as usize * 3;
             if let Some(c) = self.cur_res.get_mut(v..v + 3) {
                 c.copy_from_slice(r);
             }
         }
+        [xy, yy, zero]
     }
 
     /// Codes `residuals` with residual coding 3 and the given `share` (the share byte
@@ -357,7 +379,7 @@ impl RansCoder {
         share: u8,
     ) -> Option<Vec<u8>> {
         let mut terms = Vec::new();
-        self.shift_terms(traversal, residuals, &mut terms);
+        self.shift_terms(traversal, residuals, &mut terms, &ValueBits::new());
         let mut coded = Vec::new();
         shifted_values(&terms, share, &mut coded)
             .then(|| self.encode_reusing(traversal, &coded, enc))
@@ -613,6 +635,40 @@ pub(crate) mod tests {
                     let want = (exact + 0.5).floor() as i64;
                     assert_eq!(neighbour_shift(share, sum, n), want, "{share} {sum} {n}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn small_counts_divide_by_their_reciprocals_exactly() {
+        // every count of the table, every share a byte holds, and sums over the
+        // whole range of the reciprocal path (dense near 0, then every 997th, then its
+        // ends), against the division it replaces
+        let mut sums: Vec<i64> = (-5000..=5000).collect();
+        sums.extend((-(1i64 << 20) + 1..1 << 20).step_by(997));
+        sums.extend([(1 << 20) - 1, -(1 << 20) + 1, (1 << 20) - 2, -(1 << 20) + 2]);
+        for n in 1..SMALL_DIVISORS {
+            for share in (1..=MAX_SHARE).chain([9, 100, 255]) {
+                for &sum in &sums {
+                    let n64 = n as i64;
+                    let want = (2 * i64::from(share) * sum + 8 * n64).div_euclid(16 * n64);
+                    assert_eq!(neighbour_shift(share, sum, n), want, "{share} {sum} {n}");
+                }
+            }
+        }
+        for y in (-(1i64 << 25) + 1..1 << 25).step_by(9973) {
+            for n in 1..SMALL_DIVISORS {
+                assert_eq!(floor_div_small(y, n), y.div_euclid(n as i64), "{y} {n}");
+            }
+            assert_eq!(floor_div_small(y, 0), 0, "{y}");
+        }
+        // no neighbours or no share: no shift, whatever the sum
+        for &sum in &sums {
+            for share in 0..=MAX_SHARE {
+                assert_eq!(neighbour_shift(share, sum, 0), 0, "{share} {sum}");
+            }
+            for n in 1..SMALL_DIVISORS {
+                assert_eq!(neighbour_shift(0, sum, n), 0, "{sum} {n}");
             }
         }
     }

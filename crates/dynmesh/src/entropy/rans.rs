@@ -171,6 +171,30 @@ struct Op {
     cum: u16,
 }
 
+/// `ceil(2^64 / f)` for every frequency `f` in `2..=PROB_SCALE` (entries 0 and 1
+/// unused).
+static FREQUENCY_RECIPROCALS: [u64; PROB_SCALE as usize + 1] = {
+    let mut r = [0u64; PROB_SCALE as usize + 1];
+    let mut f = 2;
+    while f <= PROB_SCALE as usize {
+        r[f] = u64::MAX / f as u64 + 1;
+        f += 1;
+    }
+    r
+};
+
+/// `s / f` for a state `s` and a frequency `f` in `2..=PROB_SCALE`, without the
+/// division that would sit on the encoder's serial chain: `s * ceil(2^64 / f) / 2^64`
+/// exceeds `s / f` by less than `s / 2^64 < 2^-32`, while the fraction of `s / f` is at
+/// most `1 - 1/f` with `1/f >= 2^-12`, so the integer part is the quotient.
+#[inline]
+fn divide_by_frequency(s: u32, f: u32) -> u32 {
+    match FREQUENCY_RECIPROCALS.get(f as usize) {
+        Some(&m) if f >= 2 => ((u128::from(s) * u128::from(m)) >> 64) as u32,
+        _ => s / f.max(1),
+    }
+}
+
 /// Records operations in decoding order, then writes them in reverse.
 #[derive(Clone, Debug, Default)]
 pub struct RansEncoder {
@@ -250,11 +274,13 @@ impl RansEncoder {
                 words.push(s as u16);
                 s >>= 16;
             }
-            // raw bits (frequency 1) need no division: the same state, one shift
+            // raw bits (frequency 1) need no division: the same state, one shift;
+            // symbols divide by their frequency's reciprocal
             x[lane] = if freq == 1 {
                 (s << scale) + u32::from(op.cum)
             } else {
-                ((s / freq) << scale) + (s % freq) + u32::from(op.cum)
+                let q = divide_by_frequency(s, freq);
+                ((q << scale) + (s - q * freq)) + u32::from(op.cum)
             };
         }
         let mut out = Vec::with_capacity(STATE_BYTES + 2 * words.len());
@@ -477,6 +503,41 @@ mod tests {
             let (back, end) = decode(&bytes, &items);
             assert_eq!(back, normalised(&items), "seed {seed}");
             assert_eq!(end, Ok(()), "seed {seed}");
+        }
+    }
+
+    #[test]
+    fn frequency_reciprocals_give_the_quotients() {
+        // every frequency; states at both sides of multiples of it across the whole
+        // u32 range, and the largest states
+        for f in 1..=PROB_SCALE {
+            let mut states = vec![0, 1, u32::MAX, u32::MAX - 1, RANS_L, RANS_L - 1];
+            for k in [
+                1u64,
+                2,
+                3,
+                255,
+                65_535,
+                65_536,
+                1 << 20,
+                (1 << 32) / u64::from(f),
+            ] {
+                let m = k * u64::from(f);
+                for s in [m.wrapping_sub(1), m, m + 1] {
+                    if let Ok(s) = u32::try_from(s) {
+                        states.push(s);
+                    }
+                }
+            }
+            for s in states {
+                assert_eq!(divide_by_frequency(s, f), s / f, "{s} / {f}");
+            }
+        }
+        let mut rng = XorShift::new(0x9e37_79b9);
+        for _ in 0..1_000_000 {
+            let f = rng.below(PROB_SCALE - 1) + 2;
+            let s = rng.next_u32();
+            assert_eq!(divide_by_frequency(s, f), s / f, "{s} / {f}");
         }
     }
 
