@@ -131,6 +131,17 @@ def load(name, ds):
     return None
 
 
+def sequences(names, default, ds=os.path.join('..', 'shared', 'datasets')):
+    """(name, P, triangles) for each of `names` (or `default`) found under `ds`; says which are
+    skipped."""
+    for name in names or default:
+        data = load(name, ds) if os.path.isdir(os.path.join(ds, name)) else None
+        if data is None:
+            print('skipping %s: not found under %s' % (name, os.path.abspath(ds)), flush=True)
+            continue
+        yield name, data[0], data[1]
+
+
 # ------------------------------------------------------------------ mesh: order, neighbours, operators
 class Op:
     """sparse averaging operator: out[r] = sum_j w_j X[c_j]"""
@@ -189,6 +200,7 @@ def build(nv, tris):
             S = S + sorted(cand, key=lambda x: -pos[x])[:KS - len(S)]
         Sidx[v, :len(S)] = S; W[v, :len(S)] = 1.0
     return dict(MN=mean_op(N), MA=mean_op(adj), PG=Op(r, c, w, nv), nN=np.array([len(x) for x in N]),
+                pos=pos, adj=adj, N=N,
                 Sidx=Sidx, W=W)
 
 

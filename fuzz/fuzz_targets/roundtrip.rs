@@ -50,7 +50,7 @@ fuzz_target!(|input: Input| {
     let Ok(seq) = Sequence::new(v, Connectivity::from_polygons(&faces), positions) else {
         return;
     };
-    let predictor = match input.predictor % 13 {
+    let predictor = match input.predictor % 14 {
         6 => PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
         7 => PredictorChoice::Fixed(Predictor::Mvavg2),
         8 => PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg, Predictor::Mvavg2]),
@@ -58,6 +58,7 @@ fuzz_target!(|input: Input| {
         10 => PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Mvavg2, Predictor::Mvrot]),
         11 => PredictorChoice::Fixed(Predictor::MvrotFast),
         12 => PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Mvavg2, Predictor::MvrotFast]),
+        13 => PredictorChoice::Fixed(Predictor::MultiParallelogram),
         p => PredictorChoice::Fixed(Predictor::ALL[usize::from(p) % 5]),
     };
     let options = EncodeOptions {

@@ -200,6 +200,7 @@ fn paper_options() -> EncodeOptions {
     EncodeOptions {
         residual_coding: ResidualCoding::V1,
         connectivity: dynmesh::ConnectivityCoding::Simple,
+        spatial_predictor: dynmesh::Predictor::Parallelogram,
         ..EncodeOptions::default()
     }
 }

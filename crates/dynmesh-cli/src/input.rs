@@ -106,6 +106,16 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Sequence, String> {
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// The names of the predictors `keep` accepts, comma-separated.
+fn predictor_names(keep: impl Fn(Predictor) -> bool) -> String {
+    Predictor::ALL
+        .into_iter()
+        .filter(|&p| keep(p))
+        .map(Predictor::name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The encoder options the flags ask for.
 pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
     let quantisation = if c.lossless {
@@ -118,7 +128,8 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
     let parse = |name: &str| {
         Predictor::from_name(name.trim()).ok_or_else(|| {
             format!(
-                "unknown predictor '{name}': expected one of parallelogram, average, elp, mvavg, angle, blend"
+                "unknown predictor '{name}': expected one of {}",
+                predictor_names(|_| true)
             )
         })
     };
@@ -137,7 +148,8 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
     let spatial_predictor = parse(&c.spatial)?;
     if !spatial_predictor.is_spatial() {
         return Err(format!(
-            "--spatial must be parallelogram or average, not {}",
+            "--spatial must be one of {}, not {}",
+            predictor_names(Predictor::is_spatial),
             c.spatial
         ));
     }

@@ -134,8 +134,8 @@ pub struct CodecArgs {
     pub lossless: bool,
     /// Predictor: auto (the default: each frame tries --predictors and keeps the
     /// smallest), blend (per-vertex adaptive), mvrot-fast, mvrot, mvavg, mvavg2, angle,
-    /// elp, parallelogram or average. The paper's setup: `--predictor auto --predictors
-    /// angle,mvavg --residual-coding v1`.
+    /// elp, parallelogram, multi-parallelogram or average. The paper's setup: `--predictor
+    /// auto --predictors angle,mvavg --residual-coding v1 --spatial parallelogram`.
     #[arg(long, default_value = "auto")]
     pub predictor: String,
     /// The set auto chooses from per frame (comma-separated). The default: mvavg,
@@ -144,8 +144,10 @@ pub struct CodecArgs {
     /// slower fit); the paper's is angle,mvavg.
     #[arg(long, default_value = "mvavg,mvavg2,mvrot-fast", value_delimiter = ',')]
     pub predictors: Vec<String>,
-    /// Spatial predictor of the first frame: parallelogram or average.
-    #[arg(long, default_value = "parallelogram")]
+    /// Spatial predictor of the first frame: multi-parallelogram (the default: the mean
+    /// of all the vertex's parallelograms with coded corners, bitstream version 9),
+    /// parallelogram (the gate's alone, as before) or average.
+    #[arg(long, default_value = "multi-parallelogram")]
     pub spatial: String,
     /// Connectivity coding: degree (degree-driven contexts, bitstream v3, default),
     /// compressed (bitstream v2) or simple (v1 varints).

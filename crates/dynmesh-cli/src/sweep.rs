@@ -57,6 +57,10 @@ pub struct SweepArgs {
     /// angle,mvavg).
     #[arg(long, default_value = "mvavg,mvavg2,mvrot-fast", value_delimiter = ',')]
     pub auto_set: Vec<String>,
+    /// Spatial predictor of the first frame: multi-parallelogram (the encoder's
+    /// default), parallelogram (the paper's) or average.
+    #[arg(long, default_value = "multi-parallelogram")]
+    pub spatial: String,
     /// Write the rows as CSV (with a header row) to this file.
     #[arg(long)]
     pub csv: Option<PathBuf>,
@@ -236,6 +240,13 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
             ))
         }
     };
+    let spatial_predictor = parse_predictor(&args.spatial)?;
+    if !spatial_predictor.is_spatial() {
+        return Err(format!(
+            "--spatial must be multi-parallelogram, parallelogram or average, not {}",
+            args.spatial
+        ));
+    }
     let mut grid: Vec<(String, EncodeOptions)> = Vec::new();
     for name in &args.predictors {
         let name = name.trim();
@@ -252,6 +263,7 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                     predictor: choice.clone(),
                     rdo: !args.no_rdo,
                     reference_window: args.reference_window,
+                    spatial_predictor,
                     ..EncodeOptions::default()
                 },
             ));
@@ -476,9 +488,11 @@ fn predict_gate(
         },
         // state-dependent, reading two frames back or a wider support: not analysed
         // (noise() skips them)
-        Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot | Predictor::MvrotFast => {
-            [f64::NAN; 3]
-        }
+        Predictor::Blend
+        | Predictor::Mvavg2
+        | Predictor::Mvrot
+        | Predictor::MvrotFast
+        | Predictor::MultiParallelogram => [f64::NAN; 3],
     }
 }
 
@@ -496,14 +510,19 @@ fn coefficient_energy(p: Predictor, nb: usize) -> f64 {
         | Predictor::Blend
         | Predictor::Mvavg2
         | Predictor::Mvrot
-        | Predictor::MvrotFast => f64::NAN,
+        | Predictor::MvrotFast
+        | Predictor::MultiParallelogram => f64::NAN,
     }
 }
 
 fn noise(original: &Sequence, decoded: &Sequence, t: &Traversal, p: Predictor) -> Option<Noise> {
     if matches!(
         p,
-        Predictor::Blend | Predictor::Mvavg2 | Predictor::Mvrot | Predictor::MvrotFast
+        Predictor::Blend
+            | Predictor::Mvavg2
+            | Predictor::Mvrot
+            | Predictor::MvrotFast
+            | Predictor::MultiParallelogram
     ) {
         return None;
     }

@@ -203,6 +203,7 @@ fn default_beats_the_papers_auto_on_the_chicken() {
             quantisation: Quantisation::Bits(bits),
             predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
             residual_coding: dynmesh::ResidualCoding::V1,
+            spatial_predictor: Predictor::Parallelogram,
             ..EncodeOptions::default()
         };
         let mut new = EncodeOptions {

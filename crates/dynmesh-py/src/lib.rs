@@ -95,7 +95,8 @@ fn io_error(e: dynmesh_io::IoError) -> PyErr {
 fn predictor_named(name: &str, what: &str) -> PyResult<Predictor> {
     Predictor::from_name(name.trim()).ok_or_else(|| {
         PyValueError::new_err(format!(
-            "unknown {what} '{name}': expected one of parallelogram, average, elp, mvavg, angle"
+            "unknown {what} '{name}': expected one of {}",
+            Predictor::ALL.map(Predictor::name).join(", ")
         ))
     })
 }
@@ -151,7 +152,7 @@ fn encode_options(
     let spatial_predictor = predictor_named(spatial, "spatial predictor")?;
     if !spatial_predictor.is_spatial() {
         return Err(PyValueError::new_err(format!(
-            "spatial must be parallelogram or average, not {spatial}"
+            "spatial must be multi-parallelogram, parallelogram or average, not {spatial}"
         )));
     }
     Ok(EncodeOptions {
@@ -201,7 +202,8 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     "mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average", "blend".
 /// predictors: the candidates of "auto" (default ["mvavg", "mvavg2", "mvrot-fast"]; the
 ///     paper's combined predictor is ["angle", "mvavg"]).
-/// spatial: first-frame predictor, "parallelogram" or "average".
+/// spatial: first-frame predictor, "multi-parallelogram" (the default: the mean of all
+///     the vertex's parallelograms, bitstream version 9), "parallelogram" or "average".
 /// rdo: rate-distortion optimised quantisation (the default): the encoder may take a
 ///     residual's index one step towards zero where that saves more bits than it
 ///     costs in squared error. The stream format and decoders are the same.
@@ -215,7 +217,7 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram", rdo=true, reference_window=0))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -449,7 +451,7 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 /// Arguments and errors
 /// as for ``encode``.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="parallelogram", rdo=true, reference_window=0))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,

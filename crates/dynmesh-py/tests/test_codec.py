@@ -200,7 +200,7 @@ def test_evaluate_keys_and_values(grid):
     assert r["error_bound"] == r["step"]  # rdo is on by default
     assert 0 < r["kg"] < 1 and 0 < r["rmse_rel"] <= r["max_error_rel"]
     assert sum(r["predictor_counts"].values()) == frames
-    assert set(r["predictor_counts"]) <= {"parallelogram", "mvavg", "mvavg2", "mvrot-fast"}
+    assert set(r["predictor_counts"]) <= {"multi-parallelogram", "mvavg", "mvavg2", "mvrot-fast"}
     lossless = dynmesh.evaluate(positions, faces, lossless=True)
     assert lossless["max_error"] == lossless["step"] == lossless["error_bound"] == 0
 
@@ -217,20 +217,31 @@ def test_long_term_references_on_a_looping_clip():
     plain = dynmesh.evaluate(positions, faces, bits=12, reference_window=1)
     assert plain["reference_window"] == 1 and plain["long_term_frames"] == 0
     assert looped["bytes"] < plain["bytes"]
-    data = dynmesh.encode(positions, faces, bits=12, predictors=["angle", "mvavg"])
+    data = dynmesh.encode(
+        positions, faces, bits=12, predictors=["angle", "mvavg"], spatial="parallelogram"
+    )
     assert data[8:10] == (5).to_bytes(2, "little")
     back, _ = dynmesh.decode(data)
     assert np.abs(back.astype(np.float64) - positions).max() <= looped["error_bound"] * (1 + 1e-6)
     plain_v4 = dynmesh.encode(
-        positions, faces, bits=12, reference_window=1, predictors=["angle", "mvavg"]
+        positions,
+        faces,
+        bits=12,
+        reference_window=1,
+        predictors=["angle", "mvavg"],
+        spatial="parallelogram",
     )
     assert plain_v4[8:10] == (4).to_bytes(2, "little")
-    # the default auto set holds mvrot-fast: version 8 (mvrot: 7; mvavg2 without
-    # either: 6)
-    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (8).to_bytes(2, "little")
-    v7 = dynmesh.encode(positions, faces, bits=12, predictors=["mvavg", "mvavg2", "mvrot"])
+    # the default spatial predictor is multi-parallelogram: version 9; with the gate's
+    # parallelogram, the default auto set holds mvrot-fast: version 8 (mvrot: 7;
+    # mvavg2 without either: 6)
+    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (9).to_bytes(2, "little")
+    gate = {"bits": 12, "spatial": "parallelogram"}
+    v8 = dynmesh.encode(positions, faces, **gate)
+    assert v8[8:10] == (8).to_bytes(2, "little")
+    v7 = dynmesh.encode(positions, faces, predictors=["mvavg", "mvavg2", "mvrot"], **gate)
     assert v7[8:10] == (7).to_bytes(2, "little")
-    v6 = dynmesh.encode(positions, faces, bits=12, predictors=["angle", "mvavg", "mvavg2"])
+    v6 = dynmesh.encode(positions, faces, predictors=["angle", "mvavg", "mvavg2"], **gate)
     assert v6[8:10] == (6).to_bytes(2, "little")
     with pytest.raises(ValueError, match="256"):
         dynmesh.encode(positions, faces, reference_window=300)

@@ -22,23 +22,24 @@ def test_chicken_crossing_bits_12():
     rounding = np.abs(positions).max() * np.finfo(np.float32).eps * 2
     # rate-distortion optimised quantisation (the default): within one step
     assert err <= step + rounding
-    # the README's "Results so far" row for the default (auto over mvavg, mvavg2 and
-    # mvrot-fast per frame, rANS residuals with neighbour shifts, degree-driven compressed
-    # connectivity, rdo, long-term references) at 12 bits
+    # the README's "Results so far" row for the default (frame 0 by multi-parallelogram,
+    # auto over mvavg, mvavg2 and mvrot-fast per frame, rANS residuals with neighbour
+    # shifts, degree-driven compressed connectivity, rdo, long-term references) at 12 bits
     r = dynmesh.evaluate(positions, faces, bits=12)
     assert r["bytes"] == len(data)
-    assert round(r["bpvf"], 2) == 1.76 and round(r["bpvf_geometry"], 2) == 1.70
-    # (14 of its frames predict from older frames: long-term references, version 5;
-    # 190 use mvrot-fast, version 8)
-    assert r["predictor_counts"]["mvrot-fast"] == 190
+    assert round(r["bpvf"], 2) == 1.76 and round(r["bpvf_geometry"], 2) == 1.69
+    # (15 of its frames predict from older frames: long-term references, version 5;
+    # 195 use mvrot-fast, version 8; frame 0 multi-parallelogram, version 9)
+    assert r["predictor_counts"]["mvrot-fast"] == 195
+    assert r["predictor_counts"]["multi-parallelogram"] == 1
     assert round(r["kg"], 3) == 0.408 and round(r["kg_temporal"], 4) == 0.0654
-    assert r["reference_window"] == 8 and r["long_term_frames"] == 14
+    assert r["reference_window"] == 8 and r["long_term_frames"] == 15
     assert r["max_error"] == err and r["error_bound"] == step
     # rdo=False rounds every residual to the nearest index (within step/2): the
     # `--no-rdo` figures (the default residual coding, rounding to the nearest index)
     off = dynmesh.evaluate(positions, faces, bits=12, rdo=False)
-    assert round(off["bpvf"], 2) == 2.94 and round(off["bpvf_geometry"], 2) == 2.87
-    assert round(off["kg"], 3) == 0.350 and round(off["kg_temporal"], 4) == 0.0560
+    assert round(off["bpvf"], 2) == 2.93 and round(off["bpvf_geometry"], 2) == 2.86
+    assert round(off["kg"], 3) == 0.349 and round(off["kg_temporal"], 4) == 0.0560
     assert off["error_bound"] == step / 2
     assert off["max_error"] <= step / 2 + rounding
     # the streaming decoder gives the same frames

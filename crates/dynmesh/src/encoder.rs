@@ -62,7 +62,8 @@ pub struct EncodeOptions {
     pub quantisation: Quantisation,
     /// Predictor of frames 1.. (and of frame 0 when spatial).
     pub predictor: PredictorChoice,
-    /// Spatial predictor of frame 0 (parallelogram or average).
+    /// Spatial predictor of frame 0: `MultiParallelogram` (the default, bitstream
+    /// version 9), `Parallelogram` (as streams before version 9) or `Average`.
     pub spatial_predictor: Predictor,
     /// How the connectivity is coded. `Degree` (the default) writes a bitstream
     /// version 3 stream, `Compressed` a version 2 stream (as earlier releases did by
@@ -131,7 +132,7 @@ impl Default for EncodeOptions {
                 Predictor::Mvavg2,
                 Predictor::MvrotFast,
             ]),
-            spatial_predictor: Predictor::Parallelogram,
+            spatial_predictor: Predictor::MultiParallelogram,
             connectivity: ConnectivityCoding::Degree,
             reorder: false,
             residual_coding: ResidualCoding::RansNeighbour,
@@ -491,7 +492,14 @@ pub fn encode_with_coding(
     header.reference_window = u16::try_from(used_window).unwrap_or(MAX_REFERENCE_WINDOW);
     stats.reference_window = used_window;
     let predictive = coding == Coding::Predictive;
-    let version = if predictive && header.predictor_set.contains(&Predictor::MvrotFast) {
+    let version = if predictive
+        && (header.spatial_predictor == Predictor::MultiParallelogram
+            || header
+                .predictor_set
+                .contains(&Predictor::MultiParallelogram))
+    {
+        version.max(9)
+    } else if predictive && header.predictor_set.contains(&Predictor::MvrotFast) {
         version.max(8)
     } else if predictive && header.predictor_set.contains(&Predictor::Mvrot) {
         version.max(7)

@@ -369,6 +369,7 @@ fn support(traversal: &Traversal, i: usize) -> Support<'_> {
         vertex: traversal.order()[i],
         stencil: traversal.stencils()[i],
         neighbours: traversal.coded_neighbours(i),
+        parallelograms: &[],
     }
 }
 
@@ -380,7 +381,10 @@ fn predict_generic(
     prev: &[f64],
     cur: &[f64],
 ) -> [f64; 3] {
-    let s = support(traversal, i);
+    let mut s = support(traversal, i);
+    if params.predictor == Predictor::MultiParallelogram {
+        s.parallelograms = traversal.parallelograms(i);
+    }
     if params.predictor.is_spatial() {
         predict::predict_spatial(params.predictor, &s, cur, params.origin)
     } else {

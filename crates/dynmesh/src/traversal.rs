@@ -74,8 +74,13 @@ pub struct Traversal {
     neighbour_starts: Vec<u32>,
     neighbours: Vec<u32>,
     regions: usize,
+    /// The non-degenerate triangles the traversal walked, in its order of them (spec
+    /// section 5): what [`Traversal::parallelograms`] are built from.
+    triangles: Vec<[u32; 3]>,
     /// The rotation supports (`mvrot`), built on first use.
     rotation: std::sync::OnceLock<RotationSupport>,
+    /// The parallelograms (`multi-parallelogram`), built on first use.
+    parallelograms: std::sync::OnceLock<Parallelograms>,
 }
 
 impl Traversal {
@@ -153,6 +158,8 @@ impl Traversal {
                 t.code(v as u32, Stencil::Start, &adjacency, &mut coded);
             }
         }
+        drop(edges);
+        t.triangles = triangles;
         t
     }
 
@@ -271,6 +278,7 @@ impl Traversal {
                 t.code(v as u32, Stencil::Start, &adjacency, &mut coded);
             }
         }
+        t.triangles = triangles;
         t
     }
 
@@ -284,7 +292,9 @@ impl Traversal {
             neighbour_starts,
             neighbours: Vec::new(),
             regions: 0,
+            triangles: Vec::new(),
             rotation: std::sync::OnceLock::new(),
+            parallelograms: std::sync::OnceLock::new(),
         }
     }
 
@@ -340,6 +350,23 @@ impl Traversal {
         &r.list[r.starts[i] as usize..r.starts[i + 1] as usize]
     }
 
+    /// The parallelograms of the i-th coded vertex (spec section 5.3), for
+    /// `multi-parallelogram`: empty unless its stencil is a gate; otherwise, for every
+    /// triangle `(v, x, y)` around it (in the traversal's order of the triangles, `x`
+    /// and `y` the corners after `v`'s) whose `x` and `y` were coded before it, and
+    /// whose edge `(x, y)` lies on exactly one other triangle, `(x, y, z)` with `z`
+    /// coded before it: `[x, y, z]`. Built for every vertex on the first call, in time
+    /// linear in the corners (each edge search costs the smaller degree of its ends).
+    pub fn parallelograms(&self, i: usize) -> &[[u32; 3]] {
+        let p = self
+            .parallelograms
+            .get_or_init(|| Parallelograms::new(self));
+        match (p.starts.get(i), p.starts.get(i + 1)) {
+            (Some(&s), Some(&e)) => &p.list[s as usize..e as usize],
+            _ => &[],
+        }
+    }
+
     /// Number of regions grown (edge-connected components of the triangles); for the
     /// [`Traversal::decoding_order`] kind, the triangles that coded a vertex with a seed
     /// stencil.
@@ -390,18 +417,20 @@ impl<'t> EdgeTable<'t> {
         }
     }
 
+    /// The triangles around `v`, in increasing index.
+    fn around(&self, v: u32) -> &[u32] {
+        &self.list[self.starts[v as usize] as usize..self.starts[v as usize + 1] as usize]
+    }
+
     /// Triangles on edge `(a, b)` in increasing index. The triangles are not degenerate,
     /// so a triangle around `a` that also holds `b` has `(a, b)` as one of its sides.
     /// The shorter of the two vertices' lists is searched (both are in increasing
     /// index), so a high-valence hub costs its neighbours nothing.
     fn triangles_on(&self, a: u32, b: u32) -> impl Iterator<Item = &u32> + '_ {
-        let around = |v: u32| {
-            &self.list[self.starts[v as usize] as usize..self.starts[v as usize + 1] as usize]
-        };
-        let (short, other) = if around(b).len() < around(a).len() {
-            (around(b), a)
+        let (short, other) = if self.around(b).len() < self.around(a).len() {
+            (self.around(b), a)
         } else {
-            (around(a), b)
+            (self.around(a), b)
         };
         short
             .iter()
@@ -495,6 +524,58 @@ impl RotationSupport {
             starts.push(list.len() as u32);
         }
         RotationSupport { starts, list }
+    }
+}
+
+/// Every coding position's parallelograms ([`Traversal::parallelograms`]), as one CSR
+/// list.
+#[derive(Clone, Debug, Default)]
+struct Parallelograms {
+    starts: Vec<u32>,
+    list: Vec<[u32; 3]>,
+}
+
+impl Parallelograms {
+    fn new(t: &Traversal) -> Self {
+        let n = t.order.len();
+        let mut rank = vec![u32::MAX; n];
+        for (i, &v) in t.order.iter().enumerate() {
+            if let Some(r) = rank.get_mut(v as usize) {
+                *r = i as u32;
+            }
+        }
+        let coded_before =
+            |u: u32, i: usize| rank.get(u as usize).is_some_and(|&r| (r as usize) < i);
+        let edges = EdgeTable::new(&t.triangles, n);
+        let mut starts = Vec::with_capacity(n + 1);
+        starts.push(0u32);
+        let mut list = Vec::with_capacity(n * 2);
+        for (i, (&v, stencil)) in t.order.iter().zip(&t.stencils).enumerate() {
+            if matches!(stencil, Stencil::Gate { .. }) {
+                for &ti in edges.around(v) {
+                    let tri = t.triangles[ti as usize];
+                    let k = (0..3).find(|&k| tri[k] == v).unwrap_or(0);
+                    let (x, y) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
+                    if !(coded_before(x, i) && coded_before(y, i)) {
+                        continue;
+                    }
+                    // the edge's other triangle, when it has exactly one
+                    let mut on = edges.triangles_on(x, y).filter(|&&u| u != ti);
+                    let (Some(&other), None) = (on.next(), on.next()) else {
+                        continue;
+                    };
+                    let ot = t.triangles[other as usize];
+                    let Some(z) = ot.into_iter().find(|&u| u != x && u != y) else {
+                        continue;
+                    };
+                    if coded_before(z, i) {
+                        list.push([x, y, z]);
+                    }
+                }
+            }
+            starts.push(list.len() as u32);
+        }
+        Parallelograms { starts, list }
     }
 }
 
@@ -719,8 +800,8 @@ mod tests {
         }
     }
 
-    #[test]
-    fn rotation_supports_follow_their_definition() {
+    /// A 7 × 6 vertex grid's triangles, two a cell.
+    fn grid_7x6() -> Vec<[u32; 3]> {
         let mut tris = Vec::new();
         for y in 0..5u32 {
             for x in 0..6u32 {
@@ -729,6 +810,12 @@ mod tests {
                 tris.push([v, v + 8, v + 7]);
             }
         }
+        tris
+    }
+
+    #[test]
+    fn rotation_supports_follow_their_definition() {
+        let tris = grid_7x6();
         let grid = Traversal::new(&Connectivity::from_triangles(&tris), 42);
         check_supports(&grid);
         // an interior vertex late in the order has a full support of coded vertices
@@ -743,6 +830,80 @@ mod tests {
         check_supports(&t);
         assert!((0..41).all(|i| t.rotation_support(i).len() <= MAX_ROTATION_SUPPORT));
         assert!((0..41).any(|i| t.rotation_support(i).len() == MAX_ROTATION_SUPPORT));
+    }
+
+    /// [`Traversal::parallelograms`] as its documentation defines them, over the
+    /// triangles `tris` in the traversal's order, searched by brute force.
+    fn parallelograms_by_definition(t: &Traversal, tris: &[[u32; 3]], i: usize) -> Vec<[u32; 3]> {
+        let tris: Vec<[u32; 3]> = tris
+            .iter()
+            .copied()
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .collect();
+        let before = |u: u32| t.order()[..i].contains(&u);
+        let v = t.order()[i];
+        let mut out = Vec::new();
+        if !matches!(t.stencils()[i], Stencil::Gate { .. }) {
+            return out;
+        }
+        for (k, tri) in tris.iter().enumerate() {
+            let Some(c) = tri.iter().position(|&u| u == v) else {
+                continue;
+            };
+            let (x, y) = (tri[(c + 1) % 3], tri[(c + 2) % 3]);
+            if !(before(x) && before(y)) {
+                continue;
+            }
+            let others: Vec<&[u32; 3]> = tris
+                .iter()
+                .enumerate()
+                .filter(|&(j, o)| j != k && o.contains(&x) && o.contains(&y))
+                .map(|(_, o)| o)
+                .collect();
+            if let [o] = others.as_slice() {
+                let z = o.iter().copied().find(|&u| u != x && u != y).unwrap();
+                if before(z) {
+                    out.push([x, y, z]);
+                }
+            }
+        }
+        out
+    }
+
+    fn check_parallelograms(t: &Traversal, tris: &[[u32; 3]]) {
+        for i in 0..t.order().len() {
+            assert_eq!(
+                t.parallelograms(i),
+                parallelograms_by_definition(t, tris, i).as_slice(),
+                "position {i}"
+            );
+        }
+        assert!(t.parallelograms(t.order().len()).is_empty());
+    }
+
+    #[test]
+    fn parallelograms_follow_their_definition() {
+        let tris = grid_7x6();
+        let grid = Traversal::new(&Connectivity::from_triangles(&tris), 42);
+        check_parallelograms(&grid, &tris);
+        // inside the grid a vertex has more than the gate's parallelogram
+        assert!((0..42).any(|i| grid.parallelograms(i).len() >= 2));
+        // holes, a non-manifold edge, a duplicate triangle, a polygon, two regions
+        let awkward = awkward();
+        check_parallelograms(&Traversal::new(&awkward, 13), &awkward.triangles());
+        // the decoding order walks faces 6, 5, 4 first
+        let order = [6usize, 5, 4, 0, 1, 2, 3];
+        let walked: Vec<[u32; 3]> = order
+            .iter()
+            .flat_map(|&f| {
+                let face = awkward.face(f);
+                (1..face.len() - 1).map(move |k| [face[0], face[k], face[k + 1]])
+            })
+            .collect();
+        check_parallelograms(
+            &Traversal::decoding_order(&awkward, 13, &[6, 5, 4]),
+            &walked,
+        );
     }
 
     #[test]

@@ -125,6 +125,8 @@ fn rans_streams_are_version_3_or_4_and_need_it() {
             // mvavg2 is version 6)
             reference_window: 1,
             predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+            // (and the default spatial predictor is version 9's)
+            spatial_predictor: Predictor::Parallelogram,
             ..EncodeOptions::default()
         };
         let bytes = encode(&seq, &opts).unwrap();

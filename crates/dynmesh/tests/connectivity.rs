@@ -218,6 +218,8 @@ fn simple_coding_still_writes_version_1() {
             dynmesh::Predictor::Mvavg,
         ]),
         residual_coding: dynmesh::ResidualCoding::V1,
+        // the spatial predictor of the versions before 9
+        spatial_predictor: dynmesh::Predictor::Parallelogram,
         ..EncodeOptions::default()
     };
     let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();

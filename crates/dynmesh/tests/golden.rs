@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 8] = [1, 2, 3, 4, 5, 6, 7, 8];
+const VERSIONS: [u16; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -192,6 +192,21 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 /// `conn_coding = 2`, and (prefixed `rans_`) the predictive inputs with the compressed
 /// connectivity and the rANS residual coding.
 fn cases(v: u16) -> Vec<Case> {
+    if v == 9 {
+        return multi_parallelogram_cases();
+    }
+    let mut out = cases_before_multi_parallelogram(v);
+    // these versions predate multi-parallelogram: their encoder's default spatial
+    // predictor was the parallelogram of the gate
+    for c in &mut out {
+        if c.options.spatial_predictor == EncodeOptions::default().spatial_predictor {
+            c.options.spatial_predictor = Predictor::Parallelogram;
+        }
+    }
+    out
+}
+
+fn cases_before_multi_parallelogram(v: u16) -> Vec<Case> {
     if v == 8 {
         return fast_rotation_cases();
     }
@@ -639,6 +654,82 @@ fn fast_rotation_cases() -> Vec<Case> {
                 residual_coding: dynmesh::ResidualCoding::V1,
                 connectivity: ConnectivityCoding::Simple,
                 reference_window: 1,
+                ..EncodeOptions::default()
+            },
+        },
+    ]
+}
+
+/// Version 9: `multi-parallelogram`, the default's spatial predictor. Inputs of earlier
+/// cases (a noisy grid, a non-manifold fin, components with holes, polygons, the
+/// turning grid) and a new one-frame grid, coded with the default encoder of version 9
+/// and with the predictor named in other ways.
+fn multi_parallelogram_cases() -> Vec<Case> {
+    let base = base_cases();
+    let input = |name: &str| {
+        base.iter()
+            .find(|c| c.name == name)
+            .map(|c| c.seq.clone())
+            .unwrap_or_else(|| panic!("no base case {name}"))
+    };
+    let (w, h) = (12u32, 10u32);
+    let grid = bumpy_grid(w, h, &mut Rng(0x0909_0909_5eed_0001), 16.0);
+    let grid = Sequence::from_frames(
+        Connectivity::from_triangles(&grid_triangles(w, h)),
+        std::slice::from_ref(&grid),
+    )
+    .unwrap();
+    let (turning, _) = rotation_inputs();
+    vec![
+        Case {
+            name: "mpg_grid_static.dmc",
+            comment: "a 12 x 10 bumped grid, one frame, the default encoder of version 9 (spatial multi-parallelogram)",
+            seq: grid,
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "mpg_grid_auto.dmc",
+            comment: "grid_auto.dmc's input, the default encoder of version 9",
+            seq: input("grid_auto.dmc"),
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "mpg_grid_turning_auto.dmc",
+            comment: "rot_grid_turning_mvrot.dmc's input, the default encoder of version 9",
+            seq: turning,
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "mpg_fin_fixed.dmc",
+            comment: "fin_parallelogram.dmc's input (a non-manifold fin), Fixed(MultiParallelogram) for every frame, Bits(12)",
+            seq: input("fin_parallelogram.dmc"),
+            options: EncodeOptions {
+                quantisation: Quantisation::Bits(12),
+                predictor: PredictorChoice::Fixed(Predictor::MultiParallelogram),
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "mpg_components_decoding_order.dmc",
+            comment: "components_elp_average.dmc's input, Auto([MultiParallelogram, Mvavg]), traversal 1 (decoding order)",
+            seq: input("components_elp_average.dmc"),
+            options: EncodeOptions {
+                predictor: PredictorChoice::Auto(vec![
+                    Predictor::MultiParallelogram,
+                    Predictor::Mvavg,
+                ]),
+                traversal: TraversalKind::DecodingOrder,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "mpg_polygons_v1.dmc",
+            comment: "polygons_mvavg.dmc's input, the default of version 9 with residual_coding 0 (v1), conn_coding 0, rounding to the nearest index",
+            seq: input("polygons_mvavg.dmc"),
+            options: EncodeOptions {
+                residual_coding: dynmesh::ResidualCoding::V1,
+                connectivity: ConnectivityCoding::Simple,
+                rdo: false,
                 ..EncodeOptions::default()
             },
         },

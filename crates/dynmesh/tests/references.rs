@@ -99,6 +99,8 @@ fn looping_clips_use_older_frames_and_round_trip_with_every_coding() {
                 quantisation: Quantisation::Bits(12),
                 // automatic (0) leaves the paper's v1 setup without references
                 reference_window: if coding == ResidualCoding::V1 { 64 } else { 0 },
+                // the spatial predictor of the versions before 9
+                spatial_predictor: dynmesh::Predictor::Parallelogram,
                 ..EncodeOptions::default()
             };
             let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
@@ -186,6 +188,8 @@ fn without_repeats_the_stream_is_the_previous_versions() {
     // (version 4's auto set: mvavg2 is version 6)
     let v4 = EncodeOptions {
         predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        // the spatial predictor of the versions before 9
+        spatial_predictor: dynmesh::Predictor::Parallelogram,
         ..EncodeOptions::default()
     };
     let auto = encode_with_stats(&seq, &v4).unwrap();
@@ -268,6 +272,8 @@ fn the_papers_setup_has_no_automatic_references() {
         connectivity: dynmesh::ConnectivityCoding::Simple,
         // the paper's auto set (mvavg2 would make it version 6)
         predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        // the spatial predictor of the versions before 9
+        spatial_predictor: dynmesh::Predictor::Parallelogram,
         ..EncodeOptions::default()
     };
     let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();

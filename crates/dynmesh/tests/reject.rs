@@ -49,6 +49,13 @@ struct Chunk {
     payload: Vec<u8>,
 }
 
+/// The indexes of the `FRAM` chunks among `chunks`, in order.
+fn frame_chunks(chunks: &[Chunk]) -> Vec<usize> {
+    (0..chunks.len())
+        .filter(|&i| &chunks[i].kind == b"FRAM")
+        .collect()
+}
+
 /// Splits a well-formed stream into its prefix (signature and version) and chunks.
 fn split(bytes: &[u8]) -> (Vec<u8>, Vec<Chunk>) {
     let mut chunks = Vec::new();
@@ -111,6 +118,8 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
         residual_coding: dynmesh::ResidualCoding::V1,
         traversal: dynmesh::TraversalKind::RegionGrowing,
         reference_window: 1,
+        // and the spatial predictor of versions 1 to 8
+        spatial_predictor: Predictor::Parallelogram,
         ..EncodeOptions::default()
     }
 }
@@ -299,13 +308,14 @@ fn decode_rejects_unsupported_versions() {
     // version 2 adds the compressed connectivity and the features of
     // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding,
     // version 4 the rANS coding with neighbour shifts, version 5 long-term references,
-    // version 6 mvavg2, version 7 mvrot, version 8 mvrot-fast
-    for v in [0u16, 9, 0x100, u16::MAX] {
+    // version 6 mvavg2, version 7 mvrot, version 8 mvrot-fast, version 9
+    // multi-parallelogram
+    for v in [0u16, 10, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 8 },
+            DecodeError::UnsupportedVersion { found: v, max: 9 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
@@ -411,9 +421,9 @@ fn decode_never_returns_different_data_after_any_single_bit_flip() {
                 let what = format!("flip byte {byte} bit {bit}");
                 check_flip(&good, &original, &b, &what);
                 // the version field has no checksum, and a version 1 or 2 stream
-                // relabelled as version 3 or 5 is a valid stream of that version
+                // relabelled as version 3, 5 or 9 is a valid stream of that version
                 // (check_flip saw the same data); every other flip must be refused
-                let relabelled = byte == 8 && good[8] < 3 && (b[8] == 3 || b[8] == 5);
+                let relabelled = byte == 8 && good[8] < 3 && matches!(b[8], 3 | 5 | 9);
                 if !relabelled {
                     assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
                 }
@@ -1087,6 +1097,8 @@ fn rans_stream() -> Vec<u8> {
         // version 3's auto set
         reference_window: 1,
         predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        // the spatial predictor of the versions before 9
+        spatial_predictor: Predictor::Parallelogram,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1165,6 +1177,8 @@ fn decode_accepts_traversal_1_only_from_version_3_and_with_prediction() {
             connectivity,
             residual_coding,
             traversal: dynmesh::TraversalKind::RegionGrowing,
+            // the spatial predictor of the versions before 9
+            spatial_predictor: Predictor::Parallelogram,
             ..EncodeOptions::default()
         };
         encode(&seq, &o).unwrap()
@@ -1207,6 +1221,8 @@ fn neighbour_stream() -> Vec<u8> {
         quantisation: Quantisation::Bits(14),
         predictor: dynmesh::PredictorChoice::Fixed(dynmesh::Predictor::Mvavg),
         residual_coding: dynmesh::ResidualCoding::RansNeighbour,
+        // the spatial predictor of the versions before 9
+        spatial_predictor: Predictor::Parallelogram,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1281,6 +1297,8 @@ fn reference_stream() -> Vec<u8> {
     let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
     let options = EncodeOptions {
         predictor: PredictorChoice::Fixed(Predictor::Mvavg),
+        // the spatial predictor of the versions before 9
+        spatial_predictor: Predictor::Parallelogram,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1539,10 +1557,13 @@ fn decode_rejects_bad_mvrot_fast_headers() {
     let mut b = good.clone();
     b[8..10].copy_from_slice(&7u16.to_le_bytes());
     expect(&b, "version 7", "predictor_set_high 0x02");
-    // unknown id 10
+    // id 10 before version 9, and the unknown id 11
     let mut c = chunks.clone();
     c[0].payload[52] = 6;
     expect(&join(&prefix, &c), "id 10", "predictor_set_high 0x06");
+    let mut c = chunks.clone();
+    c[0].payload[52] = 10;
+    expect(&join(&prefix, &c), "id 11", "predictor_set_high 0x0a");
     // a frame naming mvrot where only mvrot-fast is allowed, and the other way round
     let mut c = chunks.clone();
     let second = (0..c.len())
@@ -1581,6 +1602,69 @@ fn decode_rejects_bad_mvrot_fast_headers() {
     let (_, bc) = split(&both);
     assert_eq!(bc[0].payload[52], 3);
     assert_eq!(decode(&both, &dopts()).unwrap().frame_count(), 4);
+    assert_eq!(decode(&good, &dopts()).unwrap(), original);
+}
+
+#[test]
+fn decode_rejects_multi_parallelogram_outside_version_9() {
+    let mut rng = Rng::new(91);
+    let mesh = common::grid(7, 7, 0.05, &mut rng);
+    let seq = animate(&mesh, Motion::Rigid, 3, 2);
+    let good = encode(
+        &seq,
+        &EncodeOptions {
+            spatial_predictor: Predictor::MultiParallelogram,
+            ..opts(
+                Quantisation::Bits(12),
+                PredictorChoice::Fixed(Predictor::Mvavg),
+            )
+        },
+    )
+    .unwrap();
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 9);
+    let original = decode(&good, &dopts()).unwrap();
+    let (prefix, chunks) = split(&good);
+    assert_eq!(chunks[0].payload[19], 10);
+    let frames = frame_chunks(&chunks);
+    let ids: Vec<u8> = frames.iter().map(|&i| chunks[i].payload[0]).collect();
+    assert_eq!(ids, [10, 4, 4], "multi-parallelogram, then mvavg");
+    // the same bytes as version 8
+    let mut b = good.clone();
+    b[8..10].copy_from_slice(&8u16.to_le_bytes());
+    expect_format_error(
+        &b,
+        "version 8",
+        "spatial_predictor 10 needs bitstream version 9",
+    );
+    // in the predictor set of a version 8 stream
+    let in_set = encode(
+        &seq,
+        &opts(
+            Quantisation::Bits(12),
+            PredictorChoice::Auto(vec![Predictor::MultiParallelogram, Predictor::Mvavg]),
+        ),
+    )
+    .unwrap();
+    let (_, ic) = split(&in_set);
+    assert_eq!(ic[0].payload[52], 4, "predictor_set_high bit 2");
+    assert_eq!(decode(&in_set, &dopts()).unwrap().frame_count(), 3);
+    let mut b = in_set.clone();
+    b[8..10].copy_from_slice(&8u16.to_le_bytes());
+    expect_format_error(&b, "in a version 8 set", "predictor_set_high 0x04");
+    // frame 0 naming another predictor than the header's spatial one
+    let mut c = chunks.clone();
+    c[frames[0]].payload[0] = 1;
+    assert!(matches!(
+        try_decode(&join(&prefix, &c), "frame 0 parallelogram"),
+        Err(DecodeError::Format { .. })
+    ));
+    // a later frame naming it where the set does not
+    let mut c = chunks.clone();
+    c[frames[1]].payload[0] = 10;
+    assert!(matches!(
+        try_decode(&join(&prefix, &c), "multi-parallelogram not in the set"),
+        Err(DecodeError::Format { .. })
+    ));
     assert_eq!(decode(&good, &dopts()).unwrap(), original);
 }
 

@@ -132,7 +132,16 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
                 PredictorChoice::Auto(set) => set.contains(&q),
             }
     };
-    let reference_version = if allows(Predictor::MvrotFast) {
+    // version 9 when frame 0 or the set uses multi-parallelogram
+    let spatial = match &opts.predictor {
+        PredictorChoice::Fixed(p) if p.is_spatial() => *p,
+        _ => opts.spatial_predictor,
+    };
+    let reference_version = if allows(Predictor::MultiParallelogram)
+        || (opts.quantisation != Quantisation::Lossless && spatial == Predictor::MultiParallelogram)
+    {
+        9
+    } else if allows(Predictor::MvrotFast) {
         8
     } else if allows(Predictor::Mvrot) {
         7
@@ -477,10 +486,15 @@ fn mvavg_frames_cost_almost_nothing_under_pure_translation() {
     let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
     let (bytes, _) = encode_with_stats(
         &seq,
-        &options(
-            Quantisation::Step(1.0 / 64.0),
-            PredictorChoice::Fixed(Predictor::Mvavg),
-        ),
+        &EncodeOptions {
+            // the gate's parallelogram is exact on the grid (the mean of several
+            // divides by their count)
+            spatial_predictor: Predictor::Parallelogram,
+            ..options(
+                Quantisation::Step(1.0 / 64.0),
+                PredictorChoice::Fixed(Predictor::Mvavg),
+            )
+        },
     )
     .unwrap();
     let (_, chunks) = inspect(&bytes).unwrap();

@@ -58,7 +58,17 @@ __all__ = [
 ]
 
 #: The predictor names ``encode`` accepts (besides ``"auto"``).
-PREDICTORS = ("mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average")
+PREDICTORS = (
+    "mvrot-fast",
+    "mvrot",
+    "mvavg",
+    "mvavg2",
+    "angle",
+    "elp",
+    "parallelogram",
+    "multi-parallelogram",
+    "average",
+)
 
 _LABELS = {
     "kg": "KG error (%)",
@@ -81,7 +91,7 @@ def sweep(
     predictors: Sequence[str] = ("auto", "mvavg", "angle"),
     *,
     auto_predictors: Sequence[str] = ("mvavg", "mvavg2", "mvrot-fast"),
-    spatial: str = "parallelogram",
+    spatial: str = "multi-parallelogram",
     rdo: bool = True,
 ) -> list[dict[str, Any]]:
     """Evaluates every predictor at every bit depth, for rate-distortion curves.

@@ -12,9 +12,9 @@ __version__: str
 PREDICTORS: tuple[str, ...]
 
 PredictorName = Literal[
-    "auto", "mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average", "blend"
+    "auto", "mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "multi-parallelogram", "average", "blend"
 ]
-SpatialName = Literal["parallelogram", "average"]
+SpatialName = Literal["multi-parallelogram", "parallelogram", "average"]
 FormatName = Literal["obj", "off", "ply", "ply-binary", "ply-ascii", "pc2", "mdd", "dmc"]
 
 #: Positions: (frames, vertices, 3), float32 or float64.
@@ -48,7 +48,7 @@ def encode(
     lossless: bool = False,
     predictor: PredictorName = "auto",
     predictors: Optional[Sequence[str]] = ("mvavg", "mvavg2", "mvrot-fast"),
-    spatial: SpatialName = "parallelogram",
+    spatial: SpatialName = "multi-parallelogram",
     rdo: bool = True,
     reference_window: int = 0,
 ) -> bytes:
@@ -105,7 +105,7 @@ def evaluate(
     lossless: bool = False,
     predictor: PredictorName = "auto",
     predictors: Optional[Sequence[str]] = ("mvavg", "mvavg2", "mvrot-fast"),
-    spatial: SpatialName = "parallelogram",
+    spatial: SpatialName = "multi-parallelogram",
     rdo: bool = True,
     reference_window: int = 0,
 ) -> dict[str, Any]:
@@ -137,7 +137,7 @@ def sweep(
     predictors: Sequence[str] = ("auto", "mvavg", "angle"),
     *,
     auto_predictors: Sequence[str] = ("mvavg", "mvavg2", "mvrot-fast"),
-    spatial: SpatialName = "parallelogram",
+    spatial: SpatialName = "multi-parallelogram",
     rdo: bool = True,
 ) -> list[dict[str, Any]]:
     """``evaluate`` for every predictor and bit depth; each dict gains predictor and bits."""

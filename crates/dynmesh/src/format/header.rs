@@ -341,6 +341,13 @@ impl Header {
                     .ok_or_else(|| {
                         bad(format!("spatial_predictor {spatial_id} is not spatial"), 19)
                     })?;
+                // multi-parallelogram (id 10) is a version 9 predictor
+                if version < 9 && sp == Predictor::MultiParallelogram {
+                    return Err(bad(
+                        format!("spatial_predictor {spatial_id} needs bitstream version 9"),
+                        19,
+                    ));
+                }
                 let set: Vec<Predictor> = Predictor::ALL
                     .into_iter()
                     .filter(|p| match p.id() {
@@ -350,9 +357,11 @@ impl Header {
                     .collect();
                 let known = predictor_bits(&set);
                 // mvavg2 (id 7) is a version 6 predictor, mvrot-fast (id 9) a version 8
-                // one (ids 8 and up need version 7's flag, checked above)
+                // one, multi-parallelogram (id 10) a version 9 one (ids 8 and up need
+                // version 7's flag, checked above)
                 let too_new = (version < 6 && set.iter().any(|p| p.is_second_order()))
-                    || (version < 8 && set.contains(&Predictor::MvrotFast));
+                    || (version < 8 && set.contains(&Predictor::MvrotFast))
+                    || (version < 9 && set.contains(&Predictor::MultiParallelogram));
                 if set.is_empty() || known != (set_bits, set_high) || too_new {
                     return Err(bad(
                         if set_high == 0 {

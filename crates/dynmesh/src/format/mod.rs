@@ -32,8 +32,10 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// spec section 6.3). Version 7 adds predictor id 8, `mvrot` (rotation-compensated
 /// motion-vector averaging, spec section 6.3), and `HEAD` flags bit 2 with the
 /// `predictor_set_high` byte that names it. Version 8 adds predictor id 9,
-/// `mvrot-fast` (the same prediction with a cheaper fit, spec section 6.3).
-pub const BITSTREAM_VERSION: u16 = 8;
+/// `mvrot-fast` (the same prediction with a cheaper fit, spec section 6.3). Version 9
+/// adds predictor id 10, `multi-parallelogram` (the mean of a vertex's parallelograms,
+/// spec sections 5.3 and 6.1), as a spatial predictor and in the predictor set.
+pub const BITSTREAM_VERSION: u16 = 9;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
 pub fn is_dynmesh(bytes: &[u8]) -> bool {

@@ -54,6 +54,7 @@ impl BlendState {
             vertex: traversal.order()[i],
             stencil: traversal.stencils()[i],
             neighbours: traversal.coded_neighbours(i),
+            parallelograms: &[],
         };
         let pm = predict_temporal(Predictor::Mvavg, &s, prev, cur);
         if !matches!(s.stencil, Stencil::Gate { .. }) {

@@ -9,6 +9,23 @@ pub(super) fn parallelogram(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> [f64; 3] {
     sub(add(a, b), c)
 }
 
+/// The mean of the parallelograms `(x + y) - z` of `frame`'s positions, for each `[x,
+/// y, z]` of `list`: summed in list order, then divided by the count (`list` is not
+/// empty).
+#[inline]
+pub(crate) fn parallelograms(frame: &[f64], list: &[[u32; 3]]) -> [f64; 3] {
+    let frame = frame.as_chunks::<3>().0;
+    let mut s = [0.0f64; 3];
+    for &[x, y, z] in list {
+        s = add(
+            s,
+            parallelogram(frame[x as usize], frame[y as usize], frame[z as usize]),
+        );
+    }
+    let n = list.len().max(1) as f64;
+    [s[0] / n, s[1] / n, s[2] / n]
+}
+
 /// `(a + b) * 0.5`.
 #[inline]
 pub(super) fn midpoint(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

@@ -54,11 +54,16 @@ pub enum Predictor {
     /// squarings. About a third less decoding time than `mvrot`, for the same sizes
     /// within about 1%.
     MvrotFast = 9,
+    /// The mean of all the vertex's parallelograms whose three vertices are coded
+    /// (bitstream version 9, the default's spatial predictor): every triangle around
+    /// it with two coded corners whose edge has a coded opposite vertex, instead of the
+    /// gate's triangle alone.
+    MultiParallelogram = 10,
 }
 
 impl Predictor {
     /// Every predictor, by id.
-    pub const ALL: [Predictor; 9] = [
+    pub const ALL: [Predictor; 10] = [
         Predictor::Parallelogram,
         Predictor::Average,
         Predictor::Elp,
@@ -68,6 +73,7 @@ impl Predictor {
         Predictor::Mvavg2,
         Predictor::Mvrot,
         Predictor::MvrotFast,
+        Predictor::MultiParallelogram,
     ];
 
     /// The bitstream id.
@@ -92,6 +98,7 @@ impl Predictor {
             Predictor::Mvavg2 => "mvavg2",
             Predictor::Mvrot => "mvrot",
             Predictor::MvrotFast => "mvrot-fast",
+            Predictor::MultiParallelogram => "multi-parallelogram",
         }
     }
 
@@ -102,7 +109,10 @@ impl Predictor {
 
     /// True when the predictor uses only the current frame.
     pub fn is_spatial(self) -> bool {
-        matches!(self, Predictor::Parallelogram | Predictor::Average)
+        matches!(
+            self,
+            Predictor::Parallelogram | Predictor::Average | Predictor::MultiParallelogram
+        )
     }
 
     /// True when the predictor reads the frame before the previous one too (so it
@@ -120,6 +130,9 @@ pub(crate) struct Support<'a> {
     pub stencil: Stencil,
     /// Its neighbours coded before it.
     pub neighbours: &'a [u32],
+    /// Its parallelograms ([`crate::traversal::Traversal::parallelograms`]); read by
+    /// `multi-parallelogram` only, empty for the other predictors.
+    pub parallelograms: &'a [[u32; 3]],
 }
 
 #[inline]
@@ -186,6 +199,9 @@ pub(crate) fn predict_spatial(
         Stencil::Pair { a, b } => linear::midpoint(at(cur, a), at(cur, b)),
         Stencil::Gate { a, b, c } => match predictor {
             Predictor::Average => linear::average(cur, s.neighbours),
+            Predictor::MultiParallelogram if !s.parallelograms.is_empty() => {
+                linear::parallelograms(cur, s.parallelograms)
+            }
             _ => linear::parallelogram(at(cur, a), at(cur, b), at(cur, c)),
         },
     }

@@ -102,10 +102,29 @@ fn parallelogram_and_elp_are_exact_on_affine_grids() {
         vertex: 5,
         stencil: Stencil::Gate { a: 1, b: 4, c: 0 },
         neighbours: &[1, 4],
+        parallelograms: &[],
     };
     let expect = at(&f1, 5);
     let p = predict_spatial(Predictor::Parallelogram, &s, &f1, [0.0; 3]);
     assert!(close(p, expect, 1e-12));
+    // without parallelograms multi-parallelogram is the gate's, bit for bit; with two
+    // (the gate's and the one across the opposite cell) their mean, exact on an
+    // affine grid too
+    let gate = predict_spatial(Predictor::MultiParallelogram, &s, &f1, [0.0; 3]);
+    assert_eq!(gate.map(f64::to_bits), p.map(f64::to_bits));
+    let two = Support {
+        parallelograms: &[[1, 4, 0], [6, 9, 10]],
+        ..s
+    };
+    let m = predict_spatial(Predictor::MultiParallelogram, &two, &f1, [0.0; 3]);
+    assert!(close(m, expect, 1e-12));
+    let pg = |[x, y, z]: [u32; 3]| {
+        let (x, y, z) = (at(&f1, x), at(&f1, y), at(&f1, z));
+        [0, 1, 2].map(|k| (x[k] + y[k]) - z[k])
+    };
+    let (a, b) = (pg([1, 4, 0]), pg([6, 9, 10]));
+    let mean = [0, 1, 2].map(|k| ((0.0 + a[k]) + b[k]) / 2.0);
+    assert_eq!(m.map(f64::to_bits), mean.map(f64::to_bits));
     let p = predict_temporal(Predictor::Elp, &s, &f0, &f1);
     assert!(close(p, expect, 1e-12));
 }
@@ -119,6 +138,7 @@ fn mvavg_is_exact_under_translation() {
         vertex: 9,
         stencil: Stencil::Gate { a: 1, b: 2, c: 3 },
         neighbours: &[1, 2, 5, 7],
+        parallelograms: &[],
     };
     let p = predict_temporal(Predictor::Mvavg, &s, &f0, &f1);
     assert!(close(p, at(&f1, 9), 1e-12));
