@@ -6,7 +6,8 @@ installs `bench/requirements.txt` from PyPI and builds dynmesh in release). Not 
 the test suite.
 
 Codecs (all measured on the decoded positions, in numpy, with the same KG error):
-- dynmesh: the release CLI, `encode --bits B` (the default auto over mvavg, mvavg2, mvrot-fast) and
+- dynmesh: the release CLI, `encode --bits B` (the default: frame 0 by multi-parallelogram, then
+  auto over mvavg, mvavg2, mvrot-fast) and
   `decode` to PC2, read back here; throughput from `eval --json` (in-memory timings).
 - draco: DracoPy, every frame a static mesh (compression level 7, draco_encoder's
   default), positions quantised over the whole sequence's bounding cube (the same grid
@@ -438,7 +439,8 @@ def report(results, args, seconds):
         "log(KG) between the two measured points (one per quantisation bits value) that "
         "bracket it; n/a when no measured pair brackets it. Connectivity is counted once per "
         "sequence for every codec (see `bench/peers.py`, CONNECTIVITY). dynmesh is the default "
-        "encoder (auto over mvavg, mvavg2 and mvrot-fast per frame). Ratio = dynmesh / best peer "
+        "encoder (frame 0 by multi-parallelogram, then auto over mvavg, mvavg2 and mvrot-fast per "
+        "frame). Ratio = dynmesh / best peer "
         "at that KG (below 1: dynmesh is smaller).\n"
     )
     for kind, key in (("total", "bpvf"), ("geometry only", "bpvf_geometry")):
