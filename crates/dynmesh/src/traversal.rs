@@ -356,7 +356,7 @@ impl Traversal {
     /// and `y` the corners after `v`'s) whose `x` and `y` were coded before it, and
     /// whose edge `(x, y)` lies on exactly one other triangle, `(x, y, z)` with `z`
     /// coded before it: `[x, y, z]`. Built for every vertex on the first call, in time
-    /// linear in the corners (each edge search costs the smaller degree of its ends).
+    /// linear in the corners.
     pub fn parallelograms(&self, i: usize) -> &[[u32; 3]] {
         let p = self
             .parallelograms
@@ -547,25 +547,79 @@ impl Parallelograms {
         let coded_before =
             |u: u32, i: usize| rank.get(u as usize).is_some_and(|&r| (r as usize) < i);
         let edges = EdgeTable::new(&t.triangles, n);
+        // across[3 t + s]: the other triangle on side s of triangle t, when its edge
+        // lies on exactly two. Each edge is met once, from its lower end's triangles
+        // (two sides of each hold that end), and grouped by its upper end with a stamp:
+        // linear time, however many triangles an edge holds
+        let mut across = vec![u32::MAX; t.triangles.len() * 3];
+        // per upper end: the lower end whose edges were last grouped (+1), the count,
+        // and the first two sides found
+        let mut stamp = vec![0u32; n];
+        let mut found = vec![(0u32, 0usize, 0usize); n];
+        let mut touched: Vec<u32> = Vec::new();
+        for a in 0..n as u32 {
+            touched.clear();
+            for &ti in edges.around(a) {
+                let tri = t.triangles[ti as usize];
+                for side in 0..3 {
+                    let (p, q) = (tri[side], tri[(side + 1) % 3]);
+                    let b = if p == a {
+                        q
+                    } else if q == a {
+                        p
+                    } else {
+                        continue;
+                    };
+                    if b < a {
+                        continue;
+                    }
+                    let id = 3 * ti as usize + side;
+                    let (Some(st), Some(f)) =
+                        (stamp.get_mut(b as usize), found.get_mut(b as usize))
+                    else {
+                        continue;
+                    };
+                    if *st != a + 1 {
+                        *st = a + 1;
+                        *f = (1, id, 0);
+                        touched.push(b);
+                    } else {
+                        f.0 += 1;
+                        if f.0 == 2 {
+                            f.2 = id;
+                        }
+                    }
+                }
+            }
+            for &b in &touched {
+                if let Some(&(2, p, q)) = found.get(b as usize) {
+                    // (triangle indexes are u32, as everywhere in the traversal)
+                    across[p] = (q / 3) as u32;
+                    across[q] = (p / 3) as u32;
+                }
+            }
+        }
         let mut starts = Vec::with_capacity(n + 1);
         starts.push(0u32);
         let mut list = Vec::with_capacity(n * 2);
         for (i, (&v, stencil)) in t.order.iter().zip(&t.stencils).enumerate() {
             if matches!(stencil, Stencil::Gate { .. }) {
                 for &ti in edges.around(v) {
-                    let tri = t.triangles[ti as usize];
+                    let ti = ti as usize;
+                    let tri = t.triangles[ti];
                     let k = (0..3).find(|&k| tri[k] == v).unwrap_or(0);
                     let (x, y) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
                     if !(coded_before(x, i) && coded_before(y, i)) {
                         continue;
                     }
-                    // the edge's other triangle, when it has exactly one
-                    let mut on = edges.triangles_on(x, y).filter(|&&u| u != ti);
-                    let (Some(&other), None) = (on.next(), on.next()) else {
+                    // the side opposite v is side k + 1
+                    let Some(&other) = across.get(3 * ti + (k + 1) % 3) else {
                         continue;
                     };
-                    let ot = t.triangles[other as usize];
-                    let Some(z) = ot.into_iter().find(|&u| u != x && u != y) else {
+                    let Some(ot) = t.triangles.get(other as usize) else {
+                        continue;
+                    };
+                    let Some(z) = ot.iter().copied().find(|&u| u != x && u != y) else {
                         continue;
                     };
                     if coded_before(z, i) {
@@ -904,6 +958,31 @@ mod tests {
             &Traversal::decoding_order(&awkward, 13, &[6, 5, 4]),
             &walked,
         );
+    }
+
+    #[test]
+    fn parallelograms_of_a_huge_book_are_built_in_linear_time() {
+        // 100,000 triangles on one edge (0, 1), after as many triangles around each of
+        // its ends that do not hold it: a construction that searched the edge's
+        // triangles for every apex would visit 10^10 of them
+        let n = 100_000u32;
+        let mut tris: Vec<[u32; 3]> = (0..n).map(|k| [0, 2 + n + k, 2 + 2 * n + k]).collect();
+        tris.extend((0..n).map(|k| [1, 2 + 3 * n + k, 2 + 4 * n + k]));
+        tris.extend((0..n).map(|k| [0, 1, 2 + k]));
+        // and a manifold strip along the book, so that its apexes have parallelograms
+        tris.extend((0..n - 1).map(|k| [2 + k, 1, 2 + k + 1]));
+        let v = 2 + 5 * n as usize;
+        let t = Traversal::new(&Connectivity::from_triangles(&tris), v);
+        let total: usize = (0..v).map(|i| t.parallelograms(i).len()).sum();
+        assert!(total > 0);
+        // spot checks against the definition
+        for i in [5usize, v / 2, v - 1] {
+            assert_eq!(
+                t.parallelograms(i),
+                parallelograms_by_definition(&t, &tris, i).as_slice(),
+                "{i}"
+            );
+        }
     }
 
     #[test]
