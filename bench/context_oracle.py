@@ -94,13 +94,7 @@ def analyse(name, P, tris, b):
     print(' '.join(out), flush=True)
 
 
-def main():
+if __name__ == '__main__':
     if len(sys.argv) < 2:
         sys.exit(__doc__)
-    for name, P, tris in po.sequences(sys.argv[2:], SEQS):
-        with np.errstate(all='ignore'):
-            analyse(name, P, tris, int(sys.argv[1]))
-
-
-if __name__ == '__main__':
-    main()
+    po.run_each(analyse, sys.argv[2:], SEQS, int(sys.argv[1]))

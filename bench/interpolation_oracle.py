@@ -66,11 +66,5 @@ def analyse(name, P, tris):
     print(name + ': ' + '; '.join(out), flush=True)
 
 
-def main():
-    for name, P, tris in po.sequences(sys.argv[1:], SEQS):
-        with np.errstate(all='ignore'):
-            analyse(name, P, tris)
-
-
 if __name__ == '__main__':
-    main()
+    po.run_each(analyse, sys.argv[1:], SEQS)

@@ -142,6 +142,14 @@ def sequences(names, default, ds=os.path.join('..', 'shared', 'datasets')):
         yield name, data[0], data[1]
 
 
+def run_each(analyse, names, default, *extra):
+    """analyse(name, P, triangles, *extra) for each sequence of sequences(names, default), numpy's
+    floating-point warnings off (degenerate fits are expected and handled)."""
+    for name, P, tris in sequences(names, default):
+        with np.errstate(all='ignore'):
+            analyse(name, P, tris, *extra)
+
+
 # ------------------------------------------------------------------ mesh: order, neighbours, operators
 class Op:
     """sparse averaging operator: out[r] = sum_j w_j X[c_j]"""
