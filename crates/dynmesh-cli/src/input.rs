@@ -107,7 +107,7 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Sequence, String> {
 }
 
 /// The names of the predictors `keep` accepts, comma-separated.
-fn predictor_names(keep: impl Fn(Predictor) -> bool) -> String {
+pub(crate) fn predictor_names(keep: impl Fn(Predictor) -> bool) -> String {
     Predictor::ALL
         .into_iter()
         .filter(|&p| keep(p))

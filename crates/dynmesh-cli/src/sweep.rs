@@ -197,7 +197,8 @@ pub fn parse_bits(s: &str) -> Result<Vec<u32>, String> {
 fn parse_predictor(name: &str) -> Result<Predictor, String> {
     Predictor::from_name(name.trim()).ok_or_else(|| {
         format!(
-            "unknown predictor '{name}': expected parallelogram, average, elp, mvavg, angle or auto"
+            "unknown predictor '{name}': expected {} or auto",
+            crate::input::predictor_names(|_| true)
         )
     })
 }
@@ -243,7 +244,8 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
     let spatial_predictor = parse_predictor(&args.spatial)?;
     if !spatial_predictor.is_spatial() {
         return Err(format!(
-            "--spatial must be multi-parallelogram, parallelogram or average, not {}",
+            "--spatial must be one of {}, not {}",
+            crate::input::predictor_names(Predictor::is_spatial),
             args.spatial
         ));
     }

@@ -34,7 +34,7 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// `predictor_set_high` byte that names it. Version 8 adds predictor id 9,
 /// `mvrot-fast` (the same prediction with a cheaper fit, spec section 6.3). Version 9
 /// adds predictor id 10, `multi-parallelogram` (the mean of a vertex's parallelograms,
-/// spec sections 5.3 and 6.1), as a spatial predictor and in the predictor set.
+/// spec sections 5.3 and 6.2), as a spatial predictor and in the predictor set.
 pub const BITSTREAM_VERSION: u16 = 9;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).

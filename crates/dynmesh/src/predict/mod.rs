@@ -55,9 +55,9 @@ pub enum Predictor {
     /// within about 1%.
     MvrotFast = 9,
     /// The mean of all the vertex's parallelograms whose three vertices are coded
-    /// (bitstream version 9, the default's spatial predictor): every triangle around
-    /// it with two coded corners whose edge has a coded opposite vertex, instead of the
-    /// gate's triangle alone.
+    /// (bitstream version 9, the default's spatial predictor): one for every triangle
+    /// around it with two coded corners whose edge lies on exactly one other triangle,
+    /// with a coded third vertex, instead of the gate's triangle alone.
     MultiParallelogram = 10,
 }
 
