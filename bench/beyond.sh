@@ -3,7 +3,7 @@
 # coding) against dynmesh's encoders, per sequence; JSON rows into docs/results/beyond/:
 #   NAME.paper.json    the paper's auto, v1 residuals, frame 0 by the gate's parallelogram
 #   NAME.default.json  the default encoder (auto over mvavg, mvavg2, mvrot-fast, frame 0 by
-#                      multi-parallelogram, rANS residuals with neighbour shifts,
+#                      multi-parallelogram, rANS residuals with temporal and neighbour shifts,
 #                      rate-distortion optimised, long-term references)
 #   NAME.blend.json    blend, rANS residuals, rate-distortion optimised
 #   NAME.new.json      blend, context residuals, rounding to the nearest index (idea 2)

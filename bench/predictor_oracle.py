@@ -161,14 +161,20 @@ class Op:
         return np.stack([np.bincount(self.r, self.w * X[self.c, a], self.n) for a in range(3)], 1)
 
 
-def build(nv, tris):
+def adjacency(nv, tris):
+    """sorted neighbour lists of the triangles' edges"""
     adj = [set() for _ in range(nv)]
     for a, b, c in tris:
         for x, y in ((a, b), (b, c), (c, a)):
             if x != y:
                 adj[x].add(y); adj[y].add(x)
-    adj = [sorted(s) for s in adj]
-    pos, k = -np.ones(nv, np.int64), 0                      # BFS coding order
+    return [sorted(s) for s in adj]
+
+
+def bfs_positions(adj):
+    """coding position of each vertex in BFS order (per component, from the lowest index)"""
+    nv = len(adj)
+    pos, k = -np.ones(nv, np.int64), 0
     for s in range(nv):
         if pos[s] < 0:
             pos[s] = k; k += 1; q = deque([s])
@@ -176,6 +182,14 @@ def build(nv, tris):
                 for w in adj[q.popleft()]:
                     if pos[w] < 0:
                         pos[w] = k; k += 1; q.append(w)
+    return pos
+
+
+def build(nv, tris, order=bfs_positions):
+    """the coded neighbours, rotation supports and averaging operators of the coding order
+    `order(adj)` (positions by vertex; BFS by default)"""
+    adj = adjacency(nv, tris)
+    pos = order(adj)
     N = [[u for u in adj[v] if pos[u] < pos[v]] for v in range(nv)]
     tris = [tuple(int(i) for i in t3) for t3 in tris]
     edge_opp = {}

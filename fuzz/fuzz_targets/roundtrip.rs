@@ -69,11 +69,12 @@ fuzz_target!(|input: Input| {
             1 => ConnectivityCoding::Compressed,
             _ => ConnectivityCoding::Simple,
         },
-        residual_coding: match input.coding % 4 {
+        residual_coding: match input.coding % 5 {
             0 => ResidualCoding::V1,
             1 => ResidualCoding::Context,
             2 => ResidualCoding::Rans,
-            _ => ResidualCoding::RansNeighbour,
+            3 => ResidualCoding::RansNeighbour,
+            _ => ResidualCoding::RansTemporal,
         },
         rdo: !input.no_rdo,
         traversal: if input.traversal {

@@ -197,14 +197,19 @@ pub fn residual_coding(
     flag: Option<&str>,
     options: &EncodeOptions,
 ) -> Result<dynmesh::ResidualCoding, String> {
-    match flag {
-        None => Ok(options.residual_coding()),
-        Some("v1") => Ok(dynmesh::ResidualCoding::V1),
-        Some("context") => Ok(dynmesh::ResidualCoding::Context),
-        Some("rans") => Ok(dynmesh::ResidualCoding::Rans),
-        Some("rans-neighbour") => Ok(dynmesh::ResidualCoding::RansNeighbour),
-        Some(r) => Err(format!(
-            "--residual-coding must be v1, context, rans or rans-neighbour, not {r}"
+    flag.map_or(Ok(options.residual_coding()), parse_residual_coding)
+}
+
+/// The residual coding named `name` on the command line.
+pub fn parse_residual_coding(name: &str) -> Result<dynmesh::ResidualCoding, String> {
+    match name {
+        "v1" => Ok(dynmesh::ResidualCoding::V1),
+        "context" => Ok(dynmesh::ResidualCoding::Context),
+        "rans" => Ok(dynmesh::ResidualCoding::Rans),
+        "rans-neighbour" => Ok(dynmesh::ResidualCoding::RansNeighbour),
+        "rans-temporal" => Ok(dynmesh::ResidualCoding::RansTemporal),
+        r => Err(format!(
+            "--residual-coding must be v1, context, rans, rans-neighbour or rans-temporal, not {r}"
         )),
     }
 }

@@ -158,9 +158,10 @@ pub struct CodecArgs {
     /// vertex indices.
     #[arg(long)]
     pub reorder: bool,
-    /// Residual coding: rans-neighbour (the default: rans of each residual less a
-    /// per-frame share of its coded neighbours' mean residual, bitstream version 4),
-    /// rans (context-modelled symbols with table-driven rANS, bitstream version 3),
+    /// Residual coding: rans-temporal (the default: rans-neighbour of each residual
+    /// less, first, a per-frame share of its previous-frame residual, bitstream version
+    /// 10), rans-neighbour (rans of each residual less a per-frame share of its coded
+    /// neighbours' mean residual, bitstream version 4), rans (context-modelled symbols with table-driven rANS, bitstream version 3),
     /// context (the same symbols with an adaptive range coder, bitstream version 2) or
     /// v1 (the paper's order-0 models).
     #[arg(long)]

@@ -85,8 +85,8 @@ pub struct SweepArgs {
     /// Print the rows as JSON (an array) instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Residual coding of every grid point: v1, context, rans or rans-neighbour (default:
-    /// the encoder's).
+    /// Residual coding of every grid point: v1, context, rans, rans-neighbour or
+    /// rans-temporal (default: the encoder's).
     #[arg(long)]
     pub residual_coding: Option<String>,
     /// Round every residual to the nearest step (no rate-distortion optimisation; v1
@@ -229,18 +229,11 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
         .iter()
         .map(|p| parse_predictor(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let residual_coding = match args.residual_coding.as_deref() {
-        None => None,
-        Some("v1") => Some(ResidualCoding::V1),
-        Some("context") => Some(ResidualCoding::Context),
-        Some("rans") => Some(ResidualCoding::Rans),
-        Some("rans-neighbour") => Some(ResidualCoding::RansNeighbour),
-        Some(c) => {
-            return Err(format!(
-                "--residual-coding must be v1, context, rans or rans-neighbour, not {c}"
-            ))
-        }
-    };
+    let residual_coding = args
+        .residual_coding
+        .as_deref()
+        .map(crate::input::parse_residual_coding)
+        .transpose()?;
     let spatial_predictor = parse_predictor(&args.spatial)?;
     if !spatial_predictor.is_spatial() {
         return Err(format!(

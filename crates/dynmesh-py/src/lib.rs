@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use dynmesh::{
-    Coding, DecodeOptions, EncodeOptions, Predictor, PredictorChoice, Quantisation, Sequence,
-    TopologyReport,
+    Coding, DecodeOptions, EncodeOptions, Predictor, PredictorChoice, Quantisation, ResidualCoding,
+    Sequence, TopologyReport,
 };
 use dynmesh_io::{OutputFormat, ReadOptions};
 use numpy::{PyArray2, PyArrayMethods};
@@ -113,6 +113,7 @@ fn encode_options(
     spatial: &str,
     rdo: bool,
     reference_window: usize,
+    residual_coding: &str,
 ) -> PyResult<EncodeOptions> {
     let given = usize::from(bits.is_some()) + usize::from(step.is_some()) + usize::from(lossless);
     if given > 1 {
@@ -155,12 +156,25 @@ fn encode_options(
             "spatial must be multi-parallelogram, parallelogram or average, not {spatial}"
         )));
     }
+    let residual_coding = match residual_coding.trim() {
+        "rans-temporal" => ResidualCoding::RansTemporal,
+        "rans-neighbour" => ResidualCoding::RansNeighbour,
+        "rans" => ResidualCoding::Rans,
+        "context" => ResidualCoding::Context,
+        "v1" => ResidualCoding::V1,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "residual_coding must be rans-temporal, rans-neighbour, rans, context or v1, not '{other}'"
+            )))
+        }
+    };
     Ok(EncodeOptions {
         quantisation,
         predictor,
         spatial_predictor,
         rdo,
         reference_window,
+        residual_coding,
         ..EncodeOptions::default()
     })
 }
@@ -212,12 +226,18 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     the encoder find frames that an earlier frame than the previous one predicts
 ///     better (the cycles of a looping clip; up to 64 frames back), 1 predicts from the
 ///     previous frame only, 2..256 looks that far back.
+/// residual_coding: "rans-temporal" (the default: each residual less a per-frame share
+///     of the same vertex's residual in the previous frame, then less a share of its
+///     coded neighbours' mean residual, context-modelled rANS; bitstream version 10),
+///     "rans-neighbour" (the neighbour share only, version 4: what versions 4 to 9
+///     wrote by default), "rans" (version 3), "context" (version 2) or "v1" (the
+///     paper's order-0 coding; it always rounds to the nearest index).
 ///
 /// Raises ValueError for invalid input (shape, out-of-range index, NaN) or options,
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal"))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -231,6 +251,7 @@ fn encode<'py>(
     spatial: &str,
     rdo: bool,
     reference_window: usize,
+    residual_coding: &str,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let options = encode_options(
         bits,
@@ -241,6 +262,7 @@ fn encode<'py>(
         spatial,
         rdo,
         reference_window,
+        residual_coding,
     )?;
     let seq = sequence_from(py, positions, faces)?;
     let bytes = py
@@ -451,7 +473,7 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 /// Arguments and errors
 /// as for ``encode``.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal"))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -465,6 +487,7 @@ fn evaluate<'py>(
     spatial: &str,
     rdo: bool,
     reference_window: usize,
+    residual_coding: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let options = encode_options(
         bits,
@@ -475,6 +498,7 @@ fn evaluate<'py>(
         spatial,
         rdo,
         reference_window,
+        residual_coding,
     )?;
     let seq = sequence_from(py, positions, faces)?;
     let ev = py

@@ -218,7 +218,12 @@ def test_long_term_references_on_a_looping_clip():
     assert plain["reference_window"] == 1 and plain["long_term_frames"] == 0
     assert looped["bytes"] < plain["bytes"]
     data = dynmesh.encode(
-        positions, faces, bits=12, predictors=["angle", "mvavg"], spatial="parallelogram"
+        positions,
+        faces,
+        bits=12,
+        predictors=["angle", "mvavg"],
+        spatial="parallelogram",
+        residual_coding="rans-neighbour",
     )
     assert data[8:10] == (5).to_bytes(2, "little")
     back, _ = dynmesh.decode(data)
@@ -230,13 +235,17 @@ def test_long_term_references_on_a_looping_clip():
         reference_window=1,
         predictors=["angle", "mvavg"],
         spatial="parallelogram",
+        residual_coding="rans-neighbour",
     )
     assert plain_v4[8:10] == (4).to_bytes(2, "little")
-    # the default spatial predictor is multi-parallelogram: version 9; with the gate's
-    # parallelogram, the default auto set holds mvrot-fast: version 8 (mvrot: 7;
-    # mvavg2 without either: 6)
-    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (9).to_bytes(2, "little")
-    gate = {"bits": 12, "spatial": "parallelogram"}
+    # the default residual coding (temporal shifts) is version 10's; with the neighbour
+    # shifts alone, the default spatial predictor (multi-parallelogram) is version 9's;
+    # with the gate's parallelogram, the default auto set holds mvrot-fast: version 8
+    # (mvrot: 7; mvavg2 without either: 6)
+    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (10).to_bytes(2, "little")
+    older = {"bits": 12, "residual_coding": "rans-neighbour"}
+    assert dynmesh.encode(positions, faces, **older)[8:10] == (9).to_bytes(2, "little")
+    gate = {**older, "spatial": "parallelogram"}
     v8 = dynmesh.encode(positions, faces, **gate)
     assert v8[8:10] == (8).to_bytes(2, "little")
     v7 = dynmesh.encode(positions, faces, predictors=["mvavg", "mvavg2", "mvrot"], **gate)
@@ -245,6 +254,20 @@ def test_long_term_references_on_a_looping_clip():
     assert v6[8:10] == (6).to_bytes(2, "little")
     with pytest.raises(ValueError, match="256"):
         dynmesh.encode(positions, faces, reference_window=300)
+
+
+def test_residual_codings_round_trip_and_name_their_versions():
+    positions, faces = wave_grid(n=10, frames=6)
+    versions = {"rans-temporal": 10, "rans-neighbour": 9, "rans": 9, "context": 9, "v1": 9}
+    for name, version in versions.items():
+        data = dynmesh.encode(positions, faces, bits=12, residual_coding=name)
+        # (the default spatial predictor is version 9's)
+        assert data[8:10] == (version).to_bytes(2, "little"), name
+        back, _ = dynmesh.decode(data)
+        bound = dynmesh.evaluate(positions, faces, bits=12, residual_coding=name)["error_bound"]
+        assert np.abs(back.astype(np.float64) - positions).max() <= bound * (1 + 1e-6), name
+    with pytest.raises(ValueError, match="rans-temporal, rans-neighbour"):
+        dynmesh.encode(positions, faces, residual_coding="huffman")
 
 
 def test_rdo_off_rounds_to_the_nearest_step(grid):

@@ -23,17 +23,24 @@ def test_chicken_crossing_bits_12():
     # rate-distortion optimised quantisation (the default): within one step
     assert err <= step + rounding
     # the README's "Results so far" row for the default (frame 0 by multi-parallelogram,
-    # auto over mvavg, mvavg2 and mvrot-fast per frame, rANS residuals with neighbour
-    # shifts, degree-driven compressed connectivity, rdo, long-term references) at 12 bits
+    # auto over mvavg, mvavg2 and mvrot-fast per frame, rANS residuals with temporal and
+    # neighbour shifts, degree-driven compressed connectivity, rdo, long-term
+    # references) at 12 bits
     r = dynmesh.evaluate(positions, faces, bits=12)
     assert r["bytes"] == len(data)
     assert round(r["bpvf"], 2) == 1.76 and round(r["bpvf_geometry"], 2) == 1.69
-    # (15 of its frames predict from older frames: long-term references, version 5;
-    # 195 use mvrot-fast, version 8; frame 0 multi-parallelogram, version 9)
-    assert r["predictor_counts"]["mvrot-fast"] == 195
+    # (14 of its frames predict from older frames: long-term references, version 5;
+    # 187 use mvrot-fast, version 8; frame 0 multi-parallelogram, version 9; the
+    # residual coding version 10's)
+    assert data[8:10] == (10).to_bytes(2, "little")
+    assert r["predictor_counts"]["mvrot-fast"] == 187
     assert r["predictor_counts"]["multi-parallelogram"] == 1
-    assert round(r["kg"], 3) == 0.408 and round(r["kg_temporal"], 4) == 0.0654
-    assert r["reference_window"] == 8 and r["long_term_frames"] == 15
+    assert round(r["kg"], 3) == 0.408 and round(r["kg_temporal"], 4) == 0.0653
+    assert r["reference_window"] == 8 and r["long_term_frames"] == 14
+    # version 9's default, the neighbour shifts alone: the README's figures for it
+    v9 = dynmesh.evaluate(positions, faces, bits=12, residual_coding="rans-neighbour")
+    assert round(v9["bpvf"], 2) == 1.76 and round(v9["bpvf_geometry"], 2) == 1.69
+    assert round(v9["kg"], 3) == 0.408
     assert r["max_error"] == err and r["error_bound"] == step
     # rdo=False rounds every residual to the nearest index (within step/2): the
     # `--no-rdo` figures (the default residual coding, rounding to the nearest index)

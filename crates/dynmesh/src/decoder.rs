@@ -279,9 +279,12 @@ impl Parser {
                     )),
                 };
                 let rans = match (&traversal, header.residual_coding) {
-                    (Some(t), ResidualCoding::Rans | ResidualCoding::RansNeighbour) => {
-                        Some(RansCoder::new(t.order().len()))
-                    }
+                    (
+                        Some(t),
+                        ResidualCoding::Rans
+                        | ResidualCoding::RansNeighbour
+                        | ResidualCoding::RansTemporal,
+                    ) => Some(RansCoder::new(t.order().len())),
                     _ => None,
                 };
                 self.frames = Some(FrameDecoder {
@@ -544,6 +547,12 @@ impl FrameDecoder {
                     return Err(DecodeError::Usage("no rANS state".into()));
                 };
                 rans.decode_shifted(traversal, payload, at + skip, &mut self.residuals)?;
+            }
+            ResidualCoding::RansTemporal => {
+                let Some(rans) = self.rans.as_mut() else {
+                    return Err(DecodeError::Usage("no rANS state".into()));
+                };
+                rans.decode_temporal(traversal, payload, at + skip, &mut self.residuals)?;
             }
         }
         let frame = DecodedResiduals {
@@ -922,7 +931,7 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
             ResidualCoding::V1 => MIN_PREDICTIVE_FRAME,
             ResidualCoding::Context => chunk::OVERHEAD as u64 + 1,
             ResidualCoding::Rans => chunk::OVERHEAD as u64 + 1 + crate::entropy::STATE_BYTES as u64,
-            ResidualCoding::RansNeighbour => {
+            ResidualCoding::RansNeighbour | ResidualCoding::RansTemporal => {
                 chunk::OVERHEAD as u64 + 2 + crate::entropy::STATE_BYTES as u64
             }
         },

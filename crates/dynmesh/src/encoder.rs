@@ -13,7 +13,7 @@ use crate::rdo::{RateTable, RdoQuantiser};
 use crate::references;
 use crate::residuals::{self, Histograms};
 use crate::residuals_ctx::CtxCoder;
-use crate::residuals_rans::{RansCoder, ShiftBuffers};
+use crate::residuals_rans::{RansCoder, ShiftBuffers, MAX_SHARE};
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 
@@ -75,15 +75,19 @@ pub struct EncodeOptions {
     /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
     /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.
     pub reorder: bool,
-    /// How residuals are entropy coded: `RansNeighbour` (the default: `Rans` of each
-    /// residual less a per-frame share of its coded neighbours' mean residual,
-    /// bitstream version 4; 1–8% smaller than `Rans` where neighbouring residuals
-    /// agree, one byte per frame larger where they do not), `Rans` (the context coding's
-    /// symbols with table-driven rANS, bitstream version 3), `Context` (adaptive range
-    /// coding of the same symbols, bitstream version 2: 0.2% smaller on the chicken,
-    /// 1.4× slower to decode) or `V1` (the paper's order-0 models; with `Simple`
-    /// connectivity and the paper's predictors this writes exactly the version 1 stream
-    /// of earlier releases).
+    /// How residuals are entropy coded: `RansTemporal` (the default: `RansNeighbour`
+    /// of each residual less, first, a per-frame share of the same coding position's
+    /// residual in the previous frame, bitstream version 10; at 15 bits 3-11% smaller
+    /// on the shared simulations and skinned clips, where a predictor's error at a
+    /// vertex persists from frame to frame, and within about 1% elsewhere),
+    /// `RansNeighbour` (`Rans` of each residual less a per-frame share of its coded
+    /// neighbours' mean residual, bitstream version 4; 1–8% smaller than `Rans` where
+    /// neighbouring residuals agree), `Rans` (the context coding's symbols with
+    /// table-driven rANS, bitstream version 3), `Context` (adaptive range coding of the
+    /// same symbols, bitstream version 2: 0.2% smaller on the chicken, 1.4× slower to
+    /// decode) or `V1` (the paper's order-0 models; with `Simple` connectivity and the
+    /// paper's predictors this writes exactly the version 1 stream of earlier
+    /// releases).
     pub residual_coding: ResidualCoding,
     /// The prediction order: the paper's breadth-first region growing
     /// (`RegionGrowing`, the default, which every version reads; with it the other
@@ -135,7 +139,7 @@ impl Default for EncodeOptions {
             spatial_predictor: Predictor::MultiParallelogram,
             connectivity: ConnectivityCoding::Degree,
             reorder: false,
-            residual_coding: ResidualCoding::RansNeighbour,
+            residual_coding: ResidualCoding::RansTemporal,
             traversal: TraversalKind::RegionGrowing,
             threads: 0,
             rdo: true,
@@ -341,7 +345,9 @@ pub fn encode_with_coding(
     // the oldest version with every feature the stream uses, so that every stream
     // stays byte for byte what earlier releases wrote for the same options (traversal 1
     // is a version 3 feature like the rANS residuals)
-    let residual_version = if header.residual_coding == ResidualCoding::RansNeighbour {
+    let residual_version = if header.residual_coding == ResidualCoding::RansTemporal {
+        10
+    } else if header.residual_coding == ResidualCoding::RansNeighbour {
         4
     } else if header.residual_coding == ResidualCoding::Rans
         || header.traversal == TraversalKind::DecodingOrder
@@ -452,7 +458,7 @@ pub fn encode_with_coding(
             stats.error_bound = if rdo { step } else { step / 2.0 };
             if matches!(
                 enc.coding,
-                ResidualCoding::Rans | ResidualCoding::RansNeighbour
+                ResidualCoding::Rans | ResidualCoding::RansNeighbour | ResidualCoding::RansTemporal
             ) {
                 enc.rans = Some(RansCoder::new(traversal.order().len()));
             }
@@ -578,6 +584,12 @@ struct FrameEncoder<'t> {
     long_term_frames: usize,
     /// The farthest reference a coded frame used (1: the previous frame only).
     farthest_reference: usize,
+    /// Residual coding 4: frames whose temporal share is still trusted without a check
+    /// ([`TEMPORAL_TRUST`]).
+    temporal_trusted: u32,
+    /// Residual coding 4: frames still coded without temporal share, after a check
+    /// found that it did not pay.
+    temporal_off: u32,
     /// Per candidate (see [`PRUNE_MARGIN`]): the frame from which it is tried again,
     /// and how many of its trials in a row were estimated far above the best.
     rest: Vec<(usize, u32)>,
@@ -615,6 +627,8 @@ impl<'t> FrameEncoder<'t> {
             plan: Vec::new(),
             frame: 0,
             long_term_frames: 0,
+            temporal_trusted: 0,
+            temporal_off: 0,
             farthest_reference: 1,
             rest: Vec::new(),
         }
@@ -681,9 +695,10 @@ impl<'t> FrameEncoder<'t> {
             self.scratch.resize_with(choices.len(), Scratch::default);
         }
         let rate = (self.rdo_lambda > 0.0).then(|| match (&self.rans, self.coding) {
-            (Some(r), ResidualCoding::Rans | ResidualCoding::RansNeighbour) => {
-                (r.rate_table(), r.prev_magnitudes())
-            }
+            (
+                Some(r),
+                ResidualCoding::Rans | ResidualCoding::RansNeighbour | ResidualCoding::RansTemporal,
+            ) => (r.rate_table(), r.prev_magnitudes()),
             _ => (self.ctx.rate_table(), self.ctx.prev_magnitudes()),
         });
         let shared = TrialInputs {
@@ -701,6 +716,7 @@ impl<'t> FrameEncoder<'t> {
             blend: &self.blend,
             ctx: &self.ctx,
             rans: self.rans.as_ref(),
+            temporal_off: self.temporal_off > 0,
         };
         let parallel = self.threads > 1
             && choices.len() > 1
@@ -752,10 +768,33 @@ impl<'t> FrameEncoder<'t> {
                 best = Some((j, t));
             }
         }
-        let Some((j, t)) = best else {
+        let Some((j, mut t)) = best else {
             return Err(QuantiseError::ResidualRange(0));
         };
         let sc = &mut self.scratch[j];
+        // residual coding 4: the winner's temporal share came from an estimate, which
+        // misjudges small residuals. Unless the last check found it clearly paying, the
+        // frame is also coded without it, and the smaller kept; a share that lost is
+        // not tried for a few frames.
+        self.temporal_off = self.temporal_off.saturating_sub(1);
+        if t.temporal && self.temporal_trusted > 0 {
+            self.temporal_trusted -= 1;
+        } else if t.temporal {
+            let start = self
+                .rans
+                .clone()
+                .unwrap_or_else(|| RansCoder::new(self.traversal.order().len()));
+            let (plain, coder) = code_temporal(start, self.traversal, sc, true);
+            let saved = plain.len() as f64 - t.payload.len() as f64;
+            if saved >= TEMPORAL_TRUST * plain.len() as f64 {
+                self.temporal_trusted = TEMPORAL_TRUSTED_FRAMES;
+            } else if saved < 0.0 {
+                self.temporal_off = TEMPORAL_TRUSTED_FRAMES;
+            }
+            if plain.len() <= t.payload.len() {
+                (t.payload, t.rans) = (plain, Some(coder));
+            }
+        }
         std::mem::swap(&mut self.state.cur, &mut sc.cur);
         std::mem::swap(&mut self.state.carry_cur, &mut sc.carry);
         // (None: the frame leaves that state as it was)
@@ -824,6 +863,8 @@ struct Scratch {
     /// residual coding 3: the share choice's buffers, with the values coded for the
     /// residuals (each less its shift)
     shift: ShiftBuffers,
+    /// residual coding 4: the residuals less their temporal shifts
+    temporal: Vec<i32>,
     /// the blend state a `blend` trial left
     blend: Option<BlendState>,
 }
@@ -849,6 +890,8 @@ struct TrialInputs<'a> {
     blend: &'a BlendState,
     ctx: &'a CtxCoder,
     rans: Option<&'a RansCoder>,
+    /// Residual coding 4: code without temporal share.
+    temporal_off: bool,
     /// Rate-distortion optimisation: the coder's rate table, its previous-frame
     /// magnitudes and the multiplier.
     rate: Option<(&'a RateTable, &'a [u16], f64)>,
@@ -863,6 +906,8 @@ struct Trial {
     blend: Option<BlendState>,
     ctx: Option<CtxCoder>,
     rans: Option<RansCoder>,
+    /// Residual coding 4: the payload uses a temporal share (chosen by an estimate).
+    temporal: bool,
 }
 
 /// A trial's first half: predicts and quantises the frame with `(p, distance)` into
@@ -927,6 +972,7 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
         blend: sc.blend.take(),
         ctx: None,
         rans: None,
+        temporal: false,
     };
     match t.coding {
         ResidualCoding::V1 => {
@@ -949,35 +995,106 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
             trial.rans = Some(coder);
         }
         ResidualCoding::RansNeighbour => {
-            let mut coder = t
+            let coder = t
                 .rans
                 .cloned()
                 .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
-            let (mut share, estimate, unshifted) =
-                coder.shift_frame(t.traversal, &sc.residuals, &mut sc.shift);
-            // where the estimate promises little, code the frame without shift as well
-            // and keep the smaller (the estimate can be wrong by a few percent)
-            let plain = (share > 0 && estimate > 0.97 * unshifted).then(|| coder.clone());
-            let values = if share > 0 {
-                &sc.shift.coded
-            } else {
-                &sc.residuals
-            };
-            let mut bytes = coder.encode_reusing(t.traversal, values, &mut sc.rans_ops);
-            if let Some(mut plain) = plain {
-                let unshifted = plain.encode_reusing(t.traversal, &sc.residuals, &mut sc.rans_ops);
-                if unshifted.len() <= bytes.len() {
-                    (share, bytes, coder) = (0, unshifted, plain);
-                }
-            }
-            let mut payload = Vec::with_capacity(bytes.len() + 1);
-            payload.push(share);
-            payload.extend_from_slice(&bytes);
+            let (payload, coder) = code_neighbour_shifted(
+                coder,
+                t.traversal,
+                &sc.residuals,
+                &mut sc.shift,
+                &mut sc.rans_ops,
+            );
+            trial.payload = payload;
+            trial.rans = Some(coder);
+        }
+        ResidualCoding::RansTemporal => {
+            let coder = t
+                .rans
+                .cloned()
+                .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
+            // the estimate can misjudge small residuals: the winning trial is checked
+            // against its coding without temporal share ([`FrameEncoder::encode_frame`])
+            let (payload, coder) = code_temporal(coder, t.traversal, sc, t.temporal_off);
+            trial.temporal = payload.first().is_some_and(|&b| b > MAX_SHARE);
             trial.payload = payload;
             trial.rans = Some(coder);
         }
     }
     trial
+}
+
+/// Residual coding 4's payload for the residuals in `sc` (coding order): the temporal
+/// share (0 with `plain`, else the one [`RansCoder::temporal_frame`] estimates best),
+/// the values it leaves coded as residual coding 3 ([`code_neighbour_shifted`]), the
+/// two shares in the first byte. Returns the coder as it stands after the frame.
+fn code_temporal(
+    coder: RansCoder,
+    traversal: &Traversal,
+    sc: &mut Scratch,
+    plain: bool,
+) -> (Vec<u8>, RansCoder) {
+    let share = if plain {
+        sc.temporal.clone_from(&sc.residuals);
+        0
+    } else {
+        coder.temporal_frame(&sc.residuals, &mut sc.temporal)
+    };
+    let (mut payload, mut coder) = code_neighbour_shifted(
+        coder,
+        traversal,
+        &sc.temporal,
+        &mut sc.shift,
+        &mut sc.rans_ops,
+    );
+    coder.remember_residuals(&sc.residuals);
+    // the neighbour share's byte becomes the shares byte
+    if let Some(b) = payload.first_mut() {
+        *b = crate::residuals_rans::join_shares(share, *b);
+    }
+    (payload, coder)
+}
+
+/// Residual coding 4: where the winning trial's temporal share saved at least this
+/// share of the frame against coding it without one, the shares of the next
+/// [`TEMPORAL_TRUSTED_FRAMES`] frames are trusted; otherwise each is checked by coding
+/// the frame without it as well, and where it lost, the next frames are coded without
+/// temporal share. The share comes from an estimate that misjudges small
+/// residuals (trusted always, it cost the chicken 0.4% and dance with `mvavg` 2.9%);
+/// checked always, the encoder ran up to a quarter slower
+/// (`docs/optimization-notes.md`, session 9).
+const TEMPORAL_TRUST: f64 = 0.03;
+
+/// How many frames a check's verdict holds ([`TEMPORAL_TRUST`]).
+const TEMPORAL_TRUSTED_FRAMES: u32 = 7;
+
+/// Residual coding 3's payload for `values` (coding order): the neighbour share the
+/// coder's estimate chooses, then the rANS data of the values less their shifts; where
+/// the estimate promises little, the frame is coded without shift as well and the
+/// smaller kept (the estimate can be wrong by a few percent). Returns the coder as it
+/// stands after the kept coding.
+fn code_neighbour_shifted(
+    mut coder: RansCoder,
+    traversal: &Traversal,
+    values: &[i32],
+    shift: &mut ShiftBuffers,
+    ops: &mut RansEncoder,
+) -> (Vec<u8>, RansCoder) {
+    let (mut share, estimate, unshifted) = coder.shift_frame(traversal, values, shift);
+    let plain = (share > 0 && estimate > 0.97 * unshifted).then(|| coder.clone());
+    let coded = if share > 0 { &shift.coded } else { values };
+    let mut bytes = coder.encode_reusing(traversal, coded, ops);
+    if let Some(mut plain) = plain {
+        let unshifted = plain.encode_reusing(traversal, values, ops);
+        if unshifted.len() <= bytes.len() {
+            (share, bytes, coder) = (0, unshifted, plain);
+        }
+    }
+    let mut payload = Vec::with_capacity(bytes.len() + 1);
+    payload.push(share);
+    payload.extend_from_slice(&bytes);
+    (payload, coder)
 }
 
 /// How far above the smallest estimate a trial's estimate may be and the trial still

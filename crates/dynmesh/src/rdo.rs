@@ -21,7 +21,8 @@
 //! `residuals_rans`); the paper's order-0 coding (`residual_coding` 0) is quantised
 //! without the optimisation. With residual coding 3 the coder codes each residual less
 //! its neighbour shift, which is chosen after quantisation; the rates here are those of
-//! the unshifted residual (not modelled: the shift is not known yet).
+//! the unshifted residual (not modelled: the shift is not known yet). The same holds for
+//! residual coding 4's temporal shift.
 
 use crate::residuals_ctx::{activity, magnitude_sums, models, CONTEXTS, ESC, N_LEVELS, TOKENS};
 use crate::traversal::Traversal;

@@ -8,6 +8,10 @@
 //! previous axis of the same vertex) and the vertex's previous-frame magnitude. They
 //! are coded with rANS over tables rebuilt from adaptive counts every 32 symbols
 //! ([`RansModel`]) instead of an adaptive range coder.
+//!
+//! Residual coding 3 codes each residual less a share of its coded neighbours' mean
+//! residual ([`neighbour_shift`]); residual coding 4 first takes off a share of the same
+//! coding position's residual in the previous frame ([`temporal_shift`]).
 
 use crate::entropy::{
     EntropyError, RansDecoder, RansEncoder, RansModel, MAX_RESIDUAL, STATE_BYTES,
@@ -45,6 +49,9 @@ pub(crate) struct RansCoder {
     /// Residual coding 3: the current frame's residuals by vertex and axis (valid for
     /// vertices coded so far); empty until a frame uses a share.
     cur_res: Vec<i32>,
+    /// Residual coding 4: the previous frame's residuals in coding order (x y z per
+    /// vertex); empty (all 0) until a frame has been coded with it.
+    prev_res: Vec<i32>,
     tokens: Vec<RansModel<16>>,
     buckets: Vec<RansModel<32>>,
 }
@@ -52,6 +59,46 @@ pub(crate) struct RansCoder {
 /// Residual coding 3: the largest share (in eighths) of the coded neighbours' mean
 /// residual that a frame may subtract from each residual.
 pub(crate) const MAX_SHARE: u8 = 8;
+
+/// The first byte of a frame's payload (at `offset`) and the rest, or `what` is
+/// truncated.
+fn shares_byte<'a>(
+    payload: &'a [u8],
+    offset: usize,
+    what: &'static str,
+) -> Result<(u8, &'a [u8]), DecodeError> {
+    match payload.split_first() {
+        Some((&b, rest)) => Ok((b, rest)),
+        None => Err(DecodeError::Truncated { what, offset }),
+    }
+}
+
+/// Residual coding 4: the largest temporal share (in sixteenths) of the previous
+/// frame's residual that a frame may subtract from each residual.
+pub(crate) const MAX_TEMPORAL_SHARE: u8 = 16;
+
+/// Residual coding 4's shares byte: `9 * temporal + neighbour` for a temporal share
+/// `0..=MAX_TEMPORAL_SHARE` and a neighbour share `0..=MAX_SHARE`.
+#[inline]
+pub(crate) fn join_shares(temporal: u8, neighbour: u8) -> u8 {
+    temporal * (MAX_SHARE + 1) + neighbour
+}
+
+/// The `(temporal, neighbour)` shares of a shares byte, or `None` above the largest
+/// ([`join_shares`] of the two maxima, 152).
+#[inline]
+pub(crate) fn split_shares(byte: u8) -> Option<(u8, u8)> {
+    let (t, n) = (byte / (MAX_SHARE + 1), byte % (MAX_SHARE + 1));
+    (t <= MAX_TEMPORAL_SHARE).then_some((t, n))
+}
+
+/// `floor((share * p + 8) / 16)`, `round(share / 16 * p)` with halves up: what residual
+/// coding 4 subtracts from a residual whose coding position had residual `p` in the
+/// previous frame (`|p| < 2^30`, so the product fits easily).
+#[inline]
+pub(crate) fn temporal_shift(share: u8, p: i32) -> i64 {
+    (i64::from(share) * i64::from(p) + 8) >> 4
+}
 
 /// `round(share / 8 * sum / n)` (halves up): what residual coding 3 subtracts from a
 /// residual whose `n` coded neighbours' residuals add up to `sum`; 0 without
@@ -203,6 +250,7 @@ impl RansCoder {
             prev_mag: vec![0; vertex_count * 3],
             cur_mag: vec![0; vertex_count * 3],
             cur_res: Vec::new(),
+            prev_res: Vec::new(),
             tokens,
             buckets: vec![RansModel::new(BUCKETS, &[]); 3 * N_LEVELS],
         }
@@ -368,6 +416,71 @@ impl RansCoder {
         [xy, yy, zero]
     }
 
+    /// Residual coding 4, encoder side: the temporal share (in sixteenths,
+    /// `0..=MAX_TEMPORAL_SHARE`) of the previous frame's residuals to subtract from this
+    /// frame's (coding order), with the values left in `out` (each residual less its
+    /// [`temporal_shift`]; the residuals themselves for share 0). Of 0, the
+    /// least-squares fit and half of it, the share with the smallest estimated cost
+    /// (`log2(1 + |c|)` plus a sign bit per non-zero value) whose values all stay in
+    /// the coder's range. [`RansCoder::remember_residuals`] must follow once the frame
+    /// is coded.
+    pub fn temporal_frame(&self, residuals: &[i32], out: &mut Vec<i32>) -> u8 {
+        out.clear();
+        if self.prev_res.len() != residuals.len() {
+            out.extend_from_slice(residuals);
+            return 0;
+        }
+        let (mut xp, mut pp) = (0.0f64, 0.0f64);
+        for (&x, &p) in residuals.iter().zip(&self.prev_res) {
+            xp += f64::from(x) * f64::from(p);
+            pp += f64::from(p) * f64::from(p);
+        }
+        let share = if pp > 0.0 && xp > 0.0 {
+            let fit = (16.0 * xp / pp)
+                .round()
+                .clamp(0.0, f64::from(MAX_TEMPORAL_SHARE)) as u8;
+            self.cheapest_temporal_share(residuals, [fit.div_ceil(2), fit])
+        } else {
+            0
+        };
+        out.extend(
+            residuals
+                .iter()
+                .zip(&self.prev_res)
+                .map(|(&x, &p)| (i64::from(x) - temporal_shift(share, p)) as i32),
+        );
+        share
+    }
+
+    /// Of 0 and `shares`, the one whose values cost least by [`ValueBits`] (the first
+    /// on ties) and stay within the coder's range.
+    fn cheapest_temporal_share(&self, residuals: &[i32], shares: [u8; 2]) -> u8 {
+        let bits = ValueBits::new();
+        let (mut cost, mut ok) = ([0.0f64; 3], [true; 3]);
+        let candidates = [0, shares[0], shares[1]];
+        for (&x, &p) in residuals.iter().zip(&self.prev_res) {
+            for k in 0..3 {
+                let c = i64::from(x) - temporal_shift(candidates[k], p);
+                ok[k] &= c.abs() <= i64::from(MAX_RESIDUAL);
+                cost[k] += bits.of(c);
+            }
+        }
+        let mut best = 0;
+        for k in 1..3 {
+            if ok[k] && cost[k] < cost[best] {
+                best = k;
+            }
+        }
+        candidates[best]
+    }
+
+    /// Residual coding 4: keeps this frame's residuals (coding order) for the next
+    /// frame's temporal shifts.
+    pub fn remember_residuals(&mut self, residuals: &[i32]) {
+        self.prev_res.clear();
+        self.prev_res.extend_from_slice(residuals);
+    }
+
     /// Codes `residuals` with residual coding 3 and the given `share` (the share byte
     /// not included); `None` if a shifted value leaves the coder's range.
     #[cfg(test)]
@@ -412,24 +525,71 @@ impl RansCoder {
         offset: usize,
         out: &mut Vec<i32>,
     ) -> Result<(), DecodeError> {
-        let Some((&share, rest)) = payload.split_first() else {
-            return Err(DecodeError::Truncated {
-                what: "a frame's neighbour share",
-                offset,
-            });
-        };
+        let (share, rest) = shares_byte(payload, offset, "a frame's neighbour share")?;
         if share > MAX_SHARE {
             return Err(DecodeError::Format {
                 what: format!("neighbour share {share} above {MAX_SHARE}"),
                 offset,
             });
         }
+        self.decode_with_share(traversal, share, rest, offset + 1, out)
+    }
+
+    /// Residual coding 3 after its share byte: decodes the rANS data `data` (at
+    /// `offset`) into `out`, adding back the neighbour shifts of `share`.
+    fn decode_with_share(
+        &mut self,
+        traversal: &Traversal,
+        share: u8,
+        data: &[u8],
+        offset: usize,
+        out: &mut Vec<i32>,
+    ) -> Result<(), DecodeError> {
         if share == 0 {
-            return self.decode_frame::<false>(traversal, rest, offset + 1, out, 0);
+            return self.decode_frame::<false>(traversal, data, offset, out, 0);
         }
         self.cur_res.clear();
         self.cur_res.resize(traversal.order().len() * 3, 0);
-        self.decode_frame::<true>(traversal, rest, offset + 1, out, share)
+        self.decode_frame::<true>(traversal, data, offset, out, share)
+    }
+
+    /// Residual coding 4: decodes one frame's payload (the shares byte, then the rANS
+    /// data) into `out` (coding order), adding back each residual's neighbour shift,
+    /// then its temporal shift, and keeps the residuals for the next frame.
+    pub fn decode_temporal(
+        &mut self,
+        traversal: &Traversal,
+        payload: &[u8],
+        offset: usize,
+        out: &mut Vec<i32>,
+    ) -> Result<(), DecodeError> {
+        let (shares, rest) = shares_byte(payload, offset, "a frame's shares")?;
+        let Some((share, neighbour)) = split_shares(shares) else {
+            return Err(DecodeError::Format {
+                what: format!(
+                    "shares byte {shares} above {}",
+                    join_shares(MAX_TEMPORAL_SHARE, MAX_SHARE)
+                ),
+                offset,
+            });
+        };
+        self.decode_with_share(traversal, neighbour, rest, offset + 1, out)?;
+        // (no previous frame: every previous residual is 0, and so is every shift)
+        if share > 0 && self.prev_res.len() == out.len() {
+            for (x, &p) in out.iter_mut().zip(&self.prev_res) {
+                let full = i64::from(*x) + temporal_shift(share, p);
+                if full.abs() > i64::from(MAX_RESIDUAL) {
+                    return Err(end_error(
+                        EntropyError::ResidualOutOfRange,
+                        offset,
+                        payload.len(),
+                    ));
+                }
+                *x = full as i32;
+            }
+        }
+        self.remember_residuals(out);
+        Ok(())
     }
 
     /// The frame loop of both codings; `SHIFT` (with `share > 0` and `cur_res` sized)
@@ -688,6 +848,153 @@ pub(crate) mod tests {
             bits.of(i64::from(MAX_RESIDUAL)),
             ValueBits::compute(MAX_RESIDUAL as u64)
         );
+    }
+
+    #[test]
+    fn temporal_shift_rounds_its_share_of_the_previous_residual() {
+        let mut ps: Vec<i32> = (-5000..=5000).collect();
+        ps.extend([
+            MAX_RESIDUAL,
+            -MAX_RESIDUAL,
+            MAX_RESIDUAL - 1,
+            -MAX_RESIDUAL + 1,
+        ]);
+        for share in 0..=MAX_TEMPORAL_SHARE {
+            for &p in &ps {
+                // round(share / 16 * p), halves up, in exact rationals
+                let want = (2 * i64::from(share) * i64::from(p) + 16).div_euclid(32);
+                assert_eq!(temporal_shift(share, p), want, "{share} {p}");
+            }
+            assert_eq!(temporal_shift(share, 0), 0);
+        }
+        assert_eq!(temporal_shift(8, 3), 2); // 1.5 rounds up
+        assert_eq!(temporal_shift(8, -3), -1); // -1.5 rounds up
+        assert_eq!(temporal_shift(16, -7), -7);
+    }
+
+    #[test]
+    fn shares_bytes_hold_both_shares_and_nothing_else() {
+        let mut seen = std::collections::BTreeSet::new();
+        for t in 0..=MAX_TEMPORAL_SHARE {
+            for n in 0..=MAX_SHARE {
+                let b = join_shares(t, n);
+                assert_eq!(split_shares(b), Some((t, n)));
+                seen.insert(b);
+            }
+        }
+        // every byte up to the largest is a pair, every byte above none
+        assert_eq!(seen.len(), 153);
+        assert_eq!(seen.last(), Some(&152));
+        for b in 153..=255u8 {
+            assert_eq!(split_shares(b), None, "{b}");
+        }
+    }
+
+    /// Residual coding 4 as the encoder codes a frame: the temporal share, the
+    /// neighbour share chosen for what it leaves, the shares byte and the rANS data.
+    fn encode_temporal(
+        enc: &mut RansCoder,
+        t: &Traversal,
+        residuals: &[i32],
+        temporal: Option<u8>,
+    ) -> (u8, Vec<u8>) {
+        let mut values = Vec::new();
+        let chosen = enc.temporal_frame(residuals, &mut values);
+        let share = temporal.unwrap_or(chosen);
+        if share != chosen {
+            values = residuals
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| {
+                    let p = enc.prev_res.get(i).copied().unwrap_or(0);
+                    (i64::from(x) - temporal_shift(share, p)) as i32
+                })
+                .collect();
+        }
+        let neighbour = enc.clone().choose_share(t, &values);
+        let mut ops = RansEncoder::new();
+        let mut payload = vec![join_shares(share, neighbour)];
+        payload.extend(enc.encode_shifted(t, &values, &mut ops, neighbour).unwrap());
+        enc.remember_residuals(residuals);
+        (share, payload)
+    }
+
+    #[test]
+    fn temporal_frames_round_trip_and_the_share_follows_the_data() {
+        let t = grid(9);
+        let n = t.order().len() * 3;
+        let mut r = rng(11);
+        // a persistent error (each position's own offset) plus noise, frame after
+        // frame, then frames of independent noise
+        let offset: Vec<i32> = (0..n).map(|_| (r() % 41) as i32 - 20).collect();
+        let mut input: Vec<Vec<i32>> = (0..5)
+            .map(|_| offset.iter().map(|&o| o + (r() % 5) as i32 - 2).collect())
+            .collect();
+        input.extend(frames(3, n, 7));
+        // every share decodes to the residuals
+        for fixed in (0..=MAX_TEMPORAL_SHARE).map(Some).chain([None]) {
+            let mut enc = RansCoder::new(t.order().len());
+            let mut dec = RansCoder::new(t.order().len());
+            let mut out = Vec::new();
+            let mut shares = Vec::new();
+            for f in &input {
+                let (share, payload) = encode_temporal(&mut enc, &t, f, fixed);
+                dec.decode_temporal(&t, &payload, 0, &mut out).unwrap();
+                assert_eq!(&out, f, "share {fixed:?}");
+                shares.push(share);
+            }
+            if fixed.is_none() {
+                // nothing to shift in the first frame; near the whole previous
+                // residual while the offsets persist; none (or little) on the noise
+                assert_eq!(shares[0], 0);
+                assert!(shares[1..5].iter().all(|&s| s >= 12), "{shares:?}");
+                assert!(shares[6..].iter().all(|&s| s <= 4), "{shares:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn temporal_frames_with_bad_shares_or_ranges_are_errors() {
+        let t = grid(5);
+        let n = t.order().len() * 3;
+        let mut enc = RansCoder::new(t.order().len());
+        let (_, payload) = encode_temporal(&mut enc, &t, &vec![3; n], Some(0));
+        let mut dec = RansCoder::new(t.order().len());
+        let mut out = Vec::new();
+        for b in [153u8, 200, 255] {
+            let mut bad = payload.clone();
+            bad[0] = b;
+            assert!(matches!(
+                dec.clone().decode_temporal(&t, &bad, 0, &mut out),
+                Err(DecodeError::Format { .. })
+            ));
+        }
+        assert!(matches!(
+            dec.clone().decode_temporal(&t, &[], 0, &mut out),
+            Err(DecodeError::Truncated { .. })
+        ));
+        dec.decode_temporal(&t, &payload, 0, &mut out).unwrap();
+        // residuals at the edge of the range, then a frame whose temporal shift would
+        // carry them past it
+        let edge = vec![MAX_RESIDUAL; n];
+        let (_, payload) = encode_temporal(&mut enc, &t, &edge, Some(0));
+        dec.decode_temporal(&t, &payload, 0, &mut out).unwrap();
+        assert_eq!(out, edge);
+        let (_, mut payload) = encode_temporal(&mut enc.clone(), &t, &vec![0; n], Some(0));
+        payload[0] = join_shares(16, split_shares(payload[0]).unwrap().1);
+        let mut far = dec.clone();
+        // 0 + 16/16 * MAX is in range; a coded value of 1 on top is not: code 1s
+        assert_eq!(
+            far.decode_temporal(&t, &payload, 0, &mut out).ok(),
+            Some(())
+        );
+        assert_eq!(out, edge);
+        let (_, mut payload) = encode_temporal(&mut enc, &t, &vec![1; n], Some(0));
+        payload[0] = join_shares(16, split_shares(payload[0]).unwrap().1);
+        assert!(matches!(
+            dec.decode_temporal(&t, &payload, 0, &mut out),
+            Err(DecodeError::Format { .. })
+        ));
     }
 
     #[test]

@@ -71,6 +71,7 @@ fn v2_features_round_trip_on_awkward_meshes() {
                     ResidualCoding::Context,
                     ResidualCoding::Rans,
                     ResidualCoding::RansNeighbour,
+                    ResidualCoding::RansTemporal,
                 ] {
                     for p in choices() {
                         let opts = EncodeOptions {
@@ -105,7 +106,7 @@ fn huge_residuals_use_the_exp_golomb_escape() {
 }
 
 #[test]
-fn rans_streams_are_version_3_or_4_and_need_it() {
+fn rans_streams_are_version_3_4_or_10_and_need_it() {
     let mesh = &awkward_meshes()[0];
     let seq = animate(mesh, Motion::Wobble, 4, 2);
     for rc in [
@@ -113,6 +114,7 @@ fn rans_streams_are_version_3_or_4_and_need_it() {
         ResidualCoding::Context,
         ResidualCoding::Rans,
         ResidualCoding::RansNeighbour,
+        ResidualCoding::RansTemporal,
     ] {
         // the version 2 connectivity coding and traversal, so that only the residual
         // coding decides
@@ -134,11 +136,13 @@ fn rans_streams_are_version_3_or_4_and_need_it() {
         let expected = match rc {
             ResidualCoding::Rans => 3,
             ResidualCoding::RansNeighbour => 4,
+            ResidualCoding::RansTemporal => 10,
             _ => 2,
         };
         assert_eq!(version, expected, "{rc:?}");
         if expected > 2 {
-            // residual_coding 2 is not defined in version 2, nor 3 in version 3
+            // residual_coding 2 is not defined in version 2, nor 3 in version 3, nor 4
+            // in version 9
             let mut old = bytes.clone();
             old[8] = (expected - 1) as u8;
             assert!(decode(&old, &DecodeOptions::default()).is_err());

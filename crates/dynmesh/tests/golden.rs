@@ -1,5 +1,5 @@
 //! Golden streams: small `.dmc` files in `testdata/golden/v<N>/` (bitstream versions 1
-//! to 8) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
+//! to 10) whose decoded output is pinned forever by `testdata/golden/v<N>/manifest.json`. A decoder change that alters
 //! what an existing file decodes to breaks these tests: that is a bitstream change and
 //! needs a new bitstream version, not new hashes.
 //!
@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
+const VERSIONS: [u16; 10] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -192,6 +192,21 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 /// `conn_coding = 2`, and (prefixed `rans_`) the predictive inputs with the compressed
 /// connectivity and the rANS residual coding.
 fn cases(v: u16) -> Vec<Case> {
+    if v == 10 {
+        return temporal_cases();
+    }
+    let mut out = cases_before_temporal(v);
+    // these versions predate residual coding 4: their encoder's default residual
+    // coding was 3 (neighbour shifts)
+    for c in &mut out {
+        if c.options.residual_coding == EncodeOptions::default().residual_coding {
+            c.options.residual_coding = dynmesh::ResidualCoding::RansNeighbour;
+        }
+    }
+    out
+}
+
+fn cases_before_temporal(v: u16) -> Vec<Case> {
     if v == 9 {
         return multi_parallelogram_cases();
     }
@@ -660,18 +675,21 @@ fn fast_rotation_cases() -> Vec<Case> {
     ]
 }
 
+/// The input of the base case `name`.
+fn base_input(base: &[Case], name: &str) -> Sequence {
+    base.iter()
+        .find(|c| c.name == name)
+        .map(|c| c.seq.clone())
+        .unwrap_or_else(|| panic!("no base case {name}"))
+}
+
 /// Version 9: `multi-parallelogram`, the default's spatial predictor. Inputs of earlier
 /// cases (a noisy grid, a non-manifold fin, components with holes, polygons, the
 /// turning grid) and a new one-frame grid, coded with the default encoder of version 9
 /// and with the predictor named in other ways.
 fn multi_parallelogram_cases() -> Vec<Case> {
     let base = base_cases();
-    let input = |name: &str| {
-        base.iter()
-            .find(|c| c.name == name)
-            .map(|c| c.seq.clone())
-            .unwrap_or_else(|| panic!("no base case {name}"))
-    };
+    let input = |name: &str| base_input(&base, name);
     let (w, h) = (12u32, 10u32);
     let grid = bumpy_grid(w, h, &mut Rng(0x0909_0909_5eed_0001), 16.0);
     let grid = Sequence::from_frames(
@@ -730,6 +748,86 @@ fn multi_parallelogram_cases() -> Vec<Case> {
                 residual_coding: dynmesh::ResidualCoding::V1,
                 connectivity: ConnectivityCoding::Simple,
                 rdo: false,
+                ..EncodeOptions::default()
+            },
+        },
+    ]
+}
+
+/// A 10 x 9 bumped grid drifting for 8 frames, each vertex at its own (spatially
+/// incoherent) velocity: motion-vector averaging then leaves each vertex nearly the
+/// same residual frame after frame, which residual coding 4's temporal shares remove.
+fn drift_input() -> Sequence {
+    let (w, h) = (10u32, 9u32);
+    let mut rng = Rng(0x1010_1010_d71f_0001);
+    let rest = bumpy_grid(w, h, &mut rng, 32.0);
+    let velocity: Vec<[f32; 3]> = (0..w * h)
+        .map(|_| [rng.coord() / 64.0, rng.coord() / 64.0, rng.coord() / 64.0])
+        .collect();
+    let frames = frames_of(&rest, 8, |t, v, p| {
+        let d = velocity[v];
+        let t = t as f32;
+        [
+            p[0] + t * d[0] + 0.03125 * t,
+            p[1] + t * d[1],
+            p[2] + t * d[2],
+        ]
+    });
+    Sequence::from_frames(Connectivity::from_triangles(&grid_triangles(w, h)), &frames).unwrap()
+}
+
+/// Version 10: residual coding 4 (temporal shifts), the default. The drifting grid
+/// coded in several ways, and inputs of earlier cases with the default encoder.
+fn temporal_cases() -> Vec<Case> {
+    let base = base_cases();
+    let input = |name: &str| base_input(&base, name);
+    let (turning, _) = rotation_inputs();
+    vec![
+        Case {
+            name: "tmp_drift_auto.dmc",
+            comment: "a 10 x 9 bumped grid drifting at per-vertex velocities, 8 frames, the default encoder of version 10 (residual_coding 4)",
+            seq: drift_input(),
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "tmp_drift_mvavg_14.dmc",
+            comment: "tmp_drift_auto.dmc's input, Fixed(Mvavg), Bits(14), rounding to the nearest index, residual_coding 4",
+            seq: drift_input(),
+            options: EncodeOptions {
+                quantisation: Quantisation::Bits(14),
+                predictor: PredictorChoice::Fixed(Predictor::Mvavg),
+                rdo: false,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "tmp_drift_mvrot_fast_window.dmc",
+            comment: "tmp_drift_auto.dmc's input, Fixed(MvrotFast), reference window 3, residual_coding 4",
+            seq: drift_input(),
+            options: EncodeOptions {
+                predictor: PredictorChoice::Fixed(Predictor::MvrotFast),
+                reference_window: 3,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "tmp_grid_auto.dmc",
+            comment: "grid_auto.dmc's input, the default encoder of version 10",
+            seq: input("grid_auto.dmc"),
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "tmp_grid_turning_auto.dmc",
+            comment: "rot_grid_turning_mvrot.dmc's input, the default encoder of version 10",
+            seq: turning,
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "tmp_components_decoding_order.dmc",
+            comment: "components_elp_average.dmc's input, the default encoder of version 10 with traversal 1 (decoding order)",
+            seq: input("components_elp_average.dmc"),
+            options: EncodeOptions {
+                traversal: TraversalKind::DecodingOrder,
                 ..EncodeOptions::default()
             },
         },
@@ -1552,5 +1650,50 @@ fn golden_version_6_files_use_mvavg2() {
         assert!(used.contains(&Predictor::Mvavg2), "{}: {used:?}", e.name);
         // never before frame 2
         assert!(!used[..2].contains(&Predictor::Mvavg2), "{}", e.name);
+    }
+}
+
+/// The temporal share (`shares / 9`) of every predictive frame of a version 10 stream
+/// with residual coding 4, read from its `FRAM` chunks: after the predictor byte (and
+/// the reference byte when its bit 7 is set) comes the shares byte.
+fn temporal_shares(bytes: &[u8]) -> Vec<u8> {
+    let mut at = 10;
+    let mut shares = Vec::new();
+    while at + 8 <= bytes.len() {
+        let kind = &bytes[at..at + 4];
+        let len = u32::from_le_bytes(bytes[at + 4..at + 8].try_into().unwrap()) as usize;
+        let payload = &bytes[at + 8..at + 8 + len];
+        if kind == b"FRAM" {
+            let skip = if payload[0] & 0x80 != 0 { 2 } else { 1 };
+            shares.push(payload[skip] / 9);
+        }
+        at += 12 + len;
+    }
+    shares
+}
+
+#[test]
+fn golden_version_10_drift_files_use_temporal_shares() {
+    for e in read_manifest(10) {
+        let bytes = fs::read(golden_dir(10).join(&e.name)).unwrap();
+        let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+        assert_eq!(
+            dec.header().residual_coding,
+            dynmesh::ResidualCoding::RansTemporal,
+            "{}",
+            e.name
+        );
+        let shares = temporal_shares(&bytes);
+        assert_eq!(
+            shares.len(),
+            dec.header().frame_count as usize,
+            "{}",
+            e.name
+        );
+        if e.name.starts_with("tmp_drift_") {
+            // frame 0 has no previous residuals; the drift leaves each vertex its own
+            assert_eq!(shares[0], 0, "{}", e.name);
+            assert!(shares.iter().any(|&s| s > 0), "{}: {shares:?}", e.name);
+        }
     }
 }

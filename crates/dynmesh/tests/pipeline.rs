@@ -44,6 +44,7 @@ fn streams() -> Vec<(String, Vec<u8>)> {
             ResidualCoding::Context,
             ResidualCoding::Rans,
             ResidualCoding::RansNeighbour,
+            ResidualCoding::RansTemporal,
         ] {
             for predictor in [
                 PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),

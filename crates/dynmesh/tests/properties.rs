@@ -104,7 +104,7 @@ proptest! {
         seq in sequence(),
         predictor in predictor(),
         bits in 2u32..20,
-        coding in 0usize..4,
+        coding in 0usize..5,
         rdo in any::<bool>(),
     ) {
         let options = EncodeOptions {
@@ -115,6 +115,7 @@ proptest! {
                 dynmesh::ResidualCoding::Context,
                 dynmesh::ResidualCoding::Rans,
                 dynmesh::ResidualCoding::RansNeighbour,
+                dynmesh::ResidualCoding::RansTemporal,
             ][coding],
             rdo,
             ..EncodeOptions::default()

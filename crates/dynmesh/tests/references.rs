@@ -82,6 +82,7 @@ fn looping_clips_use_older_frames_and_round_trip_with_every_coding() {
         ResidualCoding::Context,
         ResidualCoding::Rans,
         ResidualCoding::RansNeighbour,
+        ResidualCoding::RansTemporal,
     ];
     let choices = [
         PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
@@ -104,7 +105,13 @@ fn looping_clips_use_older_frames_and_round_trip_with_every_coding() {
                 ..EncodeOptions::default()
             };
             let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
-            assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 5, "{what}");
+            // (residual coding 4 is version 10's)
+            let version = if coding == ResidualCoding::RansTemporal {
+                10
+            } else {
+                5
+            };
+            assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), version, "{what}");
             assert!(stats.reference_window >= 5, "{what}: {stats:?}");
             assert!(stats.long_term_frames > 0, "{what}: {stats:?}");
             let decoded = decode(&bytes, &DecodeOptions::default()).unwrap();
@@ -188,8 +195,10 @@ fn without_repeats_the_stream_is_the_previous_versions() {
     // (version 4's auto set: mvavg2 is version 6)
     let v4 = EncodeOptions {
         predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-        // the spatial predictor of the versions before 9
+        // the spatial predictor of the versions before 9, the residual coding of those
+        // before 10
         spatial_predictor: dynmesh::Predictor::Parallelogram,
+        residual_coding: ResidualCoding::RansNeighbour,
         ..EncodeOptions::default()
     };
     let auto = encode_with_stats(&seq, &v4).unwrap();

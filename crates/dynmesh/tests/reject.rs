@@ -309,13 +309,13 @@ fn decode_rejects_unsupported_versions() {
     // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding,
     // version 4 the rANS coding with neighbour shifts, version 5 long-term references,
     // version 6 mvavg2, version 7 mvrot, version 8 mvrot-fast, version 9
-    // multi-parallelogram
-    for v in [0u16, 10, 0x100, u16::MAX] {
+    // multi-parallelogram, version 10 the rANS coding with temporal shifts
+    for v in [0u16, 11, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 9 },
+            DecodeError::UnsupportedVersion { found: v, max: 10 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
@@ -1297,8 +1297,10 @@ fn reference_stream() -> Vec<u8> {
     let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
     let options = EncodeOptions {
         predictor: PredictorChoice::Fixed(Predictor::Mvavg),
-        // the spatial predictor of the versions before 9
+        // the spatial predictor of the versions before 9, the residual coding of those
+        // before 10
         spatial_predictor: Predictor::Parallelogram,
+        residual_coding: dynmesh::ResidualCoding::RansNeighbour,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1730,6 +1732,90 @@ fn decode_rejects_mvavg2_where_it_cannot_predict() {
     match try_decode(&join(&rp, &c), "long reference") {
         Err(DecodeError::Format { what, .. }) => assert!(what.contains("mvavg2"), "{what}"),
         other => panic!("{other:?}"),
+    }
+    assert_eq!(decode(&good, &dopts()).unwrap(), original);
+}
+
+// ---------------------------------------------------------------------------------
+// residual coding 4, temporal shifts (bitstream version 10)
+
+/// A 10 × 10 grid drifting for 6 frames, each vertex at its own velocity, coded with
+/// residual coding 4 and a fixed `mvavg` at 14 bits: mvavg leaves each vertex about the
+/// same residual frame after frame, so frames after the first use a temporal share.
+fn temporal_stream() -> Vec<u8> {
+    let mut rng = Rng::new(101);
+    let mesh = common::grid(10, 10, 0.1, &mut rng);
+    let velocity: Vec<f32> = (0..mesh.rest.len())
+        .map(|_| rng.range(-0.01, 0.01) as f32)
+        .collect();
+    let frames: Vec<Vec<f32>> = (0..6)
+        .map(|f| {
+            mesh.rest
+                .iter()
+                .zip(&velocity)
+                .map(|(&p, &d)| p + f as f32 * d)
+                .collect()
+        })
+        .collect();
+    let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
+    let options = EncodeOptions {
+        quantisation: Quantisation::Bits(14),
+        predictor: PredictorChoice::Fixed(Predictor::Mvavg),
+        residual_coding: dynmesh::ResidualCoding::RansTemporal,
+        reference_window: 1,
+        ..EncodeOptions::default()
+    };
+    encode(&seq, &options).unwrap()
+}
+
+#[test]
+fn decode_rejects_temporal_coding_outside_version_10_and_bad_shares() {
+    let good = temporal_stream();
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 10);
+    let original = decode(&good, &dopts()).unwrap();
+    let (prefix, chunks) = split(&good);
+    // HEAD offset 22: residual_coding 4
+    assert_eq!(&chunks[0].payload[22..24], &4u16.to_le_bytes());
+    let frames = frame_chunks(&chunks);
+    // FRAM payload: predictor id, shares (9 x temporal + neighbour), rANS state, words
+    let temporal: Vec<u8> = frames.iter().map(|&i| chunks[i].payload[1] / 9).collect();
+    assert_eq!(temporal[0], 0);
+    assert!(
+        temporal[1..].iter().any(|&s| s > 0),
+        "no frame uses a temporal share: {temporal:?}"
+    );
+    // the same bytes as version 9
+    let mut b = good.clone();
+    b[8..10].copy_from_slice(&9u16.to_le_bytes());
+    expect_format_error(&b, "version 9", "residual_coding 4");
+    for &f in &frames {
+        for bad in [153u8, 200, 255] {
+            let mut c = chunks.clone();
+            c[f].payload[1] = bad;
+            let b = join(&prefix, &c);
+            expect_format_error(&b, "shares", "shares byte");
+            let (_, streamed) = try_stream(&b, "shares");
+            assert!(streamed.is_some(), "streaming accepted shares {bad}");
+        }
+        // a frame cut after its predictor id, or after its shares
+        for keep in [1, 2] {
+            let mut c = chunks.clone();
+            c[f].payload.truncate(keep);
+            let b = join(&prefix, &c);
+            assert!(
+                matches!(try_decode(&b, "cut"), Err(DecodeError::Truncated { .. })),
+                "cut to {keep}"
+            );
+        }
+        // other valid shares decode (to other positions) or are refused, never panic
+        for other in [0u8, 9, 152, chunks[f].payload[1] ^ 1] {
+            let mut c = chunks.clone();
+            c[f].payload[1] = other.min(152);
+            let b = join(&prefix, &c);
+            let one = try_decode(&b, "other shares");
+            let (_, err) = try_stream(&b, "other shares");
+            assert_eq!(err.is_some(), one.is_err(), "streaming disagrees");
+        }
     }
     assert_eq!(decode(&good, &dopts()).unwrap(), original);
 }

@@ -107,7 +107,11 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
         dynmesh::ConnectivityCoding::Compressed => 2,
         dynmesh::ConnectivityCoding::Simple => 1,
     };
-    let residual_version = if opts.residual_coding() == dynmesh::ResidualCoding::RansNeighbour
+    let residual_version = if opts.residual_coding() == dynmesh::ResidualCoding::RansTemporal
+        && opts.quantisation != Quantisation::Lossless
+    {
+        10
+    } else if opts.residual_coding() == dynmesh::ResidualCoding::RansNeighbour
         && opts.quantisation != Quantisation::Lossless
     {
         4
@@ -490,6 +494,9 @@ fn mvavg_frames_cost_almost_nothing_under_pure_translation() {
             // the gate's parallelogram is exact on the grid (the mean of several
             // divides by their count)
             spatial_predictor: Predictor::Parallelogram,
+            // rounding to the nearest index: exact residuals stay exact (the
+            // optimisation may move an index by one step wherever its models say so)
+            rdo: false,
             ..options(
                 Quantisation::Step(1.0 / 64.0),
                 PredictorChoice::Fixed(Predictor::Mvavg),
@@ -563,7 +570,13 @@ fn elp_beats_mvavg_on_affine_moving_planar_grid() {
     let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
     let q = Quantisation::Step(1e-5);
     let frames_bytes = |p: Predictor| {
-        let (_, stats) = encode_with_stats(&seq, &options(q, PredictorChoice::Fixed(p))).unwrap();
+        let opts = EncodeOptions {
+            // the predictors alone: residual coding 4's temporal shares take most of
+            // mvavg's error under affine motion (it repeats from frame to frame)
+            residual_coding: dynmesh::ResidualCoding::RansNeighbour,
+            ..options(q, PredictorChoice::Fixed(p))
+        };
+        let (_, stats) = encode_with_stats(&seq, &opts).unwrap();
         stats.bytes_frames
     };
     let elp = frames_bytes(Predictor::Elp);
@@ -812,6 +825,7 @@ fn roundtrip_with_the_decoding_order_traversal() {
                     ResidualCoding::Context,
                     ResidualCoding::Rans,
                     ResidualCoding::RansNeighbour,
+                    ResidualCoding::RansTemporal,
                 ] {
                     for p in [
                         PredictorChoice::Fixed(Predictor::Parallelogram),

@@ -17,6 +17,7 @@ fn thread_count_does_not_change_the_stream() {
             ResidualCoding::Context,
             ResidualCoding::Rans,
             ResidualCoding::RansNeighbour,
+            ResidualCoding::RansTemporal,
         ] {
             let set = vec![
                 Predictor::Angle,

@@ -15,6 +15,7 @@ PredictorName = Literal[
     "auto", "mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "multi-parallelogram", "average", "blend"
 ]
 SpatialName = Literal["multi-parallelogram", "parallelogram", "average"]
+ResidualCodingName = Literal["rans-temporal", "rans-neighbour", "rans", "context", "v1"]
 FormatName = Literal["obj", "off", "ply", "ply-binary", "ply-ascii", "pc2", "mdd", "dmc"]
 
 #: Positions: (frames, vertices, 3), float32 or float64.
@@ -51,6 +52,7 @@ def encode(
     spatial: SpatialName = "multi-parallelogram",
     rdo: bool = True,
     reference_window: int = 0,
+    residual_coding: ResidualCodingName = "rans-temporal",
 ) -> bytes:
     """Compresses an animated mesh into a dynmesh stream.
 
@@ -58,7 +60,10 @@ def encode(
     coordinate is within one step of the input (rate-distortion optimisation: the
     encoder may take a residual's index one step towards zero where that saves more
     bits than it costs in squared error); with ``rdo=False`` within step/2 (plus
-    float32 rounding in both cases). Raises ValueError, TypeError or EncodeError.
+    float32 rounding in both cases). ``residual_coding`` picks the residuals' entropy
+    coding: the default ``"rans-temporal"`` writes bitstream version 10,
+    ``"rans-neighbour"`` the streams of versions 4 to 9. Raises ValueError, TypeError
+    or EncodeError.
     """
 
 def decode(data: BytesLike) -> tuple[npt.NDArray[np.float32], FacesOut]:
@@ -108,6 +113,7 @@ def evaluate(
     spatial: SpatialName = "multi-parallelogram",
     rdo: bool = True,
     reference_window: int = 0,
+    residual_coding: ResidualCodingName = "rans-temporal",
 ) -> dict[str, Any]:
     """Encodes and decodes in memory; the metrics of ``dynmesh eval --json`` as a dict.
 

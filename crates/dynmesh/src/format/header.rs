@@ -73,6 +73,10 @@ pub enum ResidualCoding {
     /// residual, the share chosen per frame (spec `spec/residuals-rans.md` section 7;
     /// bitstream version 4).
     RansNeighbour = 3,
+    /// Residual coding 3 of each residual less, first, a share of the same coding
+    /// position's residual in the previous frame, the share chosen per frame (spec
+    /// `spec/residuals-rans.md` section 8; bitstream version 10).
+    RansTemporal = 4,
 }
 
 /// Length of the `HEAD` payload in bitstream version 1 (and later, without long-term
@@ -275,6 +279,7 @@ impl Header {
             (2.., 1) if coding == Coding::Predictive => ResidualCoding::Context,
             (3.., 2) if coding == Coding::Predictive => ResidualCoding::Rans,
             (4.., 3) if coding == Coding::Predictive => ResidualCoding::RansNeighbour,
+            (10.., 4) if coding == Coding::Predictive => ResidualCoding::RansTemporal,
             (1, _) => return Err(bad("reserved bytes are not zero".into(), 22)),
             (_, c) => return Err(bad(format!("unknown residual_coding {c}"), 22)),
         };

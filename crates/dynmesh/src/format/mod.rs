@@ -35,7 +35,10 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// `mvrot-fast` (the same prediction with a cheaper fit, spec section 6.3). Version 9
 /// adds predictor id 10, `multi-parallelogram` (the mean of a vertex's parallelograms,
 /// spec sections 5.3 and 6.2), as a spatial predictor and in the predictor set.
-pub const BITSTREAM_VERSION: u16 = 9;
+/// Version 10 adds `residual_coding` 4 (temporal shifts: each residual less a per-frame
+/// share of the same coding position's residual in the previous frame, then coded as
+/// residual coding 3; spec `spec/residuals-rans.md` section 8).
+pub const BITSTREAM_VERSION: u16 = 10;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
 pub fn is_dynmesh(bytes: &[u8]) -> bool {
