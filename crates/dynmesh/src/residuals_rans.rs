@@ -536,7 +536,9 @@ impl RansCoder {
     }
 
     /// Residual coding 3 after its share byte: decodes the rANS data `data` (at
-    /// `offset`) into `out`, adding back the neighbour shifts of `share`.
+    /// `offset`) into `out`, adding back the neighbour shifts of `share`. (Inlined into
+    /// both codings: called through a function, the chicken decoded 5% slower.)
+    #[inline(always)]
     fn decode_with_share(
         &mut self,
         traversal: &Traversal,
