@@ -202,15 +202,19 @@ pub fn residual_coding(
 
 /// The residual coding named `name` on the command line.
 pub fn parse_residual_coding(name: &str) -> Result<dynmesh::ResidualCoding, String> {
-    match name {
-        "v1" => Ok(dynmesh::ResidualCoding::V1),
-        "context" => Ok(dynmesh::ResidualCoding::Context),
-        "rans" => Ok(dynmesh::ResidualCoding::Rans),
-        "rans-neighbour" => Ok(dynmesh::ResidualCoding::RansNeighbour),
-        "rans-temporal" => Ok(dynmesh::ResidualCoding::RansTemporal),
-        r => Err(format!(
-            "--residual-coding must be v1, context, rans, rans-neighbour or rans-temporal, not {r}"
-        )),
+    dynmesh::ResidualCoding::from_name(name).ok_or_else(|| {
+        format!(
+            "--residual-coding must be {}, not {name}",
+            or_list(dynmesh::ResidualCoding::ALL.map(dynmesh::ResidualCoding::name))
+        )
+    })
+}
+
+/// `a, b or c`.
+fn or_list<const N: usize>(names: [&str; N]) -> String {
+    match names.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => names.join(""),
     }
 }
 

@@ -156,18 +156,16 @@ fn encode_options(
             "spatial must be multi-parallelogram, parallelogram or average, not {spatial}"
         )));
     }
-    let residual_coding = match residual_coding.trim() {
-        "rans-temporal" => ResidualCoding::RansTemporal,
-        "rans-neighbour" => ResidualCoding::RansNeighbour,
-        "rans" => ResidualCoding::Rans,
-        "context" => ResidualCoding::Context,
-        "v1" => ResidualCoding::V1,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "residual_coding must be rans-temporal, rans-neighbour, rans, context or v1, not '{other}'"
-            )))
-        }
-    };
+    let residual_coding = ResidualCoding::from_name(residual_coding.trim()).ok_or_else(|| {
+        // (the default first)
+        let mut names = ResidualCoding::ALL.map(ResidualCoding::name);
+        names.reverse();
+        PyValueError::new_err(format!(
+            "residual_coding must be {} or {}, not '{residual_coding}'",
+            names[..names.len() - 1].join(", "),
+            names[names.len() - 1]
+        ))
+    })?;
     Ok(EncodeOptions {
         quantisation,
         predictor,

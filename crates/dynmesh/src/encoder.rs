@@ -13,7 +13,7 @@ use crate::rdo::{RateTable, RdoQuantiser};
 use crate::references;
 use crate::residuals::{self, Histograms};
 use crate::residuals_ctx::CtxCoder;
-use crate::residuals_rans::{RansCoder, ShiftBuffers, MAX_SHARE};
+use crate::residuals_rans::{RansCoder, ShiftBuffers};
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 
@@ -784,7 +784,7 @@ impl<'t> FrameEncoder<'t> {
                 .rans
                 .clone()
                 .unwrap_or_else(|| RansCoder::new(self.traversal.order().len()));
-            let (plain, coder) = code_temporal(start, self.traversal, sc, true);
+            let (plain, _, coder) = code_temporal(start, self.traversal, sc, true);
             let saved = plain.len() as f64 - t.payload.len() as f64;
             if saved >= TEMPORAL_TRUST * plain.len() as f64 {
                 self.temporal_trusted = TEMPORAL_TRUSTED_FRAMES;
@@ -1016,8 +1016,8 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
                 .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
             // the estimate can misjudge small residuals: the winning trial is checked
             // against its coding without temporal share ([`FrameEncoder::encode_frame`])
-            let (payload, coder) = code_temporal(coder, t.traversal, sc, t.temporal_off);
-            trial.temporal = payload.first().is_some_and(|&b| b > MAX_SHARE);
+            let (payload, share, coder) = code_temporal(coder, t.traversal, sc, t.temporal_off);
+            trial.temporal = share > 0;
             trial.payload = payload;
             trial.rans = Some(coder);
         }
@@ -1028,32 +1028,28 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
 /// Residual coding 4's payload for the residuals in `sc` (coding order): the temporal
 /// share (0 with `plain`, else the one [`RansCoder::temporal_frame`] estimates best),
 /// the values it leaves coded as residual coding 3 ([`code_neighbour_shifted`]), the
-/// two shares in the first byte. Returns the coder as it stands after the frame.
+/// two shares in the first byte. Returns it with the temporal share and the coder as it
+/// stands after the frame.
 fn code_temporal(
     coder: RansCoder,
     traversal: &Traversal,
     sc: &mut Scratch,
     plain: bool,
-) -> (Vec<u8>, RansCoder) {
-    let share = if plain {
-        sc.temporal.clone_from(&sc.residuals);
-        0
+) -> (Vec<u8>, u8, RansCoder) {
+    let (share, values) = if plain {
+        (0, &sc.residuals)
     } else {
-        coder.temporal_frame(&sc.residuals, &mut sc.temporal)
+        let share = coder.temporal_frame(&sc.residuals, &mut sc.temporal);
+        (share, &sc.temporal)
     };
-    let (mut payload, mut coder) = code_neighbour_shifted(
-        coder,
-        traversal,
-        &sc.temporal,
-        &mut sc.shift,
-        &mut sc.rans_ops,
-    );
+    let (mut payload, mut coder) =
+        code_neighbour_shifted(coder, traversal, values, &mut sc.shift, &mut sc.rans_ops);
     coder.remember_residuals(&sc.residuals);
     // the neighbour share's byte becomes the shares byte
     if let Some(b) = payload.first_mut() {
         *b = crate::residuals_rans::join_shares(share, *b);
     }
-    (payload, coder)
+    (payload, share, coder)
 }
 
 /// Residual coding 4: where the winning trial's temporal share saved at least this

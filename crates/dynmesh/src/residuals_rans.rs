@@ -443,12 +443,16 @@ impl RansCoder {
         } else {
             0
         };
-        out.extend(
-            residuals
-                .iter()
-                .zip(&self.prev_res)
-                .map(|(&x, &p)| (i64::from(x) - temporal_shift(share, p)) as i32),
-        );
+        if share == 0 {
+            out.extend_from_slice(residuals);
+        } else {
+            out.extend(
+                residuals
+                    .iter()
+                    .zip(&self.prev_res)
+                    .map(|(&x, &p)| (i64::from(x) - temporal_shift(share, p)) as i32),
+            );
+        }
         share
     }
 

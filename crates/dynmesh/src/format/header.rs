@@ -79,6 +79,33 @@ pub enum ResidualCoding {
     RansTemporal = 4,
 }
 
+impl ResidualCoding {
+    /// Every residual coding, by id.
+    pub const ALL: [ResidualCoding; 5] = [
+        ResidualCoding::V1,
+        ResidualCoding::Context,
+        ResidualCoding::Rans,
+        ResidualCoding::RansNeighbour,
+        ResidualCoding::RansTemporal,
+    ];
+
+    /// The name used on the command line and in the Python bindings.
+    pub fn name(self) -> &'static str {
+        match self {
+            ResidualCoding::V1 => "v1",
+            ResidualCoding::Context => "context",
+            ResidualCoding::Rans => "rans",
+            ResidualCoding::RansNeighbour => "rans-neighbour",
+            ResidualCoding::RansTemporal => "rans-temporal",
+        }
+    }
+
+    /// Parses a name as [`ResidualCoding::name`] gives it.
+    pub fn from_name(name: &str) -> Option<ResidualCoding> {
+        ResidualCoding::ALL.into_iter().find(|c| c.name() == name)
+    }
+}
+
 /// Length of the `HEAD` payload in bitstream version 1 (and later, without long-term
 /// references).
 pub const HEAD_LEN: usize = 52;
@@ -404,5 +431,23 @@ impl Header {
             residual_coding,
             reference_window,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ResidualCoding;
+
+    #[test]
+    fn residual_coding_names_parse_back_and_the_list_is_in_id_order() {
+        for (id, c) in ResidualCoding::ALL.into_iter().enumerate() {
+            assert_eq!(c as usize, id);
+            assert_eq!(ResidualCoding::from_name(c.name()), Some(c));
+        }
+        assert_eq!(
+            ResidualCoding::from_name("rans-temporal"),
+            Some(ResidualCoding::RansTemporal)
+        );
+        assert_eq!(ResidualCoding::from_name("huffman"), None);
     }
 }
