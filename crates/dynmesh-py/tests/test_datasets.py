@@ -40,13 +40,16 @@ def test_chicken_crossing_bits_12():
     # version 9's default, the neighbour shifts alone: the README's figures for it
     v9 = dynmesh.evaluate(positions, faces, bits=12, residual_coding="rans-neighbour")
     assert round(v9["bpvf"], 2) == 1.76 and round(v9["bpvf_geometry"], 2) == 1.69
-    assert round(v9["kg"], 3) == 0.408
+    # (0.4086: the encoder's neighbour-share search, session 10, moved it from 0.4083)
+    assert round(v9["kg"], 3) == 0.409
     assert r["max_error"] == err and r["error_bound"] == step
     # rdo=False rounds every residual to the nearest index (within step/2): the
     # `--no-rdo` figures (the default residual coding, rounding to the nearest index)
     off = dynmesh.evaluate(positions, faces, bits=12, rdo=False)
-    assert round(off["bpvf"], 2) == 2.93 and round(off["bpvf_geometry"], 2) == 2.86
-    assert round(off["kg"], 3) == 0.349 and round(off["kg_temporal"], 4) == 0.0560
+    # (geometry 2.8641 -> 2.8662, kg 0.3494 -> 0.3495 with the encoder's neighbour-share
+    # search, session 10)
+    assert round(off["bpvf"], 2) == 2.93 and round(off["bpvf_geometry"], 2) == 2.87
+    assert round(off["kg"], 3) == 0.350 and round(off["kg_temporal"], 4) == 0.0560
     assert off["error_bound"] == step / 2
     assert off["max_error"] <= step / 2 + rounding
     # the streaming decoder gives the same frames

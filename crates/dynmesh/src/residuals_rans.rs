@@ -221,6 +221,138 @@ fn shifted_values(terms: &[Term], share: u8, out: &mut Vec<i32>) -> bool {
     true
 }
 
+/// Residual coding 3, encoder side: the estimated costs of the shares
+/// [`RansCoder::shift_frame`] has tried, by share (`None`: not tried; `Some(None)`: a
+/// value leaves the coder's range).
+struct ShareCosts([Option<Option<f64>>; MAX_SHARE as usize + 1]);
+
+impl ShareCosts {
+    /// The cheapest share tried that keeps every value in range, and its cost (share 0
+    /// on ties and when none does).
+    fn best(&self) -> (u8, f64) {
+        let mut best = (0u8, f64::INFINITY);
+        for (share, cost) in self.0.iter().enumerate() {
+            if let Some(Some(c)) = *cost {
+                if c < best.1 {
+                    best = (share as u8, c);
+                }
+            }
+        }
+        best
+    }
+
+    /// Of `shares` (each at most [`MAX_SHARE`]), the ones not tried yet, at most three.
+    fn untried(&self, shares: impl IntoIterator<Item = u8>) -> Vec<u8> {
+        let mut out: Vec<u8> = Vec::with_capacity(3);
+        for share in shares {
+            if share <= MAX_SHARE
+                && self.0[usize::from(share)].is_none()
+                && !out.contains(&share)
+                && out.len() < 3
+            {
+                out.push(share);
+            }
+        }
+        out
+    }
+
+    /// Costs `shares` (at most three; none, for the clipped sums alone) in one pass over
+    /// `terms`, each added up in coding order as if alone. With `clip`, also returns
+    /// the least-squares sums `x * mean` and `mean * mean` of the terms whose value and
+    /// neighbours' mean are both within `clip` in magnitude (the fit without the few
+    /// large residuals and their neighbours, which otherwise pull it towards 0).
+    fn try_shares(
+        &mut self,
+        terms: &[Term],
+        bits: &ValueBits,
+        shares: &[u8],
+        clip: Option<f64>,
+    ) -> (f64, f64) {
+        let (costs, sums) = match (shares, clip) {
+            (&[], Some(limit)) => (Vec::new(), share_pass::<0, true>(terms, bits, [], limit).1),
+            (&[a], None) => (
+                share_pass::<1, false>(terms, bits, [a], 0.0).0.to_vec(),
+                (0.0, 0.0),
+            ),
+            (&[a], Some(limit)) => {
+                let (c, s) = share_pass::<1, true>(terms, bits, [a], limit);
+                (c.to_vec(), s)
+            }
+            (&[a, b], None) => (
+                share_pass::<2, false>(terms, bits, [a, b], 0.0).0.to_vec(),
+                (0.0, 0.0),
+            ),
+            (&[a, b], Some(limit)) => {
+                let (c, s) = share_pass::<2, true>(terms, bits, [a, b], limit);
+                (c.to_vec(), s)
+            }
+            (&[a, b, c, ..], _) => (
+                share_pass::<3, false>(terms, bits, [a, b, c], 0.0)
+                    .0
+                    .to_vec(),
+                (0.0, 0.0),
+            ),
+            (&[], None) => (Vec::new(), (0.0, 0.0)),
+        };
+        for (&share, cost) in shares.iter().zip(costs) {
+            self.0[usize::from(share)] = Some(cost);
+        }
+        sums
+    }
+}
+
+/// `1 / n` for the small neighbour counts.
+const RECIPROCALS: [f64; 16] = [
+    1.0,
+    1.0,
+    1.0 / 2.0,
+    1.0 / 3.0,
+    1.0 / 4.0,
+    1.0 / 5.0,
+    1.0 / 6.0,
+    1.0 / 7.0,
+    1.0 / 8.0,
+    1.0 / 9.0,
+    1.0 / 10.0,
+    1.0 / 11.0,
+    1.0 / 12.0,
+    1.0 / 13.0,
+    1.0 / 14.0,
+    1.0 / 15.0,
+];
+
+/// [`ShareCosts::try_shares`]' pass over the terms for `K` shares, with the clipped
+/// fit's sums when `CLIP` (terms within `limit`).
+#[inline]
+fn share_pass<const K: usize, const CLIP: bool>(
+    terms: &[Term],
+    bits: &ValueBits,
+    shares: [u8; K],
+    limit: f64,
+) -> ([Option<f64>; K], (f64, f64)) {
+    let (mut cost, mut ok) = ([0.0f64; K], [true; K]);
+    let (mut xy, mut yy) = (0.0f64, 0.0f64);
+    for &(x, sum, n) in terms {
+        for k in 0..K {
+            let c = x - neighbour_shift(shares[k], sum, n);
+            ok[k] &= c.abs() <= i64::from(MAX_RESIDUAL);
+            cost[k] += bits.of(c);
+        }
+        if CLIP {
+            let inv = RECIPROCALS
+                .get(n)
+                .copied()
+                .unwrap_or_else(|| 1.0 / n as f64);
+            let (x, mean) = (x as f64, sum as f64 * inv);
+            if x.abs() <= limit && mean.abs() <= limit {
+                xy += x * mean;
+                yy += mean * mean;
+            }
+        }
+    }
+    (std::array::from_fn(|k| ok[k].then_some(cost[k])), (xy, yy))
+}
+
 /// The per-axis sums of `res` (residuals by vertex and axis) over `neighbours`.
 #[inline]
 fn residual_sums(res: &[i32], neighbours: &[u32]) -> [i64; 3] {
@@ -329,10 +461,18 @@ impl RansCoder {
     /// Residual coding 3, encoder side: the share (in eighths, `0..=MAX_SHARE`) of the
     /// coded neighbours' mean residual to subtract from this frame's residuals (coding
     /// order) and, when it is not 0, the values to code in `coded` (each residual less
-    /// its shift). Of 0, the least-squares fit and half of it, the share with the
-    /// smallest estimated cost (`log2(1 + |c|)` plus a sign bit per non-zero value)
-    /// whose values all stay in the coder's range. Also returns the estimated costs of
-    /// that share and of share 0.
+    /// its shift). The share with the smallest estimated cost (`log2(1 + |c|)` plus a
+    /// sign bit per non-zero value) whose values all stay in the coder's range: the
+    /// cheapest of 0, the least-squares fit, half of it and the fit without the terms
+    /// beyond 4 times the mean magnitude ([`ShareCosts::try_shares`]), then of the
+    /// cheapest share's neighbours, one eighth either side, until both cost more (a
+    /// local minimum; up to three shares a pass over the terms). A few large residuals
+    /// pull the plain fit far below the cheapest share (on gall_dog it is 0.2 to 2.4
+    /// where 5 costs least, `docs/results/beyond-the-paper.md`, session 10), and the
+    /// cost need not be unimodal, so a walk from the plain fit alone can stop short.
+    /// A plain fit of 0 or below takes share 0 without a search (searching cost the
+    /// chicken with a fixed `mvavg` a fifth of its encoding speed, for nothing). Also
+    /// returns the estimated costs of that share and of share 0.
     pub fn shift_frame(
         &mut self,
         traversal: &Traversal,
@@ -341,33 +481,41 @@ impl RansCoder {
     ) -> (u8, f64, f64) {
         let ShiftBuffers { terms, coded } = buffers;
         let bits = ValueBits::new();
-        let [xy, yy, zero] = self.shift_terms(traversal, residuals, terms, &bits);
+        let [xy, yy, zero, magnitude] = self.shift_terms(traversal, residuals, terms, &bits);
         if yy <= 0.0 || xy <= 0.0 {
             return (0, 0.0, 0.0);
         }
-        let fit = (8.0 * xy / yy).round().clamp(0.0, f64::from(MAX_SHARE)) as u8;
-        let half = fit.div_ceil(2);
-        // the costs of both shares in one pass, each added up in coding order as if
-        // alone; a share whose values leave the coder's range is out (the fit may be
-        // its own half, 1: it is then costed once)
-        let (mut cost_half, mut cost_fit) = (0.0f64, 0.0f64);
-        let (mut half_ok, mut fit_ok) = (half > 0, fit > half);
-        for &(x, sum, n) in terms.iter() {
-            let (rh, rf) = (
-                x - neighbour_shift(half, sum, n),
-                x - neighbour_shift(fit, sum, n),
-            );
-            half_ok &= rh.abs() <= i64::from(MAX_RESIDUAL);
-            fit_ok &= rf.abs() <= i64::from(MAX_RESIDUAL);
-            cost_half += bits.of(rh);
-            cost_fit += bits.of(rf);
-        }
-        let mut best = (0u8, zero);
-        for (share, ok, cost) in [(half, half_ok, cost_half), (fit, fit_ok, cost_fit)] {
-            if ok && cost < best.1 {
-                best = (share, cost);
+        let share_of = |xy: f64, yy: f64| {
+            if yy > 0.0 {
+                (8.0 * xy / yy).round().clamp(0.0, f64::from(MAX_SHARE)) as u8
+            } else {
+                0
             }
+        };
+        let fit = share_of(xy, yy);
+        let half = fit.div_ceil(2);
+        let mut costs = ShareCosts([None; MAX_SHARE as usize + 1]);
+        costs.0[0] = Some(Some(zero));
+        let shares = costs.untried([half, fit]);
+        let (cxy, cyy) = costs.try_shares(terms, &bits, &shares, Some(4.0 * magnitude + 1.0));
+        let robust = share_of(cxy, cyy);
+        // then the clipped fit and the best share's neighbours, until the best share's
+        // neighbours are tried and cost more
+        let mut pending = Some(robust);
+        loop {
+            let best = costs.best().0;
+            let next = costs.untried(
+                pending
+                    .take()
+                    .into_iter()
+                    .chain([best.saturating_sub(1), best + 1]),
+            );
+            if next.is_empty() {
+                break;
+            }
+            costs.try_shares(terms, &bits, &next, None);
         }
+        let best = costs.best();
         // a chosen share has had its range checked, so this always fills `coded`
         if best.0 > 0 && !shifted_values(terms, best.0, coded) {
             return (0, zero, zero);
@@ -379,22 +527,22 @@ impl RansCoder {
     /// neighbours' residuals on its axis, and their count (`cur_res` serves as the
     /// residuals by vertex). Returns, added up in the same order, the least-squares
     /// fit's sums `x * mean` and `mean * mean` (`mean = sum / n`) and share 0's
-    /// estimated cost. A term without neighbours or with a zero sum adds (+-)0 to the
-    /// fit's sums, which changes neither (they start at +0, and a sum of non-zero
-    /// terms is never -0).
+    /// estimated cost, then the mean magnitude of the residuals. A term without
+    /// neighbours or with a zero sum adds (+-)0 to the fit's sums, which changes neither
+    /// (they start at +0, and a sum of non-zero terms is never -0).
     fn shift_terms(
         &mut self,
         traversal: &Traversal,
         residuals: &[i32],
         terms: &mut Vec<Term>,
         bits: &ValueBits,
-    ) -> [f64; 3] {
+    ) -> [f64; 4] {
         let order = traversal.order();
         self.cur_res.clear();
         self.cur_res.resize(order.len() * 3, 0);
         terms.clear();
         terms.reserve(residuals.len());
-        let (mut xy, mut yy, mut zero) = (0.0f64, 0.0f64, 0.0f64);
+        let (mut xy, mut yy, mut zero, mut magnitude) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for (v, nb, r) in traversal.with_values(residuals) {
             let sums = residual_sums(&self.cur_res, nb);
             let n = nb.len();
@@ -406,6 +554,7 @@ impl RansCoder {
                 xy += x as f64 * mean;
                 yy += mean * mean;
                 zero += bits.of(x);
+                magnitude += x.unsigned_abs() as f64;
                 terms.push((x, sum, n));
             }
             let v = v as usize * 3;
@@ -413,7 +562,7 @@ impl RansCoder {
                 c.copy_from_slice(r);
             }
         }
-        [xy, yy, zero]
+        [xy, yy, zero, magnitude / residuals.len().max(1) as f64]
     }
 
     /// Residual coding 4, encoder side: the temporal share (in sixteenths,
@@ -1032,6 +1181,54 @@ pub(crate) mod tests {
         assert!(share > 0, "share {share}");
         let mut ops = RansEncoder::new();
         assert!(enc.encode_shifted(&t, &input[4], &mut ops, share).is_some());
+    }
+
+    #[test]
+    fn the_share_walks_past_a_fit_that_outliers_pull_down() {
+        let t = grid(24);
+        let mut r = rng(11);
+        // a smooth field plus noise, and a few large residuals: their coded neighbours'
+        // means are large where their own residuals are small, which pulls the
+        // least-squares fit down
+        let mut residuals = Vec::new();
+        for &v in t.order() {
+            let (x, y) = (f64::from(v % 24), f64::from(v / 24));
+            for k in 0..3 {
+                let smooth = 40.0 * (x / 3.0 + k as f64).sin() * (y / 4.0).cos();
+                let noise = (r() % 9) as f64 - 4.0;
+                let outlier = if v % 37 == 5 { 4000.0 } else { 0.0 };
+                residuals.push((smooth + noise + outlier).round() as i32);
+            }
+        }
+        let mut coder = RansCoder::new(t.order().len());
+        let mut buffers = ShiftBuffers::default();
+        let (share, estimate, zero) = coder.shift_frame(&t, &residuals, &mut buffers);
+        let bits = ValueBits::new();
+        let costs: Vec<f64> = (0..=MAX_SHARE)
+            .map(|s| {
+                let mut c = ShareCosts([None; MAX_SHARE as usize + 1]);
+                c.try_shares(&buffers.terms, &bits, &[s], None);
+                c.0[usize::from(s)].unwrap().unwrap()
+            })
+            .collect();
+        let cheapest = (0..costs.len())
+            .min_by(|&a, &b| costs[a].total_cmp(&costs[b]))
+            .unwrap();
+        let (mut xy, mut yy) = (0.0, 0.0);
+        for &(x, sum, n) in &buffers.terms {
+            let mean = sum as f64 / n.max(1) as f64;
+            xy += x as f64 * mean;
+            yy += mean * mean;
+        }
+        let fit = (8.0 * xy / yy).round();
+        assert_eq!(usize::from(share), cheapest, "costs {costs:?}");
+        assert!(fit + 2.0 <= f64::from(share), "fit {fit}, share {share}");
+        assert_eq!(estimate, costs[cheapest]);
+        assert_eq!(zero, costs[0]);
+        // the values to code are the residuals less the chosen share's shifts
+        let mut expected = Vec::new();
+        assert!(shifted_values(&buffers.terms, share, &mut expected));
+        assert_eq!(buffers.coded, expected);
     }
 
     #[test]

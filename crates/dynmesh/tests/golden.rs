@@ -823,6 +823,12 @@ fn temporal_cases() -> Vec<Case> {
             options: EncodeOptions::default(),
         },
         Case {
+            name: "tmp_grid_turning_walked.dmc",
+            comment: "tmp_grid_turning_auto.dmc's input, the default encoder once it walks the neighbour share to the cheapest estimate (1056 bytes; the encoder of tmp_grid_turning_auto.dmc wrote 1070)",
+            seq: rotation_inputs().0,
+            options: EncodeOptions::default(),
+        },
+        Case {
             name: "tmp_components_decoding_order.dmc",
             comment: "components_elp_average.dmc's input, the default encoder of version 10 with traversal 1 (decoding order)",
             seq: input("components_elp_average.dmc"),
@@ -1470,36 +1476,65 @@ fn golden_every_case_has_a_file() {
     }
 }
 
+/// Golden files that today's encoder no longer reproduces byte for byte, with why
+/// (the encoder improved; the files still decode to their pinned hashes, which
+/// `golden_streams_decode_to_pinned_hashes` checks). Exactly these: a listed file that
+/// re-encodes byte for byte again fails the test too.
+const REENCODED_DIFFERENTLY: &[(u16, &str, &str)] = &[
+    (5, "ref_grid_loop_auto.dmc", WALKED_SHARE),
+    (6, "o2_grid_bending_mvavg2.dmc", WALKED_SHARE),
+    (6, "o2_grid_bending_auto.dmc", WALKED_SHARE),
+    (7, "rot_grid_turning_mvrot.dmc", WALKED_SHARE),
+    (7, "rot_grid_turning_auto.dmc", WALKED_SHARE),
+    (8, "fast_grid_turning_mvrot_fast.dmc", WALKED_SHARE),
+    (8, "fast_grid_turning_auto.dmc", WALKED_SHARE),
+    (9, "mpg_grid_turning_auto.dmc", WALKED_SHARE),
+    (10, "tmp_grid_turning_auto.dmc", WALKED_SHARE),
+];
+
+/// Why the files of [`REENCODED_DIFFERENTLY`] re-encode differently.
+const WALKED_SHARE: &str =
+    "the encoder walks residual coding 3's neighbour share to the cheapest estimate (session 10)";
+
 #[test]
 fn golden_reencoding_is_byte_identical() {
+    let mut changed = Vec::new();
     for v in VERSIONS {
-        let mut changed = Vec::new();
         for case in cases(v) {
+            let excused = REENCODED_DIFFERENTLY
+                .iter()
+                .any(|&(rv, name, _)| rv == v && name == case.name);
             let path = golden_dir(v).join(case.name);
             let Ok(stored) = fs::read(&path) else {
                 continue;
             };
             let now = encode(&case.seq, &case.options).unwrap();
-            if now != stored {
+            if now != stored && !excused {
                 changed.push(format!(
-                    "{} ({} bytes stored, {} bytes now)",
+                    "v{v}/{} ({} bytes stored, {} bytes now)",
                     case.name,
                     stored.len(),
                     now.len()
                 ));
             }
+            // the list stays exact: a listed file must really have changed
+            assert!(
+                now != stored || !excused,
+                "v{v}/{} re-encodes byte for byte: remove it from REENCODED_DIFFERENTLY",
+                case.name
+            );
         }
-        assert!(
-            changed.is_empty(),
-            "the encoder no longer reproduces these golden files byte for byte: {changed:?}.\n\
+    }
+    assert!(
+        changed.is_empty(),
+        "the encoder no longer reproduces these golden files byte for byte: {changed:?}.\n\
          This is allowed (the encoder may change; only what existing files DECODE to is \
          pinned), but it means the encoder changed. Do not regenerate or edit the existing \
          files or their hashes. If the new output should be pinned as well, add new cases \
          under NEW names in tests/golden.rs and run the generator \
          (`cargo test -p dynmesh --test golden -- --ignored golden_generate_missing_files`); \
-         then relax this test for the old names."
-        );
-    }
+         then list the old names in REENCODED_DIFFERENTLY, with why."
+    );
 }
 
 /// Writes golden files that do not exist yet and appends their manifest entries. Never
