@@ -52,6 +52,9 @@ pub(crate) struct RansCoder {
     /// Residual coding 4: the previous frame's residuals in coding order (x y z per
     /// vertex); empty (all 0) until a frame has been coded with it.
     prev_res: Vec<i32>,
+    /// Encoder side, residual coding 3: the mean residual magnitude of the last frame
+    /// whose share was chosen ([`RansCoder::shift_frame`]); infinite before the first.
+    last_magnitude: f64,
     tokens: Vec<RansModel<16>>,
     buckets: Vec<RansModel<32>>,
 }
@@ -221,6 +224,24 @@ fn shifted_values(terms: &[Term], share: u8, out: &mut Vec<i32>) -> bool {
     true
 }
 
+/// Residual coding 3, encoder side: what [`RansCoder::shift_terms`] adds up over a
+/// frame's terms, in coding order (`mean` = a term's neighbour sum over their count).
+/// A term without neighbours or with a zero sum adds (+-)0 to the fits' sums, which
+/// changes neither (they start at +0, and a sum of non-zero terms is never -0).
+#[derive(Clone, Copy, Debug, Default)]
+struct ShiftSums {
+    /// The least-squares fit's `x * mean` and `mean * mean`.
+    xy: f64,
+    yy: f64,
+    /// The same over the terms whose value and mean are within the limit.
+    clipped_xy: f64,
+    clipped_yy: f64,
+    /// Share 0's estimated cost.
+    zero: f64,
+    /// The mean residual magnitude.
+    magnitude: f64,
+}
+
 /// Residual coding 3, encoder side: the estimated costs of the shares
 /// [`RansCoder::shift_frame`] has tried, by share (`None`: not tried; `Some(None)`: a
 /// value leaves the coder's range).
@@ -256,101 +277,37 @@ impl ShareCosts {
         out
     }
 
-    /// Costs `shares` (at most three; none, for the clipped sums alone) in one pass over
-    /// `terms`, each added up in coding order as if alone. With `clip`, also returns
-    /// the least-squares sums `x * mean` and `mean * mean` of the terms whose value and
-    /// neighbours' mean are both within `clip` in magnitude (the fit without the few
-    /// large residuals and their neighbours, which otherwise pull it towards 0).
-    fn try_shares(
-        &mut self,
-        terms: &[Term],
-        bits: &ValueBits,
-        shares: &[u8],
-        clip: Option<f64>,
-    ) -> (f64, f64) {
-        let (costs, sums) = match (shares, clip) {
-            (&[], Some(limit)) => (Vec::new(), share_pass::<0, true>(terms, bits, [], limit).1),
-            (&[a], None) => (
-                share_pass::<1, false>(terms, bits, [a], 0.0).0.to_vec(),
-                (0.0, 0.0),
-            ),
-            (&[a], Some(limit)) => {
-                let (c, s) = share_pass::<1, true>(terms, bits, [a], limit);
-                (c.to_vec(), s)
-            }
-            (&[a, b], None) => (
-                share_pass::<2, false>(terms, bits, [a, b], 0.0).0.to_vec(),
-                (0.0, 0.0),
-            ),
-            (&[a, b], Some(limit)) => {
-                let (c, s) = share_pass::<2, true>(terms, bits, [a, b], limit);
-                (c.to_vec(), s)
-            }
-            (&[a, b, c, ..], _) => (
-                share_pass::<3, false>(terms, bits, [a, b, c], 0.0)
-                    .0
-                    .to_vec(),
-                (0.0, 0.0),
-            ),
-            (&[], None) => (Vec::new(), (0.0, 0.0)),
+    /// Costs `shares` (at most three are taken) in one pass over `terms`, each added up
+    /// in coding order as if alone.
+    fn try_shares(&mut self, terms: &[Term], bits: &ValueBits, shares: &[u8]) {
+        let costs = match *shares {
+            [] => Vec::new(),
+            [a] => share_pass(terms, bits, [a]).to_vec(),
+            [a, b] => share_pass(terms, bits, [a, b]).to_vec(),
+            [a, b, c, ..] => share_pass(terms, bits, [a, b, c]).to_vec(),
         };
         for (&share, cost) in shares.iter().zip(costs) {
             self.0[usize::from(share)] = Some(cost);
         }
-        sums
     }
 }
 
-/// `1 / n` for the small neighbour counts.
-const RECIPROCALS: [f64; 16] = [
-    1.0,
-    1.0,
-    1.0 / 2.0,
-    1.0 / 3.0,
-    1.0 / 4.0,
-    1.0 / 5.0,
-    1.0 / 6.0,
-    1.0 / 7.0,
-    1.0 / 8.0,
-    1.0 / 9.0,
-    1.0 / 10.0,
-    1.0 / 11.0,
-    1.0 / 12.0,
-    1.0 / 13.0,
-    1.0 / 14.0,
-    1.0 / 15.0,
-];
-
-/// [`ShareCosts::try_shares`]' pass over the terms for `K` shares, with the clipped
-/// fit's sums when `CLIP` (terms within `limit`).
+/// [`ShareCosts::try_shares`]' pass over the terms for `K` shares.
 #[inline]
-fn share_pass<const K: usize, const CLIP: bool>(
+fn share_pass<const K: usize>(
     terms: &[Term],
     bits: &ValueBits,
     shares: [u8; K],
-    limit: f64,
-) -> ([Option<f64>; K], (f64, f64)) {
+) -> [Option<f64>; K] {
     let (mut cost, mut ok) = ([0.0f64; K], [true; K]);
-    let (mut xy, mut yy) = (0.0f64, 0.0f64);
     for &(x, sum, n) in terms {
         for k in 0..K {
             let c = x - neighbour_shift(shares[k], sum, n);
             ok[k] &= c.abs() <= i64::from(MAX_RESIDUAL);
             cost[k] += bits.of(c);
         }
-        if CLIP {
-            let inv = RECIPROCALS
-                .get(n)
-                .copied()
-                .unwrap_or_else(|| 1.0 / n as f64);
-            let (x, mean) = (x as f64, sum as f64 * inv);
-            if x.abs() <= limit && mean.abs() <= limit {
-                xy += x * mean;
-                yy += mean * mean;
-            }
-        }
     }
-    (std::array::from_fn(|k| ok[k].then_some(cost[k])), (xy, yy))
+    std::array::from_fn(|k| ok[k].then_some(cost[k]))
 }
 
 /// The per-axis sums of `res` (residuals by vertex and axis) over `neighbours`.
@@ -383,6 +340,7 @@ impl RansCoder {
             cur_mag: vec![0; vertex_count * 3],
             cur_res: Vec::new(),
             prev_res: Vec::new(),
+            last_magnitude: f64::INFINITY,
             tokens,
             buckets: vec![RansModel::new(BUCKETS, &[]); 3 * N_LEVELS],
         }
@@ -462,16 +420,17 @@ impl RansCoder {
     /// coded neighbours' mean residual to subtract from this frame's residuals (coding
     /// order) and, when it is not 0, the values to code in `coded` (each residual less
     /// its shift). The share with the smallest estimated cost (`log2(1 + |c|)` plus a
-    /// sign bit per non-zero value) whose values all stay in the coder's range: the
-    /// cheapest of 0, the least-squares fit, half of it and the fit without the terms
-    /// beyond 4 times the mean magnitude ([`ShareCosts::try_shares`]), then of the
-    /// cheapest share's neighbours, one eighth either side, until both cost more (a
-    /// local minimum; up to three shares a pass over the terms). A few large residuals
-    /// pull the plain fit far below the cheapest share (on gall_dog it is 0.2 to 2.4
-    /// where 5 costs least, `docs/results/beyond-the-paper.md`, session 10), and the
-    /// cost need not be unimodal, so a walk from the plain fit alone can stop short.
-    /// A plain fit of 0 or below takes share 0 without a search (searching cost the
-    /// chicken with a fixed `mvavg` a fifth of its encoding speed, for nothing). Also
+    /// sign bit per non-zero value) whose values all stay in the coder's range, found
+    /// from two least-squares fits: the plain one and one without the terms beyond 4
+    /// times the last frame's mean magnitude ([`ShiftSums`]). Where both round to 0, it
+    /// is 0 without a search (most of the chicken's frames; searching them cost a fifth
+    /// of a fixed predictor's encode speed and found nothing). Otherwise the cheapest of
+    /// 0, both fits and half the plain one, then of the cheapest share's neighbours one
+    /// eighth either side until both cost more (a local minimum; up to three shares a
+    /// pass over the terms). A few large residuals pull the plain fit far below the
+    /// cheapest share (on gall_dog it is 0.2 to 2.4 where 5 costs least,
+    /// `docs/results/beyond-the-paper.md`, session 10), and the cost need not be
+    /// unimodal in the share, so a walk from the plain fit alone can stop short. Also
     /// returns the estimated costs of that share and of share 0.
     pub fn shift_frame(
         &mut self,
@@ -481,39 +440,39 @@ impl RansCoder {
     ) -> (u8, f64, f64) {
         let ShiftBuffers { terms, coded } = buffers;
         let bits = ValueBits::new();
-        let [xy, yy, zero, magnitude] = self.shift_terms(traversal, residuals, terms, &bits);
-        if yy <= 0.0 || xy <= 0.0 {
-            return (0, 0.0, 0.0);
-        }
+        // the clipped fit's limit comes from the last frame (residual statistics change
+        // slowly from frame to frame), so both fits take one pass
+        let limit = 4.0 * self.last_magnitude + 1.0;
+        let sums = self.shift_terms(traversal, residuals, terms, &bits, limit);
+        self.last_magnitude = sums.magnitude;
+        let ShiftSums {
+            xy,
+            yy,
+            clipped_xy,
+            clipped_yy,
+            zero,
+            ..
+        } = sums;
         let share_of = |xy: f64, yy: f64| {
-            if yy > 0.0 {
-                (8.0 * xy / yy).round().clamp(0.0, f64::from(MAX_SHARE)) as u8
+            if yy > 0.0 && xy > 0.0 {
+                (8.0 * xy / yy).round().min(f64::from(MAX_SHARE)) as u8
             } else {
                 0
             }
         };
-        let fit = share_of(xy, yy);
-        let half = fit.div_ceil(2);
+        let (fit, clipped) = (share_of(xy, yy), share_of(clipped_xy, clipped_yy));
+        if fit == 0 && clipped == 0 {
+            return (0, zero, zero);
+        }
         let mut costs = ShareCosts([None; MAX_SHARE as usize + 1]);
         costs.0[0] = Some(Some(zero));
-        let shares = costs.untried([half, fit]);
-        let (cxy, cyy) = costs.try_shares(terms, &bits, &shares, Some(4.0 * magnitude + 1.0));
-        let robust = share_of(cxy, cyy);
-        // then the clipped fit and the best share's neighbours, until the best share's
-        // neighbours are tried and cost more
-        let mut pending = Some(robust);
-        loop {
+        // the fits (and half of the plain one), then the cheapest share's neighbours
+        // until both cost more
+        let mut next = costs.untried([fit.div_ceil(2), fit, clipped]);
+        while !next.is_empty() {
+            costs.try_shares(terms, &bits, &next);
             let best = costs.best().0;
-            let next = costs.untried(
-                pending
-                    .take()
-                    .into_iter()
-                    .chain([best.saturating_sub(1), best + 1]),
-            );
-            if next.is_empty() {
-                break;
-            }
-            costs.try_shares(terms, &bits, &next, None);
+            next = costs.untried([best.saturating_sub(1), best + 1]);
         }
         let best = costs.best();
         // a chosen share has had its range checked, so this always fills `coded`
@@ -525,24 +484,22 @@ impl RansCoder {
 
     /// Per residual (coding order), into `terms`: its value, the sum of its coded
     /// neighbours' residuals on its axis, and their count (`cur_res` serves as the
-    /// residuals by vertex). Returns, added up in the same order, the least-squares
-    /// fit's sums `x * mean` and `mean * mean` (`mean = sum / n`) and share 0's
-    /// estimated cost, then the mean magnitude of the residuals. A term without
-    /// neighbours or with a zero sum adds (+-)0 to the fit's sums, which changes neither
-    /// (they start at +0, and a sum of non-zero terms is never -0).
+    /// residuals by vertex); returns the frame's [`ShiftSums`], the clipped fit's over
+    /// the terms whose value and neighbours' mean are both within `limit`.
     fn shift_terms(
         &mut self,
         traversal: &Traversal,
         residuals: &[i32],
         terms: &mut Vec<Term>,
         bits: &ValueBits,
-    ) -> [f64; 4] {
+        limit: f64,
+    ) -> ShiftSums {
         let order = traversal.order();
         self.cur_res.clear();
         self.cur_res.resize(order.len() * 3, 0);
         terms.clear();
         terms.reserve(residuals.len());
-        let (mut xy, mut yy, mut zero, mut magnitude) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let mut s = ShiftSums::default();
         for (v, nb, r) in traversal.with_values(residuals) {
             let sums = residual_sums(&self.cur_res, nb);
             let n = nb.len();
@@ -550,11 +507,15 @@ impl RansCoder {
                 let x = i64::from(x);
                 // without a branch on the data: with a zero sum (always so without
                 // neighbours) the mean is 0
-                let mean = sum as f64 / n.max(1) as f64;
-                xy += x as f64 * mean;
-                yy += mean * mean;
-                zero += bits.of(x);
-                magnitude += x.unsigned_abs() as f64;
+                let (xf, mean) = (x as f64, sum as f64 / n.max(1) as f64);
+                s.xy += xf * mean;
+                s.yy += mean * mean;
+                // (a term outside the limit adds 0 to the clipped sums)
+                let inside = f64::from(u8::from(xf.abs() <= limit && mean.abs() <= limit));
+                s.clipped_xy += inside * (xf * mean);
+                s.clipped_yy += inside * (mean * mean);
+                s.zero += bits.of(x);
+                s.magnitude += xf.abs();
                 terms.push((x, sum, n));
             }
             let v = v as usize * 3;
@@ -562,7 +523,8 @@ impl RansCoder {
                 c.copy_from_slice(r);
             }
         }
-        [xy, yy, zero, magnitude / residuals.len().max(1) as f64]
+        s.magnitude /= residuals.len().max(1) as f64;
+        s
     }
 
     /// Residual coding 4, encoder side: the temporal share (in sixteenths,
@@ -645,7 +607,13 @@ impl RansCoder {
         share: u8,
     ) -> Option<Vec<u8>> {
         let mut terms = Vec::new();
-        self.shift_terms(traversal, residuals, &mut terms, &ValueBits::new());
+        self.shift_terms(
+            traversal,
+            residuals,
+            &mut terms,
+            &ValueBits::new(),
+            f64::INFINITY,
+        );
         let mut coded = Vec::new();
         shifted_values(&terms, share, &mut coded)
             .then(|| self.encode_reusing(traversal, &coded, enc))
@@ -1202,12 +1170,15 @@ pub(crate) mod tests {
         }
         let mut coder = RansCoder::new(t.order().len());
         let mut buffers = ShiftBuffers::default();
+        // the clipped fit's limit comes from the frame before: a first frame of the
+        // same residuals sets it
+        coder.shift_frame(&t, &residuals, &mut buffers);
         let (share, estimate, zero) = coder.shift_frame(&t, &residuals, &mut buffers);
         let bits = ValueBits::new();
         let costs: Vec<f64> = (0..=MAX_SHARE)
             .map(|s| {
                 let mut c = ShareCosts([None; MAX_SHARE as usize + 1]);
-                c.try_shares(&buffers.terms, &bits, &[s], None);
+                c.try_shares(&buffers.terms, &bits, &[s]);
                 c.0[usize::from(s)].unwrap().unwrap()
             })
             .collect();
