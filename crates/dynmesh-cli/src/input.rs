@@ -181,6 +181,7 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         threads: c.threads,
         rdo: !c.no_rdo,
         reference_window: c.reference_window,
+        lookahead: !c.no_lookahead,
     })
 }
 

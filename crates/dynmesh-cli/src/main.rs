@@ -190,6 +190,12 @@ pub struct CodecArgs {
     /// `--residual-coding v1` (the paper's setup) 0 means 1.
     #[arg(long, default_value_t = 0)]
     pub reference_window: usize,
+    /// Choose each frame's predictor by that frame's size alone. By default, on frames
+    /// of fewer than 2048 vertices where auto's two smallest trials are within 5%, the
+    /// encoder also codes the next frame after each and keeps the smaller pair (the
+    /// same stream format; 1-4% smaller on small meshes, encoding up to twice as long)
+    #[arg(long)]
+    pub no_lookahead: bool,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.
     #[arg(long, conflicts_with_all = ["bits", "step", "lossless", "max_error"])]
     pub target_kg: Option<f64>,

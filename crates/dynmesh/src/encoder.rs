@@ -118,6 +118,13 @@ pub struct EncodeOptions {
     /// only; 2 to 256 looks that far back (with any residual coding). A decoder keeps
     /// the window's frames: `24 × V` bytes each.
     pub reference_window: usize,
+    /// Look one frame ahead (the default: on) where `auto`'s two smallest trials of a
+    /// frame of fewer than 2048 vertices are within 5% of each other: each is coded
+    /// with the next frame after it, and the frame takes the one whose pair codes
+    /// smaller (the models a frame leaves shape the next frames' cost; on the lowpoly
+    /// cat 1–4% smaller, encoding up to twice as long; larger frames are not affected).
+    /// Streams and decoders are the same either way.
+    pub lookahead: bool,
 }
 
 impl EncodeOptions {
@@ -144,6 +151,7 @@ impl Default for EncodeOptions {
             threads: 0,
             rdo: true,
             reference_window: 0,
+            lookahead: true,
         }
     }
 }
@@ -462,8 +470,12 @@ pub fn encode_with_coding(
             ) {
                 enc.rans = Some(RansCoder::new(traversal.order().len()));
             }
-            for (f, input) in seq.frames().enumerate() {
-                let payload = enc.encode_frame(input).map_err(|e| match e {
+            let mut frames = seq.frames().peekable();
+            let mut f = 0;
+            while let Some(input) = frames.next() {
+                let next = frames.peek().copied().filter(|_| options.lookahead);
+                let payload = enc.encode_frame(input, next);
+                let payload = payload.map_err(|e| match e {
                     QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {
                         step,
                         frame: f,
@@ -480,7 +492,8 @@ pub fn encode_with_coding(
                     )),
                 })?;
                 write_chunk(&mut out, chunk::FRAM, &payload);
-                progress(f + 1);
+                f += 1;
+                progress(f);
             }
             stats.residual_bits = enc.residual_bits;
             stats.residual_entropy_bits = enc.entropy_bits();
@@ -554,6 +567,7 @@ pub fn reorder_vertices(
 }
 
 /// Codes frames one after the other, keeping the reconstruction and model state.
+#[derive(Clone)]
 struct FrameEncoder<'t> {
     traversal: &'t Traversal,
     step: f64,
@@ -641,8 +655,14 @@ impl<'t> FrameEncoder<'t> {
     /// coded; the coded trial with the fewest bytes wins, the first on a tie. On such
     /// frames a candidate that keeps losing by far rests for a few frames
     /// ([`PRUNE_MARGIN`]). With more than one candidate the trials run on up to
-    /// `threads` threads; the result does not depend on how many.
-    fn encode_frame(&mut self, input: &[f32]) -> Result<Vec<u8>, QuantiseError> {
+    /// `threads` threads; the result does not depend on how many. Given the `next`
+    /// frame's input, a small frame whose two smallest trials are close looks ahead
+    /// ([`FrameEncoder::look_ahead`], [`LOOKAHEAD_MARGIN`]).
+    fn encode_frame(
+        &mut self,
+        input: &[f32],
+        next: Option<&[f32]>,
+    ) -> Result<Vec<u8>, QuantiseError> {
         // (predictor, reference distance): the previous frame's trials first, so that a
         // tie keeps the previous frame
         // a second-order predictor needs the frame before the previous one
@@ -759,18 +779,55 @@ impl<'t> FrameEncoder<'t> {
             code_trial(&shared, c, sc)
         })
         .ok_or(panicked)?;
-        let mut best: Option<(usize, Trial)> = None;
-        for (&j, t) in coded.iter().zip(trials) {
-            if best
-                .as_ref()
-                .is_none_or(|b| t.payload.len() < b.1.payload.len())
-            {
-                best = Some((j, t));
-            }
-        }
-        let Some((j, mut t)) = best else {
+        // the smallest trial, the first on a tie (and the runner-up, for a look ahead)
+        let mut ranked: Vec<(usize, Trial)> = coded.iter().copied().zip(trials).collect();
+        ranked.sort_by_key(|(_, t)| t.payload.len());
+        let mut ranked = ranked.into_iter();
+        let Some(first) = ranked.next() else {
             return Err(QuantiseError::ResidualRange(0));
         };
+        let (j, t) = match (next, ranked.next()) {
+            (Some(next), Some(second))
+                if self.traversal.order().len() < LOOKAHEAD_MAX_VERTICES
+                    && second.1.payload.len() as f64
+                        <= first.1.payload.len() as f64 * (1.0 + LOOKAHEAD_MARGIN) =>
+            {
+                self.look_ahead(first, second, &choices, next)
+            }
+            _ => first,
+        };
+        Ok(self.commit(j, t, choices[j].1))
+    }
+
+    /// Of two trials of this frame, the one after which this frame and the next code
+    /// smaller: each is committed in a copy of the encoder, which then codes `next`
+    /// (without looking further). `first` on a tie; a pair whose next frame fails to
+    /// code counts as the larger.
+    fn look_ahead(
+        &self,
+        first: (usize, Trial),
+        second: (usize, Trial),
+        choices: &[Choice],
+        next: &[f32],
+    ) -> (usize, Trial) {
+        let mut sizes = [usize::MAX; 2];
+        for (size, (j, t)) in sizes.iter_mut().zip([&first, &second]) {
+            let mut ahead = self.clone();
+            let now = ahead.commit(*j, t.clone(), choices[*j].1).len();
+            if let Ok(then) = ahead.encode_frame(next, None) {
+                *size = now + then.len();
+            }
+        }
+        if sizes[1] < sizes[0] {
+            second
+        } else {
+            first
+        }
+    }
+
+    /// Makes trial `t` (of choice `j`, predicting from `distance` frames back) this
+    /// frame's: its state becomes the encoder's; returns the frame's payload.
+    fn commit(&mut self, j: usize, mut t: Trial, distance: usize) -> Vec<u8> {
         let sc = &mut self.scratch[j];
         // residual coding 4: the winner's temporal share came from an estimate, which
         // misjudges small residuals. Unless the last check found it clearly paying, the
@@ -813,7 +870,6 @@ impl<'t> FrameEncoder<'t> {
             0
         };
         let (p, payload, hist, raw_bits) = (t.predictor, t.payload, t.hist, t.raw_bits);
-        let distance = choices[j].1;
         self.hist = hist;
         self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();
         self.raw_bits += raw_bits;
@@ -835,7 +891,7 @@ impl<'t> FrameEncoder<'t> {
             out.push(p.id());
         }
         out.extend_from_slice(&payload);
-        Ok(out)
+        out
     }
 
     fn entropy_bits(&self) -> f64 {
@@ -849,7 +905,7 @@ const PARALLEL_MIN_VERTICES: usize = 2048;
 
 /// One trial's own buffers: its reconstruction, what it carries to the next frame and
 /// its residuals.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Scratch {
     cur: Vec<f64>,
     carry: Carry,
@@ -898,6 +954,7 @@ struct TrialInputs<'a> {
 }
 
 /// A coded trial: the payload and the coder state it leaves (`None`: unchanged).
+#[derive(Clone)]
 struct Trial {
     predictor: Predictor,
     payload: Vec<u8>,
@@ -1140,6 +1197,16 @@ const PRUNE_DOUBLINGS: u32 = 2;
 /// Frames of fewer vertices entropy code every trial (the lowpoly cat, 398 vertices,
 /// lost 0.6% to the estimates).
 const ESTIMATE_MIN_VERTICES: usize = 2048;
+
+/// Frames of fewer vertices than this look one frame ahead where two trials come close
+/// ([`LOOKAHEAD_MARGIN`]): the models a frame leaves shape what the next frames cost,
+/// and on a small mesh, whose models learn from few symbols a frame, a trial a little
+/// larger can leave the next frames smaller (the lowpoly cat at 12 bits: 3.9% smaller;
+/// `docs/results/beyond-the-paper.md`, session 10). Coding them costs little.
+const LOOKAHEAD_MAX_VERTICES: usize = 2048;
+
+/// How far above the smallest trial the runner-up may be for a look ahead.
+const LOOKAHEAD_MARGIN: f64 = 0.05;
 
 /// `f(choices[j], scratch[j])` for every `j` of `which` (in that order), on up to
 /// `threads` threads (this one included); the results do not depend on how many.

@@ -829,6 +829,12 @@ fn temporal_cases() -> Vec<Case> {
             options: EncodeOptions::default(),
         },
         Case {
+            name: "tmp_grid_turning_loop_lookahead.dmc",
+            comment: "rot_grid_loop_mvrot_context.dmc's input (the turning grid, then its first 5 frames again), the default encoder once it looks a frame ahead on small meshes (1215 bytes; 1217 without)",
+            seq: rotation_inputs().1,
+            options: EncodeOptions::default(),
+        },
+        Case {
             name: "tmp_components_decoding_order.dmc",
             comment: "components_elp_average.dmc's input, the default encoder of version 10 with traversal 1 (decoding order)",
             seq: input("components_elp_average.dmc"),
@@ -1490,7 +1496,13 @@ const REENCODED_DIFFERENTLY: &[(u16, &str, &str)] = &[
     (8, "fast_grid_turning_auto.dmc", WALKED_SHARE),
     (9, "mpg_grid_turning_auto.dmc", WALKED_SHARE),
     (10, "tmp_grid_turning_auto.dmc", WALKED_SHARE),
+    (3, "rans_grid_escapes.dmc", LOOKAHEAD),
+    (6, "o2_grid_loop_mvavg2_context.dmc", LOOKAHEAD),
 ];
+
+/// Why the files of [`REENCODED_DIFFERENTLY`] re-encode differently.
+const LOOKAHEAD: &str =
+    "the encoder looks a frame ahead where two trials of a small frame come close (session 10)";
 
 /// Why the files of [`REENCODED_DIFFERENTLY`] re-encode differently.
 const WALKED_SHARE: &str =
@@ -1705,6 +1717,28 @@ fn temporal_shares(bytes: &[u8]) -> Vec<u8> {
         at += 12 + len;
     }
     shares
+}
+
+#[test]
+fn golden_version_10_lookahead_file_needs_the_lookahead() {
+    // the encoder without its look ahead chooses otherwise on this input
+    let case = cases(10)
+        .into_iter()
+        .find(|c| c.name == "tmp_grid_turning_loop_lookahead.dmc")
+        .unwrap();
+    let stored = fs::read(golden_dir(10).join(case.name)).unwrap();
+    let greedy = EncodeOptions {
+        lookahead: false,
+        ..case.options.clone()
+    };
+    let without = encode(&case.seq, &greedy).unwrap();
+    assert_ne!(without, stored);
+    assert!(
+        stored.len() < without.len(),
+        "{} bytes with the look ahead, {} without",
+        stored.len(),
+        without.len()
+    );
 }
 
 #[test]
