@@ -193,7 +193,8 @@ pub struct CodecArgs {
     /// Choose each frame's predictor by that frame's size alone. By default, on frames
     /// of fewer than 2048 vertices where auto's two smallest trials are within 5%, the
     /// encoder also codes the next frame after each and keeps the smaller pair (the
-    /// same stream format; 1-4% smaller on small meshes, encoding up to twice as long)
+    /// same stream format; 1-4% smaller on small meshes, encoding up to twice as long;
+    /// never with --residual-coding v1, the paper's setup, which chooses frame by frame)
     #[arg(long)]
     pub no_lookahead: bool,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.

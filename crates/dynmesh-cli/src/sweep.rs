@@ -97,6 +97,10 @@ pub struct SweepArgs {
     /// 1 the previous frame only, N up to N frames back.
     #[arg(long, default_value_t = 0)]
     pub reference_window: usize,
+    /// Choose each frame's predictor by that frame's size alone (no look ahead on small
+    /// meshes).
+    #[arg(long)]
+    pub no_lookahead: bool,
 }
 
 /// One (predictor, bits) measurement.
@@ -258,6 +262,7 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                     predictor: choice.clone(),
                     rdo: !args.no_rdo,
                     reference_window: args.reference_window,
+                    lookahead: !args.no_lookahead,
                     spatial_predictor,
                     ..EncodeOptions::default()
                 },

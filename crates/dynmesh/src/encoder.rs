@@ -123,7 +123,8 @@ pub struct EncodeOptions {
     /// with the next frame after it, and the frame takes the one whose pair codes
     /// smaller (the models a frame leaves shape the next frames' cost; on the lowpoly
     /// cat 1–4% smaller, encoding up to twice as long; larger frames are not affected).
-    /// Streams and decoders are the same either way.
+    /// Streams and decoders are the same either way. Not with [`ResidualCoding::V1`]
+    /// (the paper's setup, which chooses frame by frame).
     pub lookahead: bool,
 }
 
@@ -473,7 +474,9 @@ pub fn encode_with_coding(
             let mut frames = seq.frames().peekable();
             let mut f = 0;
             while let Some(input) = frames.next() {
-                let next = frames.peek().copied().filter(|_| options.lookahead);
+                // (the paper's setup chooses frame by frame, as the paper does)
+                let look = options.lookahead && enc.coding != ResidualCoding::V1;
+                let next = frames.peek().copied().filter(|_| look);
                 let payload = enc.encode_frame(input, next);
                 let payload = payload.map_err(|e| match e {
                     QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {

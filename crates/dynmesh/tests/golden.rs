@@ -1742,6 +1742,34 @@ fn golden_version_10_lookahead_file_needs_the_lookahead() {
 }
 
 #[test]
+fn the_papers_setup_never_looks_ahead() {
+    // on the turning grid at 10 bits the look ahead changes the default's choices, and
+    // would change the paper's setup's too: that one must choose frame by frame
+    let (turning, _) = rotation_inputs();
+    let default = EncodeOptions {
+        quantisation: Quantisation::Bits(10),
+        ..EncodeOptions::default()
+    };
+    let paper = EncodeOptions {
+        predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+        residual_coding: dynmesh::ResidualCoding::V1,
+        spatial_predictor: Predictor::Parallelogram,
+        ..default.clone()
+    };
+    for (options, looks) in [(default, true), (paper, false)] {
+        let greedy = EncodeOptions {
+            lookahead: false,
+            ..options.clone()
+        };
+        let (with, without) = (
+            encode(&turning, &options).unwrap(),
+            encode(&turning, &greedy).unwrap(),
+        );
+        assert_eq!(with != without, looks, "{options:?}");
+    }
+}
+
+#[test]
 fn golden_version_10_drift_files_use_temporal_shares() {
     for e in read_manifest(10) {
         let bytes = fs::read(golden_dir(10).join(&e.name)).unwrap();
