@@ -114,6 +114,7 @@ fn encode_options(
     rdo: bool,
     reference_window: usize,
     residual_coding: &str,
+    lookahead: bool,
 ) -> PyResult<EncodeOptions> {
     let given = usize::from(bits.is_some()) + usize::from(step.is_some()) + usize::from(lossless);
     if given > 1 {
@@ -173,6 +174,7 @@ fn encode_options(
         rdo,
         reference_window,
         residual_coding,
+        lookahead,
         ..EncodeOptions::default()
     })
 }
@@ -230,12 +232,16 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     "rans-neighbour" (the neighbour share only, version 4: what versions 4 to 9
 ///     wrote by default), "rans" (version 3), "context" (version 2) or "v1" (the
 ///     paper's order-0 coding; it always rounds to the nearest index).
+/// lookahead: on frames of fewer than 2048 vertices whose two smallest "auto" trials
+///     are within 5%, code the next frame after each and keep the smaller pair (the
+///     default; the same stream format; never with "v1"). ``False`` chooses each frame
+///     by its own size, encoding small meshes up to twice as fast.
 ///
 /// Raises ValueError for invalid input (shape, out-of-range index, NaN) or options,
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal"))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal", lookahead=true))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -250,6 +256,7 @@ fn encode<'py>(
     rdo: bool,
     reference_window: usize,
     residual_coding: &str,
+    lookahead: bool,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let options = encode_options(
         bits,
@@ -261,6 +268,7 @@ fn encode<'py>(
         rdo,
         reference_window,
         residual_coding,
+        lookahead,
     )?;
     let seq = sequence_from(py, positions, faces)?;
     let bytes = py
@@ -471,7 +479,7 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 /// Arguments and errors
 /// as for ``encode``.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal"))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal", lookahead=true))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -486,6 +494,7 @@ fn evaluate<'py>(
     rdo: bool,
     reference_window: usize,
     residual_coding: &str,
+    lookahead: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let options = encode_options(
         bits,
@@ -497,6 +506,7 @@ fn evaluate<'py>(
         rdo,
         reference_window,
         residual_coding,
+        lookahead,
     )?;
     let seq = sequence_from(py, positions, faces)?;
     let ev = py

@@ -58,3 +58,19 @@ def test_chicken_crossing_bits_12():
         if f % 97 == 0:
             np.testing.assert_array_equal(frame, back[f])
     assert dec.frames_decoded == 400
+
+
+def test_lowpoly_cat_looks_ahead():
+    # 398 vertices: auto looks one frame ahead where two trials come close; at 12 bits
+    # that codes the cat 3.9% smaller in geometry (docs/results/beyond-the-paper.md)
+    positions, faces = dynmesh.read(dataset("lowpoly_cat_run/original/animation"))
+    assert positions.shape[1] == 398
+    ahead = dynmesh.evaluate(positions, faces, bits=12)
+    greedy = dynmesh.evaluate(positions, faces, bits=12, lookahead=False)
+    assert ahead["bytes"] < 0.97 * greedy["bytes"]
+    assert ahead["error_bound"] == greedy["error_bound"]
+    # the same stream format: both decode within the same bound
+    for look in (True, False):
+        data = dynmesh.encode(positions, faces, bits=12, lookahead=look)
+        back, _ = dynmesh.decode(data)
+        assert np.abs(back.astype(np.float64) - positions).max() <= ahead["error_bound"] * (1 + 1e-6)

@@ -53,6 +53,7 @@ def encode(
     rdo: bool = True,
     reference_window: int = 0,
     residual_coding: ResidualCodingName = "rans-temporal",
+    lookahead: bool = True,
 ) -> bytes:
     """Compresses an animated mesh into a dynmesh stream.
 
@@ -62,8 +63,10 @@ def encode(
     bits than it costs in squared error); with ``rdo=False`` within step/2 (plus
     float32 rounding in both cases). ``residual_coding`` picks the residuals' entropy
     coding: the default ``"rans-temporal"`` writes bitstream version 10,
-    ``"rans-neighbour"`` the streams of versions 4 to 9. Raises ValueError, TypeError
-    or EncodeError.
+    ``"rans-neighbour"`` the streams of versions 4 to 9. ``lookahead`` (the default)
+    lets "auto" code the next frame after each of a small frame's two closest trials
+    and keep the smaller pair; ``False`` chooses frame by frame. Raises ValueError,
+    TypeError or EncodeError.
     """
 
 def decode(data: BytesLike) -> tuple[npt.NDArray[np.float32], FacesOut]:
@@ -114,6 +117,7 @@ def evaluate(
     rdo: bool = True,
     reference_window: int = 0,
     residual_coding: ResidualCodingName = "rans-temporal",
+    lookahead: bool = True,
 ) -> dict[str, Any]:
     """Encodes and decodes in memory; the metrics of ``dynmesh eval --json`` as a dict.
 
