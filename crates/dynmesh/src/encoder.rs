@@ -471,14 +471,13 @@ pub fn encode_with_coding(
             ) {
                 enc.rans = Some(RansCoder::new(traversal.order().len()));
             }
+            // (the paper's setup chooses frame by frame, as the paper does)
+            let look = options.lookahead && enc.coding != ResidualCoding::V1;
             let mut frames = seq.frames().peekable();
             let mut f = 0;
             while let Some(input) = frames.next() {
-                // (the paper's setup chooses frame by frame, as the paper does)
-                let look = options.lookahead && enc.coding != ResidualCoding::V1;
                 let next = frames.peek().copied().filter(|_| look);
-                let payload = enc.encode_frame(input, next);
-                let payload = payload.map_err(|e| match e {
+                let payload = enc.encode_frame(input, next).map_err(|e| match e {
                     QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {
                         step,
                         frame: f,
