@@ -159,6 +159,11 @@ fn print_gltf(g: &Value, baked: &Value) {
     );
 }
 
+/// How many chunks of `kind` a stream has.
+fn size_count(chunks: &[dynmesh::ChunkInfo], kind: &str) -> usize {
+    chunks.iter().filter(|c| c.kind == kind).count()
+}
+
 /// The header and section sizes of a stream, for `info`.
 fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
     let named = |e: dynmesh::DecodeError| format!("{}: {e}", path.display());
@@ -167,10 +172,14 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
     let h = dec.header();
     let mut frame_sizes: Vec<usize> = chunks
         .iter()
-        .filter(|c| c.kind == "FRAM")
-        .map(|c| c.bytes)
+        .flat_map(|c| c.frame_bytes.iter().copied())
         .collect();
-    let frames_total: usize = frame_sizes.iter().sum();
+    // (with frame groups, their framing too)
+    let frames_total: usize = chunks
+        .iter()
+        .filter(|c| c.kind == "FRAM" || c.kind == "FGRP")
+        .map(|c| c.bytes)
+        .sum();
     frame_sizes.sort_unstable();
     let size_of = |kind: &str| {
         chunks
@@ -199,6 +208,10 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
         m.insert("predictor_set".into(), json!(set));
         // long-term references (version 5): how many earlier frames a decoder keeps
         m.insert("reference_window".into(), json!(h.reference_window));
+        // frame groups (version 11): how many FGRP chunks carry the frames
+        if h.frame_groups {
+            m.insert("frame_groups".into(), json!(size_count(&chunks, "FGRP")));
+        }
     }
     m.insert(
         "bytes_signature_and_head".into(),

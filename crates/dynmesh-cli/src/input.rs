@@ -182,6 +182,7 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
         rdo: !c.no_rdo,
         reference_window: c.reference_window,
         lookahead: !c.no_lookahead,
+        frame_groups: !c.no_frame_groups,
     })
 }
 

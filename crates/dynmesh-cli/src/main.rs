@@ -197,6 +197,13 @@ pub struct CodecArgs {
     /// never with --residual-coding v1, the paper's setup, which chooses frame by frame)
     #[arg(long)]
     pub no_lookahead: bool,
+    /// One FRAM chunk (12 bytes of framing) per frame, the layout of bitstream version 10
+    /// and earlier. By default the frames travel in FGRP chunks of up to 16 KiB
+    /// (bitstream version 11; each frame with a varint length; 1-8% smaller at low rates
+    /// on small meshes; the same frames decoded). The paper's setup (--residual-coding
+    /// v1) and lossless streams always write one FRAM per frame
+    #[arg(long)]
+    pub no_frame_groups: bool,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.
     #[arg(long, conflicts_with_all = ["bits", "step", "lossless", "max_error"])]
     pub target_kg: Option<f64>,

@@ -101,6 +101,9 @@ pub struct SweepArgs {
     /// meshes).
     #[arg(long)]
     pub no_lookahead: bool,
+    /// One FRAM chunk per frame (bitstream version 10's layout) instead of frame groups.
+    #[arg(long)]
+    pub no_frame_groups: bool,
 }
 
 /// One (predictor, bits) measurement.
@@ -263,6 +266,7 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                     rdo: !args.no_rdo,
                     reference_window: args.reference_window,
                     lookahead: !args.no_lookahead,
+                    frame_groups: !args.no_frame_groups,
                     spatial_predictor,
                     ..EncodeOptions::default()
                 },

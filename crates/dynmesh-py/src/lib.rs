@@ -115,6 +115,7 @@ fn encode_options(
     reference_window: usize,
     residual_coding: &str,
     lookahead: bool,
+    frame_groups: bool,
 ) -> PyResult<EncodeOptions> {
     let given = usize::from(bits.is_some()) + usize::from(step.is_some()) + usize::from(lossless);
     if given > 1 {
@@ -175,6 +176,7 @@ fn encode_options(
         reference_window,
         residual_coding,
         lookahead,
+        frame_groups,
         ..EncodeOptions::default()
     })
 }
@@ -236,12 +238,16 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     are within 5%, code the next frame after each and keep the smaller pair (the
 ///     default; the same stream format; never with "v1"). ``False`` chooses each frame
 ///     by its own size, encoding small meshes up to twice as fast.
+/// frame_groups: the frames travel in FGRP chunks of up to 16 KiB (the default;
+///     bitstream version 11: 1-8% smaller at low rates on small meshes, the same frames
+///     decoded); ``False`` writes one FRAM chunk per frame, the layout of version 10
+///     and earlier. The paper's "v1" and lossless streams always write one per frame.
 ///
 /// Raises ValueError for invalid input (shape, out-of-range index, NaN) or options,
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal", lookahead=true))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal", lookahead=true, frame_groups=true))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -257,6 +263,7 @@ fn encode<'py>(
     reference_window: usize,
     residual_coding: &str,
     lookahead: bool,
+    frame_groups: bool,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let options = encode_options(
         bits,
@@ -269,6 +276,7 @@ fn encode<'py>(
         reference_window,
         residual_coding,
         lookahead,
+        frame_groups,
     )?;
     let seq = sequence_from(py, positions, faces)?;
     let bytes = py
@@ -479,7 +487,7 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 /// Arguments and errors
 /// as for ``encode``.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal", lookahead=true))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal", lookahead=true, frame_groups=true))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -495,6 +503,7 @@ fn evaluate<'py>(
     reference_window: usize,
     residual_coding: &str,
     lookahead: bool,
+    frame_groups: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let options = encode_options(
         bits,
@@ -507,6 +516,7 @@ fn evaluate<'py>(
         reference_window,
         residual_coding,
         lookahead,
+        frame_groups,
     )?;
     let seq = sequence_from(py, positions, faces)?;
     let ev = py

@@ -166,7 +166,8 @@ def test_decoder_accepts_bytearray_and_memoryview(grid):
 
 def test_decoder_on_a_cut_stream_yields_complete_frames_then_raises(grid):
     positions, faces = grid
-    data = dynmesh.encode(positions, faces)
+    # one FRAM chunk per frame: the frames before the cut come out
+    data = dynmesh.encode(positions, faces, frame_groups=False)
     cut = data[: len(data) * 2 // 3]
     dec = dynmesh.Decoder(cut)
     got = []
@@ -176,6 +177,12 @@ def test_decoder_on_a_cut_stream_yields_complete_frames_then_raises(grid):
     assert 0 < len(got) < positions.shape[0]
     whole, _ = dynmesh.decode(data)
     np.testing.assert_array_equal(np.stack(got), whole[: len(got)])
+    # frame groups (the default): the frames of complete groups; here one group holds
+    # them all
+    grouped = dynmesh.encode(positions, faces)
+    dec = dynmesh.Decoder(grouped[: len(grouped) * 2 // 3])
+    with pytest.raises(dynmesh.DecodeError, match="truncated"):
+        assert next(iter(dec)) is None
 
 
 CLI_EVAL_KEYS = {
@@ -224,6 +231,7 @@ def test_long_term_references_on_a_looping_clip():
         predictors=["angle", "mvavg"],
         spatial="parallelogram",
         residual_coding="rans-neighbour",
+        frame_groups=False,
     )
     assert data[8:10] == (5).to_bytes(2, "little")
     back, _ = dynmesh.decode(data)
@@ -236,14 +244,20 @@ def test_long_term_references_on_a_looping_clip():
         predictors=["angle", "mvavg"],
         spatial="parallelogram",
         residual_coding="rans-neighbour",
+        frame_groups=False,
     )
     assert plain_v4[8:10] == (4).to_bytes(2, "little")
-    # the default residual coding (temporal shifts) is version 10's; with the neighbour
-    # shifts alone, the default spatial predictor (multi-parallelogram) is version 9's;
-    # with the gate's parallelogram, the default auto set holds mvrot-fast: version 8
-    # (mvrot: 7; mvavg2 without either: 6)
-    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (10).to_bytes(2, "little")
-    older = {"bits": 12, "residual_coding": "rans-neighbour"}
+    # frame groups are version 11's, the default residual coding (temporal shifts)
+    # version 10's; with the neighbour shifts alone, the default spatial predictor
+    # (multi-parallelogram) is version 9's; with the gate's parallelogram, the default
+    # auto set holds mvrot-fast: version 8 (mvrot: 7; mvavg2 without either: 6)
+    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (11).to_bytes(2, "little")
+    single = dynmesh.encode(positions, faces, bits=12, frame_groups=False)
+    assert single[8:10] == (10).to_bytes(2, "little")
+    np.testing.assert_array_equal(
+        dynmesh.decode(single)[0], dynmesh.decode(dynmesh.encode(positions, faces, bits=12))[0]
+    )
+    older = {"bits": 12, "residual_coding": "rans-neighbour", "frame_groups": False}
     assert dynmesh.encode(positions, faces, **older)[8:10] == (9).to_bytes(2, "little")
     gate = {**older, "spatial": "parallelogram"}
     v8 = dynmesh.encode(positions, faces, **gate)
@@ -258,10 +272,11 @@ def test_long_term_references_on_a_looping_clip():
 
 def test_residual_codings_round_trip_and_name_their_versions():
     positions, faces = wave_grid(n=10, frames=6)
-    versions = {"rans-temporal": 10, "rans-neighbour": 9, "rans": 9, "context": 9, "v1": 9}
+    # (the default spatial predictor is version 9's; frame groups are version 11's, but
+    # never with the paper's v1)
+    versions = {"rans-temporal": 11, "rans-neighbour": 11, "rans": 11, "context": 11, "v1": 9}
     for name, version in versions.items():
         data = dynmesh.encode(positions, faces, bits=12, residual_coding=name)
-        # (the default spatial predictor is version 9's)
         assert data[8:10] == (version).to_bytes(2, "little"), name
         back, _ = dynmesh.decode(data)
         bound = dynmesh.evaluate(positions, faces, bits=12, residual_coding=name)["error_bound"]

@@ -28,18 +28,19 @@ def test_chicken_crossing_bits_12():
     # references) at 12 bits
     r = dynmesh.evaluate(positions, faces, bits=12)
     assert r["bytes"] == len(data)
-    assert round(r["bpvf"], 2) == 1.76 and round(r["bpvf_geometry"], 2) == 1.69
+    # (1.76 and 1.69 with one FRAM chunk per frame, before frame groups: session 11)
+    assert round(r["bpvf"], 2) == 1.74 and round(r["bpvf_geometry"], 2) == 1.67
     # (14 of its frames predict from older frames: long-term references, version 5;
     # 187 use mvrot-fast, version 8; frame 0 multi-parallelogram, version 9; the
-    # residual coding version 10's)
-    assert data[8:10] == (10).to_bytes(2, "little")
+    # residual coding version 10's; frame groups version 11's)
+    assert data[8:10] == (11).to_bytes(2, "little")
     assert r["predictor_counts"]["mvrot-fast"] == 187
     assert r["predictor_counts"]["multi-parallelogram"] == 1
     assert round(r["kg"], 3) == 0.408 and round(r["kg_temporal"], 4) == 0.0653
     assert r["reference_window"] == 8 and r["long_term_frames"] == 14
     # version 9's default, the neighbour shifts alone: the README's figures for it
     v9 = dynmesh.evaluate(positions, faces, bits=12, residual_coding="rans-neighbour")
-    assert round(v9["bpvf"], 2) == 1.76 and round(v9["bpvf_geometry"], 2) == 1.69
+    assert round(v9["bpvf"], 2) == 1.73 and round(v9["bpvf_geometry"], 2) == 1.66
     # (0.4086: the encoder's neighbour-share search, session 10, moved it from 0.4083)
     assert round(v9["kg"], 3) == 0.409
     assert r["max_error"] == err and r["error_bound"] == step
@@ -47,8 +48,8 @@ def test_chicken_crossing_bits_12():
     # `--no-rdo` figures (the default residual coding, rounding to the nearest index)
     off = dynmesh.evaluate(positions, faces, bits=12, rdo=False)
     # (geometry 2.8641 -> 2.8662, kg 0.3494 -> 0.3495 with the encoder's neighbour-share
-    # search, session 10)
-    assert round(off["bpvf"], 2) == 2.93 and round(off["bpvf_geometry"], 2) == 2.87
+    # search, session 10; geometry 2.87 -> 2.84 with frame groups, session 11)
+    assert round(off["bpvf"], 2) == 2.91 and round(off["bpvf_geometry"], 2) == 2.84
     assert round(off["kg"], 3) == 0.350 and round(off["kg_temporal"], 4) == 0.0560
     assert off["error_bound"] == step / 2
     assert off["max_error"] <= step / 2 + rounding

@@ -14,6 +14,7 @@
 use crate::error::DecodeError;
 use crate::format::bytes::ByteReader;
 use crate::format::chunk::{self, read_chunk, Chunk};
+use crate::format::frame_group::{self, GroupCursor};
 use crate::format::header::{Coding, ConnectivityCoding, Header, ResidualCoding};
 use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
 use crate::frame::{self, FrameParams, FrameState};
@@ -103,6 +104,16 @@ struct Parser {
     frames: Option<FrameDecoder>,
     /// The stream's bitstream version (0 until read).
     version: u16,
+    /// In a stream of frame groups: the group being read (its chunk, checksum checked,
+    /// stays at the front of the input until its last frame is decoded).
+    group: Option<GroupCursor>,
+}
+
+/// One frame's payload and the stream offset of its first byte.
+#[derive(Clone, Copy, Debug)]
+struct FramePayload<'a> {
+    bytes: &'a [u8],
+    offset: usize,
 }
 
 impl Parser {
@@ -114,11 +125,24 @@ impl Parser {
             header: None,
             frames: None,
             version: 0,
+            group: None,
         }
     }
 
     /// The largest payload the next chunk may have.
     fn max_payload(&self) -> u64 {
+        match &self.header {
+            // a group of one frame holds its count (1), its length and the frame
+            Some(h) if self.stage == Stage::Frames && h.frame_groups => {
+                (frame_group::MAX_GROUP_BYTES as u64).max(1 + 10 + self.max_frame_payload())
+            }
+            _ => self.max_frame_payload(),
+        }
+    }
+
+    /// The largest payload the next chunk may have, or in a stream of frame groups the
+    /// largest frame.
+    fn max_frame_payload(&self) -> u64 {
         let h = self.header.as_ref();
         match (self.stage, h) {
             (Stage::Head, _) => 1 << 10,
@@ -152,6 +176,9 @@ impl Parser {
     ) -> Result<(Event, usize), DecodeError> {
         match self.stage {
             Stage::Preamble => self.preamble(data, at_end),
+            Stage::Frames if self.header.as_ref().is_some_and(|h| h.frame_groups) => {
+                self.group_step(data, at_end, out)
+            }
             Stage::Done => {
                 if data.is_empty() {
                     Ok((Event::End, 0))
@@ -179,6 +206,59 @@ impl Parser {
                 Ok((event, used))
             }
         }
+    }
+
+    /// [`Parser::step`] in a stream of frame groups: decodes the next frame of the group
+    /// at the front of `data` (reading the group's chunk first if none is open), and
+    /// consumes the chunk with its last frame.
+    fn group_step(
+        &mut self,
+        data: &[u8],
+        at_end: bool,
+        out: Option<&mut [f32]>,
+    ) -> Result<(Event, usize), DecodeError> {
+        let (max_frame, max_group) = (self.max_frame_payload(), self.max_payload());
+        let (Some(fd), Some(out)) = (self.frames.as_mut(), out) else {
+            return Err(DecodeError::Usage("no output buffer for a frame".into()));
+        };
+        let payload_offset = self.offset + 8;
+        let group = match self.group.as_mut() {
+            Some(g) => g,
+            None => {
+                let Some((c, used)) =
+                    take_chunk(data, self.offset, chunk::FGRP, max_group, at_end)?
+                else {
+                    return Ok((Event::NeedData, 0));
+                };
+                let left = u64::from(fd.header.frame_count - fd.frames_decoded);
+                self.group.insert(GroupCursor::open(
+                    c.payload,
+                    c.payload_offset(),
+                    used,
+                    left,
+                )?)
+            }
+        };
+        // the group's chunk is still at the front of `data`, checked
+        let Some(payload) = data.get(8..group.chunk_bytes - 4) else {
+            return Err(DecodeError::Usage("a frame group went missing".into()));
+        };
+        let (start, len) = group.next_frame(payload, payload_offset, max_frame)?;
+        let frame = FramePayload {
+            bytes: &payload[start..start + len],
+            offset: payload_offset + start,
+        };
+        fd.decode_frame(frame, out)?;
+        let mut used = 0;
+        if group.done() {
+            used = group.chunk_bytes;
+            self.group = None;
+            self.offset += used;
+            if fd.frames_decoded == fd.header.frame_count {
+                self.stage = Stage::End;
+            }
+        }
+        Ok((Event::Frame, used))
     }
 
     fn preamble(&mut self, data: &[u8], at_end: bool) -> Result<(Event, usize), DecodeError> {
@@ -319,7 +399,13 @@ impl Parser {
                 let (Some(fd), Some(out)) = (self.frames.as_mut(), out) else {
                     return Err(DecodeError::Usage("no output buffer for a frame".into()));
                 };
-                fd.decode_frame(c, out)?;
+                fd.decode_frame(
+                    FramePayload {
+                        bytes: c.payload,
+                        offset: c.payload_offset(),
+                    },
+                    out,
+                )?;
                 if fd.frames_decoded == fd.header.frame_count {
                     self.stage = Stage::End;
                 }
@@ -362,6 +448,7 @@ fn take_chunk<'a>(
         chunk::HEAD => "the HEAD chunk",
         chunk::CONN => "the CONN chunk",
         chunk::FRAM => "a FRAM chunk",
+        chunk::FGRP => "an FGRP chunk",
         _ => "the DEND chunk",
     };
     let need_more = |have: usize| {
@@ -413,7 +500,7 @@ impl FrameDecoder {
         self.header.vertex_count as usize * 3
     }
 
-    fn decode_frame(&mut self, fram: &Chunk<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
+    fn decode_frame(&mut self, fram: FramePayload<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
         if out.len() != self.frame_len() {
             return Err(DecodeError::Usage(format!(
                 "output buffer holds {} floats; a frame needs {}",
@@ -429,19 +516,19 @@ impl FrameDecoder {
         Ok(())
     }
 
-    fn decode_raw(&mut self, fram: &Chunk<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
-        if fram.payload.len() != out.len() * 4 {
+    fn decode_raw(&mut self, fram: FramePayload<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
+        if fram.bytes.len() != out.len() * 4 {
             return Err(DecodeError::Format {
                 what: format!(
                     "raw frame {} holds {} bytes; {} expected",
                     self.frames_decoded,
-                    fram.payload.len(),
+                    fram.bytes.len(),
                     out.len() * 4
                 ),
                 offset: fram.offset,
             });
         }
-        for (o, b) in out.iter_mut().zip(fram.payload.chunks_exact(4)) {
+        for (o, b) in out.iter_mut().zip(fram.bytes.chunks_exact(4)) {
             let x = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
             if !x.is_finite() {
                 return Err(DecodeError::Format {
@@ -457,12 +544,16 @@ impl FrameDecoder {
         Ok(())
     }
 
-    fn decode_predictive(&mut self, fram: &Chunk<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
+    fn decode_predictive(
+        &mut self,
+        fram: FramePayload<'_>,
+        out: &mut [f32],
+    ) -> Result<(), DecodeError> {
         let Some(traversal) = &self.traversal else {
             return Err(DecodeError::Usage("not a predictive stream".into()));
         };
-        let at = fram.payload_offset();
-        let Some((&id, payload)) = fram.payload.split_first() else {
+        let at = fram.offset;
+        let Some((&id, payload)) = fram.bytes.split_first() else {
             return Err(DecodeError::Truncated {
                 what: "a frame's predictor id",
                 offset: at,
@@ -936,9 +1027,15 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
             }
         },
     };
-    let needed = min_frame
-        .saturating_mul(h.frame_count.into())
-        .saturating_add(chunk::OVERHEAD as u64);
+    let needed = if h.frame_groups {
+        // each frame its length and payload, at least one group's framing and count
+        (min_frame - chunk::OVERHEAD as u64 + 1)
+            .saturating_mul(h.frame_count.into())
+            .saturating_add(chunk::OVERHEAD as u64 + 1)
+    } else {
+        min_frame.saturating_mul(h.frame_count.into())
+    }
+    .saturating_add(chunk::OVERHEAD as u64);
     if needed > dec.remaining() as u64 {
         return Err(DecodeError::Truncated {
             what: "the frames the header announces",
@@ -987,6 +1084,10 @@ pub struct ChunkInfo {
     pub offset: usize,
     /// Bytes of the chunk, framing included.
     pub bytes: usize,
+    /// The bytes each frame in the chunk takes: a `FRAM` chunk's own size; for an
+    /// `FGRP` group each frame's length field and payload (the group's framing and
+    /// count aside); empty for the other chunks.
+    pub frame_bytes: Vec<usize>,
 }
 
 /// Below this many vertex-frames [`decode`] does not start a second thread.
@@ -1087,10 +1188,20 @@ pub fn inspect(bytes: &[u8]) -> Result<(u16, Vec<ChunkInfo>), DecodeError> {
     let mut out = Vec::new();
     while r.remaining() > 0 {
         let c = read_chunk(&mut r)?;
+        let bytes = c.payload.len() + chunk::OVERHEAD;
+        let frame_bytes = match c.kind {
+            chunk::FRAM => vec![bytes],
+            chunk::FGRP => frame_group::frames_in_group(c.payload, c.payload_offset())?
+                .into_iter()
+                .map(|(field, at, len)| at + len - field)
+                .collect(),
+            _ => Vec::new(),
+        };
         out.push(ChunkInfo {
             kind: c.name(),
             offset: c.offset,
-            bytes: c.payload.len() + chunk::OVERHEAD,
+            bytes,
+            frame_bytes,
         });
     }
     Ok((version, out))

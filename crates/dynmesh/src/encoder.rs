@@ -3,6 +3,7 @@
 use crate::entropy::RansEncoder;
 use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
+use crate::format::frame_group::FrameWriter;
 pub use crate::format::header::ConnectivityCoding;
 use crate::format::header::{Coding, Header, ResidualCoding, TraversalKind, MAX_REFERENCE_WINDOW};
 use crate::format::{conn_coder, connectivity, SIGNATURE};
@@ -126,6 +127,14 @@ pub struct EncodeOptions {
     /// Streams and decoders are the same either way. Not with [`ResidualCoding::V1`]
     /// (the paper's setup, which chooses frame by frame).
     pub lookahead: bool,
+    /// Frame groups (the default: on; bitstream version 11): the frames travel in
+    /// `FGRP` chunks of up to 16 KiB, each frame with a varint length, instead of one
+    /// `FRAM` chunk (12 bytes of framing) per frame; 1–8% smaller at low rates on
+    /// meshes of a few thousand vertices or fewer. A streaming decoder returns a
+    /// group's frames once the whole group has arrived. What the frames decode to is
+    /// the same either way. Not with [`ResidualCoding::V1`] (the paper's setup, whose
+    /// streams stay those of earlier releases) nor lossless streams.
+    pub frame_groups: bool,
 }
 
 impl EncodeOptions {
@@ -153,6 +162,7 @@ impl Default for EncodeOptions {
             rdo: true,
             reference_window: 0,
             lookahead: true,
+            frame_groups: true,
         }
     }
 }
@@ -177,7 +187,7 @@ pub struct EncodeStats {
     /// With `reorder`: for every input vertex, its index in the decoded sequence
     /// (empty when the input order is kept).
     pub vertex_map: Vec<u32>,
-    /// Bytes of all `FRAM` chunks.
+    /// Bytes of all `FRAM` chunks (or `FGRP` chunks, with frame groups).
     pub bytes_frames: usize,
     /// The quantisation step used (0 for lossless).
     pub step: f64,
@@ -331,6 +341,9 @@ pub fn encode_with_coding(
             residual_coding
         },
         reference_window: 1,
+        frame_groups: options.frame_groups
+            && coding == Coding::Predictive
+            && residual_coding != ResidualCoding::V1,
     };
 
     let mut header = header;
@@ -425,7 +438,7 @@ pub fn encode_with_coding(
         },
     };
     // the frames first: the header names the window the frames actually use
-    let mut out = Vec::new();
+    let mut out = FrameWriter::new(header.frame_groups);
     let mut used_window = 1;
 
     match coding {
@@ -436,7 +449,7 @@ pub fn encode_with_coding(
                 for c in f {
                     payload.extend_from_slice(&c.to_le_bytes());
                 }
-                write_chunk(&mut out, chunk::FRAM, &payload);
+                out.push(&payload);
                 progress(i + 1);
             }
         }
@@ -493,7 +506,7 @@ pub fn encode_with_coding(
                         "frame {f}: its reference frame is not kept"
                     )),
                 })?;
-                write_chunk(&mut out, chunk::FRAM, &payload);
+                out.push(&payload);
                 f += 1;
                 progress(f);
             }
@@ -507,7 +520,7 @@ pub fn encode_with_coding(
     if coding == Coding::Raw {
         stats.predictor_counts = Vec::new();
     }
-    let frames = out;
+    let frames = out.finish();
     // no frame used an older reference: no flag, and the stream of the version before
     // (the frames' bytes are the same either way)
     header.reference_window = u16::try_from(used_window).unwrap_or(MAX_REFERENCE_WINDOW);
@@ -528,6 +541,11 @@ pub fn encode_with_coding(
         version.max(6)
     } else if used_window > 1 {
         version.max(5)
+    } else {
+        version
+    };
+    let version = if header.frame_groups {
+        version.max(11)
     } else {
         version
     };

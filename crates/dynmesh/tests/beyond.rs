@@ -127,8 +127,9 @@ fn rans_streams_are_version_3_4_or_10_and_need_it() {
             // mvavg2 is version 6)
             reference_window: 1,
             predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-            // (and the default spatial predictor is version 9's)
+            // (and the default spatial predictor is version 9's, frame groups version 11's)
             spatial_predictor: Predictor::Parallelogram,
+            frame_groups: false,
             ..EncodeOptions::default()
         };
         let bytes = encode(&seq, &opts).unwrap();

@@ -39,7 +39,7 @@ use dynmesh::{
 };
 
 /// The bitstream versions with golden files.
-const VERSIONS: [u16; 10] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
+const VERSIONS: [u16; 11] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11];
 
 fn golden_dir(v: u16) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/v{v}"))
@@ -192,6 +192,100 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
 /// `conn_coding = 2`, and (prefixed `rans_`) the predictive inputs with the compressed
 /// connectivity and the rANS residual coding.
 fn cases(v: u16) -> Vec<Case> {
+    if v == 11 {
+        return group_cases();
+    }
+    let mut out = cases_before_groups(v);
+    // these versions predate frame groups: their encoder wrote one FRAM chunk per frame
+    for c in &mut out {
+        c.options.frame_groups = false;
+    }
+    out
+}
+
+/// Version 11's cases (frame groups): the inputs of version 10's cases with the default
+/// encoder, whose frames now travel in `FGRP` chunks; [`GROUP_TWINS`] names the version
+/// 10 file each must decode like.
+fn group_cases() -> Vec<Case> {
+    let base = base_cases();
+    let input = |name: &str| base_input(&base, name);
+    vec![
+        Case {
+            name: "grp_drift_auto.dmc",
+            comment: "tmp_drift_auto.dmc's input, the default encoder of version 11 (frame groups)",
+            seq: drift_input(),
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "grp_drift_mvavg_14.dmc",
+            comment: "tmp_drift_mvavg_14.dmc's input and options, in frame groups",
+            seq: drift_input(),
+            options: EncodeOptions {
+                quantisation: Quantisation::Bits(14),
+                predictor: PredictorChoice::Fixed(Predictor::Mvavg),
+                rdo: false,
+                ..EncodeOptions::default()
+            },
+        },
+        Case {
+            name: "grp_grid_turning_loop.dmc",
+            comment: "tmp_grid_turning_loop_lookahead.dmc's input (15 frames), the default encoder of version 11 (frame groups)",
+            seq: rotation_inputs().1,
+            options: EncodeOptions::default(),
+        },
+        Case {
+            name: "grp_components_decoding_order.dmc",
+            comment: "tmp_components_decoding_order.dmc's input and options, in frame groups",
+            seq: input("components_elp_average.dmc"),
+            options: EncodeOptions {
+                traversal: TraversalKind::DecodingOrder,
+                ..EncodeOptions::default()
+            },
+        },
+    ]
+}
+
+/// Version 11 files and the version 10 file whose frames they carry (the same frame
+/// payloads in groups: they decode to the same hash).
+const GROUP_TWINS: &[(&str, &str)] = &[
+    ("grp_drift_auto.dmc", "tmp_drift_auto.dmc"),
+    ("grp_drift_mvavg_14.dmc", "tmp_drift_mvavg_14.dmc"),
+    (
+        "grp_grid_turning_loop.dmc",
+        "tmp_grid_turning_loop_lookahead.dmc",
+    ),
+    (
+        "grp_components_decoding_order.dmc",
+        "tmp_components_decoding_order.dmc",
+    ),
+];
+
+#[test]
+fn golden_version_11_files_decode_like_their_version_10_twins() {
+    let (v11, v10) = (read_manifest(11), read_manifest(10));
+    for &(grouped, single) in GROUP_TWINS {
+        let hash = |m: &[Entry], n: &str| m.iter().find(|e| e.name == n).map(|e| e.hash.clone());
+        let (a, b) = (hash(&v11, grouped), hash(&v10, single));
+        assert!(a.is_some() && a == b, "{grouped} {a:?} vs {single} {b:?}");
+        // and the grouped file is the smaller: 12 bytes of framing a frame less, a length
+        // of one or two bytes a frame and one group's framing and count more
+        let (ga, sb) = (
+            fs::read(golden_dir(11).join(grouped)).unwrap(),
+            fs::read(golden_dir(10).join(single)).unwrap(),
+        );
+        let frames = decode(&ga, &DecodeOptions::default())
+            .unwrap()
+            .frame_count();
+        assert!(
+            ga.len() + 10 * frames <= sb.len() + 13,
+            "{grouped}: {} bytes, {single}: {}",
+            ga.len(),
+            sb.len()
+        );
+    }
+}
+
+fn cases_before_groups(v: u16) -> Vec<Case> {
     if v == 10 {
         return temporal_cases();
     }

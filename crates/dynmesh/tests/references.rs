@@ -100,8 +100,9 @@ fn looping_clips_use_older_frames_and_round_trip_with_every_coding() {
                 quantisation: Quantisation::Bits(12),
                 // automatic (0) leaves the paper's v1 setup without references
                 reference_window: if coding == ResidualCoding::V1 { 64 } else { 0 },
-                // the spatial predictor of the versions before 9
+                // the spatial predictor of the versions before 9, their frame layout
                 spatial_predictor: dynmesh::Predictor::Parallelogram,
+                frame_groups: false,
                 ..EncodeOptions::default()
             };
             let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
@@ -199,6 +200,7 @@ fn without_repeats_the_stream_is_the_previous_versions() {
         // before 10
         spatial_predictor: dynmesh::Predictor::Parallelogram,
         residual_coding: ResidualCoding::RansNeighbour,
+        frame_groups: false,
         ..EncodeOptions::default()
     };
     let auto = encode_with_stats(&seq, &v4).unwrap();

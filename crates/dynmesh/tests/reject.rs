@@ -120,6 +120,8 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
         reference_window: 1,
         // and the spatial predictor of versions 1 to 8
         spatial_predictor: Predictor::Parallelogram,
+        // (one FRAM chunk per frame: the layout before version 11)
+        frame_groups: false,
         ..EncodeOptions::default()
     }
 }
@@ -309,13 +311,14 @@ fn decode_rejects_unsupported_versions() {
     // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding,
     // version 4 the rANS coding with neighbour shifts, version 5 long-term references,
     // version 6 mvavg2, version 7 mvrot, version 8 mvrot-fast, version 9
-    // multi-parallelogram, version 10 the rANS coding with temporal shifts
-    for v in [0u16, 11, 0x100, u16::MAX] {
+    // multi-parallelogram, version 10 the rANS coding with temporal shifts, version 11
+    // frame groups
+    for v in [0u16, 12, 0x100, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 10 },
+            DecodeError::UnsupportedVersion { found: v, max: 11 },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
@@ -1099,6 +1102,8 @@ fn rans_stream() -> Vec<u8> {
         predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
         // the spatial predictor of the versions before 9
         spatial_predictor: Predictor::Parallelogram,
+        // (one FRAM chunk per frame: the layout before version 11)
+        frame_groups: false,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1179,6 +1184,8 @@ fn decode_accepts_traversal_1_only_from_version_3_and_with_prediction() {
             traversal: dynmesh::TraversalKind::RegionGrowing,
             // the spatial predictor of the versions before 9
             spatial_predictor: Predictor::Parallelogram,
+            // (one FRAM chunk per frame: the layout before version 11)
+            frame_groups: false,
             ..EncodeOptions::default()
         };
         encode(&seq, &o).unwrap()
@@ -1223,6 +1230,8 @@ fn neighbour_stream() -> Vec<u8> {
         residual_coding: dynmesh::ResidualCoding::RansNeighbour,
         // the spatial predictor of the versions before 9
         spatial_predictor: Predictor::Parallelogram,
+        // (one FRAM chunk per frame: the layout before version 11)
+        frame_groups: false,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1301,6 +1310,8 @@ fn reference_stream() -> Vec<u8> {
         // before 10
         spatial_predictor: Predictor::Parallelogram,
         residual_coding: dynmesh::ResidualCoding::RansNeighbour,
+        // (one FRAM chunk per frame: the layout before version 11)
+        frame_groups: false,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1763,6 +1774,8 @@ fn temporal_stream() -> Vec<u8> {
         predictor: PredictorChoice::Fixed(Predictor::Mvavg),
         residual_coding: dynmesh::ResidualCoding::RansTemporal,
         reference_window: 1,
+        // (one FRAM chunk per frame: the layout before version 11)
+        frame_groups: false,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1818,4 +1831,209 @@ fn decode_rejects_temporal_coding_outside_version_10_and_bad_shares() {
         }
     }
     assert_eq!(decode(&good, &dopts()).unwrap(), original);
+}
+
+// ---------------------------------------------------------------------------------
+// frame groups (bitstream version 11, HEAD flags bit 3)
+
+/// A 7 × 7 grid wobbling for 6 frames, coded by the default encoder (frame groups: one
+/// `FGRP` chunk holds every frame): the sequence, the grouped stream and the same
+/// frames one `FRAM` each.
+fn grouped_stream() -> (Sequence, Vec<u8>, Vec<u8>) {
+    let mut rng = Rng::new(0x11);
+    let mesh = common::grid(7, 7, 0.05, &mut rng);
+    let seq = animate(&mesh, Motion::Wobble, 6, 3);
+    let grouped = encode(&seq, &EncodeOptions::default()).unwrap();
+    let single = encode(
+        &seq,
+        &EncodeOptions {
+            frame_groups: false,
+            ..EncodeOptions::default()
+        },
+    )
+    .unwrap();
+    (seq, grouped, single)
+}
+
+/// The payload of an `FGRP` chunk as (count, frame payloads).
+fn group_frames(payload: &[u8]) -> (usize, Vec<Vec<u8>>) {
+    fn varint(p: &[u8], r: &mut usize) -> usize {
+        let (mut v, mut shift) = (0usize, 0);
+        loop {
+            let b = p[*r];
+            *r += 1;
+            v |= usize::from(b & 0x7f) << shift;
+            shift += 7;
+            if b & 0x80 == 0 {
+                return v;
+            }
+        }
+    }
+    let mut r = 0;
+    let count = varint(payload, &mut r);
+    let mut frames = Vec::new();
+    for _ in 0..count {
+        let len = varint(payload, &mut r);
+        frames.push(payload[r..r + len].to_vec());
+        r += len;
+    }
+    assert_eq!(r, payload.len());
+    (count, frames)
+}
+
+/// An `FGRP` payload holding `frames`, with `count` as its count.
+fn group_payload(count: usize, frames: &[Vec<u8>]) -> Vec<u8> {
+    let varint = |out: &mut Vec<u8>, mut v: usize| {
+        while v >= 0x80 {
+            out.push(v as u8 | 0x80);
+            v >>= 7;
+        }
+        out.push(v as u8);
+    };
+    let mut out = Vec::new();
+    varint(&mut out, count);
+    for f in frames {
+        varint(&mut out, f.len());
+        out.extend_from_slice(f);
+    }
+    out
+}
+
+#[test]
+fn grouped_streams_carry_the_frames_of_single_ones() {
+    let (_, grouped, single) = grouped_stream();
+    assert_eq!(u16::from_le_bytes([grouped[8], grouped[9]]), 11);
+    let (_, gc) = split(&grouped);
+    let (_, sc) = split(&single);
+    let kinds: Vec<[u8; 4]> = gc.iter().map(|c| c.kind).collect();
+    assert_eq!(kinds, [*b"HEAD", *b"CONN", *b"FGRP", *b"DEND"]);
+    // the same frame payloads, in order; the header differs in flags bit 3 alone
+    let (count, frames) = group_frames(&gc[2].payload);
+    let singles: Vec<Vec<u8>> = frame_chunks(&sc)
+        .into_iter()
+        .map(|i| sc[i].payload.clone())
+        .collect();
+    assert_eq!((count, &frames), (6, &singles));
+    let mut head = gc[0].payload.clone();
+    assert_eq!(head[17] & 8, 8);
+    head[17] &= !8;
+    assert_eq!(head, sc[0].payload);
+    assert_eq!(
+        try_decode(&grouped, "grouped").unwrap(),
+        try_decode(&single, "single").unwrap()
+    );
+}
+
+#[test]
+fn grouped_streams_decode_the_same_however_the_frames_are_grouped() {
+    let (seq, good, _) = grouped_stream();
+    let want = try_decode(&good, "good").unwrap();
+    let (prefix, chunks) = split(&good);
+    let (_, frames) = group_frames(&chunks[2].payload);
+    // any grouping is valid: one frame each, or 2 + 4
+    for sizes in [vec![1; 6], vec![2, 4]] {
+        let mut c = vec![
+            Chunk {
+                kind: chunks[0].kind,
+                payload: chunks[0].payload.clone(),
+            },
+            Chunk {
+                kind: chunks[1].kind,
+                payload: chunks[1].payload.clone(),
+            },
+        ];
+        let mut at = 0;
+        for n in &sizes {
+            c.push(Chunk {
+                kind: *b"FGRP",
+                payload: group_payload(*n, &frames[at..at + n]),
+            });
+            at += n;
+        }
+        c.push(Chunk {
+            kind: *b"DEND",
+            payload: Vec::new(),
+        });
+        let b = join(&prefix, &c);
+        assert_eq!(try_decode(&b, "regrouped").unwrap(), want, "{sizes:?}");
+    }
+    assert_eq!(want.frame_count(), seq.frame_count());
+}
+
+#[test]
+fn grouped_streams_refuse_bad_groups() {
+    let (_, good, _) = grouped_stream();
+    let (prefix, chunks) = split(&good);
+    let (_, frames) = group_frames(&chunks[2].payload);
+    let with_group = |payload: Vec<u8>, kind: [u8; 4]| {
+        let mut c: Vec<Chunk> = chunks
+            .iter()
+            .map(|c| Chunk {
+                kind: c.kind,
+                payload: c.payload.clone(),
+            })
+            .collect();
+        c[2] = Chunk { kind, payload };
+        join(&prefix, &c)
+    };
+    let fgrp = *b"FGRP";
+    expect_format_error(
+        &with_group(group_payload(0, &frames), fgrp),
+        "count 0",
+        "0 frames",
+    );
+    expect_format_error(
+        &with_group(group_payload(7, &frames), fgrp),
+        "count 7",
+        "7 frames where 6 remain",
+    );
+    // fewer frames than the group holds: bytes left after its last frame
+    expect_format_error(
+        &with_group(group_payload(5, &frames), fgrp),
+        "count 5",
+        "after the frame group's last frame",
+    );
+    let mut trailing = group_payload(6, &frames);
+    trailing.push(0);
+    expect_format_error(
+        &with_group(trailing, fgrp),
+        "a trailing byte",
+        "after the frame group's last frame",
+    );
+    // a frame claiming more bytes than the group holds
+    let mut long = group_payload(6, &frames);
+    long[1] = 0xff;
+    long.insert(2, 0x7f);
+    expect_format_error(&with_group(long, fgrp), "a long frame", "claims");
+    // a group of several frames above 64 KiB
+    let mut big = group_payload(2, &frames[..2]);
+    big.resize(70_000, 0);
+    expect_format_error(&with_group(big, fgrp), "a big group", "at most 65536");
+    // FRAM chunks where the header says groups
+    expect_format_error(
+        &with_group(frames[0].clone(), *b"FRAM"),
+        "a FRAM chunk",
+        "expected chunk FGRP",
+    );
+    // the flag in a version 10 stream
+    let mut v10 = good.clone();
+    v10[8] = 10;
+    expect_format_error(&v10, "version 10", "unknown flags");
+    check_every_truncation(&good);
+}
+
+#[test]
+fn a_grouped_streams_frames_come_once_their_group_is_complete() {
+    let (_, good, _) = grouped_stream();
+    let ends = chunk_ends(&good);
+    let (conn_end, group_end) = (ends[1].1, ends[2].1);
+    for cut in conn_end..good.len() {
+        let (frames, err) = try_stream(&good[..cut], &format!("cut {cut}"));
+        assert!(err.is_some(), "cut {cut}");
+        assert_eq!(
+            frames.len(),
+            if cut >= group_end { 6 } else { 0 },
+            "cut {cut}"
+        );
+    }
 }

@@ -164,16 +164,44 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
         );
         assert!(stats.long_term_frames > 0, "{what}: an unused window");
     }
+    // version 11 exactly when the frames travel in groups (not lossless, not the paper's
+    // v1 residuals)
+    let grouped = opts.frame_groups
+        && opts.quantisation != Quantisation::Lossless
+        && opts.residual_coding() != dynmesh::ResidualCoding::V1;
+    let group_version = if grouped { 11 } else { 1 };
     assert_eq!(
         version,
-        conn_version.max(residual_version).max(reference_version),
+        conn_version
+            .max(residual_version)
+            .max(reference_version)
+            .max(group_version),
         "{what}: version"
     );
     let kinds: Vec<&str> = chunks.iter().map(|c| c.kind.as_str()).collect();
+    // the frames: one FRAM each, or FGRP groups holding all of them, each group within
+    // the bound unless it holds one frame
+    let groups = kinds.iter().filter(|&&k| k == "FGRP").count();
     let mut expected = vec!["HEAD", "CONN"];
-    expected.extend(std::iter::repeat_n("FRAM", seq.frame_count()));
+    if grouped {
+        expected.extend(std::iter::repeat_n("FGRP", groups.max(1)));
+    } else {
+        expected.extend(std::iter::repeat_n("FRAM", seq.frame_count()));
+    }
     expected.push("DEND");
     assert_eq!(kinds, expected, "{what}: chunk list");
+    let frames: usize = chunks.iter().map(|c| c.frame_bytes.len()).sum();
+    assert_eq!(frames, seq.frame_count(), "{what}: frames in the chunks");
+    for c in chunks
+        .iter()
+        .filter(|c| c.kind == "FGRP" && c.frame_bytes.len() > 1)
+    {
+        assert!(
+            c.bytes <= 12 + (1 << 16),
+            "{what}: a group of {} bytes",
+            c.bytes
+        );
+    }
     assert_eq!(
         10 + chunks.iter().map(|c| c.bytes).sum::<usize>(),
         bytes.len(),
@@ -507,8 +535,7 @@ fn mvavg_frames_cost_almost_nothing_under_pure_translation() {
     let (_, chunks) = inspect(&bytes).unwrap();
     let frame_chunks: Vec<usize> = chunks
         .iter()
-        .filter(|c| c.kind == "FRAM")
-        .map(|c| c.bytes)
+        .flat_map(|c| c.frame_bytes.iter().copied())
         .collect();
     assert_eq!(frame_chunks.len(), 10);
     let later = &frame_chunks[1..];

@@ -141,3 +141,53 @@ fn push_decoder_refuses_a_huge_chunk_claim_without_buffering_it() {
     // and it keeps saying so
     assert!(dec.poll().is_err());
 }
+
+#[test]
+fn streams_of_several_frame_groups_decode_alike_pushed_piped_or_whole() {
+    // frames of a few KB each: several FGRP chunks of up to 16 KiB
+    let mut rng = Rng::new(13);
+    let mesh = common::grid(30, 30, 0.05, &mut rng);
+    let seq = animate(&mesh, Motion::Wobble, 16, 5);
+    let o = EncodeOptions {
+        quantisation: Quantisation::Bits(18),
+        ..EncodeOptions::default()
+    };
+    let bytes = encode(&seq, &o).unwrap();
+    let (version, chunks) = dynmesh::inspect(&bytes).unwrap();
+    assert_eq!(version, 11);
+    let groups: Vec<usize> = chunks
+        .iter()
+        .filter(|c| c.kind == "FGRP")
+        .map(|c| c.frame_bytes.len())
+        .collect();
+    assert!(groups.len() >= 3, "{groups:?}");
+    assert_eq!(groups.iter().sum::<usize>(), 16);
+    let expect = whole(&bytes);
+    assert!(expect.1.is_none());
+    assert_eq!(pushed(&bytes, || bytes.len()), expect, "all at once");
+    for _ in 0..5 {
+        let got = pushed(&bytes, || 1 + rng.below(3000) as usize);
+        assert_eq!(got, expect, "random split");
+    }
+    let piped = dynmesh::decode(
+        &bytes,
+        &DecodeOptions {
+            threads: 2,
+            ..DecodeOptions::default()
+        },
+    )
+    .unwrap();
+    let piped: Vec<Vec<f32>> = piped.frames().map(<[f32]>::to_vec).collect();
+    assert_eq!(piped, expect.0);
+    // the same frames as one FRAM chunk each
+    let single = encode(
+        &seq,
+        &EncodeOptions {
+            frame_groups: false,
+            ..o
+        },
+    )
+    .unwrap();
+    assert_eq!(whole(&single), expect);
+    assert!(bytes.len() + 10 * 16 <= single.len() + 13 * groups.len());
+}

@@ -54,6 +54,7 @@ def encode(
     reference_window: int = 0,
     residual_coding: ResidualCodingName = "rans-temporal",
     lookahead: bool = True,
+    frame_groups: bool = True,
 ) -> bytes:
     """Compresses an animated mesh into a dynmesh stream.
 
@@ -62,11 +63,14 @@ def encode(
     encoder may take a residual's index one step towards zero where that saves more
     bits than it costs in squared error); with ``rdo=False`` within step/2 (plus
     float32 rounding in both cases). ``residual_coding`` picks the residuals' entropy
-    coding: the default ``"rans-temporal"`` writes bitstream version 10,
-    ``"rans-neighbour"`` the streams of versions 4 to 9. ``lookahead`` (the default)
+    coding: the default ``"rans-temporal"`` is bitstream version 10's,
+    ``"rans-neighbour"`` that of versions 4 to 9. ``lookahead`` (the default)
     lets "auto" code the next frame after each of a small frame's two closest trials
-    and keep the smaller pair; ``False`` chooses frame by frame. Raises ValueError,
-    TypeError or EncodeError.
+    and keep the smaller pair; ``False`` chooses frame by frame. ``frame_groups`` (the
+    default) puts the frames in FGRP chunks of up to 16 KiB (bitstream version 11);
+    ``False`` writes one FRAM chunk per frame, as version 10 and earlier (the paper's
+    ``"v1"`` and lossless streams always do). Raises ValueError, TypeError or
+    EncodeError.
     """
 
 def decode(data: BytesLike) -> tuple[npt.NDArray[np.float32], FacesOut]:
@@ -118,6 +122,7 @@ def evaluate(
     reference_window: int = 0,
     residual_coding: ResidualCodingName = "rans-temporal",
     lookahead: bool = True,
+    frame_groups: bool = True,
 ) -> dict[str, Any]:
     """Encodes and decodes in memory; the metrics of ``dynmesh eval --json`` as a dict.
 

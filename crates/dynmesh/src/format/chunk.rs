@@ -11,6 +11,8 @@ pub const HEAD: [u8; 4] = *b"HEAD";
 pub const CONN: [u8; 4] = *b"CONN";
 /// One frame.
 pub const FRAM: [u8; 4] = *b"FRAM";
+/// One or more frames (bitstream version 11, `HEAD` flags bit 3; [`super::frame_group`]).
+pub const FGRP: [u8; 4] = *b"FGRP";
 /// The end of the stream.
 pub const DEND: [u8; 4] = *b"DEND";
 

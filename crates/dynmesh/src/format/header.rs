@@ -155,11 +155,16 @@ pub struct Header {
     /// `flags` bit 1) lets each frame name one of that many previous frames in its
     /// reference byte.
     pub reference_window: u16,
+    /// The frames travel in `FGRP` chunks of one or more frames each instead of one
+    /// `FRAM` chunk per frame (bitstream version 11, `flags` bit 3; spec `spec/README.md`
+    /// section 7.4).
+    pub frame_groups: bool,
 }
 
 const FLAG_TIMING: u8 = 1;
 const FLAG_REFERENCES: u8 = 2;
 const FLAG_PREDICTORS_HIGH: u8 = 4;
+const FLAG_FRAME_GROUPS: u8 = 8;
 
 /// The `predictor_set` bytes of `set`: bit `id` of the low byte for ids below 8, bit
 /// `id - 8` of the high byte for ids 8 to 15.
@@ -192,6 +197,11 @@ impl Header {
         } | if references { FLAG_REFERENCES } else { 0 }
             | if set_high != 0 {
                 FLAG_PREDICTORS_HIGH
+            } else {
+                0
+            }
+            | if self.frame_groups {
+                FLAG_FRAME_GROUPS
             } else {
                 0
             });
@@ -232,6 +242,7 @@ impl Header {
         };
         // flags (offset 17) say whether the reference window follows the 52 bytes
         let known_flags = match version {
+            11.. => FLAG_TIMING | FLAG_REFERENCES | FLAG_PREDICTORS_HIGH | FLAG_FRAME_GROUPS,
             7.. => FLAG_TIMING | FLAG_REFERENCES | FLAG_PREDICTORS_HIGH,
             5.. => FLAG_TIMING | FLAG_REFERENCES,
             _ => FLAG_TIMING,
@@ -246,6 +257,7 @@ impl Header {
             |bit: u8, since: u16| version >= since && payload.get(17).is_some_and(|f| f & bit != 0);
         let references = flag(FLAG_REFERENCES, 5);
         let predictors_high = flag(FLAG_PREDICTORS_HIGH, 7);
+        let frame_groups = flag(FLAG_FRAME_GROUPS, 11);
         let expected = if references {
             HEAD_LEN_REFERENCES
         } else {
@@ -430,6 +442,7 @@ impl Header {
             predictor_set,
             residual_coding,
             reference_window,
+            frame_groups,
         })
     }
 }

@@ -1,15 +1,17 @@
 //! The container (spec `spec/README.md`): signature, bitstream version, then chunks
-//! `HEAD`, `CONN`, one `FRAM` per frame, and `DEND`, each with a CRC-32.
+//! `HEAD`, `CONN`, the frames (one `FRAM` per frame, or from version 11 `FGRP` chunks of
+//! several frames each), and `DEND`, each with a CRC-32.
 //!
 //! One file per part of the specification: [`chunk`] (framing and checksums),
-//! [`header`] (`HEAD`), [`connectivity`] (`CONN`); frame payloads are written by the
-//! encoder and read by the decoder.
+//! [`header`] (`HEAD`), [`connectivity`] (`CONN`), [`frame_group`] (how frames are put
+//! into chunks); frame payloads are written by the encoder and read by the decoder.
 
 pub mod bytes;
 pub mod chunk;
 pub mod conn_coder;
 pub mod connectivity;
 pub mod crc32;
+pub mod frame_group;
 pub mod header;
 
 /// The first eight bytes of every stream: `0x89 'D' 'M' 'C' CR LF SUB LF`. Like PNG's,
@@ -37,8 +39,11 @@ pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 /// spec sections 5.3 and 6.2), as a spatial predictor and in the predictor set.
 /// Version 10 adds `residual_coding` 4 (temporal shifts: each residual less a per-frame
 /// share of the same coding position's residual in the previous frame, then coded as
-/// residual coding 3; spec `spec/residuals-rans.md` section 8).
-pub const BITSTREAM_VERSION: u16 = 10;
+/// residual coding 3; spec `spec/residuals-rans.md` section 8). Version 11 adds
+/// frame groups (`HEAD` flags bit 3: the frames travel in `FGRP` chunks of one or more
+/// frames, each with a varint length, instead of one `FRAM` chunk per frame; spec
+/// `spec/README.md` section 7.4). What the frames decode to is unchanged.
+pub const BITSTREAM_VERSION: u16 = 11;
 
 /// True when `bytes` starts like a dynmesh stream (signature only).
 pub fn is_dynmesh(bytes: &[u8]) -> bool {
