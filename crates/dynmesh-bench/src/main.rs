@@ -316,42 +316,76 @@ fn encode_section(args: &Args) -> Result<(), String> {
 }
 
 fn scaling_section(args: &Args) -> Result<(), String> {
-    println!("\n## scaling: synthetic wave grids, default settings (M vertex-frames/s)\n");
-    println!("| V | F | decode, whole | decode, frames only | Decoder::new (ms) | of which the traversal (ms) | encode |");
-    println!("|---|---|---|---|---|---|---|");
-    let mut n = 32;
-    while n * n <= args.max_vertices.max(1024) {
+    println!("\n## scaling: synthetic wave grids (M vertex-frames/s)\n");
+    println!(
+        "Default settings, then a fixed `mvavg` on one thread (the default's frames are \
+         auto's choice: `mvrot-fast` frames decode about half as fast as `mvavg` ones).\n"
+    );
+    println!("| V | F | decode, whole | decode, frames only | Decoder::new (ms) | of which the traversal (ms) | encode | frames by `mvrot-fast` | `mvavg`: decode, frames only | `mvavg`: encode, 1 thread |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    // grids of 32², 45², 64², 91², ...: a factor of 2 in vertices per step, with points
+    // on both sides of the encoder's small-frame threshold (2048 vertices)
+    for k in 0.. {
+        let n = (32.0 * 2f64.powf(f64::from(k) / 2.0)).round() as usize;
+        if n * n > args.max_vertices.max(1024) {
+            break;
+        }
         let v = n * n;
         // about 2 million vertex-frames per point, at least 8 frames
         let frames = (2_000_000 / v).clamp(8, 400);
         let seq = synthetic::wave_grid(n, frames)?;
         let vf = (v * frames) as f64;
-        let opts = EncodeOptions::default();
-        let mut bytes = Vec::new();
-        let te = median_secs(encode_reps(args.reps).min(3), || {
-            bytes = dynmesh::encode(&seq, &opts).unwrap_or_default();
-        });
-        if bytes.is_empty() {
-            return Err(format!("encoding the {n} × {n} grid failed"));
+        let mut row = Vec::new();
+        for (opts, whole) in [
+            (EncodeOptions::default(), true),
+            (
+                EncodeOptions {
+                    predictor: PredictorChoice::Fixed(Predictor::Mvavg),
+                    threads: 1,
+                    ..EncodeOptions::default()
+                },
+                false,
+            ),
+        ] {
+            let mut coded = None;
+            let te = median_secs(encode_reps(args.reps).min(3), || {
+                coded = dynmesh::encode_with_stats(&seq, &opts).ok();
+            });
+            let Some((bytes, stats)) = coded else {
+                return Err(format!("encoding the {n} × {n} grid failed"));
+            };
+            let td = median_secs(args.reps, || {
+                black_box(decode_all(&bytes).ok());
+            });
+            let tn = median_secs(args.reps, || {
+                black_box(Decoder::new(&bytes, &DecodeOptions::default()).ok());
+            });
+            if whole {
+                let tt = median_secs(args.reps, || {
+                    black_box(dynmesh::Traversal::new(seq.connectivity(), v));
+                });
+                let rot = stats
+                    .predictor_counts
+                    .iter()
+                    .filter(|(p, _)| *p == Predictor::MvrotFast)
+                    .map(|c| c.1)
+                    .sum::<usize>();
+                row.extend([
+                    format!("{:.1}", mvf(vf, td)),
+                    format!("{:.1}", mvf(vf, td - tn)),
+                    format!("{:.2}", tn * 1e3),
+                    format!("{:.2}", tt * 1e3),
+                    format!("{:.1}", mvf(vf, te)),
+                    format!("{rot}"),
+                ]);
+            } else {
+                row.extend([
+                    format!("{:.1}", mvf(vf, td - tn)),
+                    format!("{:.1}", mvf(vf, te)),
+                ]);
+            }
         }
-        let td = median_secs(args.reps, || {
-            black_box(decode_all(&bytes).ok());
-        });
-        let tn = median_secs(args.reps, || {
-            black_box(Decoder::new(&bytes, &DecodeOptions::default()).ok());
-        });
-        let tt = median_secs(args.reps, || {
-            black_box(dynmesh::Traversal::new(seq.connectivity(), v));
-        });
-        println!(
-            "| {v} | {frames} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} |",
-            mvf(vf, td),
-            mvf(vf, td - tn),
-            tn * 1e3,
-            tt * 1e3,
-            mvf(vf, te)
-        );
-        n *= 2;
+        println!("| {v} | {frames} | {} |", row.join(" | "));
     }
     Ok(())
 }

@@ -25,6 +25,7 @@
 use std::collections::HashMap;
 
 use super::bytes::{unzigzag, zigzag, ByteReader, ByteWriter};
+use super::edge_table::EdgeTable;
 use crate::entropy::{AdaptiveModel, RangeDecoder, RangeEncoder};
 use crate::error::DecodeError;
 use crate::sequence::Connectivity;
@@ -395,21 +396,15 @@ fn he_prev(h: u32) -> u32 {
 /// triangle `t` in order and side `s`, when the reversed side belongs to a real
 /// triangle `u > t` (the first such side in the list when a stream repeats edges).
 fn diagonal_sides(tris: &[[u32; 3]], real: &[bool]) -> Vec<(u32, u32)> {
-    let mut first: HashMap<(u32, u32), u32> = HashMap::with_capacity(tris.len() * 3);
-    for (t, tri) in tris.iter().enumerate() {
-        for s in 0..3 {
-            first
-                .entry((tri[s], tri[(s + 1) % 3]))
-                .or_insert((3 * t + s) as u32);
-        }
-    }
+    let first = EdgeTable::new(tris);
     let mut out = Vec::new();
     for (t, tri) in tris.iter().enumerate() {
         if !real[t] {
             continue;
         }
         for s in 0..3 {
-            if let Some(&g) = first.get(&(tri[(s + 1) % 3], tri[s])) {
+            if let Some(e) = first.first(tri[(s + 1) % 3], tri[s]) {
+                let g = first.half(e);
                 let u = (g / 3) as usize;
                 if u > t && real[u] {
                     out.push(((3 * t + s) as u32, u as u32));
@@ -932,43 +927,59 @@ struct Closed {
 }
 
 fn build_closed(c: &Connectivity) -> Option<(Closed, Vec<bool>)> {
-    let mut used: HashMap<(u32, u32), u32> = HashMap::with_capacity(c.corner_count() * 2);
-    let mut tris: Vec<[u32; 3]> = Vec::new();
-    let mut face: Vec<u32> = Vec::new();
-    let mut manifold = vec![false; c.face_count()];
-    let mut fan: Vec<[u32; 3]> = Vec::new();
+    // the fans of the faces with distinct corners: the candidates, in face order
+    let mut fans: Vec<[u32; 3]> = Vec::new();
+    let mut fan_face: Vec<u32> = Vec::new();
     for (f, corners) in c.faces().enumerate() {
         let mut sorted = corners.to_vec();
         sorted.sort_unstable();
         if sorted.windows(2).any(|w| w[0] == w[1]) {
             continue;
         }
-        fan.clear();
         for i in 1..corners.len() - 1 {
-            fan.push([corners[0], corners[i], corners[i + 1]]);
+            fans.push([corners[0], corners[i], corners[i + 1]]);
+            fan_face.push(f as u32);
         }
+    }
+    // a face is kept unless one of its sides is a side of a face kept before: `used`
+    // holds, at each side's first entry, the half-edge that side became (NONE: not
+    // kept)
+    let sides = EdgeTable::new(&fans);
+    let mut used = vec![NONE; sides.len()];
+    let side_entry = |t: &[u32; 3], s: usize| sides.first(t[s], t[(s + 1) % 3]);
+    let mut tris: Vec<[u32; 3]> = Vec::new();
+    let mut face: Vec<u32> = Vec::new();
+    let mut manifold = vec![false; c.face_count()];
+    let mut at = 0;
+    while at < fans.len() {
+        let f = fan_face[at];
+        let len = fan_face[at..].iter().take_while(|&&g| g == f).count();
+        let fan = &fans[at..at + len];
+        at += len;
         let clash = fan
             .iter()
-            .any(|t| (0..3).any(|s| used.contains_key(&(t[s], t[(s + 1) % 3]))));
+            .any(|t| (0..3).any(|s| side_entry(t, s).is_some_and(|e| used[e] != NONE)));
         if clash {
             continue;
         }
-        manifold[f] = true;
-        for t in &fan {
+        manifold[f as usize] = true;
+        for t in fan {
             let k = tris.len() as u32;
             for s in 0..3 {
-                used.insert((t[s], t[(s + 1) % 3]), 3 * k + s as u32);
+                if let Some(e) = side_entry(t, s) {
+                    used[e] = 3 * k + s as u32;
+                }
             }
             tris.push(*t);
-            face.push(f as u32);
+            face.push(f);
         }
     }
     let n = tris.len();
-    let twin_of = |tris: &[[u32; 3]], used: &HashMap<(u32, u32), u32>, h: usize| {
+    let twin_of = |tris: &[[u32; 3]], used: &[u32], h: usize| {
         let t = tris[h / 3];
-        used.get(&(t[(h % 3 + 1) % 3], t[h % 3]))
-            .copied()
-            .unwrap_or(NONE)
+        sides
+            .first(t[(h % 3 + 1) % 3], t[h % 3])
+            .map_or(NONE, |e| used[e])
     };
     // wedges: union corner h (at from(h)) with corner next(twin(h)) (at the same vertex)
     let mut parent: Vec<u32> = (0..3 * n as u32).collect();
@@ -1042,22 +1053,16 @@ fn build_closed(c: &Connectivity) -> Option<(Closed, Vec<bool>)> {
             }
         }
     }
-    // twins in wedge space: every half-edge must have exactly one
-    let mut map: HashMap<(u32, u32), u32> = HashMap::with_capacity(all.len() * 3);
-    for (k, t) in all.iter().enumerate() {
-        for s in 0..3 {
-            if map
-                .insert((t[s], t[(s + 1) % 3]), (3 * k + s) as u32)
-                .is_some()
-            {
-                return None;
-            }
-        }
-    }
+    // twins in wedge space: every half-edge must have exactly one (no side twice)
+    let map = EdgeTable::new(&all);
     let mut twin = vec![NONE; all.len() * 3];
     for (k, t) in all.iter().enumerate() {
         for s in 0..3 {
-            twin[3 * k + s] = *map.get(&(t[(s + 1) % 3], t[s]))?;
+            let h = (3 * k + s) as u32;
+            if map.half(map.first(t[s], t[(s + 1) % 3])?) != h {
+                return None;
+            }
+            twin[h as usize] = map.half(map.first(t[(s + 1) % 3], t[s])?);
         }
     }
     Some((

@@ -11,6 +11,7 @@ pub mod chunk;
 pub mod conn_coder;
 pub mod connectivity;
 pub mod crc32;
+mod edge_table;
 pub mod frame_group;
 pub mod header;
 
