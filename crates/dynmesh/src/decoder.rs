@@ -243,12 +243,16 @@ impl Parser {
         let Some(payload) = data.get(8..group.chunk_bytes - 4) else {
             return Err(DecodeError::Usage("a frame group went missing".into()));
         };
-        let (start, len) = group.next_frame(payload, payload_offset, max_frame)?;
+        // (the cursor moves on only once the frame has decoded: after an error, the
+        // parser stays where it was, as it does before a FRAM chunk)
+        let mut next = *group;
+        let (start, len) = next.next_frame(payload, payload_offset, max_frame)?;
         let frame = FramePayload {
             bytes: &payload[start..start + len],
             offset: payload_offset + start,
         };
         fd.decode_frame(frame, out)?;
+        *group = next;
         let mut used = 0;
         if group.done() {
             used = group.chunk_bytes;

@@ -2037,3 +2037,40 @@ fn a_grouped_streams_frames_come_once_their_group_is_complete() {
         );
     }
 }
+
+#[test]
+fn a_bad_frame_in_a_group_stops_the_decoder_there_however_often_it_is_asked() {
+    let (_, good, _) = grouped_stream();
+    let (prefix, mut chunks) = split(&good);
+    let (_, mut frames) = group_frames(&chunks[2].payload);
+    // frame 3 names a predictor that does not exist
+    frames[3][0] = 0x7f;
+    chunks[2].payload = group_payload(6, &frames);
+    let bad = join(&prefix, &chunks);
+    let mut dec = Decoder::new(&bad, &dopts()).unwrap();
+    let mut buf = vec![0.0f32; dec.frame_len()];
+    for _ in 0..3 {
+        assert!(dec.next_frame_into(&mut buf).unwrap());
+    }
+    let first = dec.next_frame_into(&mut buf).unwrap_err();
+    for _ in 0..3 {
+        assert_eq!(dec.next_frame_into(&mut buf).unwrap_err(), first);
+    }
+    assert_eq!(dec.frames_decoded(), 3);
+    // a byte after the group's last frame: the framing error comes with that frame, as
+    // often as asked
+    let (_, frames) = group_frames(&split(&good).1[2].payload);
+    let mut trailing = group_payload(6, &frames);
+    trailing.push(0);
+    chunks[2].payload = trailing;
+    let bad = join(&prefix, &chunks);
+    let mut dec = Decoder::new(&bad, &dopts()).unwrap();
+    for _ in 0..5 {
+        assert!(dec.next_frame_into(&mut buf).unwrap());
+    }
+    let first = dec.next_frame_into(&mut buf).unwrap_err();
+    assert!(matches!(first, DecodeError::Format { .. }), "{first:?}");
+    for _ in 0..3 {
+        assert_eq!(dec.next_frame_into(&mut buf).unwrap_err(), first);
+    }
+}

@@ -144,13 +144,17 @@ impl GroupCursor {
 
     /// The next frame's payload as `(start, length)` in the group's `payload` (at stream
     /// offset `offset`); a frame may hold at most `max_frame` bytes. After the group's
-    /// last frame the payload must end.
+    /// last frame the payload must end. (On an error the cursor may have moved: a caller
+    /// that retries works on a copy.)
     pub fn next_frame(
         &mut self,
         payload: &[u8],
         offset: usize,
         max_frame: u64,
     ) -> Result<(usize, usize), DecodeError> {
+        if self.left == 0 {
+            return Err(DecodeError::Usage("no frame left in the group".into()));
+        }
         let at = offset + self.pos;
         let rest = payload.get(self.pos..).unwrap_or_default();
         let mut r = ByteReader::new(rest, at, "a frame's length in an FGRP chunk");
