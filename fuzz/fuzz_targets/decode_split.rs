@@ -1,5 +1,6 @@
 //! The push decoder fed the same bytes in arbitrary pieces gives exactly what the slice
-//! decoder gives: the same frames and the same error.
+//! decoder gives: the same frames and the same error. The input is the stream; the piece
+//! sizes come from its hash (see `pieces`).
 #![no_main]
 
 use dynmesh::{DecodeError, DecodeOptions, Decoder, Limits, Poll, StreamDecoder};
@@ -35,11 +36,10 @@ fn whole(bytes: &[u8]) -> (Vec<Vec<f32>>, Option<DecodeError>) {
     }
 }
 
-fn pushed(bytes: &[u8], splits: &[u8]) -> (Vec<Vec<f32>>, Option<DecodeError>) {
+fn pushed(bytes: &[u8], mut piece: impl FnMut() -> usize) -> (Vec<Vec<f32>>, Option<DecodeError>) {
     let mut frames = Vec::new();
     let mut dec = StreamDecoder::new(&options());
     let mut pos = 0;
-    let mut k = 0;
     loop {
         loop {
             match dec.poll() {
@@ -60,18 +60,34 @@ fn pushed(bytes: &[u8], splits: &[u8]) -> (Vec<Vec<f32>>, Option<DecodeError>) {
             dec.finish_input();
             continue;
         }
-        let n = splits.get(k).map_or(bytes.len(), |&s| usize::from(s) + 1);
-        k += 1;
-        let n = n.min(bytes.len() - pos);
+        let n = piece().min(bytes.len() - pos);
         dec.push(&bytes[pos..pos + n]);
         pos += n;
     }
 }
 
-fuzz_target!(|input: (Vec<u8>, Vec<u8>)| {
-    let (bytes, splits) = input;
-    let expect = whole(&bytes);
-    let got = pushed(&bytes, &splits);
+/// Piece sizes of 1 to 64 bytes (now and then the whole rest) from xorshift64 seeded by
+/// the input's FNV-1a hash: the input is the stream itself, so that the seeds (whole
+/// streams: the golden files) reach the frames, and the splits still vary with it.
+fn pieces(bytes: &[u8]) -> impl FnMut() -> usize {
+    let mut x = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+    }) | 1;
+    move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        if x % 16 == 0 {
+            usize::MAX
+        } else {
+            (x >> 8) as usize % 64 + 1
+        }
+    }
+}
+
+fuzz_target!(|bytes: &[u8]| {
+    let expect = whole(bytes);
+    let got = pushed(bytes, pieces(bytes));
     // compare bit patterns: NaN never appears, but be exact anyway
     let bits = |r: &(Vec<Vec<f32>>, Option<DecodeError>)| {
         (

@@ -57,7 +57,11 @@ fuzz_target!(|input: Input| {
         9 => PredictorChoice::Fixed(Predictor::Mvrot),
         10 => PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Mvavg2, Predictor::Mvrot]),
         11 => PredictorChoice::Fixed(Predictor::MvrotFast),
-        12 => PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Mvavg2, Predictor::MvrotFast]),
+        12 => PredictorChoice::Auto(vec![
+            Predictor::Mvavg,
+            Predictor::Mvavg2,
+            Predictor::MvrotFast,
+        ]),
         13 => PredictorChoice::Fixed(Predictor::MultiParallelogram),
         p => PredictorChoice::Fixed(Predictor::ALL[usize::from(p) % 5]),
     };
