@@ -377,7 +377,7 @@ impl Traversal {
 
 /// `starts[v]..starts[v + 1]`: where vertex `v`'s corners go in a list of the
 /// triangles around each vertex (prefix sums of the corner counts).
-fn corner_starts(triangles: &[[u32; 3]], vertex_count: usize) -> Vec<u32> {
+pub(crate) fn corner_starts(triangles: &[[u32; 3]], vertex_count: usize) -> Vec<u32> {
     let mut starts = vec![0u32; vertex_count + 1];
     for t in triangles {
         for &v in t {

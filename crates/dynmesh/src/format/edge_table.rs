@@ -7,6 +7,8 @@
 //! so a lookup scans that vertex's few edges, and meshes stored in any coherent order
 //! read the table nearly in order.
 
+use crate::traversal::corner_starts;
+
 /// The sides `(a, b)` of a triangle list, grouped by `a`, in half-edge order within
 /// each group (half-edge `3 t + s` is side `s` of triangle `t`, from corner `s` to
 /// corner `s + 1`).
@@ -30,15 +32,8 @@ impl EdgeTable {
             .map(|&v| v as usize + 1)
             .max()
             .unwrap_or(0);
-        let mut start = vec![0u32; vertices + 1];
-        for t in tris {
-            for &a in t {
-                start[a as usize + 1] += 1;
-            }
-        }
-        for i in 0..vertices {
-            start[i + 1] += start[i];
-        }
+        // (each vertex starts as many sides as it has corners)
+        let start = corner_starts(tris, vertices);
         let mut fill = start.clone();
         let sides = 3 * tris.len();
         let (mut end, mut half) = (vec![0u32; sides], vec![0u32; sides]);

@@ -32,14 +32,6 @@ fn varint_len(v: usize) -> usize {
     bits.div_ceil(7) as usize
 }
 
-fn push_varint(out: &mut Vec<u8>, v: usize) {
-    let mut w = ByteWriter {
-        bytes: std::mem::take(out),
-    };
-    w.varint(v as u64);
-    *out = w.bytes;
-}
-
 /// Writes frame payloads as chunks: one `FRAM` each, or (`grouped`) `FGRP` groups.
 #[derive(Debug, Default)]
 pub struct FrameWriter {
@@ -47,7 +39,7 @@ pub struct FrameWriter {
     /// The chunks written so far.
     out: Vec<u8>,
     /// The open group: its frames' length varints and payloads (without the count).
-    group: Vec<u8>,
+    group: ByteWriter,
     group_frames: usize,
 }
 
@@ -68,11 +60,11 @@ impl FrameWriter {
         }
         let added = varint_len(payload.len()) + payload.len();
         // (the count varint: at most 3 bytes for the frames a group of 64 KiB can hold)
-        if self.group_frames > 0 && self.group.len() + added + 3 > GROUP_TARGET_BYTES {
+        if self.group_frames > 0 && self.group.bytes.len() + added + 3 > GROUP_TARGET_BYTES {
             self.close_group();
         }
-        push_varint(&mut self.group, payload.len());
-        self.group.extend_from_slice(payload);
+        self.group.varint(payload.len() as u64);
+        self.group.bytes.extend_from_slice(payload);
         self.group_frames += 1;
     }
 
@@ -80,11 +72,11 @@ impl FrameWriter {
         if self.group_frames == 0 {
             return;
         }
-        let mut payload = Vec::with_capacity(self.group.len() + 3);
-        push_varint(&mut payload, self.group_frames);
-        payload.extend_from_slice(&self.group);
-        write_chunk(&mut self.out, chunk::FGRP, &payload);
-        self.group.clear();
+        let mut payload = ByteWriter::default();
+        payload.varint(self.group_frames as u64);
+        payload.bytes.extend_from_slice(&self.group.bytes);
+        write_chunk(&mut self.out, chunk::FGRP, &payload.bytes);
+        self.group.bytes.clear();
         self.group_frames = 0;
     }
 
@@ -226,10 +218,13 @@ mod tests {
     #[test]
     fn varint_lengths_match_the_varints() {
         for v in [0usize, 1, 127, 128, 16383, 16384, 1 << 21, usize::MAX] {
-            let mut b = Vec::new();
-            push_varint(&mut b, v);
-            assert_eq!(b.len(), varint_len(v), "{v}");
-            assert_eq!(ByteReader::new(&b, 0, "t").varint().unwrap(), v as u64);
+            let mut w = ByteWriter::default();
+            w.varint(v as u64);
+            assert_eq!(w.bytes.len(), varint_len(v), "{v}");
+            assert_eq!(
+                ByteReader::new(&w.bytes, 0, "t").varint().unwrap(),
+                v as u64
+            );
         }
     }
 
