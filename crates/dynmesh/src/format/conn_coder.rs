@@ -22,8 +22,6 @@
 //! 5. The decoder is run on the result; the encoder only returns streams that decode to
 //!    exactly the intended connectivity.
 
-use std::collections::HashMap;
-
 use super::bytes::{unzigzag, zigzag, ByteReader, ByteWriter};
 use super::edge_table::EdgeTable;
 use crate::entropy::{AdaptiveModel, RangeDecoder, RangeEncoder};
@@ -415,15 +413,56 @@ fn diagonal_sides(tris: &[[u32; 3]], real: &[bool]) -> Vec<(u32, u32)> {
     out
 }
 
+/// Face corner cycles (in slots) stored flat: cycle `i` is
+/// `corners[starts[i]..starts[i + 1]]`. One allocation for all faces instead of one per
+/// face (which was a third of decoding a single mesh's connectivity).
+#[derive(Debug, Default)]
+struct Cycles {
+    starts: Vec<usize>,
+    corners: Vec<u32>,
+}
+
+impl Cycles {
+    fn with_capacity(faces: usize, corners: usize) -> Self {
+        let mut starts = Vec::with_capacity(faces + 1);
+        starts.push(0);
+        Cycles {
+            starts,
+            corners: Vec::with_capacity(corners),
+        }
+    }
+
+    fn push(&mut self, cycle: &[u32]) {
+        self.corners.extend_from_slice(cycle);
+        self.starts.push(self.corners.len());
+    }
+
+    fn len(&self) -> usize {
+        self.starts.len() - 1
+    }
+
+    fn get(&self, i: usize) -> &[u32] {
+        &self.corners[self.starts[i]..self.starts[i + 1]]
+    }
+
+    fn iter(&self) -> impl Iterator<Item = &[u32]> + '_ {
+        self.starts.windows(2).map(|w| &self.corners[w[0]..w[1]])
+    }
+}
+
 /// Groups the real triangles joined by set diagonal bits into faces and returns each
 /// face's corner cycle (in slots), faces ordered by their first triangle. `None` when a
 /// group is not a polygon with distinct corners.
-fn faces_of_groups(
-    tris: &[[u32; 3]],
-    real: &[bool],
-    joined: &[(u32, u32)],
-) -> Option<Vec<Vec<u32>>> {
+fn faces_of_groups(tris: &[[u32; 3]], real: &[bool], joined: &[(u32, u32)]) -> Option<Cycles> {
     let n = tris.len();
+    let mut out = Cycles::with_capacity(n, 3 * n);
+    if joined.is_empty() {
+        // every real triangle is a face of its own
+        for (tri, _) in tris.iter().zip(real).filter(|(_, &r)| r) {
+            out.push(tri);
+        }
+        return Some(out);
+    }
     let mut parent: Vec<u32> = (0..n as u32).collect();
     fn find(p: &mut [u32], mut v: u32) -> u32 {
         while p[v as usize] != v {
@@ -441,67 +480,93 @@ fn faces_of_groups(
             parent[hi as usize] = lo;
         }
     }
-    // members of each group, in triangle order; the root is the smallest member
+    // members of each group, in triangle order (a counting sort by group); the root is
+    // the smallest member, so groups are numbered in the order of their first triangle
     let mut group_of = vec![NONE; n];
-    let mut groups: Vec<Vec<u32>> = Vec::new();
+    let mut member_group = Vec::with_capacity(n);
+    let mut sizes: Vec<usize> = Vec::new();
     for (t, &is_real) in real.iter().enumerate().take(n) {
         if !is_real {
             continue;
         }
         let r = find(&mut parent, t as u32) as usize;
         if group_of[r] == NONE {
-            group_of[r] = groups.len() as u32;
-            groups.push(Vec::new());
+            group_of[r] = sizes.len() as u32;
+            sizes.push(0);
         }
-        groups[group_of[r] as usize].push(t as u32);
+        let g = group_of[r] as usize;
+        sizes[g] += 1;
+        member_group.push((t as u32, g));
     }
-    let mut faces = Vec::with_capacity(groups.len());
-    for g in &groups {
-        if g.len() == 1 {
-            faces.push(tris[g[0] as usize].to_vec());
+    let mut first = Vec::with_capacity(sizes.len() + 1);
+    first.push(0usize);
+    for &k in &sizes {
+        first.push(first[first.len() - 1] + k);
+    }
+    let mut fill = first.clone();
+    let mut members = vec![0u32; member_group.len()];
+    for &(t, g) in &member_group {
+        members[fill[g]] = t;
+        fill[g] += 1;
+    }
+    // the directed sides of a group, sorted; its boundary sides (whose reverse is not
+    // in the group), sorted by their first end; and the cycle they make (reused)
+    let mut sides: Vec<(u32, u32)> = Vec::new();
+    let mut succ: Vec<(u32, u32)> = Vec::new();
+    let mut cycle: Vec<u32> = Vec::new();
+    for g in 0..sizes.len() {
+        let group = &members[first[g]..first[g + 1]];
+        if let [t] = group {
+            out.push(&tris[*t as usize]);
             continue;
         }
-        // boundary sides of the group: sides whose reverse is not in the group
-        let mut sides: HashMap<(u32, u32), usize> = HashMap::new();
-        for &t in g {
+        sides.clear();
+        for &t in group {
             let tri = tris[t as usize];
             for s in 0..3 {
-                *sides.entry((tri[s], tri[(s + 1) % 3])).or_insert(0) += 1;
+                sides.push((tri[s], tri[(s + 1) % 3]));
             }
         }
-        let mut succ: HashMap<u32, u32> = HashMap::new();
-        let mut count = 0usize;
-        for (&(a, b), &c) in &sides {
-            if c != 1 {
-                return None;
-            }
-            if sides.contains_key(&(b, a)) {
-                continue;
-            }
-            if succ.insert(a, b).is_some() {
-                return None;
-            }
-            count += 1;
-        }
-        if count != g.len() + 2 {
+        sides.sort_unstable();
+        // every directed side at most once
+        if sides.windows(2).any(|w| w[0] == w[1]) {
             return None;
         }
-        let start = tris[g[0] as usize][0];
-        let mut cycle = vec![start];
-        let mut v = *succ.get(&start)?;
+        succ.clear();
+        succ.extend(
+            sides
+                .iter()
+                .filter(|&&(a, b)| sides.binary_search(&(b, a)).is_err()),
+        );
+        // (sorted by first end already: `sides` is; one successor per corner)
+        if succ.windows(2).any(|w| w[0].0 == w[1].0) {
+            return None;
+        }
+        let count = succ.len();
+        if count != group.len() + 2 {
+            return None;
+        }
+        let next_of = |v: u32| -> Option<u32> {
+            let i = succ.binary_search_by_key(&v, |&(a, _)| a).ok()?;
+            Some(succ[i].1)
+        };
+        let start = tris[group[0] as usize][0];
+        cycle.clear();
+        cycle.push(start);
+        let mut v = next_of(start)?;
         while v != start {
             if cycle.len() >= count {
                 return None;
             }
             cycle.push(v);
-            v = *succ.get(&v)?;
+            v = next_of(v)?;
         }
         if cycle.len() != count {
             return None;
         }
-        faces.push(cycle);
+        out.push(&cycle);
     }
-    Some(faces)
+    Some(out)
 }
 
 // -------------------------------------------------------------------------------------
@@ -792,12 +857,13 @@ pub fn read_with_order(
             "{manifold_faces} manifold faces, but face_count is {face_count}"
         )));
     }
-    let mut total_corners: u64 = cycles.iter().map(|c| c.len() as u64).sum();
+    let mut total_corners = cycles.corners.len() as u64;
     if total_corners > corners {
         return Err(bad_a("manifold faces exceed corner_count".into()));
     }
     let fallback_count = u64::from(face_count) - manifold_faces;
-    let mut fallback: Vec<Vec<u32>> = Vec::new();
+    // (the corner count bounds what the fallback faces hold)
+    let mut fallback = Cycles::with_capacity(0, 0);
     let mut prev: i64 = 0;
     for _ in 0..fallback_count {
         let size = m.size.get(&mut dec).saturating_add(3);
@@ -805,17 +871,16 @@ pub fn read_with_order(
         if total_corners > corners {
             return Err(bad_a("fallback faces exceed corner_count".into()));
         }
-        let mut face = Vec::with_capacity(size as usize);
         for _ in 0..size {
             let d = unzigzag(m.index.get(&mut dec));
             let idx = prev
                 .checked_add(d)
                 .filter(|&i| i >= 0 && i < i64::from(vertex_count))
                 .ok_or_else(|| bad_a("fallback index out of range".into()))?;
-            face.push(idx as u32);
+            fallback.corners.push(idx as u32);
             prev = idx;
         }
-        fallback.push(face);
+        fallback.starts.push(fallback.corners.len());
     }
     if total_corners != corners {
         return Err(bad_a(format!(
@@ -855,7 +920,7 @@ pub fn read_with_order(
     let mut positions = Vec::with_capacity(cycles.len());
     let mut taken = vec![false; face_count as usize];
     let mut prev: i64 = -1;
-    for _ in &cycles {
+    for _ in 0..cycles.len() {
         let p = prev
             .checked_add(1)
             .and_then(|p| {
@@ -873,8 +938,10 @@ pub fn read_with_order(
         positions.push(p as usize);
         prev = p;
     }
-    let mut faces: Vec<Option<Vec<u32>>> = vec![None; face_count as usize];
-    for (cycle, &p) in cycles.iter().zip(&positions) {
+    // each cycle's rotation (decoded in cycle order), and the cycle at each position
+    let mut rotations = Vec::with_capacity(cycles.len());
+    let mut cycle_at = vec![NONE; face_count as usize];
+    for ((ci, cycle), &p) in cycles.iter().enumerate().zip(&positions) {
         let n = cycle.len();
         let rot = if canonical {
             0
@@ -887,26 +954,36 @@ pub fn read_with_order(
         if rot >= n as u64 {
             return Err(bad_b(format!("rotation {rot} of a face of {n} corners")));
         }
-        let rot = rot as usize;
-        faces[p] = Some((0..n).map(|i| map[cycle[(i + rot) % n] as usize]).collect());
+        rotations.push(rot as usize);
+        cycle_at[p] = ci as u32;
     }
     if !canonical {
         dec.finish_exact()
             .map_err(|e| bad_b(format!("order section: {e}")))?;
     }
-    let mut fallback = fallback.into_iter();
+    let mut fallback = fallback.iter();
     let mut c = Connectivity::with_capacity(face_count as usize, corner_count as usize);
     let mut order: Vec<u32> = positions.iter().map(|&p| p as u32).collect();
-    for (i, f) in faces.into_iter().enumerate() {
-        match f {
-            Some(face) => c.push_face(&face),
-            None => match fallback.next() {
-                Some(face) => {
+    let mut face = Vec::new();
+    for (i, &ci) in cycle_at.iter().enumerate() {
+        if ci != NONE {
+            let (cycle, rot) = (cycles.get(ci as usize), rotations[ci as usize]);
+            face.clear();
+            face.extend(
+                cycle[rot..]
+                    .iter()
+                    .chain(&cycle[..rot])
+                    .map(|&s| map[s as usize]),
+            );
+            c.push_face(&face);
+        } else {
+            match fallback.next() {
+                Some(f) => {
                     order.push(i as u32);
-                    c.push_face(&face);
+                    c.push_face(f);
                 }
                 None => return Err(bad_b("fewer faces than face_count".into())),
-            },
+            }
         }
     }
     Ok((c, order))
@@ -1517,7 +1594,8 @@ pub fn write_variant(
         // manifold faces in decoding order, rotated canonically; fallback faces after
         for (i, &f) in order.iter().enumerate() {
             if i < cycles.len() {
-                let face: Vec<u32> = cycles[i]
+                let face: Vec<u32> = cycles
+                    .get(i)
                     .iter()
                     .map(|&s| new_index[cl.vertex[em.slot_wedge[s as usize] as usize] as usize])
                     .collect();
@@ -1546,4 +1624,65 @@ pub fn write_variant(
         new_index,
         face_order,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cycles as vectors, for comparing.
+    fn cycles(c: &Cycles) -> Vec<Vec<u32>> {
+        c.iter().map(<[u32]>::to_vec).collect()
+    }
+
+    #[test]
+    fn lone_triangles_are_faces_in_triangle_order_and_dummies_are_left_out() {
+        let tris = [[0, 1, 2], [2, 1, 3], [3, 1, 4]];
+        let got = faces_of_groups(&tris, &[true, false, true], &[]).unwrap();
+        assert_eq!(cycles(&got), vec![vec![0, 1, 2], vec![3, 1, 4]]);
+    }
+
+    #[test]
+    fn joined_triangles_become_one_cycle_from_the_first_triangles_first_corner() {
+        // a fan of three triangles around corner 0 makes the pentagon 0 1 2 3 4; a lone
+        // triangle before and after keeps its place
+        let tris = [[9, 8, 7], [0, 1, 2], [0, 2, 3], [0, 3, 4], [5, 6, 7]];
+        let real = [true; 5];
+        // side 2 of triangle 1 is (2, 0), whose reverse is side 0 of triangle 2, and so on
+        let joined = [(3 + 2, 2), (6 + 2, 3)];
+        let got = faces_of_groups(&tris, &real, &joined).unwrap();
+        assert_eq!(
+            cycles(&got),
+            vec![vec![9, 8, 7], vec![0, 1, 2, 3, 4], vec![5, 6, 7]]
+        );
+        // the same group named by its later triangle first
+        let got = faces_of_groups(&tris, &real, &[(6 + 2, 3), (3 + 2, 2)]).unwrap();
+        assert_eq!(got.get(1), &[0, 1, 2, 3, 4]);
+    }
+
+    #[test]
+    fn groups_that_are_not_polygons_with_distinct_corners_are_refused() {
+        // a closed fan (a disc whose boundary is not one cycle of the right length):
+        // four triangles around corner 0 closing on themselves have no boundary at 0
+        let fan = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]];
+        let joined = [(2, 1), (3 + 2, 2), (6 + 2, 3)];
+        assert!(faces_of_groups(&fan, &[true; 4], &joined).is_none());
+        // the same directed side twice in one group
+        let twice = [[0, 1, 2], [0, 1, 3]];
+        assert!(faces_of_groups(&twice, &[true; 2], &[(0, 1)]).is_none());
+        // three triangles around an inner corner 2: their boundary 0 1 3 has fewer
+        // sides than a polygon of three triangles
+        let inner = [[0, 1, 2], [2, 1, 3], [2, 3, 0]];
+        assert!(faces_of_groups(&inner, &[true; 3], &[(1, 1), (3 + 2, 2)]).is_none());
+        // a fan of four triangles is a hexagon; joined to a fifth triangle that repeats
+        // the fan's side 4 0, it is not a polygon
+        let fan = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5], [5, 4, 0]];
+        let joined = [(2, 1), (3 + 2, 2), (6 + 2, 3)];
+        assert_eq!(
+            cycles(&faces_of_groups(&fan, &[true; 5], &joined).unwrap()),
+            vec![vec![0, 1, 2, 3, 4, 5], vec![5, 4, 0]]
+        );
+        let joined = [(2, 1), (3 + 2, 2), (6 + 2, 3), (9 + 1, 4)];
+        assert!(faces_of_groups(&fan, &[true; 5], &joined).is_none());
+    }
 }
