@@ -425,7 +425,7 @@ fn mvavg_frame<P: Place, const KIND: u8>(
     if KIND == MVROT_FAST {
         // every entry a fit reads is written earlier in this frame (supports hold coded
         // vertices only), so the buffer is not cleared
-        moments.resize(cur.len() / 3, [0.0; rotation::MOMENT_TERMS]);
+        moments.resize(cur.len() / 3, rotation::Moments::default());
         if let Some(&first) = traversal.order().first() {
             origin_prev = predict::at(prev, first);
         }

@@ -203,10 +203,25 @@ pub(crate) fn predict(
 /// and `b` in this one, both less their frame's origin, `[a, b, a[r] * b[s] row by row, |a|², |b|²]`.
 /// Each vertex's are computed once a frame, when it is reconstructed, and a fit adds
 /// up its support's instead of re-centring every point.
-pub(crate) type Moments = [f64; MOMENT_TERMS];
+///
+/// Stored as `MOMENT_SLOTS` numbers (the last one always 0) aligned to 16 bytes, so that a
+/// fit's sums take the terms in aligned pairs straight from memory: the same sums, in
+/// the same order per term, with fewer instructions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+pub(crate) struct Moments(pub(crate) [f64; MOMENT_SLOTS]);
+
+impl Default for Moments {
+    fn default() -> Self {
+        Moments([0.0; MOMENT_SLOTS])
+    }
+}
 
 /// How many terms [`Moments`] holds.
 pub(crate) const MOMENT_TERMS: usize = 17;
+
+/// [`MOMENT_TERMS`] rounded up to pairs.
+const MOMENT_SLOTS: usize = MOMENT_TERMS + 1;
 
 /// The [`Moments`] of a vertex at `p` in the previous frame and `c` in this one, given
 /// the frames' origins.
@@ -217,7 +232,7 @@ pub(crate) fn moments(
     (origin_prev, origin_cur): ([f64; 3], [f64; 3]),
 ) -> Moments {
     let (a, b) = (sub(p, origin_prev), sub(c, origin_cur));
-    let mut m = [0.0; MOMENT_TERMS];
+    let mut m = [0.0; MOMENT_SLOTS];
     m[..3].copy_from_slice(&a);
     m[3..6].copy_from_slice(&b);
     for r in 0..3 {
@@ -227,7 +242,7 @@ pub(crate) fn moments(
     }
     m[15] = (a[0] * a[0] + a[1] * a[1]) + a[2] * a[2];
     m[16] = (b[0] * b[0] + b[1] * b[1]) + b[2] * b[2];
-    m
+    Moments(m)
 }
 
 /// `sqrt(3)`, the largest eigenvalue Horn's matrix can have for a cross-covariance of
@@ -347,13 +362,14 @@ pub(crate) fn predict_fast(
 /// degenerate.
 #[inline]
 fn rotate_fast(moments: &[Moments], support: &[u32], offset: [f64; 3]) -> Option<[f64; 3]> {
-    let mut sum = [0.0f64; MOMENT_TERMS];
+    let mut sum = Moments::default();
     for &w in support {
         let m = moments.get(w as usize)?;
-        for (s, &x) in sum.iter_mut().zip(m) {
+        for (s, &x) in sum.0.iter_mut().zip(&m.0) {
             *s += x;
         }
     }
+    let sum = &sum.0;
     let inv = 1.0 / support.len() as f64;
     let mut h = [[0.0f64; 3]; 3];
     let mut norm2 = 0.0f64;
