@@ -57,6 +57,7 @@ pub mod obj;
 pub mod off;
 pub mod pc2;
 pub mod ply;
+mod text;
 
 pub use detect::{read_mesh, read_sequence, write_sequence, InputKind, OutputFormat, ReadOptions};
 pub use dynmesh::{Connectivity, Sequence, SequenceError, Timing};

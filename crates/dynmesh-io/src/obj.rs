@@ -10,12 +10,12 @@
 //! The parser is hand-written (see the crate docs): it keeps face order and winding
 //! exactly and reports `file:line` in every error.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use dynmesh::Connectivity;
 
 use crate::error::{read_file, write_file, ErrorKind, IoError};
+use crate::text::{append, push_f32, push_u64};
 use crate::{parse_f32, parse_i64, push_face_checked, tokens, MeshFrame};
 
 /// Reads one OBJ file.
@@ -144,17 +144,24 @@ pub fn parse_obj(bytes: &[u8], path: &Path) -> Result<MeshFrame, IoError> {
 
 /// Appends `v` lines for `positions` and `f` lines (1-based) for `conn` to `out`.
 pub fn format_obj(out: &mut String, positions: &[f32], conn: &Connectivity) {
-    out.reserve(positions.len() * 12 + conn.corner_count() * 7);
+    let mut text = Vec::with_capacity(positions.len() * 12 + conn.corner_count() * 7);
     for p in positions.chunks_exact(3) {
-        let _ = writeln!(out, "v {} {} {}", p[0], p[1], p[2]);
+        text.push(b'v');
+        for &x in p {
+            text.push(b' ');
+            push_f32(&mut text, x);
+        }
+        text.push(b'\n');
     }
     for f in conn.faces() {
-        out.push('f');
+        text.push(b'f');
         for &i in f {
-            let _ = write!(out, " {}", u64::from(i) + 1);
+            text.push(b' ');
+            push_u64(&mut text, u64::from(i) + 1);
         }
-        out.push('\n');
+        text.push(b'\n');
     }
+    append(out, text);
 }
 
 /// Writes one OBJ file (`v` and `f` lines only).

@@ -16,6 +16,7 @@ use std::path::Path;
 use dynmesh::Connectivity;
 
 use crate::error::{read_file, write_file, ErrorKind, IoError};
+use crate::text::{append, push_rows};
 use crate::{parse_f32, parse_i64, push_face_checked, tokens, MeshFrame};
 
 /// Reads one OFF file.
@@ -250,18 +251,10 @@ pub fn parse_off(bytes: &[u8], path: &Path) -> Result<MeshFrame, IoError> {
 
 /// Appends an OFF file for `positions` and `conn` to `out`.
 pub fn format_off(out: &mut String, positions: &[f32], conn: &Connectivity) {
-    out.reserve(positions.len() * 12 + conn.corner_count() * 7 + 32);
     let _ = writeln!(out, "OFF\n{} {} 0", positions.len() / 3, conn.face_count());
-    for p in positions.chunks_exact(3) {
-        let _ = writeln!(out, "{} {} {}", p[0], p[1], p[2]);
-    }
-    for f in conn.faces() {
-        let _ = write!(out, "{}", f.len());
-        for &i in f {
-            let _ = write!(out, " {i}");
-        }
-        out.push('\n');
-    }
+    let mut text = Vec::with_capacity(positions.len() * 12 + conn.corner_count() * 7);
+    push_rows(&mut text, positions, conn);
+    append(out, text);
 }
 
 /// Writes one OFF file.

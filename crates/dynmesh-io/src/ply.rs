@@ -624,18 +624,7 @@ pub fn ply_bytes(positions: &[f32], conn: &Connectivity, binary: bool) -> Vec<u8
         }
     } else {
         header(&mut out, "ascii", v, conn);
-        let mut s = String::with_capacity(positions.len() * 12 + conn.corner_count() * 7);
-        for p in positions.chunks_exact(3) {
-            let _ = writeln!(s, "{} {} {}", p[0], p[1], p[2]);
-        }
-        for f in conn.faces() {
-            let _ = write!(s, "{}", f.len());
-            for &i in f {
-                let _ = write!(s, " {i}");
-            }
-            s.push('\n');
-        }
-        out.extend_from_slice(s.as_bytes());
+        crate::text::push_rows(&mut out, positions, conn);
     }
     out
 }
