@@ -279,11 +279,12 @@ mod tests {
         }
         // powers of ten and their neighbours across the whole range
         for e in -45..=38 {
-            let p = 10f32.powi(e);
+            // (`powi` of the smallest exponents may round to 0)
+            let p = format!("1e{e}").parse::<f32>().unwrap();
             for x in [
                 p,
-                f32::from_bits(p.to_bits() + 1),
-                f32::from_bits(p.to_bits() - 1),
+                f32::from_bits(p.to_bits().saturating_add(1)),
+                f32::from_bits(p.to_bits().saturating_sub(1)),
             ] {
                 check(x);
                 check(-x);
