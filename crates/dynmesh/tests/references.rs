@@ -125,15 +125,7 @@ fn looping_clips_use_older_frames_and_round_trip_with_every_coding() {
             // the frames each decoder gives are the same, bit for bit
             let frames = frames_of(&bytes);
             let whole: Vec<Vec<f32>> = decoded.frames().map(<[f32]>::to_vec).collect();
-            let piped = decode(
-                &bytes,
-                &DecodeOptions {
-                    threads: 2,
-                    ..DecodeOptions::default()
-                },
-            )
-            .unwrap();
-            let piped: Vec<Vec<f32>> = piped.frames().map(<[f32]>::to_vec).collect();
+            let piped = common::pipelined_frames(&bytes);
             let bits = |f: &Vec<Vec<f32>>| -> Vec<u32> {
                 f.iter().flatten().map(|x| x.to_bits()).collect()
             };

@@ -169,16 +169,7 @@ fn streams_of_several_frame_groups_decode_alike_pushed_piped_or_whole() {
         let got = pushed(&bytes, || 1 + rng.below(3000) as usize);
         assert_eq!(got, expect, "random split");
     }
-    let piped = dynmesh::decode(
-        &bytes,
-        &DecodeOptions {
-            threads: 2,
-            ..DecodeOptions::default()
-        },
-    )
-    .unwrap();
-    let piped: Vec<Vec<f32>> = piped.frames().map(<[f32]>::to_vec).collect();
-    assert_eq!(piped, expect.0);
+    assert_eq!(common::pipelined_frames(&bytes), expect.0);
     // the same frames as one FRAM chunk each
     let single = encode(
         &seq,

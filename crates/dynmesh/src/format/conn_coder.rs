@@ -413,53 +413,21 @@ fn diagonal_sides(tris: &[[u32; 3]], real: &[bool]) -> Vec<(u32, u32)> {
     out
 }
 
-/// Face corner cycles (in slots) stored flat: cycle `i` is
-/// `corners[starts[i]..starts[i + 1]]`. One allocation for all faces instead of one per
-/// face (which was a third of decoding a single mesh's connectivity).
-#[derive(Debug, Default)]
-struct Cycles {
-    starts: Vec<usize>,
-    corners: Vec<u32>,
-}
-
-impl Cycles {
-    fn with_capacity(faces: usize, corners: usize) -> Self {
-        let mut starts = Vec::with_capacity(faces + 1);
-        starts.push(0);
-        Cycles {
-            starts,
-            corners: Vec::with_capacity(corners),
-        }
-    }
-
-    fn push(&mut self, cycle: &[u32]) {
-        self.corners.extend_from_slice(cycle);
-        self.starts.push(self.corners.len());
-    }
-
-    fn len(&self) -> usize {
-        self.starts.len() - 1
-    }
-
-    fn get(&self, i: usize) -> &[u32] {
-        &self.corners[self.starts[i]..self.starts[i + 1]]
-    }
-
-    fn iter(&self) -> impl Iterator<Item = &[u32]> + '_ {
-        self.starts.windows(2).map(|w| &self.corners[w[0]..w[1]])
-    }
-}
-
 /// Groups the real triangles joined by set diagonal bits into faces and returns each
-/// face's corner cycle (in slots), faces ordered by their first triangle. `None` when a
-/// group is not a polygon with distinct corners.
-fn faces_of_groups(tris: &[[u32; 3]], real: &[bool], joined: &[(u32, u32)]) -> Option<Cycles> {
+/// face's corner cycle (in slots), faces ordered by their first triangle, as one flat
+/// face list (one buffer for all faces, not one per face). `None` when a group is not a
+/// polygon with distinct corners.
+fn faces_of_groups(
+    tris: &[[u32; 3]],
+    real: &[bool],
+    joined: &[(u32, u32)],
+) -> Option<Connectivity> {
     let n = tris.len();
-    let mut out = Cycles::with_capacity(n, 3 * n);
+    let mut out = Connectivity::with_capacity(n, 3 * n);
     if joined.is_empty() {
         // every real triangle is a face of its own
         for (tri, _) in tris.iter().zip(real).filter(|(_, &r)| r) {
-            out.push(tri);
+            out.push_face(tri);
         }
         return Some(out);
     }
@@ -517,7 +485,7 @@ fn faces_of_groups(tris: &[[u32; 3]], real: &[bool], joined: &[(u32, u32)]) -> O
     for g in 0..sizes.len() {
         let group = &members[first[g]..first[g + 1]];
         if let [t] = group {
-            out.push(&tris[*t as usize]);
+            out.push_face(&tris[*t as usize]);
             continue;
         }
         sides.clear();
@@ -564,7 +532,7 @@ fn faces_of_groups(tris: &[[u32; 3]], real: &[bool], joined: &[(u32, u32)]) -> O
         if cycle.len() != count {
             return None;
         }
-        out.push(&cycle);
+        out.push_face(&cycle);
     }
     Some(out)
 }
@@ -851,19 +819,20 @@ pub fn read_with_order(
     }
     let cycles = faces_of_groups(&machine.tris, &real, &joined)
         .ok_or_else(|| bad_a("diagonal bits join triangles that are not a polygon".into()))?;
-    let manifold_faces = cycles.len() as u64;
+    let manifold_faces = cycles.face_count() as u64;
     if manifold_faces > u64::from(face_count) {
         return Err(bad_a(format!(
             "{manifold_faces} manifold faces, but face_count is {face_count}"
         )));
     }
-    let mut total_corners = cycles.corners.len() as u64;
+    let mut total_corners = cycles.corner_count() as u64;
     if total_corners > corners {
         return Err(bad_a("manifold faces exceed corner_count".into()));
     }
     let fallback_count = u64::from(face_count) - manifold_faces;
     // (the corner count bounds what the fallback faces hold)
-    let mut fallback = Cycles::with_capacity(0, 0);
+    let mut fallback = Connectivity::new();
+    let mut face = Vec::new();
     let mut prev: i64 = 0;
     for _ in 0..fallback_count {
         let size = m.size.get(&mut dec).saturating_add(3);
@@ -871,16 +840,17 @@ pub fn read_with_order(
         if total_corners > corners {
             return Err(bad_a("fallback faces exceed corner_count".into()));
         }
+        face.clear();
         for _ in 0..size {
             let d = unzigzag(m.index.get(&mut dec));
             let idx = prev
                 .checked_add(d)
                 .filter(|&i| i >= 0 && i < i64::from(vertex_count))
                 .ok_or_else(|| bad_a("fallback index out of range".into()))?;
-            fallback.corners.push(idx as u32);
+            face.push(idx as u32);
             prev = idx;
         }
-        fallback.starts.push(fallback.corners.len());
+        fallback.push_face(&face);
     }
     if total_corners != corners {
         return Err(bad_a(format!(
@@ -917,10 +887,10 @@ pub fn read_with_order(
         map[s] = v as u32;
         prev = v;
     }
-    let mut positions = Vec::with_capacity(cycles.len());
+    let mut positions = Vec::with_capacity(cycles.face_count());
     let mut taken = vec![false; face_count as usize];
     let mut prev: i64 = -1;
-    for _ in 0..cycles.len() {
+    for _ in 0..cycles.face_count() {
         let p = prev
             .checked_add(1)
             .and_then(|p| {
@@ -939,9 +909,9 @@ pub fn read_with_order(
         prev = p;
     }
     // each cycle's rotation (decoded in cycle order), and the cycle at each position
-    let mut rotations = Vec::with_capacity(cycles.len());
+    let mut rotations = Vec::with_capacity(cycles.face_count());
     let mut cycle_at = vec![NONE; face_count as usize];
-    for ((ci, cycle), &p) in cycles.iter().enumerate().zip(&positions) {
+    for ((ci, cycle), &p) in cycles.faces().enumerate().zip(&positions) {
         let n = cycle.len();
         let rot = if canonical {
             0
@@ -961,13 +931,13 @@ pub fn read_with_order(
         dec.finish_exact()
             .map_err(|e| bad_b(format!("order section: {e}")))?;
     }
-    let mut fallback = fallback.iter();
+    let mut fallback = fallback.faces();
     let mut c = Connectivity::with_capacity(face_count as usize, corner_count as usize);
     let mut order: Vec<u32> = positions.iter().map(|&p| p as u32).collect();
     let mut face = Vec::new();
     for (i, &ci) in cycle_at.iter().enumerate() {
         if ci != NONE {
-            let (cycle, rot) = (cycles.get(ci as usize), rotations[ci as usize]);
+            let (cycle, rot) = (cycles.face(ci as usize), rotations[ci as usize]);
             face.clear();
             face.extend(
                 cycle[rot..]
@@ -1477,7 +1447,7 @@ pub fn write_variant(
     }
     let cycles = faces_of_groups(&em.out, &real, &joined)?;
     // the input face of each group
-    let mut group_face = Vec::with_capacity(cycles.len());
+    let mut group_face = Vec::with_capacity(cycles.face_count());
     let mut seen = vec![false; c.face_count()];
     for (t, &k) in em.out_src.iter().enumerate() {
         let f = cl.face[k as usize];
@@ -1485,7 +1455,7 @@ pub fn write_variant(
             group_face.push(f);
         }
     }
-    if group_face.len() != cycles.len() {
+    if group_face.len() != cycles.face_count() {
         return None;
     }
     // the final index of every input vertex
@@ -1540,7 +1510,7 @@ pub fn write_variant(
     }
     // positions: the input's, or manifold faces first in decoding order
     let positions: Vec<i64> = if reorder {
-        (0..cycles.len() as i64).collect()
+        (0..cycles.face_count() as i64).collect()
     } else {
         group_face.iter().map(|&f| i64::from(f)).collect()
     };
@@ -1550,7 +1520,7 @@ pub fn write_variant(
         o.position.put(&mut enc, zigzag(p - (prev + 1)));
         prev = p;
     }
-    for (cycle, &f) in cycles.iter().zip(&group_face) {
+    for (cycle, &f) in cycles.faces().zip(&group_face) {
         let n = cycle.len();
         let rot = if reorder {
             0
@@ -1593,9 +1563,9 @@ pub fn write_variant(
         order.extend((0..c.face_count()).filter(|&f| !manifold[f]));
         // manifold faces in decoding order, rotated canonically; fallback faces after
         for (i, &f) in order.iter().enumerate() {
-            if i < cycles.len() {
+            if i < cycles.face_count() {
                 let face: Vec<u32> = cycles
-                    .get(i)
+                    .face(i)
                     .iter()
                     .map(|&s| new_index[cl.vertex[em.slot_wedge[s as usize] as usize] as usize])
                     .collect();
@@ -1631,8 +1601,8 @@ mod tests {
     use super::*;
 
     /// The cycles as vectors, for comparing.
-    fn cycles(c: &Cycles) -> Vec<Vec<u32>> {
-        c.iter().map(<[u32]>::to_vec).collect()
+    fn cycles(c: &Connectivity) -> Vec<Vec<u32>> {
+        c.faces().map(<[u32]>::to_vec).collect()
     }
 
     #[test]
@@ -1657,7 +1627,7 @@ mod tests {
         );
         // the same group named by its later triangle first
         let got = faces_of_groups(&tris, &real, &[(6 + 2, 3), (3 + 2, 2)]).unwrap();
-        assert_eq!(got.get(1), &[0, 1, 2, 3, 4]);
+        assert_eq!(got.face(1), &[0, 1, 2, 3, 4]);
     }
 
     #[test]

@@ -467,3 +467,14 @@ pub fn fan(c: &Connectivity) -> Vec<[u32; 3]> {
     }
     out
 }
+
+/// The frames of `bytes` as [`dynmesh::decode`] gives them with two threads (entropy
+/// decoding on one, reconstruction on the other).
+pub fn pipelined_frames(bytes: &[u8]) -> Vec<Vec<f32>> {
+    let options = dynmesh::DecodeOptions {
+        threads: 2,
+        ..dynmesh::DecodeOptions::default()
+    };
+    let seq = dynmesh::decode(bytes, &options).expect("the pipelined decoder decodes it");
+    seq.frames().map(<[f32]>::to_vec).collect()
+}
