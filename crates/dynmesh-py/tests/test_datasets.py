@@ -28,21 +28,24 @@ def test_chicken_crossing_bits_12():
     # references) at 12 bits
     r = dynmesh.evaluate(positions, faces, bits=12)
     assert r["bytes"] == len(data)
-    # (1.76 and 1.69 with one FRAM chunk per frame, before frame groups: session 11)
-    assert round(r["bpvf"], 2) == 1.74 and round(r["bpvf_geometry"], 2) == 1.67
-    # (14 of its frames predict from older frames: long-term references, version 5;
-    # 187 use mvrot-fast, version 8; frame 0 multi-parallelogram, version 9; the
+    # (1.76 and 1.69 with one FRAM chunk per frame, before frame groups: session 11;
+    # 1.74 and 1.67 before stale candidates rested, session 13)
+    assert round(r["bpvf"], 2) == 1.73 and round(r["bpvf_geometry"], 2) == 1.66
+    # (11 of its frames predict from older frames: long-term references, version 5;
+    # 193 use mvrot-fast, version 8; frame 0 multi-parallelogram, version 9; the
     # residual coding version 10's; frame groups version 11's)
     assert data[8:10] == (11).to_bytes(2, "little")
-    assert r["predictor_counts"]["mvrot-fast"] == 187
+    assert r["predictor_counts"]["mvrot-fast"] == 193
     assert r["predictor_counts"]["multi-parallelogram"] == 1
-    assert round(r["kg"], 3) == 0.408 and round(r["kg_temporal"], 4) == 0.0653
-    assert r["reference_window"] == 8 and r["long_term_frames"] == 14
+    assert round(r["kg"], 3) == 0.407 and round(r["kg_temporal"], 4) == 0.0652
+    assert r["reference_window"] == 8 and r["long_term_frames"] == 11
     # version 9's default, the neighbour shifts alone: the README's figures for it
     v9 = dynmesh.evaluate(positions, faces, bits=12, residual_coding="rans-neighbour")
-    assert round(v9["bpvf"], 2) == 1.73 and round(v9["bpvf_geometry"], 2) == 1.66
-    # (0.4086: the encoder's neighbour-share search, session 10, moved it from 0.4083)
-    assert round(v9["kg"], 3) == 0.409
+    # (geometry 1.6633 -> 1.6656 and kg 0.4086 -> 0.4083 when stale candidates
+    # rested, session 13; the neighbour-share search, session 10, had moved kg from
+    # 0.4083 to 0.4086)
+    assert round(v9["bpvf"], 2) == 1.73 and round(v9["bpvf_geometry"], 2) == 1.67
+    assert round(v9["kg"], 3) == 0.408
     assert r["max_error"] == err and r["error_bound"] == step
     # rdo=False rounds every residual to the nearest index (within step/2): the
     # `--no-rdo` figures (the default residual coding, rounding to the nearest index)

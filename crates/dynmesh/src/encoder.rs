@@ -624,9 +624,10 @@ struct FrameEncoder<'t> {
     /// Residual coding 4: frames still coded without temporal share, after a check
     /// found that it did not pay.
     temporal_off: u32,
-    /// Per candidate (see [`PRUNE_MARGIN`]): the frame from which it is tried again,
-    /// and how many of its trials in a row were estimated far above the best.
-    rest: Vec<(usize, u32)>,
+    /// Per candidate: when it is tried again, and why ([`rest_losers`]).
+    rest: Vec<Rest>,
+    /// The last frame's payload, in bytes ([`WAKE_JUMP`]).
+    last_size: usize,
 }
 
 impl<'t> FrameEncoder<'t> {
@@ -665,6 +666,7 @@ impl<'t> FrameEncoder<'t> {
             temporal_off: 0,
             farthest_reference: 1,
             rest: Vec::new(),
+            last_size: usize::MAX,
         }
     }
 
@@ -673,8 +675,8 @@ impl<'t> FrameEncoder<'t> {
     /// optimisation, on frames of [`ESTIMATE_MIN_VERTICES`] or more, only where its
     /// estimated bits are within [`ESTIMATE_MARGIN`] of the smallest estimate) entropy
     /// coded; the coded trial with the fewest bytes wins, the first on a tie. On such
-    /// frames a candidate that keeps losing by far rests for a few frames
-    /// ([`PRUNE_MARGIN`]). With more than one candidate the trials run on up to
+    /// frames a candidate that keeps losing by far rests for a few frames, and one that
+    /// has stopped winning for longer ([`rest_losers`]). With more than one candidate the trials run on up to
     /// `threads` threads; the result does not depend on how many. Given the `next`
     /// frame's input, a small frame whose two smallest trials are close looks ahead
     /// ([`FrameEncoder::look_ahead`], [`LOOKAHEAD_MARGIN`]).
@@ -691,14 +693,14 @@ impl<'t> FrameEncoder<'t> {
         // exhaustively
         let estimating =
             self.rdo_lambda > 0.0 && self.traversal.order().len() >= ESTIMATE_MIN_VERTICES;
-        self.rest.resize(self.candidates.len(), (0, 0));
+        self.rest.resize(self.candidates.len(), Rest::default());
         let usable = |p: &Predictor| prev2.is_some() || !p.is_second_order();
         let mut choices: Vec<Choice> = if self.state.has_prev {
             let awake: Vec<Choice> = self
                 .candidates
                 .iter()
                 .zip(&self.rest)
-                .filter(|(p, r)| usable(p) && !(estimating && self.frame < r.0))
+                .filter(|(p, r)| usable(p) && !(estimating && self.frame < r.until))
                 .map(|(&p, _)| (p, 1))
                 .collect();
             if awake.is_empty() {
@@ -789,10 +791,10 @@ impl<'t> FrameEncoder<'t> {
             })
             .collect();
         if estimating && self.state.has_prev {
-            let losses = choices.iter().zip(&estimates).map(|(&(p, d), &e)| {
-                let lost = e > least * (1.0 + PRUNE_MARGIN);
-                (p, d, lost)
-            });
+            let losses = choices
+                .iter()
+                .zip(&estimates)
+                .map(|(&(p, d), &e)| (p, d, e / least));
             rest_losers(&mut self.rest, &self.candidates, self.frame, losses);
         }
         let trials = on_threads(threads, &coded, &choices, &mut self.scratch, |c, sc| {
@@ -816,6 +818,15 @@ impl<'t> FrameEncoder<'t> {
             }
             _ => first,
         };
+        // a frame much larger than the last: the motion changed, and a resting
+        // candidate may now be the better one
+        let size = t.payload.len();
+        if size as f64 > self.last_size as f64 * (1.0 + WAKE_JUMP) {
+            for r in &mut self.rest {
+                r.until = 0;
+            }
+        }
+        self.last_size = size;
         Ok(self.commit(j, t, choices[j].1))
     }
 
@@ -894,6 +905,14 @@ impl<'t> FrameEncoder<'t> {
         self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();
         self.raw_bits += raw_bits;
         self.residual_bits += (payload.len() as u64 - fixed) * 8;
+        if let Some(r) = self
+            .candidates
+            .iter()
+            .position(|&c| c == p)
+            .and_then(|ci| self.rest.get_mut(ci))
+        {
+            r.won = self.frame;
+        }
         if let Some(c) = self.counts.iter_mut().find(|c| c.0 == p) {
             c.1 += 1;
         }
@@ -1176,17 +1195,25 @@ fn code_neighbour_shifted(
 /// shared sequences of 2048 vertices and more (`docs/optimization-notes.md`).
 const ESTIMATE_MARGIN: f64 = 0.02;
 
-/// Sends the candidates whose previous-frame trial lost by far (`(predictor,
-/// reference distance, lost)`; trials of older references do not count) to rest from
-/// `frame` on: for 1, 2, then 4 frames at a time while they keep losing; a trial that
-/// did not lose wakes its candidate for good.
+/// Sends candidates to rest from `frame` on, from their trials' estimates (`(predictor,
+/// reference distance, estimate / smallest estimate)`; trials of older references do
+/// not count):
+/// - one estimated far above the best ([`PRUNE_MARGIN`]) rests for 1, 2, then 4 frames
+///   at a time while that goes on;
+/// - one that has won no frame for [`STALE_FRAMES`] and whose last `n >=`
+///   [`BEHIND_TRIES`] trials were all estimated above the best ([`BEHIND_MARGIN`])
+///   rests for `2^(n - BEHIND_TRIES)` frames, at most `2^BEHIND_DOUBLINGS` (on the
+///   chicken, `mvavg2` won 1 frame of 400 and trailed by 20-50% in the others).
+///
+/// A trial that did neither ends the doubling; a frame much larger than the one before
+/// wakes every candidate ([`WAKE_JUMP`]).
 fn rest_losers(
-    rest: &mut [(usize, u32)],
+    rest: &mut [Rest],
     candidates: &[Predictor],
     frame: usize,
-    trials: impl Iterator<Item = (Predictor, usize, bool)>,
+    trials: impl Iterator<Item = (Predictor, usize, f64)>,
 ) {
-    for (p, _, lost) in trials.filter(|t| t.1 == 1) {
+    for (p, _, ratio) in trials.filter(|t| t.1 == 1) {
         let Some(r) = candidates
             .iter()
             .position(|&c| c == p)
@@ -1194,14 +1221,61 @@ fn rest_losers(
         else {
             continue;
         };
-        if lost {
-            r.1 = r.1.saturating_add(1);
-            r.0 = frame + 1 + (1usize << (r.1 - 1).min(PRUNE_DOUBLINGS));
+        // (NaN, no estimate, is not a loss)
+        let far = ratio > 1.0 + PRUNE_MARGIN;
+        let behind = ratio > 1.0 + BEHIND_MARGIN;
+        r.far = if far { r.far.saturating_add(1) } else { 0 };
+        r.behind = if behind {
+            r.behind.saturating_add(1)
         } else {
-            r.1 = 0;
+            0
+        };
+        let mut frames = 0usize;
+        if far {
+            frames = 1 << (r.far - 1).min(PRUNE_DOUBLINGS);
+        }
+        let stale = frame > r.won + STALE_FRAMES;
+        if stale && r.behind >= BEHIND_TRIES {
+            frames = frames.max(1 << (r.behind - BEHIND_TRIES).min(BEHIND_DOUBLINGS));
+        }
+        if frames > 0 {
+            r.until = frame + 1 + frames;
         }
     }
 }
+
+/// A candidate's rest ([`rest_losers`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Rest {
+    /// The frame from which it is tried again.
+    until: usize,
+    /// Its trials in a row estimated far above the best ([`PRUNE_MARGIN`]).
+    far: u32,
+    /// Its trials in a row estimated above the best ([`BEHIND_MARGIN`]).
+    behind: u32,
+    /// The last frame it won.
+    won: usize,
+}
+
+/// A candidate that won none of the last this many frames is stale: trailing the best
+/// by [`BEHIND_MARGIN`] sends it to rest ([`rest_losers`]).
+const STALE_FRAMES: usize = 16;
+
+/// How far above the best a stale candidate's estimate is behind.
+const BEHIND_MARGIN: f64 = 0.2;
+
+/// How many trials in a row a stale candidate trails before it rests.
+const BEHIND_TRIES: u32 = 2;
+
+/// A stale candidate's longest rest is `2^BEHIND_DOUBLINGS` frames.
+const BEHIND_DOUBLINGS: u32 = 4;
+
+/// A frame whose payload is more than this share larger than the last frame's wakes
+/// every resting candidate. On the chicken at 12 bits, frame 284 coded 7.5 times larger
+/// than frame 283 with `mvavg` (2,391 bytes against 319), where `mvrot-fast`, resting
+/// as a stale candidate, coded it in 985. Without the wake the chicken's streams were
+/// up to 6.4% larger (1.1% on average over 8 to 19 bits).
+const WAKE_JUMP: f64 = 0.2;
 
 /// A candidate whose trial is estimated more than this above the best trial is not
 /// tried for the next frame; if it loses again when tried, for 2 frames, then 4 (it is
@@ -1284,4 +1358,74 @@ fn order0_bits(h: &[u32]) -> f64 {
         .filter(|&&c| c > 0)
         .map(|&c| -f64::from(c) * (f64::from(c) / n).log2())
         .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rests of candidates `[mvavg, mvavg2]` after a trial of each at every frame
+    /// from 1 on with the given estimate ratios (`mvavg` always best), and the frames at
+    /// which `mvavg2` was tried.
+    fn rests(frames: usize, ratio: impl Fn(usize) -> f64) -> (Vec<Rest>, Vec<usize>) {
+        let candidates = [Predictor::Mvavg, Predictor::Mvavg2];
+        let mut rest = vec![Rest::default(); 2];
+        let mut tried = Vec::new();
+        for frame in 1..frames {
+            let awake = frame >= rest[1].until;
+            if awake {
+                tried.push(frame);
+            }
+            let trials = [(Predictor::Mvavg, 1, 1.0)]
+                .into_iter()
+                .chain(awake.then(|| (Predictor::Mvavg2, 1, ratio(frame))));
+            rest_losers(&mut rest, &candidates, frame, trials);
+            rest[0].won = frame;
+        }
+        (rest, tried)
+    }
+
+    #[test]
+    fn a_stale_candidate_that_trails_rests_longer_and_longer() {
+        // 10% behind: never rests
+        let (_, tried) = rests(100, |_| 1.1);
+        assert_eq!(tried, (1..100).collect::<Vec<_>>());
+        // 30% behind from the start: tried every frame until it is stale (frame 17),
+        // which it then has trailed in 17 trials in a row: rests of 16 frames
+        let (_, tried) = rests(120, |_| 1.3);
+        let mut want: Vec<usize> = (1..=17).collect();
+        want.extend([34, 51, 68, 85, 102, 119]);
+        assert_eq!(tried, want);
+        // stale but close until frame 30, then 30% behind: rests of 1, 2, 4, 8, 16
+        let (_, tried) = rests(100, |f| if f <= 30 { 1.1 } else { 1.3 });
+        let mut want: Vec<usize> = (1..=32).collect();
+        want.extend([34, 37, 42, 51, 68, 85]);
+        assert_eq!(tried, want);
+    }
+
+    #[test]
+    fn far_losers_rest_at_most_four_frames_and_winners_never_go_stale() {
+        // 60% behind from the start: rests of 1, 2, 4, 4... frames at once
+        let (_, tried) = rests(16, |_| 1.6);
+        assert_eq!(tried, [1, 3, 6, 11]);
+        // a candidate that wins (here: mvavg) is never stale
+        let mut rest = vec![Rest::default(); 2];
+        let candidates = [Predictor::Mvavg, Predictor::Mvavg2];
+        for frame in 1..40 {
+            rest_losers(
+                &mut rest,
+                &candidates,
+                frame,
+                [(Predictor::Mvavg, 1, 1.3)].into_iter(),
+            );
+            rest[0].won = frame;
+            assert!(rest[0].until <= frame, "{frame}: {:?}", rest[0]);
+        }
+        // trials of older references and trials without estimate do not count
+        let before = rest.clone();
+        let trials = [(Predictor::Mvavg, 3, 9.0), (Predictor::Mvavg2, 1, f64::NAN)];
+        rest_losers(&mut rest, &candidates, 40, trials.into_iter());
+        assert_eq!(rest[0], before[0]);
+        assert_eq!(rest[1].until, before[1].until);
+    }
 }

@@ -455,7 +455,9 @@ fn auto_retries_a_resting_candidate_within_a_few_frames() {
             .map_or(0, |c| c.1)
     };
     // frame 0 is parallelogram anyway; of the 14 sheared frames at most the first 4
-    // pass while it rests (rests never exceed 4 frames)
+    // pass while it rests (a far loser rests at most 4 frames; parallelogram, stale
+    // by then, could rest 16, but the first sheared frame codes much larger than the
+    // last translated one, which wakes every resting candidate)
     assert!(
         count(Predictor::Mvavg) >= 29,
         "{:?}",
