@@ -31,7 +31,10 @@
 //! would hide byte offsets. The hand-written parsers keep face order, winding and
 //! polygon sizes exactly, report `file:line` (text) or byte offsets (binary), and load
 //! the test data sets in a fraction of a second (frames of a directory are parsed on
-//! several threads with [`std::thread::scope`]).
+//! several threads with [`std::thread::scope`]). Their tokens and numbers come from
+//! `scan`: lines found with `memchr`, plain decimal coordinates converted in the pass
+//! that finds their end, giving exactly what `f32::from_str` gives (which reads every
+//! other form).
 #![forbid(unsafe_code)]
 // no input may make the library panic: no unwrap, expect, panic or unreachable outside
 // tests (the fuzz targets check the rest)
@@ -57,12 +60,15 @@ pub mod obj;
 pub mod off;
 pub mod pc2;
 pub mod ply;
+mod scan;
 mod text;
 
 pub use detect::{read_mesh, read_sequence, write_sequence, InputKind, OutputFormat, ReadOptions};
 pub use dynmesh::{Connectivity, Sequence, SequenceError, Timing};
 pub use error::{ErrorKind, IoError, Location};
 pub use frames_dir::{natural_cmp, FrameFormat};
+
+pub(crate) use scan::{parse_f32, parse_i64, tokens};
 
 use std::path::Path;
 
@@ -87,37 +93,6 @@ impl MeshFrame {
         let v = self.vertex_count();
         Sequence::new(v, self.connectivity, self.positions).map_err(|e| IoError::sequence(path, e))
     }
-}
-
-/// Parses an ASCII float token (any form `f32::from_str` accepts).
-pub(crate) fn parse_f32(tok: &[u8]) -> Option<f32> {
-    std::str::from_utf8(tok).ok()?.parse::<f32>().ok()
-}
-
-/// Parses an optionally signed decimal integer token.
-pub(crate) fn parse_i64(tok: &[u8]) -> Option<i64> {
-    let (neg, digits) = match tok.first() {
-        Some(b'-') => (true, &tok[1..]),
-        Some(b'+') => (false, &tok[1..]),
-        _ => (false, tok),
-    };
-    if digits.is_empty() || digits.len() > 18 {
-        return None;
-    }
-    let mut v: i64 = 0;
-    for &b in digits {
-        if !b.is_ascii_digit() {
-            return None;
-        }
-        v = v * 10 + i64::from(b - b'0');
-    }
-    Some(if neg { -v } else { v })
-}
-
-/// Splits a line into whitespace-separated tokens.
-pub(crate) fn tokens(line: &[u8]) -> impl Iterator<Item = &[u8]> {
-    line.split(|b: &u8| b.is_ascii_whitespace())
-        .filter(|t| !t.is_empty())
 }
 
 /// Appends a face unless the total number of corners would exceed `u32::MAX` (which

@@ -15,8 +15,9 @@ use std::path::Path;
 use dynmesh::Connectivity;
 
 use crate::error::{read_file, write_file, ErrorKind, IoError};
+use crate::scan::lines;
 use crate::text::{append, push_f32, push_u64};
-use crate::{parse_f32, parse_i64, push_face_checked, tokens, MeshFrame};
+use crate::{parse_i64, push_face_checked, tokens, MeshFrame};
 
 /// Reads one OBJ file.
 pub fn read_obj(path: &Path) -> Result<MeshFrame, IoError> {
@@ -34,30 +35,33 @@ pub fn parse_obj(bytes: &[u8], path: &Path) -> Result<MeshFrame, IoError> {
     let mut max_ref: Option<(i64, usize)> = None;
     let err = |kind, line: usize, msg: String| IoError::new(kind, path, msg).at_line(line);
 
-    for (i, line) in bytes.split(|&b| b == b'\n').enumerate() {
+    for (i, line) in lines(bytes).enumerate() {
         let line_no = i + 1;
         let mut toks = tokens(line);
         let Some(kw) = toks.next() else { continue };
         match kw {
             b"v" => {
                 for axis in ["x", "y", "z"] {
-                    let t = toks.next().ok_or_else(|| {
-                        err(
-                            ErrorKind::Syntax,
-                            line_no,
-                            format!("vertex has no {axis} coordinate"),
-                        )
-                    })?;
-                    let x = parse_f32(t).ok_or_else(|| {
-                        err(
-                            ErrorKind::Syntax,
-                            line_no,
-                            format!(
-                                "{axis} coordinate {:?} is not a number",
-                                String::from_utf8_lossy(t)
-                            ),
-                        )
-                    })?;
+                    let x = match toks.next_f32() {
+                        Some(Ok(x)) => x,
+                        Some(Err(t)) => {
+                            return Err(err(
+                                ErrorKind::Syntax,
+                                line_no,
+                                format!(
+                                    "{axis} coordinate {:?} is not a number",
+                                    String::from_utf8_lossy(t)
+                                ),
+                            ))
+                        }
+                        None => {
+                            return Err(err(
+                                ErrorKind::Syntax,
+                                line_no,
+                                format!("vertex has no {axis} coordinate"),
+                            ))
+                        }
+                    };
                     if !x.is_finite() {
                         return Err(err(
                             ErrorKind::NonFinite,

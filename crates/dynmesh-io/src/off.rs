@@ -44,7 +44,7 @@ pub fn parse_off(bytes: &[u8], path: &Path) -> Result<MeshFrame, IoError> {
     let mut face: Vec<u32> = Vec::with_capacity(8);
     let mut last_line = 0;
 
-    for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
+    for (i, raw) in crate::scan::lines(bytes).enumerate() {
         let line_no = i + 1;
         let line = match raw.iter().position(|&b| b == b'#') {
             Some(p) => &raw[..p],
