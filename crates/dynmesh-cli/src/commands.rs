@@ -331,6 +331,7 @@ pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), St
         "error_bound": stats.error_bound,
         "reference_window": stats.reference_window,
         "long_term_frames": stats.long_term_frames,
+        "quantised_trials": stats.quantised_trials,
         "encode_seconds": encode_seconds,
         "decode_seconds": decode_seconds,
         "encode_vertex_frames_per_second": vf / encode_seconds.max(1e-12),

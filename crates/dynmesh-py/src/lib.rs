@@ -482,8 +482,10 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 /// within this of its input, before float32 rounding: step with rdo, step/2 without,
 /// 0 for lossless), encode_seconds, decode_seconds, encode_vertex_frames_per_second,
 /// decode_vertex_frames_per_second, predictor_counts (a dict: predictor name ->
-/// frames), residual_bits, residual_entropy_bits, coder_overhead, reference_window and
-/// long_term_frames (frames predicted from an older frame than the previous one).
+/// frames), residual_bits, residual_entropy_bits, coder_overhead, reference_window,
+/// long_term_frames (frames predicted from an older frame than the previous one) and
+/// quantised_trials (whole-frame predictor trials the encoder ran: one a frame with a
+/// fixed predictor, more with auto).
 /// Arguments and errors
 /// as for ``encode``.
 #[pyfunction]
@@ -553,6 +555,7 @@ fn evaluate<'py>(
     out.set_item("error_bound", s.error_bound)?;
     out.set_item("reference_window", s.reference_window)?;
     out.set_item("long_term_frames", s.long_term_frames)?;
+    out.set_item("quantised_trials", s.quantised_trials)?;
     out.set_item("encode_seconds", ev.encode_seconds)?;
     out.set_item("decode_seconds", ev.decode_seconds)?;
     out.set_item(

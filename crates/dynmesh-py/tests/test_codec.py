@@ -191,6 +191,7 @@ CLI_EVAL_KEYS = {
     "step", "error_bound", "encode_seconds", "decode_seconds", "encode_vertex_frames_per_second",
     "decode_vertex_frames_per_second", "predictor_counts", "residual_bits",
     "residual_entropy_bits", "coder_overhead", "reference_window", "long_term_frames",
+    "quantised_trials",
 }  # fmt: skip
 
 
@@ -208,6 +209,8 @@ def test_evaluate_keys_and_values(grid):
     assert 0 < r["kg"] < 1 and 0 < r["rmse_rel"] <= r["max_error_rel"]
     assert sum(r["predictor_counts"].values()) == frames
     assert set(r["predictor_counts"]) <= {"multi-parallelogram", "mvavg", "mvavg2", "mvrot-fast"}
+    # auto tries several predictors a frame (the first frame one)
+    assert frames < r["quantised_trials"] <= 1 + 5 * (frames - 1)
     lossless = dynmesh.evaluate(positions, faces, lossless=True)
     assert lossless["max_error"] == lossless["step"] == lossless["error_bound"] == 0
 

@@ -208,6 +208,11 @@ pub struct EncodeStats {
     pub reference_window: usize,
     /// Frames predicted from an older frame than the previous one.
     pub long_term_frames: usize,
+    /// Whole-frame trials the encoder quantised (each frame predicted and quantised with
+    /// one predictor and reference; a frame's look ahead not counted): one a frame with
+    /// a fixed predictor, with `auto` one per candidate not resting and per older
+    /// reference tried. A measure of the encoder's work.
+    pub quantised_trials: usize,
 }
 
 /// Encodes a sequence into a stream.
@@ -513,6 +518,7 @@ pub fn encode_with_coding(
             stats.residual_bits = enc.residual_bits;
             stats.residual_entropy_bits = enc.entropy_bits();
             stats.long_term_frames = enc.long_term_frames;
+            stats.quantised_trials = enc.quantised_trials;
             used_window = enc.farthest_reference;
             stats.predictor_counts = enc.counts.into_iter().filter(|c| c.1 > 0).collect();
         }
@@ -616,6 +622,8 @@ struct FrameEncoder<'t> {
     /// Frames coded so far.
     frame: usize,
     long_term_frames: usize,
+    /// Trials quantised so far ([`EncodeStats::quantised_trials`]).
+    quantised_trials: usize,
     /// The farthest reference a coded frame used (1: the previous frame only).
     farthest_reference: usize,
     /// Residual coding 4: frames whose temporal share is still trusted without a check
@@ -662,6 +670,7 @@ impl<'t> FrameEncoder<'t> {
             plan: Vec::new(),
             frame: 0,
             long_term_frames: 0,
+            quantised_trials: 0,
             temporal_trusted: 0,
             temporal_off: 0,
             farthest_reference: 1,
@@ -695,6 +704,22 @@ impl<'t> FrameEncoder<'t> {
             self.rdo_lambda > 0.0 && self.traversal.order().len() >= ESTIMATE_MIN_VERTICES;
         self.rest.resize(self.candidates.len(), Rest::default());
         let usable = |p: &Predictor| prev2.is_some() || !p.is_second_order();
+        // the older reference the plan names for this frame, and its trials
+        let older = self.plan.get(self.frame).copied().unwrap_or(0);
+        let long = match self.state.reference(older) {
+            Some(frame) if older >= 2 => Some(frame),
+            _ => None,
+        };
+        let long_choices: Vec<Choice> = match long {
+            // (a spatial predictor does not read the reference)
+            Some(_) => self
+                .candidates
+                .iter()
+                .filter(|p| !p.is_spatial() && !p.is_second_order())
+                .map(|&p| (p, older))
+                .collect(),
+            None => Vec::new(),
+        };
         let mut choices: Vec<Choice> = if self.state.has_prev {
             let awake: Vec<Choice> = self
                 .candidates
@@ -703,36 +728,27 @@ impl<'t> FrameEncoder<'t> {
                 .filter(|(p, r)| usable(p) && !(estimating && self.frame < r.until))
                 .map(|(&p, _)| (p, 1))
                 .collect();
-            if awake.is_empty() {
-                // (all resting: the last frame's best was an older reference)
+            if awake.is_empty() && long_choices.is_empty() {
+                // (all resting, and no older reference to try: the last frame's best
+                // was an older reference)
                 self.candidates
                     .iter()
                     .filter(|p| usable(p))
                     .map(|&p| (p, 1))
                     .collect()
             } else {
+                // (all resting while the older reference's trials run: a repeat, such
+                // as the second cycle of a loop, where the previous frame predicts
+                // hundreds of times worse)
                 awake
             }
         } else {
             vec![(self.spatial, 1)]
         };
-        if choices.is_empty() {
+        if choices.is_empty() && long_choices.is_empty() {
             choices.push((Predictor::Mvavg, 1));
         }
-        let older = self.plan.get(self.frame).copied().unwrap_or(0);
-        let long = match self.state.reference(older) {
-            Some(frame) if older >= 2 => {
-                // (a spatial predictor does not read the reference)
-                choices.extend(
-                    self.candidates
-                        .iter()
-                        .filter(|p| !p.is_spatial() && !p.is_second_order())
-                        .map(|&p| (p, older)),
-                );
-                Some(frame)
-            }
-            _ => None,
-        };
+        choices.extend(long_choices);
         if self.scratch.len() < choices.len() {
             self.scratch.resize_with(choices.len(), Scratch::default);
         }
@@ -777,6 +793,7 @@ impl<'t> FrameEncoder<'t> {
             quantise_trial(&shared, c, sc, estimate)
         })
         .ok_or(panicked)?;
+        self.quantised_trials += choices.len();
         let mut estimates = Vec::with_capacity(choices.len());
         for r in quantised {
             estimates.push(r?);

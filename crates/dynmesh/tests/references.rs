@@ -16,8 +16,13 @@ use dynmesh::{
 /// A bumpy grid whose bending repeats every `period` frames while the grid drifts
 /// (what `mvavg` and `angle` follow): a looping clip.
 fn looping(period: usize, frames: usize, seed: u64) -> Sequence {
+    looping_grid(9, 8, period, frames, seed)
+}
+
+/// [`looping`] on a `w` × `h` grid.
+fn looping_grid(w: u32, h: u32, period: usize, frames: usize, seed: u64) -> Sequence {
     let mut rng = Rng::new(seed);
-    let mesh = common::grid(9, 8, 0.05, &mut rng);
+    let mesh = common::grid(w, h, 0.05, &mut rng);
     let out: Vec<Vec<f32>> = (0..frames)
         .map(|f| {
             let phase = (f % period) as f64 / period as f64;
@@ -149,6 +154,39 @@ fn looping_clips_use_older_frames_and_round_trip_with_every_coding() {
             );
         }
     }
+}
+
+#[test]
+fn where_an_older_frame_repeats_the_previous_frames_trials_rest() {
+    // 48 x 48 vertices (above the size where auto estimates and rests its losers): three
+    // cycles of 8 frames; the last two repeat the first, where predicting from the
+    // previous frame costs hundreds of times more than from the frame 8 back
+    let (period, frames) = (8, 24);
+    let seq = looping_grid(48, 48, period, frames, 5);
+    let (bytes, stats) = encode_with_stats(&seq, &EncodeOptions::default()).unwrap();
+    let back = decode(&bytes, &DecodeOptions::default()).unwrap();
+    assert!(max_error(&seq, &back) <= stats.error_bound * (1.0 + 1e-6) + 1e-6);
+    let later = frames - period;
+    assert!(stats.long_term_frames >= later - 1, "{stats:?}");
+    // the first cycle tries up to three candidates a frame; each later frame the older
+    // reference's two (mvavg and mvrot-fast), and the three that predict from the
+    // previous frame only every few frames, resting in between: about one more trial a
+    // frame (68 in all; trying them every frame came to 106)
+    let most = 1 + (period - 1) * 3 + later * 3;
+    assert!(
+        stats.quantised_trials <= most,
+        "{} trials, at most {most} expected: {stats:?}",
+        stats.quantised_trials
+    );
+    // a fixed predictor: a trial a frame, and one more where the plan names an older
+    // reference
+    let fixed = EncodeOptions {
+        predictor: PredictorChoice::Fixed(Predictor::Mvavg),
+        ..EncodeOptions::default()
+    };
+    let (_, stats) = encode_with_stats(&seq, &fixed).unwrap();
+    assert!(stats.quantised_trials >= frames, "{stats:?}");
+    assert!(stats.quantised_trials <= 2 * frames, "{stats:?}");
 }
 
 #[test]
