@@ -287,7 +287,7 @@ fn encode_section(args: &Args) -> Result<(), String> {
     println!("\n## encode (M vertex-frames/s)\n");
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
-        "| sequence | mvavg | angle | elp | auto (angle, mvavg; default), 1 thread | auto, {} threads |",
+        "| sequence | mvavg | angle | elp | auto (the default: mvavg, mvavg2, mvrot-fast), 1 thread | auto, {} threads |",
         cores.min(2)
     );
     println!("|---|---|---|---|---|---|");
