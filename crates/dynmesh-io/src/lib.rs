@@ -153,6 +153,19 @@ pub(crate) mod test_util {
     use std::path::PathBuf;
     use std::sync::atomic::{AtomicUsize, Ordering};
 
+    /// A small deterministic generator (xorshift64): `next` steps the state and
+    /// returns it.
+    pub struct Rng(pub u64);
+
+    impl Rng {
+        pub fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+    }
+
     /// A fresh, empty directory under the system temp dir.
     pub fn temp_dir(tag: &str) -> PathBuf {
         static N: AtomicUsize = AtomicUsize::new(0);
@@ -228,18 +241,7 @@ pub(crate) mod test_util {
 mod robustness {
     //! Mutated and truncated files of every format: errors, never panics.
     use super::*;
-    use crate::test_util::tricky_sequence;
-
-    /// A small deterministic generator (xorshift).
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            self.0
-        }
-    }
+    use crate::test_util::{tricky_sequence, Rng};
 
     #[test]
     fn mutated_inputs_never_panic() {

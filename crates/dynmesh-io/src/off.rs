@@ -16,6 +16,7 @@ use std::path::Path;
 use dynmesh::Connectivity;
 
 use crate::error::{read_file, write_file, ErrorKind, IoError};
+use crate::scan::lines;
 use crate::text::{append, push_rows};
 use crate::{parse_f32, parse_i64, push_face_checked, tokens, MeshFrame};
 
@@ -44,7 +45,7 @@ pub fn parse_off(bytes: &[u8], path: &Path) -> Result<MeshFrame, IoError> {
     let mut face: Vec<u32> = Vec::with_capacity(8);
     let mut last_line = 0;
 
-    for (i, raw) in crate::scan::lines(bytes).enumerate() {
+    for (i, raw) in lines(bytes).enumerate() {
         let line_no = i + 1;
         let line = match raw.iter().position(|&b| b == b'#') {
             Some(p) => &raw[..p],

@@ -1,9 +1,10 @@
 //! Tokens and numbers of the text readers (OBJ, OFF, ASCII PLY), read from byte slices.
 //!
 //! [`parse_f32`] gives exactly what `f32::from_str` gives, on every input: plain decimal
-//! tokens of up to 19 significant digits whose value is an integer of at most 2^53
-//! times a power of ten within 10^±22, the form nearly every coordinate in a mesh file
-//! takes, are converted here, and every other token goes to std. Parsing floats through
+//! tokens of up to 19 significant digits with a decimal exponent within ±22, the form
+//! nearly every coordinate in a mesh file takes, are converted here (unless their value
+//! lies too near a rounding midpoint between two `f32`s), and every other token goes to
+//! std. Parsing floats through
 //! `str::from_utf8` and `f32::from_str` was a third of reading an OBJ sequence.
 
 /// The lines of `bytes`, split at each `\n` (as `bytes.split(|&b| b == b'\n')`: a
@@ -114,8 +115,9 @@ pub(crate) fn parse_f32(tok: &[u8]) -> Option<f32> {
     }
 }
 
-/// `10^k` for `k` in `0..=22`: every one exact in `f64`.
-const POWERS_OF_TEN: [f64; 23] = [
+/// `10^k` for `k` in `0..=22`: every one exact in `f64` (the float writer's tie test
+/// reads them too).
+pub(crate) const POWERS_OF_TEN: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
@@ -273,6 +275,7 @@ fn eight_digits(v: u64) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_util::Rng;
 
     fn std_f32(tok: &[u8]) -> Option<f32> {
         std::str::from_utf8(tok).ok()?.parse::<f32>().ok()
@@ -368,11 +371,9 @@ mod tests {
             "123456789",
             "1.2345678e-3",
         ];
-        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
         for _ in 0..20_000 {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
+            let x = rng.next();
             let mut line = String::new();
             for k in 0..(x % 6) {
                 let piece = pieces[((x >> (8 + 5 * k)) % pieces.len() as u64) as usize];
@@ -487,13 +488,8 @@ mod tests {
 
     #[test]
     fn random_decimal_tokens_parse_as_std_parses_them() {
-        let mut x = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x
-        };
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let mut next = || rng.next();
         for _ in 0..300_000 {
             let r = next();
             let digits = 1 + (r % 21) as usize;

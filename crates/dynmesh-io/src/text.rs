@@ -202,18 +202,13 @@ pub(crate) fn append(out: &mut String, bytes: Vec<u8>) {
     }
 }
 
-/// `10^0` to `10^14`, exact in `f64`.
-const POWERS_OF_TEN: [f64; 15] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14,
-];
-
 /// Whether `x` lies exactly halfway between `0.digits * 10^k` and the decimal one unit
 /// above it in its last digit: a tie between two shortest candidates. A tie value is
 /// `T * 10^q` for `T = 10 d + 5` (`d` the digits as an integer, `q = k - n - 1`); as an
 /// `f32` it needs `5^(q + 1)` or `5^-q` to divide a significand below `2^24`, so
-/// `-14 <= q <= 9` (and `x` a multiple of `2^-14`), where `10^|q|` and `T < 10^10` are exact in `f64` and one correctly
-/// rounded multiplication or division meets `x` exactly when the tie is real, and only
-/// then. (A tie with the decimal below needs nothing: zmij then took the even of the
+/// `-14 <= q <= 9` (and `x` a multiple of `2^-14`), where `10^|q|` and `T < 10^10` are
+/// exact in `f64` and one correctly rounded multiplication or division meets `x`
+/// exactly when the tie is real, and only then. (A tie with the decimal below needs nothing: zmij then took the even of the
 /// two, which is the larger, as std does.)
 fn halfway_below(x: f32, digits: &[u8], k: i32) -> bool {
     let q = k - digits.len() as i32 - 1;
@@ -223,7 +218,7 @@ fn halfway_below(x: f32, digits: &[u8], k: i32) -> bool {
     let d = digits
         .iter()
         .fold(0u64, |d, &b| d * 10 + u64::from(b - b'0'));
-    let scale = POWERS_OF_TEN[q.unsigned_abs() as usize];
+    let scale = crate::scan::POWERS_OF_TEN[q.unsigned_abs() as usize];
     let t = (10 * d + 5) as f64;
     let v = if q >= 0 { t * scale } else { t / scale };
     v == f64::from(x.abs())
@@ -301,12 +296,9 @@ mod tests {
             }
         }
         // a spread of bit patterns (xorshift), every exponent
-        let mut r = 0x9E37_79B9_7F4A_7C15u64;
+        let mut rng = crate::test_util::Rng(0x9E37_79B9_7F4A_7C15);
         for _ in 0..200_000 {
-            r ^= r << 13;
-            r ^= r >> 7;
-            r ^= r << 17;
-            check(f32::from_bits(r as u32));
+            check(f32::from_bits(rng.next() as u32));
         }
     }
 

@@ -685,10 +685,10 @@ impl<'t> FrameEncoder<'t> {
     /// estimated bits are within [`ESTIMATE_MARGIN`] of the smallest estimate) entropy
     /// coded; the coded trial with the fewest bytes wins, the first on a tie. On such
     /// frames a candidate that keeps losing by far rests for a few frames, and one that
-    /// has stopped winning for longer ([`rest_losers`]). With more than one candidate the trials run on up to
-    /// `threads` threads; the result does not depend on how many. Given the `next`
-    /// frame's input, a small frame whose two smallest trials are close looks ahead
-    /// ([`FrameEncoder::look_ahead`], [`LOOKAHEAD_MARGIN`]).
+    /// has stopped winning for longer ([`rest_losers`]). With more than one candidate
+    /// the trials run on up to `threads` threads; the result does not depend on how
+    /// many. Given the `next` frame's input, a small frame whose two smallest trials
+    /// are close looks ahead ([`FrameEncoder::look_ahead`], [`LOOKAHEAD_MARGIN`]).
     fn encode_frame(
         &mut self,
         input: &[f32],
@@ -706,10 +706,7 @@ impl<'t> FrameEncoder<'t> {
         let usable = |p: &Predictor| prev2.is_some() || !p.is_second_order();
         // the older reference the plan names for this frame, and its trials
         let older = self.plan.get(self.frame).copied().unwrap_or(0);
-        let long = match self.state.reference(older) {
-            Some(frame) if older >= 2 => Some(frame),
-            _ => None,
-        };
+        let long = self.state.reference(older).filter(|_| older >= 2);
         let long_choices: Vec<Choice> = match long {
             // (a spatial predictor does not read the reference)
             Some(_) => self
@@ -737,9 +734,9 @@ impl<'t> FrameEncoder<'t> {
                     .map(|&p| (p, 1))
                     .collect()
             } else {
-                // (all resting while the older reference's trials run: a repeat, such
-                // as the second cycle of a loop, where the previous frame predicts
-                // hundreds of times worse)
+                // (empty where all rest while the older reference's trials run: a
+                // repeat, such as the second cycle of a loop, where the previous frame
+                // predicts hundreds of times worse)
                 awake
             }
         } else {
