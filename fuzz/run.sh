@@ -5,6 +5,8 @@
 # from crates.io when missing). Usage: fuzz/run.sh [SECONDS] [TARGET...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# each stage is announced with the seconds since this script started
+stage() { echo "== $* [${SECONDS}s]"; }
 seconds=${1:-30}
 shift || true
 targets=("$@")
@@ -27,10 +29,11 @@ seed read_ply testdata/fixtures/*.ply
 seed read_pc2 testdata/fixtures/*.pc2
 seed read_mdd testdata/fixtures/*.mdd
 seed read_gltf testdata/gltf/*.gltf assets/fox/Fox.glb
+stage "cargo fuzz build"
 cargo +nightly fuzz build
 for t in "${targets[@]}"; do
   mkdir -p "$corpus/$t"
-  echo "== fuzz $t for ${seconds}s"
+  stage "fuzz $t for ${seconds}s"
   cargo +nightly fuzz run "$t" "$corpus/$t" -- -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 2>&1 \
     | grep -E "^(#[0-9]+.*DONE|Done [0-9]+ runs|==[0-9]+== ERROR|SUMMARY|artifact_prefix|Test unit written)" || true
   if [ -n "$(find fuzz/artifacts/"$t" -type f \( -name 'crash-*' -o -name 'oom-*' -o -name 'timeout-*' \) 2>/dev/null)" ]; then

@@ -6,6 +6,8 @@
 # absent, a failure under CI=true). pytest's exit code is the script's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# each stage is announced with the seconds since this script started
+stage() { echo "== $* [${SECONDS}s]"; }
 ROOT="$PWD"
 PY="${PYTHON:-python3}"
 command -v "$PY" >/dev/null || { echo "$PY not found: install Python 3 (3.9 or newer, with venv)" >&2; exit 1; }
@@ -13,26 +15,26 @@ command -v cargo >/dev/null || { echo "cargo not found: install Rust (stable 1.9
 
 VENV="$ROOT/.venv"
 if [ ! -x "$VENV/bin/python" ]; then
-    echo "== creating $VENV"
+    stage "creating $VENV"
     "$PY" -m venv "$VENV"
 fi
-echo "== pip install maturin pytest numpy matplotlib"
+stage "pip install maturin pytest numpy matplotlib"
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
     "maturin>=1.9,<2" "pytest>=7" "numpy>=1.21" "matplotlib>=3.5"
 
 # build everything against the venv's interpreter (PyO3's build script reads this)
 export PYO3_PYTHON="$VENV/bin/python"
 MANIFEST=crates/dynmesh-py/Cargo.toml
-echo "== cargo fmt --check (dynmesh-py)"
+stage "cargo fmt --check (dynmesh-py)"
 cargo fmt --manifest-path "$MANIFEST" --check
-echo "== cargo clippy (dynmesh-py)"
+stage "cargo clippy (dynmesh-py)"
 cargo clippy --manifest-path "$MANIFEST" --all-targets --locked -- -D warnings
-echo "== maturin develop --release (into .venv)"
+stage "maturin develop --release (into .venv)"
 (
     cd crates/dynmesh-py
     VIRTUAL_ENV="$VENV" PATH="$VENV/bin:$PATH" "$VENV/bin/maturin" develop --release --locked --quiet
 )
-echo "== pytest (dynmesh-py)"
+stage "pytest (dynmesh-py)"
 # exit code 5 (no tests collected) fails the stage like any other failure
 cd crates/dynmesh-py
 exec "$VENV/bin/python" -m pytest tests -ra

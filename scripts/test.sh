@@ -5,14 +5,16 @@
 # pass (they are heavy); the debug pass keeps overflow checks on for everything else.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# each stage is announced with the seconds since this script started
+stage() { echo "== $* [${SECONDS}s]"; }
 command -v cargo >/dev/null || { echo "cargo not found: install Rust (stable 1.95) with rustup" >&2; exit 1; }
-echo "== cargo fmt --check"
+stage "cargo fmt --check"
 cargo fmt --all --check
-echo "== cargo clippy"
+stage "cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
-echo "== cargo test (debug)"
+stage "cargo test (debug)"
 cargo test --workspace --locked
-echo "== cargo test (release, with the dataset tests)"
+stage "cargo test (release, with the dataset tests)"
 cargo test --workspace --release --locked
-echo "== Python package (scripts/test-python.sh)"
+stage "Python package (scripts/test-python.sh)"
 bash scripts/test-python.sh
