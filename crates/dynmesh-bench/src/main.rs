@@ -10,7 +10,8 @@
 //! - `decode`: in-memory decoding of the chicken (and the other per-frame shared
 //!   sequences with `--all`) with the default and the paper's settings, side by side
 //!   with meshoptimizer + zstd on the same quantisation grid; medians of `--reps` runs.
-//! - `encode`: encoding with one fixed predictor and with `auto`.
+//! - `encode`: encoding with one fixed predictor and with `auto`, and with `mvavg` and
+//!   the encoder's searches off (the fastest settings).
 //! - `scaling`: decode and encode throughput of synthetic grids from 1 thousand to 1
 //!   million vertices per frame (traversal and connectivity decoding included).
 //! - `memory`: peak resident memory of the streaming decoder fed from a file, in a child
@@ -287,24 +288,41 @@ fn encode_section(args: &Args) -> Result<(), String> {
     println!("\n## encode (M vertex-frames/s)\n");
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
-        "| sequence | mvavg | angle | elp | auto (the default: mvavg, mvavg2, mvrot-fast), 1 thread | auto, {} threads |",
+        "| sequence | mvavg | angle | elp | auto (the default: mvavg, mvavg2, mvrot-fast), 1 thread | auto, {} threads | mvavg, fastest (`--no-rdo --residual-coding rans --reference-window 1`) |",
         cores.min(2)
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     let seq = load(&args.data, "chicken_crossing")?;
     let vf = (seq.vertex_count() * seq.frame_count()) as f64;
     let mut cells = Vec::new();
-    for (choice, threads) in [
-        (PredictorChoice::Fixed(Predictor::Mvavg), 1),
-        (PredictorChoice::Fixed(Predictor::Angle), 1),
-        (PredictorChoice::Fixed(Predictor::Elp), 1),
-        (EncodeOptions::default().predictor, 1),
-        (EncodeOptions::default().predictor, 0),
+    // the last: the encoder's searches off (no rate-distortion optimisation, no
+    // neighbour or temporal shares, no long-term references): at KG 0.03, 9-23% larger
+    // than the default settings with `mvavg` (docs/optimization-notes.md, session 14)
+    let fastest = EncodeOptions {
+        rdo: false,
+        residual_coding: ResidualCoding::Rans,
+        reference_window: 1,
+        ..EncodeOptions::default()
+    };
+    let auto = EncodeOptions::default().predictor;
+    let mvavg = PredictorChoice::Fixed(Predictor::Mvavg);
+    for (choice, threads, searches) in [
+        (mvavg.clone(), 1, true),
+        (PredictorChoice::Fixed(Predictor::Angle), 1, true),
+        (PredictorChoice::Fixed(Predictor::Elp), 1, true),
+        (auto.clone(), 1, true),
+        (auto, 0, true),
+        (mvavg, 1, false),
     ] {
+        let base = if searches {
+            EncodeOptions::default()
+        } else {
+            fastest.clone()
+        };
         let opts = EncodeOptions {
             predictor: choice,
             threads,
-            ..EncodeOptions::default()
+            ..base
         };
         let t = median_secs(reps, || {
             black_box(dynmesh::encode(&seq, &opts).ok());
