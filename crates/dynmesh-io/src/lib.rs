@@ -53,6 +53,7 @@
 
 pub mod detect;
 pub mod error;
+mod floats;
 pub mod frames_dir;
 pub mod gltf;
 pub mod mdd;

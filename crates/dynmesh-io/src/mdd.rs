@@ -120,14 +120,9 @@ pub fn parse_mdd(bytes: &[u8], path: &Path) -> Result<(PointCache, Option<Timing
             ),
         ));
     }
-    let floats = |b: &[u8]| -> Vec<f32> {
-        b.chunks_exact(4)
-            .map(|c| f32::from_be_bytes([c[0], c[1], c[2], c[3]]))
-            .collect()
-    };
-    let times = floats(&bytes[8..8 + frames * 4]);
-    let positions = floats(&bytes[8 + frames * 4..]);
-    if let Some(i) = positions.iter().position(|x| !x.is_finite()) {
+    let times = crate::floats::f32s_be(&bytes[8..8 + frames * 4]);
+    let positions = crate::floats::f32s_be(&bytes[8 + frames * 4..]);
+    if let Some(i) = crate::floats::first_non_finite(&positions) {
         return Err(err(
             ErrorKind::NonFinite,
             format!(
@@ -157,11 +152,7 @@ pub fn parse_mdd(bytes: &[u8], path: &Path) -> Result<(PointCache, Option<Timing
 pub fn parse_mdd_times(bytes: &[u8]) -> Option<Vec<f32>> {
     let frames = usize::try_from(i32::from_be_bytes(bytes.get(0..4)?.try_into().ok()?)).ok()?;
     let b = bytes.get(8..8 + frames.checked_mul(4)?)?;
-    Some(
-        b.chunks_exact(4)
-            .map(|c| f32::from_be_bytes([c[0], c[1], c[2], c[3]]))
-            .collect(),
-    )
+    Some(crate::floats::f32s_be(b))
 }
 
 /// Reads `path` with faces from the mesh file `mesh` (OBJ, OFF or PLY), or from
@@ -300,5 +291,16 @@ mod tests {
         neg[0..4].copy_from_slice(&(-1i32).to_be_bytes());
         assert_eq!(parse_mdd(&neg, p).unwrap_err().kind(), ErrorKind::BadHeader);
         assert_eq!(parse_mdd_times(&good).map(|t| t.len()), Some(3));
+        // a coordinate that is not finite names its frame, vertex and byte: frame 1,
+        // vertex 5, z, after the 8-byte header and 3 frame times
+        let mut nan = good.clone();
+        let o = 8 + 3 * 4 + ((8 + 5) * 3 + 2) * 4;
+        nan[o..o + 4].copy_from_slice(&f32::INFINITY.to_be_bytes());
+        let e = parse_mdd(&nan, p).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::NonFinite);
+        assert_eq!(
+            e.to_string(),
+            "x.mdd: frame 1: vertex 5: coordinate is not a finite number (byte 184)"
+        );
     }
 }

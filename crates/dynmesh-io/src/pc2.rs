@@ -111,11 +111,8 @@ pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<PointCache, IoError> {
         ));
     }
     let body = &bytes[HEADER_LEN..];
-    let positions: Vec<f32> = body
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
-    if let Some(i) = positions.iter().position(|x| !x.is_finite()) {
+    let positions = crate::floats::f32s_le(body);
+    if let Some(i) = crate::floats::first_non_finite(&positions) {
         let frame = i / (points * 3).max(1);
         return Err(err(
             ErrorKind::NonFinite,

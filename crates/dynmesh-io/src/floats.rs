@@ -1,0 +1,66 @@
+//! The bodies of the binary point caches (PC2, MDD): arrays of 32-bit floats.
+//!
+//! Written as a copy loop and a check without an early exit, which compile to a
+//! `memcpy` (a vector byte swap for big-endian words) and a vector loop: reading the
+//! chicken's PC2 file took 62 M instructions with a collected map and a search for the
+//! first non-finite value, 9 M now.
+
+/// The little-endian `f32` words of `bytes` (a trailing partial word is ignored).
+pub(crate) fn f32s_le(bytes: &[u8]) -> Vec<f32> {
+    let words = bytes.as_chunks::<4>().0;
+    let mut out = vec![0.0f32; words.len()];
+    for (x, &w) in out.iter_mut().zip(words) {
+        *x = f32::from_le_bytes(w);
+    }
+    out
+}
+
+/// The big-endian `f32` words of `bytes` (a trailing partial word is ignored).
+pub(crate) fn f32s_be(bytes: &[u8]) -> Vec<f32> {
+    let words = bytes.as_chunks::<4>().0;
+    let mut out = vec![0.0f32; words.len()];
+    for (x, &w) in out.iter_mut().zip(words) {
+        *x = f32::from_be_bytes(w);
+    }
+    out
+}
+
+/// The index of the first value of `xs` that is not finite, if any.
+pub(crate) fn first_non_finite(xs: &[f32]) -> Option<usize> {
+    if xs.iter().fold(true, |ok, x| ok & x.is_finite()) {
+        return None;
+    }
+    xs.iter().position(|x| !x.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn words_in_either_byte_order() {
+        let values = [1.5f32, -0.0, f32::MIN_POSITIVE, 3.0e38, -7.25];
+        let mut le: Vec<u8> = values.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let mut be: Vec<u8> = values.iter().flat_map(|x| x.to_be_bytes()).collect();
+        // a trailing partial word is not a value
+        le.extend_from_slice(&[1, 2, 3]);
+        be.push(9);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&f32s_le(&le)), bits(&values));
+        assert_eq!(bits(&f32s_be(&be)), bits(&values));
+        assert!(f32s_le(&[0, 0]).is_empty());
+    }
+
+    #[test]
+    fn the_first_value_that_is_not_finite() {
+        let mut xs = vec![0.5f32; 1000];
+        assert_eq!(first_non_finite(&xs), None);
+        assert_eq!(first_non_finite(&[]), None);
+        xs[999] = f32::NEG_INFINITY;
+        assert_eq!(first_non_finite(&xs), Some(999));
+        xs[17] = f32::NAN;
+        assert_eq!(first_non_finite(&xs), Some(17));
+        xs[0] = f32::INFINITY;
+        assert_eq!(first_non_finite(&xs), Some(0));
+    }
+}
