@@ -357,16 +357,43 @@ impl Sequence {
 
     /// The axis-aligned bounding box over all frames: `(min, max)`.
     pub fn bounding_box(&self) -> ([f32; 3], [f32; 3]) {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for p in self.positions.chunks_exact(3) {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
+        // four vertices at a time in twelve lanes (lane j holds axis j % 3), which
+        // compile to vector min and max: 11 instructions a coordinate in order, about
+        // 1 so. The positions are finite, so min and max are exact and the lanes can
+        // disagree with the order only on the sign of a zero: where a bound is zero,
+        // the bounds are taken in order
+        let (blocks, rest) = self.positions.as_chunks::<12>();
+        let mut lanes_lo = [f32::INFINITY; 12];
+        let mut lanes_hi = [f32::NEG_INFINITY; 12];
+        for b in blocks {
+            for j in 0..12 {
+                lanes_lo[j] = lanes_lo[j].min(b[j]);
+                lanes_hi[j] = lanes_hi[j].max(b[j]);
             }
+        }
+        let (mut lo, mut hi) = bounds_in_order(rest);
+        for j in 0..12 {
+            lo[j % 3] = lo[j % 3].min(lanes_lo[j]);
+            hi[j % 3] = hi[j % 3].max(lanes_hi[j]);
+        }
+        if lo.iter().chain(&hi).any(|&x| x == 0.0) {
+            return bounds_in_order(&self.positions);
         }
         (lo, hi)
     }
+}
+
+/// The per-axis min and max of `positions` (x y z per vertex), taken in order.
+fn bounds_in_order(positions: &[f32]) -> ([f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in positions.chunks_exact(3) {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
 }
 
 /// Checks face sizes and index ranges.
@@ -395,6 +422,43 @@ mod tests {
 
     fn quad() -> Connectivity {
         Connectivity::from_polygons(&[vec![0u32, 1, 2, 3]])
+    }
+
+    #[test]
+    fn bounding_box_is_the_in_order_bounds_bit_for_bit() {
+        // vertex counts around the four-vertex blocks; values of both signs, or only
+        // zeros of either sign and positive (a zero min) or negative ones (a zero max)
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for vertices in [1usize, 3, 4, 5, 8, 13, 100] {
+            for kind in 0..3 {
+                let positions: Vec<f32> = (0..vertices * 3 * 2)
+                    .map(|_| {
+                        let r = next();
+                        let x = (r >> 40) as f32 / 1000.0;
+                        match (kind, r % 4) {
+                            (0, _) => x - 8000.0,
+                            (_, 0) => 0.0,
+                            (_, 1) => -0.0,
+                            (1, _) => x + 1.0,
+                            _ => -x - 1.0,
+                        }
+                    })
+                    .collect();
+                let c = Connectivity::from_polygons(&[vec![0u32, 0, 0]]);
+                let seq = Sequence::new(vertices, c, positions.clone()).unwrap();
+                let (lo, hi) = seq.bounding_box();
+                let (want_lo, want_hi) = bounds_in_order(&positions);
+                let bits = |v: [f32; 3]| v.map(f32::to_bits);
+                assert_eq!(bits(lo), bits(want_lo), "{vertices} {kind}");
+                assert_eq!(bits(hi), bits(want_hi), "{vertices} {kind}");
+            }
+        }
     }
 
     #[test]
