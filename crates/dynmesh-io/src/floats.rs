@@ -1,9 +1,9 @@
 //! The bodies of the binary point caches (PC2, MDD): arrays of 32-bit floats.
 //!
-//! Written as a copy loop and a check without an early exit, which compile to a
-//! `memcpy` (a vector byte swap for big-endian words) and a vector loop: reading the
-//! chicken's PC2 file took 62 M instructions with a collected map and a search for the
-//! first non-finite value, 9 M now.
+//! Written as copy loops over fixed-size words and a check without an early exit,
+//! which compile to a `memcpy` (a vector byte swap for big-endian words) and a vector
+//! loop: reading the chicken's PC2 file took 62 M instructions with a collected map
+//! and a search for the first non-finite value, 9 M now.
 
 /// The little-endian `f32` words of `bytes` (a trailing partial word is ignored).
 pub(crate) fn f32s_le(bytes: &[u8]) -> Vec<f32> {
@@ -23,6 +23,25 @@ pub(crate) fn f32s_be(bytes: &[u8]) -> Vec<f32> {
         *x = f32::from_be_bytes(w);
     }
     out
+}
+
+/// Appends `xs` to `out` as little-endian `f32` words (a copy loop over fixed-size
+/// words, a `memcpy`; pushing each word's bytes took 14 instructions a word).
+pub(crate) fn extend_le(out: &mut Vec<u8>, xs: &[f32]) {
+    let start = out.len();
+    out.resize(start + 4 * xs.len(), 0);
+    for (w, x) in out[start..].as_chunks_mut::<4>().0.iter_mut().zip(xs) {
+        *w = x.to_le_bytes();
+    }
+}
+
+/// Appends `xs` to `out` as big-endian `f32` words (a vector byte swap).
+pub(crate) fn extend_be(out: &mut Vec<u8>, xs: &[f32]) {
+    let start = out.len();
+    out.resize(start + 4 * xs.len(), 0);
+    for (w, x) in out[start..].as_chunks_mut::<4>().0.iter_mut().zip(xs) {
+        *w = x.to_be_bytes();
+    }
 }
 
 /// The index of the first value of `xs` that is not finite, if any.
@@ -49,6 +68,14 @@ mod tests {
         assert_eq!(bits(&f32s_le(&le)), bits(&values));
         assert_eq!(bits(&f32s_be(&be)), bits(&values));
         assert!(f32s_le(&[0, 0]).is_empty());
+        // and back, after what is already there
+        let mut out = vec![7u8];
+        extend_le(&mut out, &values);
+        assert_eq!(out[1..], le[..le.len() - 3]);
+        let mut out = vec![7u8];
+        extend_be(&mut out, &values);
+        assert_eq!(out[1..], be[..be.len() - 1]);
+        assert_eq!(out[0], 7);
     }
 
     #[test]

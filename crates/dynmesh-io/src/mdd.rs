@@ -191,9 +191,7 @@ pub fn mdd_bytes(seq: &Sequence) -> Result<Vec<u8>, String> {
         let ti = (f64::from(t.start) + i as f64 * f64::from(t.step)) as f32;
         out.extend_from_slice(&ti.to_be_bytes());
     }
-    for x in seq.positions() {
-        out.extend_from_slice(&x.to_be_bytes());
-    }
+    crate::floats::extend_be(&mut out, seq.positions());
     Ok(out)
 }
 

@@ -199,9 +199,7 @@ pub fn pc2_bytes(seq: &Sequence) -> Result<Vec<u8>, String> {
     out.extend_from_slice(&t.start.to_le_bytes());
     out.extend_from_slice(&t.step.to_le_bytes());
     out.extend_from_slice(&samples.to_le_bytes());
-    for x in seq.positions() {
-        out.extend_from_slice(&x.to_le_bytes());
-    }
+    crate::floats::extend_le(&mut out, seq.positions());
     Ok(out)
 }
 

@@ -609,9 +609,7 @@ pub fn ply_bytes(positions: &[f32], conn: &Connectivity, binary: bool) -> Vec<u8
     if binary {
         out.reserve(200 + positions.len() * 4 + conn.face_count() + conn.corner_count() * 4);
         let (big_faces, _) = header(&mut out, "binary_little_endian", v, conn);
-        for x in positions {
-            out.extend_from_slice(&x.to_le_bytes());
-        }
+        crate::floats::extend_le(&mut out, positions);
         for f in conn.faces() {
             if big_faces {
                 out.extend_from_slice(&(f.len() as u32).to_le_bytes());
