@@ -1,47 +1,51 @@
-//! The bodies of the binary point caches (PC2, MDD): arrays of 32-bit floats.
+//! Arrays of 32-bit floats in binary files: the bodies of the point caches (PC2, MDD)
+//! and binary PLY's positions.
 //!
 //! Written as copy loops over fixed-size words and a check without an early exit,
 //! which compile to a `memcpy` (a vector byte swap for big-endian words) and a vector
 //! loop: reading the chicken's PC2 file took 62 M instructions with a collected map
-//! and a search for the first non-finite value, 9 M now.
+//! and a search for the first non-finite value, 9 M now; writing took 14 instructions
+//! a word when each word's bytes were pushed.
 
-/// The little-endian `f32` words of `bytes` (a trailing partial word is ignored).
-pub(crate) fn f32s_le(bytes: &[u8]) -> Vec<f32> {
+/// The words of `bytes` as floats by `word` (a trailing partial word is ignored).
+#[inline]
+fn f32s(bytes: &[u8], word: impl Fn([u8; 4]) -> f32) -> Vec<f32> {
     let words = bytes.as_chunks::<4>().0;
     let mut out = vec![0.0f32; words.len()];
     for (x, &w) in out.iter_mut().zip(words) {
-        *x = f32::from_le_bytes(w);
+        *x = word(w);
     }
     out
+}
+
+/// Appends `xs` to `out` as words by `word`.
+#[inline]
+fn extend(out: &mut Vec<u8>, xs: &[f32], word: impl Fn(f32) -> [u8; 4]) {
+    let start = out.len();
+    out.resize(start + 4 * xs.len(), 0);
+    for (w, &x) in out[start..].as_chunks_mut::<4>().0.iter_mut().zip(xs) {
+        *w = word(x);
+    }
+}
+
+/// The little-endian `f32` words of `bytes` (a trailing partial word is ignored).
+pub(crate) fn f32s_le(bytes: &[u8]) -> Vec<f32> {
+    f32s(bytes, f32::from_le_bytes)
 }
 
 /// The big-endian `f32` words of `bytes` (a trailing partial word is ignored).
 pub(crate) fn f32s_be(bytes: &[u8]) -> Vec<f32> {
-    let words = bytes.as_chunks::<4>().0;
-    let mut out = vec![0.0f32; words.len()];
-    for (x, &w) in out.iter_mut().zip(words) {
-        *x = f32::from_be_bytes(w);
-    }
-    out
+    f32s(bytes, f32::from_be_bytes)
 }
 
-/// Appends `xs` to `out` as little-endian `f32` words (a copy loop over fixed-size
-/// words, a `memcpy`; pushing each word's bytes took 14 instructions a word).
+/// Appends `xs` to `out` as little-endian `f32` words.
 pub(crate) fn extend_le(out: &mut Vec<u8>, xs: &[f32]) {
-    let start = out.len();
-    out.resize(start + 4 * xs.len(), 0);
-    for (w, x) in out[start..].as_chunks_mut::<4>().0.iter_mut().zip(xs) {
-        *w = x.to_le_bytes();
-    }
+    extend(out, xs, f32::to_le_bytes);
 }
 
-/// Appends `xs` to `out` as big-endian `f32` words (a vector byte swap).
+/// Appends `xs` to `out` as big-endian `f32` words.
 pub(crate) fn extend_be(out: &mut Vec<u8>, xs: &[f32]) {
-    let start = out.len();
-    out.resize(start + 4 * xs.len(), 0);
-    for (w, x) in out[start..].as_chunks_mut::<4>().0.iter_mut().zip(xs) {
-        *w = x.to_be_bytes();
-    }
+    extend(out, xs, f32::to_be_bytes);
 }
 
 /// The index of the first value of `xs` that is not finite, if any.

@@ -358,10 +358,10 @@ impl Sequence {
     /// The axis-aligned bounding box over all frames: `(min, max)`.
     pub fn bounding_box(&self) -> ([f32; 3], [f32; 3]) {
         // four vertices at a time in twelve lanes (lane j holds axis j % 3), which
-        // compile to vector min and max: 11 instructions a coordinate in order, about
-        // 1 so. The positions are finite, so min and max are exact and the lanes can
-        // disagree with the order only on the sign of a zero: where a bound is zero,
-        // the bounds are taken in order
+        // compile to vector min and max: 11 instructions a coordinate in order, 3.7 so
+        // (the chicken). The positions are finite, so min and max are exact and the
+        // lanes can disagree with the order only on the sign of a zero: where a bound
+        // is zero, the bounds are taken in order
         let (blocks, rest) = self.positions.as_chunks::<12>();
         let mut lanes_lo = [f32::INFINITY; 12];
         let mut lanes_hi = [f32::NEG_INFINITY; 12];
