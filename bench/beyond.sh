@@ -7,6 +7,10 @@
 #                      rate-distortion optimised, long-term references)
 #   NAME.blend.json    blend, rANS residuals, rate-distortion optimised
 #   NAME.new.json      blend, context residuals, rounding to the nearest index (idea 2)
+#   NAME.norot.json    the default without mvrot-fast (auto over mvavg, mvavg2): what the
+#                      default would give up for decoding speed (session 15)
+#   NAME.fastest.json  mvavg alone, rans residuals, no RDO, previous frame only: the
+#                      configuration with the cheapest entropy stage and predictor
 # Usage: bash bench/beyond.sh [BITS]; then python3 bench/beyond_table.py [SUFFIX]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,5 +28,8 @@ for s in chicken_crossing cow_elastic_cowheavy dance_briceno horse_gallop_sumner
     sweep --predictors auto >"$OUT/$name.default.json"
     sweep --predictors blend >"$OUT/$name.blend.json"
     sweep --predictors blend --residual-coding context --no-rdo >"$OUT/$name.new.json"
+    sweep --predictors auto --auto-set mvavg,mvavg2 >"$OUT/$name.norot.json"
+    sweep --predictors mvavg --residual-coding rans --no-rdo --reference-window 1 \
+        >"$OUT/$name.fastest.json"
     echo "$name done"
 done
