@@ -9,7 +9,9 @@
 //! Sections (`--only NAME`, repeatable):
 //! - `decode`: in-memory decoding of the chicken (and the other per-frame shared
 //!   sequences with `--all`) with the default and the paper's settings, side by side
-//!   with meshoptimizer + zstd on the same quantisation grid; medians of `--reps` runs.
+//!   with meshoptimizer + zstd on the same quantisation grid and with a speed-first
+//!   sketch of a predictive decoder (`speed_first.rs`: what decoding at 50 M
+//!   vertex-frames/s would leave of the compression); medians of `--reps` runs.
 //! - `encode`: encoding with one fixed predictor and with `auto`, and with `mvavg` and
 //!   the encoder's searches off (the fastest settings).
 //! - `scaling`: decode and encode throughput of synthetic grids from 1 thousand to 1
@@ -23,6 +25,7 @@
 
 mod memory;
 mod peer;
+mod speed_first;
 mod synthetic;
 
 use std::hint::black_box;
@@ -197,6 +200,8 @@ pub fn decode_all(bytes: &[u8]) -> Result<usize, String> {
     Ok(n)
 }
 
+/// The decode table's "paper setting": the paper's residual coding (v1), connectivity
+/// coding and first-frame predictor, with the default's auto candidates.
 fn paper_options() -> EncodeOptions {
     EncodeOptions {
         residual_coding: ResidualCoding::V1,
@@ -221,8 +226,8 @@ const DECODE_SEQUENCES: [&str; 6] = [
 
 fn decode_section(args: &Args) -> Result<(), String> {
     println!("\n## decode (M vertex-frames/s; bytes of the frames, connectivity excluded)\n");
-    println!("| sequence | V × F | dynmesh default | dynmesh paper setting | meshopt+zstd | default / meshopt | default, `decode()` on 2 threads | default bpvf | meshopt bpvf |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("| sequence | V × F | dynmesh default | dynmesh paper setting | meshopt+zstd | default / meshopt | default, `decode()` on 2 threads | speed-first sketch | default bpvf | paper setting bpvf | meshopt bpvf | sketch bpvf |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let names: &[&str] = if args.all {
         &DECODE_SEQUENCES
     } else {
@@ -233,13 +238,14 @@ fn decode_section(args: &Args) -> Result<(), String> {
         let vf = (seq.vertex_count() * seq.frame_count()) as f64;
         let (default_bytes, stats) =
             encode_with_stats(&seq, &EncodeOptions::default()).map_err(|e| e.to_string())?;
-        let (paper_bytes, _) =
+        let (paper_bytes, paper_stats) =
             encode_with_stats(&seq, &paper_options()).map_err(|e| e.to_string())?;
         let (lo, _) = seq.bounding_box();
         let peer = peer::MeshoptZstd::encode(&seq, lo.map(f64::from), stats.step)?;
+        let sketch = speed_first::SpeedFirst::encode(&seq, stats.step);
         let mut out = Vec::new();
         // interleave the codecs run by run, so that machine load hits them alike
-        let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+        let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
         let pipelined = DecodeOptions {
             threads: 2,
             ..DecodeOptions::default()
@@ -260,15 +266,20 @@ fn decode_section(args: &Args) -> Result<(), String> {
             times[3].push(median_secs(1, || {
                 black_box(dynmesh::decode(&default_bytes, &pipelined).ok());
             }));
+            times[4].push(median_secs(1, || {
+                sketch.decode(&mut out, |f| {
+                    black_box(f);
+                });
+            }));
         }
         let med = |t: &mut Vec<f64>| {
             t.sort_by(f64::total_cmp);
             t[t.len() / 2]
         };
-        let [d, p, m, t2] = times.each_mut().map(med);
+        let [d, p, m, t2, sk] = times.each_mut().map(med);
         let bpvf = |bytes: usize| bytes as f64 * 8.0 / vf;
         println!(
-            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {:.3} | {:.3} |",
+            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} |",
             seq.vertex_count(),
             seq.frame_count(),
             mvf(vf, d),
@@ -276,8 +287,11 @@ fn decode_section(args: &Args) -> Result<(), String> {
             mvf(vf, m),
             m / d,
             mvf(vf, t2),
+            mvf(vf, sk),
             bpvf(stats.bytes_frames),
+            bpvf(paper_stats.bytes_frames),
             bpvf(peer.len()),
+            bpvf(sketch.len()),
         );
     }
     Ok(())
