@@ -21,6 +21,7 @@
 //! Sizes count what a container would need: the 16-bit rANS words, the three final
 //! states, the raw bits rounded up to bytes and four bytes of lengths per frame.
 
+use dynmesh::format::bytes::{unzigzag, zigzag};
 use dynmesh::{Sequence, Traversal};
 
 const PROB_BITS: u32 = 12;
@@ -174,14 +175,6 @@ fn tokenise(z: u32) -> (u32, u32, u32) {
     }
 }
 
-fn zigzag(r: i32) -> u32 {
-    ((r << 1) ^ (r >> 31)) as u32
-}
-
-fn unzigzag(z: u32) -> i32 {
-    ((z >> 1) as i32) ^ -((z & 1) as i32)
-}
-
 /// Raw bits, least significant first, in 64-bit words.
 #[derive(Default)]
 struct BitWriter {
@@ -200,9 +193,10 @@ impl BitWriter {
         let value = u64::from(value);
         self.acc |= value << self.used;
         if self.used + bits >= 64 {
+            // `used` is above 32 here (a value has at most 31 bits): `taken` < 64
             self.words.push(self.acc);
             let taken = 64 - self.used;
-            self.acc = if taken == 64 { 0 } else { value >> taken };
+            self.acc = value >> taken;
             self.used = bits - taken;
         } else {
             self.used += bits;
@@ -237,14 +231,10 @@ impl BitReader<'_> {
                 self.next += 1;
                 self.left = 64;
             }
+            // at most 31 bits (`bits` < 32)
             let take = (bits - got).min(self.left);
-            let mask = if take == 64 {
-                u64::MAX
-            } else {
-                (1u64 << take) - 1
-            };
-            value |= (self.acc & mask) << got;
-            self.acc = if take == 64 { 0 } else { self.acc >> take };
+            value |= (self.acc & ((1u64 << take) - 1)) << got;
+            self.acc >>= take;
             self.left -= take;
             got += take;
         }
@@ -274,7 +264,7 @@ impl SpeedFirst {
                 for a in 0..3 {
                     let index = ((f64::from(x[a]) - p[a]) / step).round().clamp(-1e9, 1e9);
                     cur[i * 3 + a] = p[a] + index * step;
-                    let (token, bits, value) = tokenise(zigzag(index as i32));
+                    let (token, bits, value) = tokenise(zigzag(index as i64) as u32);
                     counts[a][token as usize] += 1;
                     raw.put(value, bits);
                     tokens.push(token as u8);
@@ -338,7 +328,7 @@ impl SpeedFirst {
                     } else {
                         raw.escape(token)
                     };
-                    offset[a] = f64::from(unzigzag(z)) * self.step;
+                    offset[a] = unzigzag(u64::from(z)) as f64 * self.step;
                 }
                 let p = s.predict(i, &cur, &prev, &mut sums, t == 0);
                 let c = &mut cur[i * 3..i * 3 + 3];
@@ -390,7 +380,7 @@ mod tests {
 
     #[test]
     fn every_coordinate_decodes_within_half_a_step() {
-        // a strip of quads, moving, with one vertex far away (escapes of every length)
+        // a strip of quads, moving, with one vertex far away (escapes with raw bits)
         let mut tris = Vec::new();
         for i in 0..8u32 {
             tris.push([2 * i, 2 * i + 1, 2 * i + 3]);
@@ -448,8 +438,8 @@ mod tests {
             i32::MAX,
             i32::MIN,
         ] {
-            let z = zigzag(r);
-            assert_eq!(unzigzag(z), r);
+            let z = zigzag(i64::from(r)) as u32;
+            assert_eq!(unzigzag(u64::from(z)), i64::from(r));
             let (token, bits, value) = tokenise(z);
             assert!((token as usize) < TOKENS);
             let mut w = BitWriter::default();
