@@ -1,7 +1,7 @@
 """Ratio of an encoder's geometry bpvf to the paper's auto at equal KG (kg, per-frame
 centroid), interpolated linearly in (log KG, bpvf) between measured bits, like peers.md.
 Usage: python3 bench/beyond_table.py [DIR] [SUFFIX]; SUFFIX picks NAME.SUFFIX.json
-(default, blend, new, norot or fastest; see bench/beyond.sh)."""
+(default, norot or fastest; blend and new are pre-1.0 runs; see bench/beyond.sh)."""
 import json, math, sys, glob, os
 D = sys.argv[1] if len(sys.argv) > 1 else "docs/results/beyond"
 SUFFIX = sys.argv[2] if len(sys.argv) > 2 else "default"

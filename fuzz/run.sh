@@ -11,7 +11,7 @@ seconds=${1:-30}
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(decode decode_split roundtrip read_obj read_off read_ply read_pc2 read_mdd read_gltf)
+  targets=(decode decode_split seek roundtrip read_obj read_off read_ply read_pc2 read_mdd read_gltf)
 fi
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --version 0.13.2
 corpus=fuzz/corpus
@@ -21,8 +21,9 @@ seed() { # seed DIR FILES...
   mkdir -p "$dir"
   for f in "$@"; do [ -f "$f" ] && cp -n "$f" "$dir/" || true; done
 }
-seed decode testdata/golden/v*/*.dmc
-seed decode_split testdata/golden/v*/*.dmc
+seed decode testdata/golden/1.0/*.dmc
+seed decode_split testdata/golden/1.0/*.dmc
+seed seek testdata/golden/1.0/*.dmc
 seed read_obj testdata/fixtures/*.obj
 seed read_off testdata/fixtures/*.off
 seed read_ply testdata/fixtures/*.ply

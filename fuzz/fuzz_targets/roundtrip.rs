@@ -1,12 +1,13 @@
 //! Arbitrary small meshes and motions encode, and decode within the encoder's error
-//! bound (or are refused with an error, never a panic); every residual coding, both
-//! traversals and long-term reference windows.
+//! bound (or are refused with an error, never a panic); both residual codings,
+//! long-term reference windows, key frames with and without the seek index, and a seek
+//! to an arbitrary frame giving the frame that front-to-back decoding gives.
 #![no_main]
 
 use arbitrary::Arbitrary;
 use dynmesh::{
-    decode, encode_with_stats, Connectivity, ConnectivityCoding, DecodeOptions, EncodeOptions,
-    Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence, TraversalKind,
+    decode, encode_with_stats, Connectivity, DecodeOptions, Decoder, EncodeOptions,
+    KeyframeInterval, Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -18,11 +19,12 @@ struct Input {
     frames: u8,
     bits: u8,
     predictor: u8,
-    connectivity: u8,
-    coding: u8,
-    traversal: bool,
+    coding: bool,
     no_rdo: bool,
     window: u8,
+    keyframes: u8,
+    no_index: bool,
+    seek: u8,
 }
 
 fuzz_target!(|input: Input| {
@@ -50,42 +52,28 @@ fuzz_target!(|input: Input| {
     let Ok(seq) = Sequence::new(v, Connectivity::from_polygons(&faces), positions) else {
         return;
     };
-    let predictor = match input.predictor % 14 {
+    let predictor = match input.predictor % 12 {
         6 => PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
         7 => PredictorChoice::Fixed(Predictor::Mvavg2),
         8 => PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg, Predictor::Mvavg2]),
-        9 => PredictorChoice::Fixed(Predictor::Mvrot),
-        10 => PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Mvavg2, Predictor::Mvrot]),
-        11 => PredictorChoice::Fixed(Predictor::MvrotFast),
-        12 => PredictorChoice::Auto(vec![
+        9 => PredictorChoice::Fixed(Predictor::MvrotFast),
+        10 => PredictorChoice::Auto(vec![
             Predictor::Mvavg,
             Predictor::Mvavg2,
             Predictor::MvrotFast,
         ]),
-        13 => PredictorChoice::Fixed(Predictor::MultiParallelogram),
+        11 => PredictorChoice::Fixed(Predictor::MultiParallelogram),
         p => PredictorChoice::Fixed(Predictor::ALL[usize::from(p) % 5]),
     };
     let options = EncodeOptions {
         quantisation: Quantisation::Bits(u32::from(input.bits % 30) + 1),
         predictor,
-        connectivity: match input.connectivity % 3 {
-            0 => ConnectivityCoding::Degree,
-            1 => ConnectivityCoding::Compressed,
-            _ => ConnectivityCoding::Simple,
-        },
-        residual_coding: match input.coding % 5 {
-            0 => ResidualCoding::V1,
-            1 => ResidualCoding::Context,
-            2 => ResidualCoding::Rans,
-            3 => ResidualCoding::RansNeighbour,
-            _ => ResidualCoding::RansTemporal,
+        residual_coding: if input.coding {
+            ResidualCoding::V1
+        } else {
+            ResidualCoding::RansTemporal
         },
         rdo: !input.no_rdo,
-        traversal: if input.traversal {
-            TraversalKind::DecodingOrder
-        } else {
-            TraversalKind::RegionGrowing
-        },
         // long-term references: the encoder's choice, none, or explicit windows
         reference_window: match input.window % 4 {
             0 => 0,
@@ -93,6 +81,11 @@ fuzz_target!(|input: Input| {
             2 => 2,
             _ => 256,
         },
+        keyframe_interval: match input.keyframes % 4 {
+            0 => KeyframeInterval::None,
+            k => KeyframeInterval::Frames(u32::from(k)),
+        },
+        index: !input.no_index,
         ..EncodeOptions::default()
     };
     let Ok((bytes, stats)) = encode_with_stats(&seq, &options) else {
@@ -113,4 +106,14 @@ fuzz_target!(|input: Input| {
             stats.step
         );
     }
+    // a seek gives the frame front-to-back decoding gives
+    let f = usize::from(input.seek) % frames;
+    let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).expect("header");
+    dec.seek(f).expect("a seek in the encoder's own stream");
+    let mut frame = vec![0.0f32; dec.frame_len()];
+    assert!(dec.next_frame_into(&mut frame).expect("the frame sought"));
+    assert!(frame
+        .iter()
+        .zip(back.frame(f))
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
 });

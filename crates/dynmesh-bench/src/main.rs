@@ -33,8 +33,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use dynmesh::{
-    encode_with_stats, DecodeOptions, Decoder, EncodeOptions, Predictor, PredictorChoice,
-    ResidualCoding, Sequence,
+    encode_with_stats, DecodeOptions, Decoder, EncodeOptions, Predictor, PredictorChoice, Sequence,
 };
 
 struct Args {
@@ -45,7 +44,7 @@ struct Args {
     max_vertices: usize,
 }
 
-const SECTIONS: [&str; 4] = ["decode", "encode", "scaling", "memory"];
+const SECTIONS: [&str; 5] = ["decode", "encode", "threads", "scaling", "memory"];
 
 fn parse_args() -> Result<Args, String> {
     let mut a = Args {
@@ -133,7 +132,7 @@ fn main() {
 fn run() -> Result<(), String> {
     let args = parse_args()?;
     let on = |s: &str| args.only.is_empty() || args.only.iter().any(|o| o == s);
-    if (on("decode") || on("encode") || on("memory")) && !args.data.is_dir() {
+    if (on("decode") || on("encode") || on("threads") || on("memory")) && !args.data.is_dir() {
         return Err(format!(
             "{} is not a directory: pass --data DIR (the shared datasets) or --only scaling",
             args.data.display()
@@ -150,11 +149,88 @@ fn run() -> Result<(), String> {
     if on("encode") {
         encode_section(&args)?;
     }
+    if on("threads") {
+        threads_section(&args)?;
+    }
     if on("scaling") {
         scaling_section(&args)?;
     }
     if on("memory") {
         memory::section(&args.data)?;
+    }
+    Ok(())
+}
+
+/// One and two threads side by side (the default encoder and its key frames; each
+/// repetition runs one thread, then two): `decode` (whole sequence in memory) and
+/// `encode`, in M vertex-frames/s, and the ratio. The outputs are checked to be the same
+/// bit for bit.
+fn threads_section(args: &Args) -> Result<(), String> {
+    println!();
+    println!("## threads: the default encoder (key frames every 5 s), medians of {} runs, 1 and 2 threads interleaved", args.reps);
+    println!();
+    println!("| sequence | V | F | segments | decode 1 | decode 2 | ratio | encode 1 | encode 2 | ratio |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for name in [
+        "chicken_crossing",
+        "cow_elastic_cowheavy",
+        "dance_briceno",
+        "dembones_bone_alembic",
+    ] {
+        let seq = load(&args.data, name)?;
+        let vf = (seq.vertex_count() * seq.frame_count()) as f64;
+        let with = |threads| EncodeOptions {
+            threads,
+            ..EncodeOptions::default()
+        };
+        let (bytes, stats) =
+            dynmesh::encode_with_stats(&seq, &with(1)).map_err(|e| e.to_string())?;
+        let two = dynmesh::encode(&seq, &with(2)).map_err(|e| e.to_string())?;
+        if two != bytes {
+            return Err(format!("{name}: two encoder threads wrote another stream"));
+        }
+        let dec = |threads| DecodeOptions {
+            threads,
+            ..DecodeOptions::default()
+        };
+        let a = dynmesh::decode(&bytes, &dec(1)).map_err(|e| e.to_string())?;
+        let b = dynmesh::decode(&bytes, &dec(2)).map_err(|e| e.to_string())?;
+        if a != b {
+            return Err(format!("{name}: two decoder threads decoded other frames"));
+        }
+        let (mut d, mut e) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
+        for _ in 0..args.reps {
+            for (t, threads) in [1, 2].into_iter().enumerate() {
+                d[t].push(median_secs(1, || {
+                    black_box(dynmesh::decode(&bytes, &dec(threads)).ok());
+                }));
+            }
+        }
+        for _ in 0..encode_reps(args.reps) {
+            for (t, threads) in [1, 2].into_iter().enumerate() {
+                e[t].push(median_secs(1, || {
+                    black_box(dynmesh::encode(&seq, &with(threads)).ok());
+                }));
+            }
+        }
+        let med = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let [d1, d2] = d.map(med);
+        let [e1, e2] = e.map(med);
+        println!(
+            "| {name} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            seq.vertex_count(),
+            seq.frame_count(),
+            stats.key_frames,
+            mvf(vf, d1),
+            mvf(vf, d2),
+            d1 / d2,
+            mvf(vf, e1),
+            mvf(vf, e2),
+            e1 / e2
+        );
     }
     Ok(())
 }
@@ -200,15 +276,10 @@ pub fn decode_all(bytes: &[u8]) -> Result<usize, String> {
     Ok(n)
 }
 
-/// The decode table's "paper setting": the paper's residual coding (v1), connectivity
-/// coding and first-frame predictor, with the default's auto candidates.
+/// The decode table's "paper setting": the paper profile (its residual coding,
+/// first-frame predictor and auto candidates, nearest-index rounding).
 fn paper_options() -> EncodeOptions {
-    EncodeOptions {
-        residual_coding: ResidualCoding::V1,
-        connectivity: dynmesh::ConnectivityCoding::Simple,
-        spatial_predictor: dynmesh::Predictor::Parallelogram,
-        ..EncodeOptions::default()
-    }
+    EncodeOptions::paper()
 }
 
 fn mvf(vf: f64, secs: f64) -> f64 {
@@ -310,11 +381,9 @@ fn encode_section(args: &Args) -> Result<(), String> {
     let vf = (seq.vertex_count() * seq.frame_count()) as f64;
     let mut cells = Vec::new();
     // the last: the encoder's searches off (no rate-distortion optimisation, no
-    // neighbour or temporal shares, no long-term references): at KG 0.03, 9-23% larger
-    // than the default settings with `mvavg` (docs/optimization-notes.md, session 14)
+    // long-term references)
     let fastest = EncodeOptions {
         rdo: false,
-        residual_coding: ResidualCoding::Rans,
         reference_window: 1,
         ..EncodeOptions::default()
     };

@@ -62,26 +62,26 @@ pub fn info(args: &InputArgs, as_json: bool) -> Result<(), String> {
         out.insert("timing".into(), json!({"start": t.start, "step": t.step}));
     }
     if as_json {
-        println!("{}", Value::Object(out));
+        outln!("{}", Value::Object(out));
         return Ok(());
     }
-    println!("{}", args.input.display());
+    outln!("{}", args.input.display());
     for (k, v) in fields {
-        println!("  {:<22} {v}", k.replace('_', " "));
+        outln!("  {:<22} {v}", k.replace('_', " "));
     }
-    println!("  {:<22} {:?}", "bbox min", lo);
-    println!("  {:<22} {:?}", "bbox max", hi);
-    println!("  {:<22} {diag}", "bbox diagonal");
+    outln!("  {:<22} {:?}", "bbox min", lo);
+    outln!("  {:<22} {:?}", "bbox max", hi);
+    outln!("  {:<22} {diag}", "bbox diagonal");
     if let Some(t) = seq.timing() {
-        println!("  {:<22} start {} step {}", "timing", t.start, t.step);
+        outln!("  {:<22} start {} step {}", "timing", t.start, t.step);
     }
     if let Some(g) = out.get("gltf") {
         print_gltf(g, &out["baked"]);
     }
     if let Some(Value::Object(d)) = out.get("dmc") {
-        println!("  stream:");
+        outln!("  stream:");
         for (k, v) in d {
-            println!("    {k:<20} {v}");
+            outln!("    {k:<20} {v}");
         }
     }
     Ok(())
@@ -120,9 +120,9 @@ fn gltf_summary(file: &dynmesh_io::gltf::GltfFile) -> Result<Value, String> {
 
 fn print_gltf(g: &Value, baked: &Value) {
     let name = |v: &Value| v.as_str().unwrap_or("").to_string();
-    println!("  glTF clips:");
+    outln!("  glTF clips:");
     for (i, c) in g["clips"].as_array().into_iter().flatten().enumerate() {
-        println!(
+        outln!(
             "    {i:>3} {:<24} {:>8.3} s {:>6} keys {:>4} channels {}",
             name(&c["name"]),
             c["duration"].as_f64().unwrap_or(0.0),
@@ -131,10 +131,10 @@ fn print_gltf(g: &Value, baked: &Value) {
             c["interpolations"]
         );
     }
-    println!("  glTF meshes:");
+    outln!("  glTF meshes:");
     for (i, m) in g["meshes"].as_array().into_iter().flatten().enumerate() {
         for (p, pr) in m["primitives"].as_array().into_iter().flatten().enumerate() {
-            println!(
+            outln!(
                 "    {i:>3}:{p:<3} {:<20} {:>7} vertices {:>7} triangles {:>3} morph targets",
                 name(&m["name"]),
                 pr["vertices"],
@@ -144,13 +144,13 @@ fn print_gltf(g: &Value, baked: &Value) {
         }
     }
     for (i, s) in g["skins"].as_array().into_iter().flatten().enumerate() {
-        println!(
+        outln!(
             "  glTF skin {i}: {} joints {}",
             s["joints"],
             name(&s["name"])
         );
     }
-    println!(
+    outln!(
         "  baked clip {} '{}': {} vertices before welding, {:.3} s",
         baked["clip"],
         name(&baked["clip_name"]),
@@ -177,7 +177,7 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
     // (with frame groups, their framing too)
     let frames_total: usize = chunks
         .iter()
-        .filter(|c| c.kind == "FRAM" || c.kind == "FGRP")
+        .filter(|c| c.kind == "FGRP")
         .map(|c| c.bytes)
         .sum();
     frame_sizes.sort_unstable();
@@ -208,10 +208,8 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
         m.insert("predictor_set".into(), json!(set));
         // long-term references (version 5): how many earlier frames a decoder keeps
         m.insert("reference_window".into(), json!(h.reference_window));
-        // frame groups (version 11): how many FGRP chunks carry the frames
-        if h.frame_groups {
-            m.insert("frame_groups".into(), json!(size_count(&chunks, "FGRP")));
-        }
+        // how many FGRP chunks carry the frames
+        m.insert("frame_groups".into(), json!(size_count(&chunks, "FGRP")));
     }
     m.insert(
         "bytes_signature_and_head".into(),
@@ -270,9 +268,24 @@ fn raw_bytes(seq: &Sequence) -> usize {
 }
 
 /// `dynmesh decode`.
-pub fn decode(input: &Path, output: &Path, format: &FormatArgs) -> Result<(), String> {
+pub fn decode(
+    input: &Path,
+    output: &Path,
+    format: &FormatArgs,
+    frames: Option<&str>,
+    threads: usize,
+) -> Result<(), String> {
     let bytes = read_file(input)?;
-    let seq = decode_bytes(&bytes, input)?;
+    let seq = match frames {
+        None => {
+            let options = DecodeOptions {
+                threads,
+                ..DecodeOptions::default()
+            };
+            dynmesh::decode(&bytes, &options).map_err(|e| format!("{}: {e}", input.display()))?
+        }
+        Some(range) => input::decode_range(&bytes, input, range)?,
+    };
     input::write_output(&seq, output, format)?;
     eprintln!(
         "wrote {} ({} frames of {} vertices)",
@@ -342,12 +355,12 @@ pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), St
         "coder_overhead": overhead,
     });
     if as_json {
-        println!("{report}");
+        outln!("{report}");
         return Ok(());
     }
     if let Value::Object(m) = report {
         for (k, v) in m {
-            println!("{k:<32} {v}");
+            outln!("{k:<32} {v}");
         }
     }
     Ok(())

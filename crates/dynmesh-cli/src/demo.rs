@@ -66,14 +66,14 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
     let clips = dynmesh_io::gltf::summary(&file)
         .map_err(|e| e.to_string())?
         .clips;
-    println!(
+    outln!(
         "dynmesh demo: the glTF sample Fox (model CC0 by PixelMannen, rigging and animation CC-BY 4.0 by tomkranis),"
     );
-    println!(
+    outln!(
         "{} clips baked at their key rate (skinned, 24 joints); vertices on UV seams welded for coding",
         clips.len()
     );
-    println!(
+    outln!(
         "{:<8} {:>4} {:>6} {:>8} {:>9} {:>8} {:>7} {:>7} {:>7} {:>9} {:>10} {:>9} {:>9}",
         "clip",
         "bits",
@@ -116,7 +116,7 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
                 dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(|e| e.to_string())?;
             let td = t.elapsed().as_secs_f64() * 1e3;
             let d = dynmesh::distortion(seq, &back).ok_or("decoded counts differ")?;
-            println!(
+            outln!(
                 "{:<8} {:>4} {:>6} {:>8} {:>9} {:>8} {:>6.1}x {:>7.3} {:>7.4} {:>9.3e} {:>10.3e} {:>9.2} {:>9.2}",
                 info.name.as_deref().unwrap_or("?"),
                 bits,
@@ -148,7 +148,7 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
         None => std::env::temp_dir().join("dynmesh-demo-fox.glb"),
     };
     write_output_with(&back, Some(&clip), &path, &FormatArgs { format: None })?;
-    println!(
+    outln!(
         "wrote the 12-bit decoding of clip '{}' ({} vertices split again from {}, UVs and material kept) to {}",
         clip.clip_name,
         clip.unwelded_vertex_count(),

@@ -102,8 +102,58 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Sequence, String> {
     }
     let conn = dec.connectivity().clone();
     Sequence::new(header.vertex_count as usize, conn, positions)
-        .map(|s| s.with_timing(header.timing))
+        .map(|s| {
+            s.with_timing(header.timing)
+                .with_frame_rate(header.frame_rate)
+        })
         .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// `A..B`, `A..` or `..B` (frames `A` to `B - 1`) of a stream of `frames` frames.
+pub fn parse_range(text: &str, frames: usize) -> Result<std::ops::Range<usize>, String> {
+    let bad = || format!("--frames {text:?} is not A..B, A.. or ..B (frames from 0)");
+    let (a, b) = text.split_once("..").ok_or_else(bad)?;
+    let num = |s: &str, default: usize| match s.trim() {
+        "" => Ok(default),
+        s => s.parse::<usize>().map_err(|_| bad()),
+    };
+    let (a, b) = (num(a, 0)?, num(b, frames)?);
+    if a >= b || b > frames {
+        return Err(format!(
+            "--frames {text}: the stream has frames 0..{frames}; the range must be within it and not empty"
+        ));
+    }
+    Ok(a..b)
+}
+
+/// Decodes the frames `range` (as [`parse_range`] reads it) of the stream in `bytes`,
+/// seeking to the key frame at or before its start.
+pub fn decode_range(bytes: &[u8], path: &Path, range: &str) -> Result<Sequence, String> {
+    let named = |e: dynmesh::DecodeError| format!("{}: {e}", path.display());
+    let mut dec = Decoder::new(bytes, &DecodeOptions::default()).map_err(named)?;
+    let header = dec.header().clone();
+    let r = parse_range(range, header.frame_count as usize)?;
+    let n = dec.frame_len();
+    let mut positions = vec![0.0f32; n * r.len()];
+    dec.seek(r.start).map_err(named)?;
+    let mut progress = Progress::new("decoding frames", r.len() as u64);
+    for (i, frame) in positions.chunks_exact_mut(n).enumerate() {
+        if !dec.next_frame_into(frame).map_err(named)? {
+            return Err(format!("{}: the stream ended early", path.display()));
+        }
+        progress.set(i as u64 + 1);
+    }
+    let timing = header.timing.map(|t| dynmesh::Timing {
+        start: t.start + t.step * r.start as f32,
+        step: t.step,
+    });
+    Sequence::new(
+        header.vertex_count as usize,
+        dec.connectivity().clone(),
+        positions,
+    )
+    .map(|s| s.with_timing(timing).with_frame_rate(header.frame_rate))
+    .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// The names of the predictors `keep` accepts, comma-separated.
@@ -116,8 +166,17 @@ pub(crate) fn predictor_names(keep: impl Fn(Predictor) -> bool) -> String {
         .join(", ")
 }
 
-/// The encoder options the flags ask for.
+/// The encoder options the flags ask for: the profile's, with what the flags override.
 pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
+    let base = match c.profile.as_str() {
+        "default" => EncodeOptions::default(),
+        "paper" => EncodeOptions::paper(),
+        other => {
+            return Err(format!(
+                "unknown --profile '{other}': expected default or paper"
+            ))
+        }
+    };
     let quantisation = if c.lossless {
         Quantisation::Lossless
     } else if let Some(s) = c.step {
@@ -125,64 +184,55 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
     } else {
         Quantisation::Bits(c.bits.unwrap_or(12))
     };
-    let parse = |name: &str| {
-        Predictor::from_name(name.trim()).ok_or_else(|| {
-            format!(
-                "unknown predictor '{name}': expected one of {}",
-                predictor_names(|_| true)
-            )
-        })
-    };
+    let parse = |name: &str| name.trim().parse::<Predictor>();
     let predictor = if c.predictor == "auto" {
-        let set = c
-            .predictors
-            .iter()
-            .map(|p| parse(p))
-            .collect::<Result<Vec<_>, _>>()?;
-        PredictorChoice::Auto(set)
+        match &c.predictors {
+            Some(names) => PredictorChoice::Auto(
+                names
+                    .iter()
+                    .map(|p| parse(p))
+                    .collect::<Result<Vec<_>, _>>()?,
+            ),
+            None => base.predictor.clone(),
+        }
     } else {
         PredictorChoice::Fixed(
-            parse(&c.predictor).map_err(|e| e.replace("expected", "expected auto or"))?,
+            parse(&c.predictor).map_err(|e| e.replace("one of", "auto or one of"))?,
         )
     };
-    let spatial_predictor = parse(&c.spatial)?;
-    if !spatial_predictor.is_spatial() {
-        return Err(format!(
-            "--spatial must be one of {}, not {}",
-            predictor_names(Predictor::is_spatial),
-            c.spatial
-        ));
-    }
-    let connectivity = match c.connectivity.as_str() {
-        "degree" => dynmesh::ConnectivityCoding::Degree,
-        "compressed" => dynmesh::ConnectivityCoding::Compressed,
-        "simple" => dynmesh::ConnectivityCoding::Simple,
-        other => {
-            return Err(format!(
-                "unknown --connectivity '{other}': expected degree, compressed or simple"
-            ))
+    let spatial_predictor = match &c.spatial {
+        None => base.spatial_predictor,
+        Some(name) => {
+            let p = parse(name)?;
+            if !p.is_spatial() {
+                return Err(format!(
+                    "--spatial must be one of {}, not {name}",
+                    predictor_names(Predictor::is_spatial),
+                ));
+            }
+            p
         }
     };
-    let residual_coding = residual_coding(c.residual_coding.as_deref(), &EncodeOptions::default())?;
-    let traversal = match c.traversal.as_deref() {
-        None => EncodeOptions::default().traversal,
-        Some(name) => dynmesh::TraversalKind::from_name(name).ok_or_else(|| {
-            format!("unknown --traversal '{name}': expected region-growing or decoding-order")
-        })?,
+    let residual_coding = match c.residual_coding.as_deref() {
+        None => base.residual_coding,
+        Some(name) => name.parse::<dynmesh::ResidualCoding>()?,
+    };
+    let keyframe_interval = match c.keyframe_interval.as_deref() {
+        None => base.keyframe_interval,
+        Some(text) => text.parse::<dynmesh::KeyframeInterval>()?,
     };
     Ok(EncodeOptions {
         quantisation,
         predictor,
         spatial_predictor,
-        connectivity,
         reorder: c.reorder,
         residual_coding,
-        traversal,
         threads: c.threads,
-        rdo: !c.no_rdo,
-        reference_window: c.reference_window,
-        lookahead: !c.no_lookahead,
-        frame_groups: !c.no_frame_groups,
+        rdo: base.rdo && !c.no_rdo,
+        reference_window: c.reference_window.unwrap_or(base.reference_window),
+        lookahead: base.lookahead && !c.no_lookahead,
+        keyframe_interval,
+        index: base.index && !c.no_index,
     })
 }
 
@@ -191,43 +241,8 @@ pub fn encode_sequence(
     seq: &Sequence,
     options: &EncodeOptions,
 ) -> Result<(Vec<u8>, dynmesh::EncodeStats), String> {
-    encode_sequence_with(seq, options, options.residual_coding())
-}
-
-/// The residual coding `--residual-coding` asks for (default: the options').
-pub fn residual_coding(
-    flag: Option<&str>,
-    options: &EncodeOptions,
-) -> Result<dynmesh::ResidualCoding, String> {
-    flag.map_or(Ok(options.residual_coding()), parse_residual_coding)
-}
-
-/// The residual coding named `name` on the command line.
-pub fn parse_residual_coding(name: &str) -> Result<dynmesh::ResidualCoding, String> {
-    dynmesh::ResidualCoding::from_name(name).ok_or_else(|| {
-        format!(
-            "--residual-coding must be {}, not {name}",
-            or_list(dynmesh::ResidualCoding::ALL.map(dynmesh::ResidualCoding::name))
-        )
-    })
-}
-
-/// `a, b or c`.
-fn or_list<const N: usize>(names: [&str; N]) -> String {
-    match names.split_last() {
-        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
-        _ => names.join(""),
-    }
-}
-
-/// [`encode_sequence`] with an explicit residual coding.
-pub fn encode_sequence_with(
-    seq: &Sequence,
-    options: &EncodeOptions,
-    coding: dynmesh::ResidualCoding,
-) -> Result<(Vec<u8>, dynmesh::EncodeStats), String> {
     let mut progress = Progress::new("encoding frames", seq.frame_count() as u64);
-    dynmesh::encode_with_coding(seq, options, coding, &mut |done| progress.set(done as u64))
+    dynmesh::encode_with_progress(seq, options, &mut |done| progress.set(done as u64))
         .map_err(|e| e.to_string())
 }
 

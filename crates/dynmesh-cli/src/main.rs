@@ -2,6 +2,14 @@
 //!
 //! Every failure ends with a one-line error on stderr and a non-zero exit code.
 
+/// `println!` that ends the program quietly when standard output is closed (as `cat`
+/// does: `dynmesh info x.dmc | head`), and with an error for any other write failure.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::write_stdout(format_args!($($arg)*))
+    };
+}
+
 mod commands;
 mod demo;
 mod input;
@@ -60,6 +68,14 @@ enum Command {
         output: PathBuf,
         #[command(flatten)]
         format: FormatArgs,
+        /// Decode only these frames: A..B (frames A to B-1, from 0), A.. or ..B; the
+        /// decoder seeks to the key frame at or before A.
+        #[arg(long)]
+        frames: Option<String>,
+        /// Threads: segments (between key frames) decode in parallel; 0 (the default)
+        /// uses every core. The output is the same bit for bit whatever the number.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
     },
     /// Encode and decode in memory and report size, error and speed.
     Eval {
@@ -132,84 +148,84 @@ pub struct CodecArgs {
     /// Store frames losslessly (raw float32).
     #[arg(long)]
     pub lossless: bool,
+    /// Profile: default (the smallest files) or paper (Stefanoski and Ostermann's own
+    /// setup: auto over angle and mvavg, parallelogram key frames, order-0 residual
+    /// coding, nearest-index rounding, previous frame only). The flags below override it.
+    #[arg(long, default_value = "default")]
+    pub profile: String,
     /// Predictor: auto (the default: each frame tries --predictors and keeps the
-    /// smallest), blend (per-vertex adaptive), mvrot-fast, mvrot, mvavg, mvavg2, angle,
-    /// elp, parallelogram, multi-parallelogram or average. The paper's setup: `--predictor
-    /// auto --predictors angle,mvavg --residual-coding v1 --spatial parallelogram`.
+    /// smallest), or one of mvrot-fast, mvavg, mvavg2, angle, elp, parallelogram,
+    /// multi-parallelogram, average for every frame.
     #[arg(long, default_value = "auto")]
     pub predictor: String,
-    /// The set auto chooses from per frame (comma-separated). The default: mvavg,
-    /// mvavg2 (second-order, bitstream version 6) and mvrot-fast (the offset turned by
-    /// the neighbourhood's rotation, version 8; mvrot, version 7, is the same with a
-    /// slower fit); the paper's is angle,mvavg.
-    #[arg(long, default_value = "mvavg,mvavg2,mvrot-fast", value_delimiter = ',')]
-    pub predictors: Vec<String>,
-    /// Spatial predictor of the first frame: multi-parallelogram (the default: the mean
-    /// of all the vertex's parallelograms with coded corners, bitstream version 9),
-    /// parallelogram (the gate's alone, as before) or average.
-    #[arg(long, default_value = "multi-parallelogram")]
-    pub spatial: String,
-    /// Connectivity coding: degree (degree-driven contexts, bitstream v3, default),
-    /// compressed (bitstream v2) or simple (v1 varints).
-    #[arg(long, default_value = "degree")]
-    pub connectivity: String,
+    /// The set auto chooses from per frame (comma-separated). Default: mvavg, mvavg2,
+    /// mvrot-fast (the paper profile: angle, mvavg).
+    #[arg(long, value_delimiter = ',')]
+    pub predictors: Option<Vec<String>>,
+    /// Spatial predictor of key frames: multi-parallelogram (the default), parallelogram
+    /// (the paper's) or average.
+    #[arg(long)]
+    pub spatial: Option<String>,
     /// Let the codec choose the vertex and face order (fewer bytes): the decoded file's
     /// vertices are renumbered and its faces reordered; not for data that relies on
     /// vertex indices.
     #[arg(long)]
     pub reorder: bool,
-    /// Residual coding: rans-temporal (the default: rans-neighbour of each residual
-    /// less, first, a per-frame share of its previous-frame residual, bitstream version
-    /// 10), rans-neighbour (rans of each residual less a per-frame share of its coded
-    /// neighbours' mean residual, bitstream version 4), rans (context-modelled symbols with table-driven rANS, bitstream version 3),
-    /// context (the same symbols with an adaptive range coder, bitstream version 2) or
-    /// v1 (the paper's order-0 models).
+    /// Residual coding: rans-temporal (the default: context-modelled rANS with temporal
+    /// and neighbour shares) or v1 (the paper's order-0 models).
     #[arg(long)]
     pub residual_coding: Option<String>,
-    /// Prediction order: region-growing (the default: the paper's breadth-first
-    /// traversal) or decoding-order (the connectivity decoder's own order, bitstream
-    /// version 3; with --reorder the vertices are then predicted mostly in index order).
-    #[arg(long)]
-    pub traversal: Option<String>,
-    /// Threads for the per-frame predictor trials of --predictor auto: 0 (the default)
-    /// one per candidate, at most the machine's cores; 1 runs on one thread. The output
+    /// Threads: 0 (the default) uses every core; 1 runs on one thread. Segments (between
+    /// key frames) are coded in parallel, else the predictor trials of auto. The output
     /// is the same whatever the number.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Round every residual to the nearest step, so every coordinate decodes within
     /// step/2. By default the encoder weighs bits against error residual by residual
-    /// (rate-distortion optimised quantisation: the same stream format, 0-20% smaller at
-    /// equal KG error, every coordinate within one step); v1 residuals always round.
+    /// (rate-distortion optimised quantisation: 0-20% smaller at equal KG error, every
+    /// coordinate within one step); v1 residuals always round.
     #[arg(long)]
     pub no_rdo: bool,
-    /// Long-term references (bitstream version 5): how many previous frames a frame
-    /// may predict from. 0 (the default) lets the encoder look up to 64 frames back
-    /// (at most 64 MiB of kept frames for a decoder) for repeats such as the cycles of a
-    /// looping clip, and use them where they code smaller; 1 predicts from the previous
-    /// frame only (the streams of version 4); 2 to 256 looks that far back. With
-    /// `--residual-coding v1` (the paper's setup) 0 means 1.
-    #[arg(long, default_value_t = 0)]
-    pub reference_window: usize,
+    /// Long-term references: how many previous frames (of its segment) a frame may
+    /// predict from. 0 (the default) lets the encoder look up to 64 frames back (at most
+    /// 64 MiB of kept frames for a decoder) for repeats such as the cycles of a looping
+    /// clip; 1 predicts from the previous frame only (the paper profile); 2 to 256
+    /// looks that far back.
+    #[arg(long)]
+    pub reference_window: Option<usize>,
     /// Choose each frame's predictor by that frame's size alone. By default, on frames
     /// of fewer than 2048 vertices where auto's two smallest trials are within 5%, the
-    /// encoder also codes the next frame after each and keeps the smaller pair (the
-    /// same stream format; 1-4% smaller on small meshes, encoding up to twice as long;
-    /// never with --residual-coding v1, the paper's setup, which chooses frame by frame)
+    /// encoder also codes the next frame after each and keeps the smaller pair.
     #[arg(long)]
     pub no_lookahead: bool,
-    /// One FRAM chunk (12 bytes of framing) per frame, the layout of bitstream version 10
-    /// and earlier. By default the frames travel in FGRP chunks of up to 16 KiB
-    /// (bitstream version 11; each frame with a varint length; 1-8% smaller at low rates
-    /// on small meshes; the same frames decoded). The paper's setup (--residual-coding
-    /// v1) and lossless streams always write one FRAM per frame
+    /// Key frames, where a player can start decoding (seeking, and segments decoded in
+    /// parallel): N frames, Ns seconds (at the clip's frame rate, 30 fps when it has
+    /// none), or none. Default: 2s.
     #[arg(long)]
-    pub no_frame_groups: bool,
+    pub keyframe_interval: Option<String>,
+    /// Leave out the seek index (SIDX): a reader then finds key frames by skipping from
+    /// chunk to chunk.
+    #[arg(long)]
+    pub no_index: bool,
     /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.
     #[arg(long, conflicts_with_all = ["bits", "step", "lossless", "max_error"])]
     pub target_kg: Option<f64>,
     /// Rate control: the smallest stream decoding every coordinate within this error.
     #[arg(long, conflicts_with_all = ["bits", "step", "lossless"])]
     pub max_error: Option<f64>,
+}
+
+/// Writes one line to standard output (see [`outln`]).
+pub(crate) fn write_stdout(line: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(line).and_then(|()| out.write_all(b"\n")) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("dynmesh: error: standard output: {e}");
+        std::process::exit(1);
+    }
 }
 
 fn main() -> ExitCode {
@@ -234,7 +250,9 @@ fn main() -> ExitCode {
             input,
             output,
             format,
-        } => commands::decode(&input, &output, &format),
+            frames,
+            threads,
+        } => commands::decode(&input, &output, &format, frames.as_deref(), threads),
         Command::Eval { input, codec, json } => commands::eval(&input, &codec, json),
         Command::Sweep(args) => sweep::run(&args),
         Command::Demo { write } => demo::run(write.as_deref()),

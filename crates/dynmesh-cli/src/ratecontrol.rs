@@ -17,7 +17,7 @@
 
 use dynmesh::{DecodeOptions, EncodeOptions, EncodeStats, Quantisation, ResidualCoding, Sequence};
 
-use crate::input::{encode_sequence_with, residual_coding};
+use crate::input::encode_sequence;
 use crate::CodecArgs;
 
 type Encoded = (Vec<u8>, EncodeStats);
@@ -31,8 +31,11 @@ fn probe(
         quantisation: Quantisation::Step(step),
         ..options.clone()
     };
-    let enc =
-        dynmesh::encode_with_coding(seq, &opts, rc, &mut |_| {}).map_err(|e| e.to_string())?;
+    let opts = EncodeOptions {
+        residual_coding: rc,
+        ..opts
+    };
+    let enc = dynmesh::encode_with_stats(seq, &opts).map_err(|e| e.to_string())?;
     let dec = dynmesh::decode(&enc.0, &DecodeOptions::default()).map_err(|e| e.to_string())?;
     let d = dynmesh::distortion(seq, &dec).ok_or("decoded sequence has other counts")?;
     Ok((enc, d.kg, d.max_error))
@@ -63,7 +66,8 @@ pub fn encode(
     options: &EncodeOptions,
     codec: &CodecArgs,
 ) -> Result<Encoded, String> {
-    let rc = residual_coding(codec.residual_coding.as_deref(), options)?;
+    // (encode_options has applied --residual-coding already)
+    let rc = options.residual_coding;
     let o = (options, rc);
     if let Some(e) = codec.max_error {
         if !(e.is_finite() && e > 0.0) {
@@ -85,19 +89,24 @@ pub fn encode(
         return Ok(best);
     }
     let Some(target) = codec.target_kg else {
-        return encode_sequence_with(seq, options, rc);
+        return encode_sequence(
+            seq,
+            &EncodeOptions {
+                residual_coding: rc,
+                ..options.clone()
+            },
+        );
     };
     if !(target.is_finite() && target > 0.0) {
         return Err(format!("--target-kg must be positive, not {target}"));
     }
-    let first = dynmesh::encode_with_coding(
+    let first = dynmesh::encode_with_stats(
         seq,
         &EncodeOptions {
             quantisation: Quantisation::Bits(12),
+            residual_coding: rc,
             ..options.clone()
         },
-        rc,
-        &mut |_| {},
     )
     .map_err(|e| e.to_string())?;
     let (_, kg12, _) = probe(seq, o, first.1.step)?;

@@ -101,9 +101,9 @@ pub struct SweepArgs {
     /// meshes).
     #[arg(long)]
     pub no_lookahead: bool,
-    /// One FRAM chunk per frame (bitstream version 10's layout) instead of frame groups.
+    /// Key frames: N frames, Ns seconds or none (default: the encoder's, 2s).
     #[arg(long)]
-    pub no_frame_groups: bool,
+    pub keyframe_interval: Option<String>,
 }
 
 /// One (predictor, bits) measurement.
@@ -239,8 +239,12 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
     let residual_coding = args
         .residual_coding
         .as_deref()
-        .map(crate::input::parse_residual_coding)
+        .map(str::parse::<ResidualCoding>)
         .transpose()?;
+    let keyframe_interval = match args.keyframe_interval.as_deref() {
+        None => EncodeOptions::default().keyframe_interval,
+        Some(t) => t.parse::<dynmesh::KeyframeInterval>()?,
+    };
     let spatial_predictor = parse_predictor(&args.spatial)?;
     if !spatial_predictor.is_spatial() {
         return Err(format!(
@@ -266,7 +270,7 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                     rdo: !args.no_rdo,
                     reference_window: args.reference_window,
                     lookahead: !args.no_lookahead,
-                    frame_groups: !args.no_frame_groups,
+                    keyframe_interval,
                     spatial_predictor,
                     ..EncodeOptions::default()
                 },
@@ -334,14 +338,21 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
     }
     if args.json {
         let v: Vec<Value> = rows.iter().map(|r| row_json(&name, r)).collect();
-        println!("{}", Value::Array(v));
+        outln!("{}", Value::Array(v));
     } else {
-        println!(
+        outln!(
             "{:<13} {:>4} {:>10} {:>8} {:>8} {:>9} {:>11} {:>8}",
-            "predictor", "bits", "step", "bpvf", "geom", "kg", "kg_temporal", "E^q/e_q²"
+            "predictor",
+            "bits",
+            "step",
+            "bpvf",
+            "geom",
+            "kg",
+            "kg_temporal",
+            "E^q/e_q²"
         );
         for r in &rows {
-            println!(
+            outln!(
                 "{:<13} {:>4} {:>10.3e} {:>8.3} {:>8.3} {:>9.4} {:>11.5} {:>8}",
                 r.predictor,
                 r.bits,
@@ -368,8 +379,11 @@ fn measure(
         return Err("sweep runs over bits".into());
     };
     let t = Instant::now();
-    let rc = coding.unwrap_or_else(|| options.residual_coding());
-    let (bytes, stats) = dynmesh::encode_with_coding(seq, options, rc, &mut |_| {})
+    let options = &EncodeOptions {
+        residual_coding: coding.unwrap_or(options.residual_coding),
+        ..options.clone()
+    };
+    let (bytes, stats) = dynmesh::encode_with_stats(seq, options)
         .map_err(|e| format!("{pname} at {bits} bits: {e}"))?;
     let encode_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
@@ -492,11 +506,7 @@ fn predict_gate(
         },
         // state-dependent, reading two frames back or a wider support: not analysed
         // (noise() skips them)
-        Predictor::Blend
-        | Predictor::Mvavg2
-        | Predictor::Mvrot
-        | Predictor::MvrotFast
-        | Predictor::MultiParallelogram => [f64::NAN; 3],
+        Predictor::Mvavg2 | Predictor::MvrotFast | Predictor::MultiParallelogram => [f64::NAN; 3],
     }
 }
 
@@ -511,9 +521,7 @@ fn coefficient_energy(p: Predictor, nb: usize) -> f64 {
         // does not occur: the lists hold other vertices than v)
         Predictor::Mvavg => 1.0 + 2.0 / n,
         Predictor::Angle
-        | Predictor::Blend
         | Predictor::Mvavg2
-        | Predictor::Mvrot
         | Predictor::MvrotFast
         | Predictor::MultiParallelogram => f64::NAN,
     }
@@ -522,11 +530,7 @@ fn coefficient_energy(p: Predictor, nb: usize) -> f64 {
 fn noise(original: &Sequence, decoded: &Sequence, t: &Traversal, p: Predictor) -> Option<Noise> {
     if matches!(
         p,
-        Predictor::Blend
-            | Predictor::Mvavg2
-            | Predictor::Mvrot
-            | Predictor::MvrotFast
-            | Predictor::MultiParallelogram
+        Predictor::Mvavg2 | Predictor::MvrotFast | Predictor::MultiParallelogram
     ) {
         return None;
     }

@@ -417,3 +417,88 @@ fn chicken_info_and_eval_with_every_predictor() {
         assert_eq!(counts, 400, "{p}: every frame counted once");
     }
 }
+
+/// `dynmesh info x.dmc | head`: a closed standard output ends the program quietly with
+/// success, as `cat` does, never with a panic message.
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    let dir = temp_dir("pipe");
+    let dmc = dir.join("fox.dmc");
+    dynmesh()
+        .arg("encode")
+        .arg(common::fox())
+        .arg("-o")
+        .arg(&dmc)
+        .args(["--bits", "8"])
+        .assert()
+        .success();
+    for args in [vec!["info"], vec!["info", "--json"]] {
+        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("dynmesh"))
+            .args(&args)
+            .arg(&dmc)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // the reader goes away before (or while) the program writes
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {:?} {err}", out.status);
+        assert!(!err.contains("internal error"), "{args:?}: {err}");
+    }
+}
+
+/// `decode --frames A..B` gives exactly those frames of the full decode, and bad ranges
+/// are one-line errors.
+#[test]
+fn decode_a_range_of_frames() {
+    let dir = temp_dir("range");
+    let dmc = dir.join("fox.dmc");
+    dynmesh()
+        .arg("encode")
+        .arg(common::fox())
+        .arg("-o")
+        .arg(&dmc)
+        .args(["--keyframe-interval", "7"])
+        .assert()
+        .success();
+    let (full, part) = (dir.join("full.pc2"), dir.join("part.pc2"));
+    dynmesh()
+        .arg("decode")
+        .arg(&dmc)
+        .arg("-o")
+        .arg(&full)
+        .assert()
+        .success();
+    dynmesh()
+        .arg("decode")
+        .arg(&dmc)
+        .args(["--frames", "9..20", "--threads", "1", "-o"])
+        .arg(&part)
+        .assert()
+        .success();
+    let (a, b) = (std::fs::read(&full).unwrap(), std::fs::read(&part).unwrap());
+    // PC2: a 32-byte header, then frames of 12 bytes a vertex
+    let v = u32::from_le_bytes(a[16..20].try_into().unwrap()) as usize;
+    let frame = 12 * v;
+    assert_eq!(b.len(), 32 + 11 * frame);
+    assert_eq!(&a[32 + 9 * frame..32 + 20 * frame], &b[32..]);
+    for bad in ["20..9", "5..5", "0..100000", "x..3", "7"] {
+        let out = dynmesh()
+            .arg("decode")
+            .arg(&dmc)
+            .args(["--frames", bad, "-o"])
+            .arg(dir.join("bad.pc2"))
+            .assert()
+            .failure()
+            .get_output()
+            .stderr
+            .clone();
+        let err = String::from_utf8(out).unwrap();
+        assert!(
+            err.contains("--frames") && err.lines().count() == 1,
+            "{bad}: {err}"
+        );
+    }
+}

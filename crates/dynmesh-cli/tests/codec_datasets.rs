@@ -180,11 +180,8 @@ fn auto_is_no_worse_than_its_members_on_the_chicken() {
     assert!(overhead < 0.01, "coder overhead {overhead}");
 }
 
-/// Issue 8: the default encoder (auto + rANS coding of the context symbols; the context
-/// coding measured the figures below, rANS is within 0.2%) against the paper's auto
-/// (angle + mvavg per frame, v1 coding) on the chicken, geometry bytes: measured 0.876
-/// at 12 bits; blend + context measured 0.856 and 0.762 at 16 bits
-/// (docs/results/beyond-the-paper.md).
+/// The default encoder against the paper profile on the chicken, frame bytes at equal
+/// bits (no key frames in either): a guard against size regressions of the default.
 #[test]
 fn default_beats_the_papers_auto_on_the_chicken() {
     if !common::heavy_tests_enabled("default_beats_the_papers_auto_on_the_chicken") {
@@ -194,20 +191,18 @@ fn default_beats_the_papers_auto_on_the_chicken() {
         return;
     };
     for (bits, limit, predictor) in [
-        (12, 0.90, None),
-        (16, 0.88, None),
-        (12, 0.88, Some(Predictor::Blend)),
-        (16, 0.78, Some(Predictor::Blend)),
+        (12, 0.55, None),
+        (16, 0.60, None),
+        (12, 0.60, Some(Predictor::MvrotFast)),
     ] {
         let paper = EncodeOptions {
             quantisation: Quantisation::Bits(bits),
-            predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-            residual_coding: dynmesh::ResidualCoding::V1,
-            spatial_predictor: Predictor::Parallelogram,
-            ..EncodeOptions::default()
+            keyframe_interval: dynmesh::KeyframeInterval::None,
+            ..EncodeOptions::paper()
         };
         let mut new = EncodeOptions {
             quantisation: Quantisation::Bits(bits),
+            keyframe_interval: dynmesh::KeyframeInterval::None,
             ..EncodeOptions::default()
         };
         if let Some(p) = predictor {

@@ -1,28 +1,25 @@
-//! Connectivity bits per triangle on every per-frame shared sequence (bitstream v3's
-//! `conn_coding = 2` and v2's `conn_coding = 1` against v1's varints), and the issue 7
-//! targets on cow, dance and chicken, Draco's included. Heavy: runs in release builds
-//! (`cargo test --release`). Prints the table of `docs/results/connectivity.md` with
-//! `-- --nocapture`.
+//! Connectivity bits per triangle on every per-frame shared sequence (the compressed
+//! coding with degree-driven contexts, with the input order restored and with
+//! `--reorder`, against the simple varint listing), and the issue 7 targets on cow,
+//! dance and chicken, Draco's included. Heavy: runs in release builds (`cargo test
+//! --release`). Prints the table of `docs/results/connectivity.md` with `-- --nocapture`.
 
 mod common;
 
 use dynmesh::{
-    decode, encode_with_stats, ConnectivityCoding, DecodeOptions, EncodeOptions, Quantisation,
-    Sequence, TopologyReport,
+    decode, encode_with_stats, Connectivity, ConnectivityCoding, DecodeOptions, EncodeOptions,
+    Quantisation, Sequence, TopologyReport,
 };
 use dynmesh_io::{read_sequence, ReadOptions};
 
 struct Row {
     name: &'static str,
     triangles: usize,
-    v1: usize,
+    simple: usize,
+    fallback: usize,
     order: usize,
     structure: usize,
     reorder: usize,
-    fallback: usize,
-    order3: usize,
-    structure3: usize,
-    reorder3: usize,
 }
 
 fn first_frame(seq: &Sequence) -> Sequence {
@@ -34,12 +31,29 @@ fn first_frame(seq: &Sequence) -> Sequence {
     .unwrap()
 }
 
+/// Bytes of a LEB128 varint.
+fn varint_len(v: u64) -> usize {
+    (64 - (v | 1).leading_zeros()).div_ceil(7) as usize
+}
+
+/// Bytes of the simple coding (spec section 4.1) of `c`, with its chunk framing.
+fn simple_bytes(c: &Connectivity) -> usize {
+    let sizes: usize = c.face_sizes().map(|s| varint_len(s as u64 - 3)).sum();
+    let mut prev = 0i64;
+    let mut corners = 0;
+    for &i in c.corners() {
+        let d = i64::from(i) - prev;
+        corners += varint_len(((d << 1) ^ (d >> 63)) as u64);
+        prev = i64::from(i);
+    }
+    12 + sizes + corners
+}
+
 fn measure(name: &'static str, seq: &Sequence) -> Row {
     let one = first_frame(seq);
-    let conn = |connectivity, reorder| {
+    let conn = |reorder| {
         let options = EncodeOptions {
             quantisation: Quantisation::Bits(12),
-            connectivity,
             reorder,
             ..EncodeOptions::default()
         };
@@ -48,26 +62,19 @@ fn measure(name: &'static str, seq: &Sequence) -> Row {
         if !reorder {
             assert_eq!(back.connectivity(), seq.connectivity(), "{name}");
         }
+        assert_eq!(stats.connectivity, ConnectivityCoding::Degree, "{name}");
         stats
     };
-    let v1 = conn(ConnectivityCoding::Simple, false);
-    let v2 = conn(ConnectivityCoding::Compressed, false);
-    let re = conn(ConnectivityCoding::Compressed, true);
-    assert_eq!(v2.connectivity, ConnectivityCoding::Compressed, "{name}");
-    let v3 = conn(ConnectivityCoding::Degree, false);
-    let re3 = conn(ConnectivityCoding::Degree, true);
-    assert_eq!(v3.connectivity, ConnectivityCoding::Degree, "{name}");
+    let kept = conn(false);
+    let re = conn(true);
     Row {
         name,
         triangles: seq.connectivity().triangle_count(),
-        v1: v1.bytes_connectivity,
-        order: v2.bytes_connectivity_order,
-        structure: v2.bytes_connectivity - v2.bytes_connectivity_order,
+        simple: simple_bytes(seq.connectivity()),
+        fallback: kept.connectivity_fallback_faces,
+        order: kept.bytes_connectivity_order,
+        structure: kept.bytes_connectivity - kept.bytes_connectivity_order,
         reorder: re.bytes_connectivity,
-        fallback: v2.connectivity_fallback_faces,
-        order3: v3.bytes_connectivity_order,
-        structure3: v3.bytes_connectivity - v3.bytes_connectivity_order,
-        reorder3: re3.bytes_connectivity,
     }
 }
 
@@ -90,8 +97,8 @@ fn connectivity_bits_per_triangle() {
     if !common::heavy_tests_enabled("connectivity_bits_per_triangle") {
         return;
     }
-    println!("| mesh | V | triangles | components | boundary edges | fallback faces | v1 varints | v2, order restored | v2 without the order section | v2 `--reorder` | v3, order restored | v3 without the order section | v3 `--reorder` |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| mesh | V | triangles | components | boundary edges | fallback faces | simple varints | order restored | without the order section | `--reorder` |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for &(name, rel) in common::SEQUENCES {
         let Some(path) = common::dataset(rel) else {
             continue;
@@ -100,20 +107,17 @@ fn connectivity_bits_per_triangle() {
         let r = measure(name, &seq);
         let topo = TopologyReport::compute(seq.connectivity(), seq.vertex_count());
         println!(
-            "| {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} |",
+            "| {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} |",
             r.name,
             seq.vertex_count(),
             r.triangles,
             topo.components,
             topo.boundary_edges,
             r.fallback,
-            bpt(r.v1, r.triangles),
+            bpt(r.simple, r.triangles),
             bpt(r.structure + r.order, r.triangles),
             bpt(r.structure, r.triangles),
             bpt(r.reorder, r.triangles),
-            bpt(r.structure3 + r.order3, r.triangles),
-            bpt(r.structure3, r.triangles),
-            bpt(r.reorder3, r.triangles),
         );
         let target = match name {
             "cow_elastic_cowheavy" | "dance_briceno" => Some(2.0),
@@ -126,21 +130,19 @@ fn connectivity_bits_per_triangle() {
             let got = bpt(r.reorder, r.triangles);
             assert!(got <= t, "{name} reorder: {got:.3} bits per triangle > {t}");
         }
-        // conn_coding 2 is at least as small as conn_coding 1 everywhere
-        assert!(r.structure3 <= r.structure, "{name}: v3 larger than v2");
-        assert!(r.reorder3 <= r.reorder, "{name} reorder: v3 larger than v2");
+        // the compressed coding is smaller than the simple listing everywhere
         assert!(
-            r.structure3 + r.order3 <= r.structure + r.order,
-            "{name} order restored: v3 larger than v2"
+            r.structure + r.order < r.simple,
+            "{name}: larger than varints"
         );
         if let Some(&(_, mesh, _)) = DRACO.iter().find(|d| d.0 == name) {
             // below Draco's mesh figure by at least 10%, with the order restored or not
-            let got = bpt(r.reorder3, r.triangles);
+            let got = bpt(r.reorder, r.triangles);
             assert!(
                 got <= 0.9 * mesh,
                 "{name} reorder: {got:.3} bits per triangle, Draco {mesh}"
             );
-            let got = bpt(r.structure3, r.triangles);
+            let got = bpt(r.structure, r.triangles);
             assert!(
                 got <= 0.9 * mesh,
                 "{name}: {got:.3} bits per triangle without the order section, Draco {mesh}"

@@ -13,14 +13,16 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use dynmesh::{
-    Coding, DecodeOptions, EncodeOptions, Predictor, PredictorChoice, Quantisation, ResidualCoding,
-    Sequence, TopologyReport,
+    Coding, DecodeOptions, EncodeOptions, KeyframeInterval, Predictor, PredictorChoice,
+    Quantisation, ResidualCoding, Sequence, TopologyReport,
 };
 use dynmesh_io::{OutputFormat, ReadOptions};
-use numpy::{PyArray2, PyArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use numpy::{PyArray2, PyArray3, PyArrayMethods};
+use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyByteArray, PyBytes, PyDict, PyMemoryView};
+use pyo3::types::{
+    PyBool, PyByteArray, PyBytes, PyDict, PyInt, PyMemoryView, PySlice, PySliceMethods, PyString,
+};
 
 use convert::{faces_from, faces_to_py, sequence_from, sequence_to_py};
 
@@ -93,92 +95,174 @@ fn io_error(e: dynmesh_io::IoError) -> PyErr {
 }
 
 fn predictor_named(name: &str, what: &str) -> PyResult<Predictor> {
-    Predictor::from_name(name.trim()).ok_or_else(|| {
+    name.trim().parse::<Predictor>().map_err(|_| {
         PyValueError::new_err(format!(
             "unknown {what} '{name}': expected one of {}",
-            Predictor::ALL.map(Predictor::name).join(", ")
+            Predictor::names()
         ))
     })
 }
 
-/// The encoder options the keyword arguments ask for (exactly one of bits, step,
-/// lossless; bits=12 when none is given).
-#[allow(clippy::too_many_arguments)]
-fn encode_options(
+/// The key-frame interval a Python value asks for: None (the profile's), "none", an
+/// int number of frames (0: none) or a string such as "48", "2s" or "0.5s".
+fn keyframe_interval_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<KeyframeInterval>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    let bad = || {
+        PyTypeError::new_err(format!(
+            "keyframe_interval must be None, \"none\", an int (frames) or a string such as \"2s\", not {}",
+            obj.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
+        ))
+    };
+    if obj.is_instance_of::<PyBool>() {
+        return Err(bad());
+    }
+    if let Ok(text) = obj.cast::<PyString>() {
+        let text = text.to_cow()?;
+        return text
+            .trim()
+            .parse::<KeyframeInterval>()
+            .map(Some)
+            .map_err(PyValueError::new_err);
+    }
+    if obj.is_instance_of::<PyInt>() {
+        let n: i64 = obj.extract()?;
+        let n = u32::try_from(n).map_err(|_| {
+            PyValueError::new_err(format!(
+                "keyframe_interval must be 0 (none) to 2^32 - 1 frames, not {n}"
+            ))
+        })?;
+        return Ok(Some(match n {
+            0 => KeyframeInterval::None,
+            n => KeyframeInterval::Frames(n),
+        }));
+    }
+    Err(bad())
+}
+
+/// The keyword arguments of `encode` and `evaluate` that make the encoder options.
+struct OptionArgs<'a, 'py> {
     bits: Option<i64>,
     step: Option<f64>,
     lossless: bool,
-    predictor: &str,
+    profile: &'a str,
+    predictor: &'a str,
     predictors: Option<Vec<String>>,
-    spatial: &str,
-    rdo: bool,
-    reference_window: usize,
-    residual_coding: &str,
-    lookahead: bool,
-    frame_groups: bool,
-) -> PyResult<EncodeOptions> {
-    let given = usize::from(bits.is_some()) + usize::from(step.is_some()) + usize::from(lossless);
+    spatial: Option<&'a str>,
+    rdo: Option<bool>,
+    reference_window: Option<usize>,
+    residual_coding: Option<&'a str>,
+    lookahead: Option<bool>,
+    keyframe_interval: Option<&'a Bound<'py, PyAny>>,
+    index: bool,
+}
+
+/// The encoder options the keyword arguments ask for: the profile's, each option
+/// given (not None) overriding it; exactly one of bits, step, lossless (bits=12 when
+/// none is given).
+fn encode_options(a: OptionArgs<'_, '_>) -> PyResult<EncodeOptions> {
+    let base = match a.profile.trim() {
+        "default" => EncodeOptions::default(),
+        "paper" => EncodeOptions::paper(),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "profile must be 'default' or 'paper', not '{other}'"
+            )))
+        }
+    };
+    let given =
+        usize::from(a.bits.is_some()) + usize::from(a.step.is_some()) + usize::from(a.lossless);
     if given > 1 {
         return Err(PyValueError::new_err(
             "give at most one of bits, step and lossless",
         ));
     }
-    let quantisation = if lossless {
+    let quantisation = if a.lossless {
         Quantisation::Lossless
-    } else if let Some(s) = step {
+    } else if let Some(s) = a.step {
         Quantisation::Step(s)
     } else {
-        let b = bits.unwrap_or(12);
+        let b = a.bits.unwrap_or(12);
         let b = u32::try_from(b)
             .map_err(|_| PyValueError::new_err(format!("bits must be 1 to 30, not {b}")))?;
         Quantisation::Bits(b)
     };
-    let predictor = if predictor.trim().eq_ignore_ascii_case("auto") {
-        // (the encoder's default set: mvavg, mvavg2, mvrot-fast)
-        let names = predictors.unwrap_or_else(|| match EncodeOptions::default().predictor {
-            PredictorChoice::Auto(set) => set.iter().map(|p| p.name().to_string()).collect(),
-            PredictorChoice::Fixed(p) => vec![p.name().to_string()],
-        });
-        let set = names
-            .iter()
-            .map(|n| predictor_named(n, "predictor"))
-            .collect::<PyResult<Vec<_>>>()?;
-        if set.is_empty() {
-            return Err(PyValueError::new_err(
-                "predictor='auto' needs at least one name in predictors",
-            ));
+    let predictor = if a.predictor.trim().eq_ignore_ascii_case("auto") {
+        match a.predictors {
+            // (the profile's set: mvavg, mvavg2, mvrot-fast; the paper's angle, mvavg)
+            None => base.predictor.clone(),
+            Some(names) => {
+                let set = names
+                    .iter()
+                    .map(|n| predictor_named(n, "predictor"))
+                    .collect::<PyResult<Vec<_>>>()?;
+                if set.is_empty() {
+                    return Err(PyValueError::new_err(
+                        "predictor='auto' needs at least one name in predictors",
+                    ));
+                }
+                PredictorChoice::Auto(set)
+            }
         }
-        PredictorChoice::Auto(set)
     } else {
-        PredictorChoice::Fixed(predictor_named(predictor, "predictor (or 'auto')")?)
+        PredictorChoice::Fixed(predictor_named(a.predictor, "predictor (or 'auto')")?)
     };
-    let spatial_predictor = predictor_named(spatial, "spatial predictor")?;
-    if !spatial_predictor.is_spatial() {
-        return Err(PyValueError::new_err(format!(
-            "spatial must be multi-parallelogram, parallelogram or average, not {spatial}"
-        )));
-    }
-    let residual_coding = ResidualCoding::from_name(residual_coding.trim()).ok_or_else(|| {
-        // (the default first)
-        let mut names = ResidualCoding::ALL.map(ResidualCoding::name);
-        names.reverse();
-        PyValueError::new_err(format!(
-            "residual_coding must be {} or {}, not '{residual_coding}'",
-            names[..names.len() - 1].join(", "),
-            names[names.len() - 1]
-        ))
-    })?;
+    let spatial_predictor = match a.spatial {
+        None => base.spatial_predictor,
+        Some(spatial) => {
+            let p = predictor_named(spatial, "spatial predictor")?;
+            if !p.is_spatial() {
+                return Err(PyValueError::new_err(format!(
+                    "spatial must be multi-parallelogram, parallelogram or average, not {spatial}"
+                )));
+            }
+            p
+        }
+    };
+    let residual_coding = match a.residual_coding {
+        None => base.residual_coding,
+        Some(name) => name.trim().parse::<ResidualCoding>().map_err(|_| {
+            PyValueError::new_err(format!(
+                "residual_coding must be rans-temporal or v1, not '{name}'"
+            ))
+        })?,
+    };
+    let keyframe_interval =
+        keyframe_interval_from(a.keyframe_interval)?.unwrap_or(base.keyframe_interval);
     Ok(EncodeOptions {
         quantisation,
         predictor,
         spatial_predictor,
-        rdo,
-        reference_window,
+        rdo: a.rdo.unwrap_or(base.rdo),
+        reference_window: a.reference_window.unwrap_or(base.reference_window),
         residual_coding,
-        lookahead,
-        frame_groups,
-        ..EncodeOptions::default()
+        lookahead: a.lookahead.unwrap_or(base.lookahead),
+        keyframe_interval,
+        index: a.index,
+        ..base
     })
+}
+
+/// A sequence from positions and faces, with the frame rate attached (a ValueError
+/// when it is not positive and finite).
+fn sequence_with_rate(
+    py: Python<'_>,
+    positions: &Bound<'_, PyAny>,
+    faces: &Bound<'_, PyAny>,
+    frame_rate: Option<f64>,
+) -> PyResult<Sequence> {
+    if let Some(fps) = frame_rate {
+        if !(fps.is_finite() && fps > 0.0 && (fps as f32).is_finite() && fps as f32 > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "frame_rate must be positive and finite (frames per second), not {fps}"
+            )));
+        }
+    }
+    Ok(sequence_from(py, positions, faces)?.with_frame_rate(frame_rate.map(|f| f as f32)))
 }
 
 /// The stream bytes of `data` (bytes taken as they are, bytearray and memoryview
@@ -203,7 +287,7 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
     )))
 }
 
-/// Compresses an animated mesh into a dynmesh stream (bytes).
+/// Compresses an animated mesh into a dynmesh stream (bytes, format 1.0).
 ///
 /// positions: ndarray (frames, vertices, 3) of float32 or float64 (float64 is
 ///     converted to float32, the codec's precision).
@@ -211,43 +295,58 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     polygons, each a list or 1-D array of vertex indices. Kept exactly as given.
 /// bits / step / lossless: at most one. ``bits=N`` sets the quantisation step to the
 ///     bounding-box diagonal / 2^N (1..30; 12 when nothing is given); ``step`` sets it
-///     directly; ``lossless=True`` stores raw float32. By default every decoded
-///     coordinate is within one step of the input; with ``rdo=False`` within step/2
-///     (plus float32 rounding in both cases).
+///     directly; ``lossless=True`` stores raw float32. With the default profile every
+///     decoded coordinate is within one step of the input; with ``rdo=False`` (and the
+///     paper's profile) within step/2 (plus float32 rounding in both cases).
+/// profile: "default" (auto over mvavg, mvavg2 and mvrot-fast, multi-parallelogram
+///     key frames, rANS residuals with temporal and neighbour shifts, rate-distortion
+///     optimised quantisation, long-term references, look-ahead) or "paper" (the
+///     paper's setup: auto over angle and mvavg, parallelogram key frames, the order-0
+///     "v1" residual coding, rounding to the nearest index, the previous frame only).
+///     The options below that default to None take the profile's value; any other
+///     value overrides it.
 /// predictor: "auto" (per frame, the cheapest of ``predictors``) or one of
-///     "mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "average", "blend".
-/// predictors: the candidates of "auto" (default ["mvavg", "mvavg2", "mvrot-fast"]; the
-///     paper's combined predictor is ["angle", "mvavg"]).
-/// spatial: first-frame predictor, "multi-parallelogram" (the default: the mean of all
-///     the vertex's parallelograms, bitstream version 9), "parallelogram" or "average".
-/// rdo: rate-distortion optimised quantisation (the default): the encoder may take a
-///     residual's index one step towards zero where that saves more bits than it
-///     costs in squared error. The stream format and decoders are the same.
-///     ``rdo=False`` rounds every residual to the nearest index.
-/// reference_window: long-term references (bitstream version 5): 0 (the default) lets
-///     the encoder find frames that an earlier frame than the previous one predicts
-///     better (the cycles of a looping clip; up to 64 frames back), 1 predicts from the
-///     previous frame only, 2..256 looks that far back.
-/// residual_coding: "rans-temporal" (the default: each residual less a per-frame share
-///     of the same vertex's residual in the previous frame, then less a share of its
-///     coded neighbours' mean residual, context-modelled rANS; bitstream version 10),
-///     "rans-neighbour" (the neighbour share only, version 4: what versions 4 to 9
-///     wrote by default), "rans" (version 3), "context" (version 2) or "v1" (the
-///     paper's order-0 coding; it always rounds to the nearest index).
+///     "mvrot-fast", "mvavg", "mvavg2", "angle", "elp", "parallelogram",
+///     "multi-parallelogram", "average".
+/// predictors: the candidates of "auto" (None: the profile's, ["mvavg", "mvavg2",
+///     "mvrot-fast"] or the paper's ["mvavg", "angle"]).
+/// spatial: key-frame predictor, "multi-parallelogram" (the default profile's: the
+///     mean of all the vertex's parallelograms), "parallelogram" (the paper's) or
+///     "average".
+/// rdo: rate-distortion optimised quantisation (on in the default profile): the
+///     encoder may take a residual's index one step towards zero where that saves more
+///     bits than it costs in squared error. The stream format and decoders are the
+///     same. ``rdo=False`` rounds every residual to the nearest index (always so with
+///     "v1").
+/// reference_window: long-term references: 0 (the default profile's) lets the encoder
+///     find frames that an earlier frame than the previous one predicts better (the
+///     cycles of a looping clip; up to 64 frames back), 1 (the paper's) predicts from
+///     the previous frame only, 2..256 looks that far back.
+/// residual_coding: "rans-temporal" (the default profile's: each residual less a
+///     per-frame share of the same vertex's residual in the previous frame, then less
+///     a share of its coded neighbours' mean residual, context-modelled rANS) or "v1"
+///     (the paper's order-0 coding; it always rounds to the nearest index).
 /// lookahead: on frames of fewer than 2048 vertices whose two smallest "auto" trials
-///     are within 5%, code the next frame after each and keep the smaller pair (the
-///     default; the same stream format; never with "v1"). ``False`` chooses each frame
-///     by its own size, encoding small meshes up to twice as fast.
-/// frame_groups: the frames travel in FGRP chunks of up to 16 KiB (the default;
-///     bitstream version 11: 1-8% smaller at low rates on small meshes, the same frames
-///     decoded); ``False`` writes one FRAM chunk per frame, the layout of version 10
-///     and earlier. The paper's "v1" and lossless streams always write one per frame.
+///     are within 5%, code the next frame after each and keep the smaller pair (on in
+///     the default profile; the same stream format; never with "v1"). ``False``
+///     chooses each frame by its own size, encoding small meshes up to twice as fast.
+/// keyframe_interval: where key frames go (each starts a segment that ``Decoder.seek``
+///     and indexing jump to, decoded independently): None (the default:
+///     ``dynmesh.DEFAULT_KEYFRAME_INTERVAL``, a number of seconds such as "5s"), "none"
+///     (frame 0 only), an int number of frames (0: none) or a string "N" (frames) or
+///     "Ns" / "0.5s" (seconds at ``frame_rate``; ``dynmesh.DEFAULT_FRAME_RATE``, 30
+///     fps, when None).
+/// index: write the seek index (SIDX, the default; only when there are several key
+///     frames), so that a reader finds every key frame without reading the frames
+///     before it; ``False`` leaves it out (seeking then skips from chunk to chunk).
+/// frame_rate: the playback rate in frames per second, stored in the stream
+///     (``Decoder.frame_rate``); None leaves it unknown.
 ///
 /// Raises ValueError for invalid input (shape, out-of-range index, NaN) or options,
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal", lookahead=true, frame_groups=true))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -256,19 +355,23 @@ fn encode<'py>(
     bits: Option<i64>,
     step: Option<f64>,
     lossless: bool,
+    profile: &str,
     predictor: &str,
     predictors: Option<Vec<String>>,
-    spatial: &str,
-    rdo: bool,
-    reference_window: usize,
-    residual_coding: &str,
-    lookahead: bool,
-    frame_groups: bool,
+    spatial: Option<&str>,
+    rdo: Option<bool>,
+    reference_window: Option<usize>,
+    residual_coding: Option<&str>,
+    lookahead: Option<bool>,
+    keyframe_interval: Option<Bound<'py, PyAny>>,
+    index: bool,
+    frame_rate: Option<f64>,
 ) -> PyResult<Bound<'py, PyBytes>> {
-    let options = encode_options(
+    let options = encode_options(OptionArgs {
         bits,
         step,
         lossless,
+        profile,
         predictor,
         predictors,
         spatial,
@@ -276,9 +379,10 @@ fn encode<'py>(
         reference_window,
         residual_coding,
         lookahead,
-        frame_groups,
-    )?;
-    let seq = sequence_from(py, positions, faces)?;
+        keyframe_interval: keyframe_interval.as_ref(),
+        index,
+    })?;
+    let seq = sequence_with_rate(py, positions, faces, frame_rate)?;
     let bytes = py
         .detach(|| guard(|| dynmesh::encode(&seq, &options)))
         .map_err(internal)?
@@ -319,11 +423,14 @@ self_cell::self_cell!(
 );
 
 /// A streaming decoder: iterating yields one ndarray (vertices, 3) of float32 per
-/// frame, decoded on demand (the decoder holds two frames of state, not the whole
-/// sequence). ``len()`` is the frame count; the object is its own iterator, so it can
-/// be iterated once. The header and faces are read at construction (DecodeError when
-/// they are bad); a stream cut inside its frames yields every complete frame, then
-/// raises DecodeError. The GIL is released while each frame decodes.
+/// frame, decoded on demand (the decoder holds the frames prediction needs, not the
+/// whole sequence). ``len()`` is the frame count; the object is its own iterator.
+/// ``seek(i)`` makes the next iteration yield frame i, and ``decoder[i]`` returns frame
+/// i (a slice gives an ndarray (n, vertices, 3)); both decode from the key frame at or
+/// before i and give the same bits as iterating from the start. The header and faces
+/// are read at construction (DecodeError when they are bad); a stream cut inside its
+/// frames yields every complete frame group, then raises DecodeError. The GIL is
+/// released while frames decode.
 #[pyclass(module = "dynmesh", name = "Decoder")]
 struct PyDecoder {
     cell: DecoderCell,
@@ -414,6 +521,95 @@ impl PyDecoder {
             .with_dependent(|_, d| d.last_predictor().map(Predictor::name))
     }
 
+    /// The playback rate in frames per second stored in the stream, or None.
+    #[getter]
+    fn frame_rate(&self) -> Option<f64> {
+        self.cell
+            .with_dependent(|_, d| d.header().frame_rate.map(f64::from))
+    }
+
+    /// Frames from one key frame to the next (0: frame 0 is the only key frame).
+    #[getter]
+    fn keyframe_interval(&self) -> u32 {
+        self.cell
+            .with_dependent(|_, d| d.header().keyframe_interval)
+    }
+
+    /// Goes to frame ``i``: the next iteration yields it (a negative ``i`` counts from
+    /// the end). Decodes from the key frame at or before it; a seek forward within the
+    /// segment being decoded decodes on. Raises IndexError when out of range,
+    /// DecodeError when the stream cannot be decoded up to the frame.
+    fn seek(&mut self, py: Python<'_>, i: isize) -> PyResult<()> {
+        let frame = self.frame_index(i)?;
+        self.seek_to(py, frame)
+    }
+
+    /// Frame ``i`` as an ndarray (vertices, 3) of float32 (negative ``i`` counts from
+    /// the end; IndexError when out of range), or for a slice the frames it selects as
+    /// an ndarray (n, vertices, 3). Seeks: iterating afterwards yields the frame after
+    /// the last one returned.
+    fn __getitem__<'py>(
+        &mut self,
+        py: Python<'py>,
+        key: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if let Ok(slice) = key.cast::<PySlice>() {
+            let ind = slice.indices(self.frame_count as isize)?;
+            let n = ind.slicelength;
+            let frames: Vec<usize> = (0..n)
+                .map(|k| (ind.start + k as isize * ind.step) as usize)
+                .collect();
+            let out = PyArray3::<f32>::zeros(py, [n, self.vertex_count, 3], false);
+            {
+                let mut rw = out.readwrite();
+                let flat = rw
+                    .as_slice_mut()
+                    .map_err(|e| internal(format!("internal error: {e}")))?;
+                let len = self.vertex_count * 3;
+                let cell = &mut self.cell;
+                py.detach(|| {
+                    guard(|| {
+                        cell.with_dependent_mut(|_, d| -> Result<(), dynmesh::DecodeError> {
+                            for (k, &f) in frames.iter().enumerate() {
+                                d.seek(f)?;
+                                read_frame(d, &mut flat[k * len..(k + 1) * len])?;
+                            }
+                            Ok(())
+                        })
+                    })
+                })
+                .map_err(internal)?
+                .map_err(decode_error)?;
+            }
+            return Ok(out.into_any());
+        }
+        let i: isize = if key.is_instance_of::<PyInt>() || key.hasattr("__index__")? {
+            key.extract()?
+        } else {
+            return Err(PyTypeError::new_err(format!(
+                "Decoder indices must be integers or slices, not {}",
+                key.get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_default()
+            )));
+        };
+        let frame = self.frame_index(i)?;
+        self.seek_to(py, frame)?;
+        let out = PyArray2::<f32>::zeros(py, [self.vertex_count, 3], false);
+        {
+            let mut rw = out.readwrite();
+            let flat = rw
+                .as_slice_mut()
+                .map_err(|e| internal(format!("internal error: {e}")))?;
+            self.cell
+                .with_dependent_mut(|_, d| py.detach(|| guard(|| read_frame(d, flat))))
+                .map_err(internal)?
+                .map_err(decode_error)?;
+        }
+        Ok(out.into_any())
+    }
+
     fn __len__(&self) -> usize {
         self.frame_count
     }
@@ -450,6 +646,39 @@ impl PyDecoder {
     }
 }
 
+impl PyDecoder {
+    /// `i` as a frame number (negative counts from the end), or an IndexError.
+    fn frame_index(&self, i: isize) -> PyResult<usize> {
+        let n = self.frame_count as isize;
+        let f = if i < 0 { i + n } else { i };
+        if (0..n).contains(&f) {
+            Ok(f as usize)
+        } else {
+            Err(PyIndexError::new_err(format!(
+                "frame {i} out of range: the stream has {n} frames"
+            )))
+        }
+    }
+
+    fn seek_to(&mut self, py: Python<'_>, frame: usize) -> PyResult<()> {
+        self.cell
+            .with_dependent_mut(|_, d| py.detach(|| guard(|| d.seek(frame))))
+            .map_err(internal)?
+            .map_err(decode_error)
+    }
+}
+
+/// Decodes the next frame into `out`; the stream ending before it is an error.
+fn read_frame(d: &mut StreamDecoder<'_>, out: &mut [f32]) -> Result<(), dynmesh::DecodeError> {
+    if d.next_frame_into(out)? {
+        Ok(())
+    } else {
+        Err(dynmesh::DecodeError::Usage(
+            "the stream ended before the frame".into(),
+        ))
+    }
+}
+
 /// What `evaluate` measures, computed without the GIL.
 struct Evaluation {
     stats: dynmesh::EncodeStats,
@@ -477,19 +706,20 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 
 /// Encodes and decodes in memory and measures size, error and speed, like
 /// ``dynmesh eval --json``; the dict has the CLI's keys: vertices, frames, triangles,
-/// bytes, bytes_connectivity, bytes_frames, bpvf, bpvf_geometry, kg, kg_temporal,
-/// max_error, max_error_rel, rmse_rel, step, error_bound (every coordinate decodes
-/// within this of its input, before float32 rounding: step with rdo, step/2 without,
-/// 0 for lossless), encode_seconds, decode_seconds, encode_vertex_frames_per_second,
+/// bytes, bytes_connectivity, bytes_frames, bytes_index (the seek index, 0 without
+/// one: ``index=False`` or a single key frame), key_frames (frame 0 included), keyframe_interval (in frames, 0
+/// for frame 0 only), bpvf, bpvf_geometry, kg, kg_temporal, max_error, max_error_rel,
+/// rmse_rel, step, error_bound (every coordinate decodes within this of its input,
+/// before float32 rounding: step with rdo, step/2 without, 0 for lossless),
+/// encode_seconds, decode_seconds, encode_vertex_frames_per_second,
 /// decode_vertex_frames_per_second, predictor_counts (a dict: predictor name ->
 /// frames), residual_bits, residual_entropy_bits, coder_overhead, reference_window,
 /// long_term_frames (frames predicted from an older frame than the previous one) and
 /// quantised_trials (whole-frame predictor trials the encoder ran: one a frame with a
 /// fixed predictor, more with auto).
-/// Arguments and errors
-/// as for ``encode``.
+/// Arguments and errors as for ``encode``.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, predictor="auto", predictors=None, spatial="multi-parallelogram", rdo=true, reference_window=0, residual_coding="rans-temporal", lookahead=true, frame_groups=true))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -498,19 +728,23 @@ fn evaluate<'py>(
     bits: Option<i64>,
     step: Option<f64>,
     lossless: bool,
+    profile: &str,
     predictor: &str,
     predictors: Option<Vec<String>>,
-    spatial: &str,
-    rdo: bool,
-    reference_window: usize,
-    residual_coding: &str,
-    lookahead: bool,
-    frame_groups: bool,
+    spatial: Option<&str>,
+    rdo: Option<bool>,
+    reference_window: Option<usize>,
+    residual_coding: Option<&str>,
+    lookahead: Option<bool>,
+    keyframe_interval: Option<Bound<'py, PyAny>>,
+    index: bool,
+    frame_rate: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let options = encode_options(
+    let options = encode_options(OptionArgs {
         bits,
         step,
         lossless,
+        profile,
         predictor,
         predictors,
         spatial,
@@ -518,9 +752,10 @@ fn evaluate<'py>(
         reference_window,
         residual_coding,
         lookahead,
-        frame_groups,
-    )?;
-    let seq = sequence_from(py, positions, faces)?;
+        keyframe_interval: keyframe_interval.as_ref(),
+        index,
+    })?;
+    let seq = sequence_with_rate(py, positions, faces, frame_rate)?;
     let ev = py
         .detach(|| guard(|| run_evaluation(&seq, &options)))
         .map_err(internal)??;
@@ -544,6 +779,9 @@ fn evaluate<'py>(
     out.set_item("bytes", s.bytes)?;
     out.set_item("bytes_connectivity", s.bytes_connectivity)?;
     out.set_item("bytes_frames", s.bytes_frames)?;
+    out.set_item("bytes_index", s.bytes_index)?;
+    out.set_item("key_frames", s.key_frames)?;
+    out.set_item("keyframe_interval", s.keyframe_interval)?;
     out.set_item("bpvf", dynmesh::bpvf(s.bytes, v, f))?;
     out.set_item("bpvf_geometry", dynmesh::bpvf(s.bytes_frames, v, f))?;
     out.set_item("kg", d.kg)?;
@@ -722,6 +960,14 @@ fn topology<'py>(
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add(
+        "DEFAULT_KEYFRAME_INTERVAL",
+        dynmesh::encoder::DEFAULT_KEYFRAME_INTERVAL.to_string(),
+    )?;
+    m.add(
+        "DEFAULT_FRAME_RATE",
+        f64::from(dynmesh::encoder::DEFAULT_FRAME_RATE),
+    )?;
     m.add("DynmeshError", py.get_type::<errors::DynmeshError>())?;
     m.add("DecodeError", py.get_type::<errors::DecodeError>())?;
     m.add("EncodeError", py.get_type::<errors::EncodeError>())?;

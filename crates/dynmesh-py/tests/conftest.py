@@ -31,6 +31,19 @@ def wave_grid(n=12, frames=10, dtype=np.float32):
     return positions.astype(dtype), faces.astype(np.int64)
 
 
+def default_interval(frame_rate=None):
+    """The default key-frame interval in frames at ``frame_rate`` (0: frame 0 only)."""
+    import dynmesh
+
+    text = dynmesh.DEFAULT_KEYFRAME_INTERVAL
+    if text == "none":
+        return 0
+    if text.endswith("s"):
+        fps = dynmesh.DEFAULT_FRAME_RATE if frame_rate is None else frame_rate
+        return max(1, round(float(text[:-1]) * fps))
+    return int(text)
+
+
 @pytest.fixture
 def grid():
     """(positions float32 (10, 144, 3), faces int64 (242, 3))."""

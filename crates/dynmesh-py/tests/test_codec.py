@@ -7,7 +7,11 @@ import pytest
 
 import dynmesh
 
-from conftest import wave_grid
+from conftest import default_interval, wave_grid
+
+
+#: The version field of a format 1.0 stream (after the 8-byte signature).
+VERSION_1_0 = b"\x00\x01"
 
 
 def bound(step, positions, rdo=True):
@@ -166,8 +170,9 @@ def test_decoder_accepts_bytearray_and_memoryview(grid):
 
 def test_decoder_on_a_cut_stream_yields_complete_frames_then_raises(grid):
     positions, faces = grid
-    # one FRAM chunk per frame: the frames before the cut come out
-    data = dynmesh.encode(positions, faces, frame_groups=False)
+    # a key frame every 2 frames: each starts a frame group, so the frames of the
+    # groups before the cut come out
+    data = dynmesh.encode(positions, faces, keyframe_interval=2)
     cut = data[: len(data) * 2 // 3]
     dec = dynmesh.Decoder(cut)
     got = []
@@ -177,8 +182,9 @@ def test_decoder_on_a_cut_stream_yields_complete_frames_then_raises(grid):
     assert 0 < len(got) < positions.shape[0]
     whole, _ = dynmesh.decode(data)
     np.testing.assert_array_equal(np.stack(got), whole[: len(got)])
-    # frame groups (the default): the frames of complete groups; here one group holds
-    # them all
+    # the default (a key frame every few seconds, over 10 frames at 30 fps): here one
+    # group holds them all
+    assert default_interval() >= positions.shape[0]
     grouped = dynmesh.encode(positions, faces)
     dec = dynmesh.Decoder(grouped[: len(grouped) * 2 // 3])
     with pytest.raises(dynmesh.DecodeError, match="truncated"):
@@ -191,7 +197,7 @@ CLI_EVAL_KEYS = {
     "step", "error_bound", "encode_seconds", "decode_seconds", "encode_vertex_frames_per_second",
     "decode_vertex_frames_per_second", "predictor_counts", "residual_bits",
     "residual_entropy_bits", "coder_overhead", "reference_window", "long_term_frames",
-    "quantised_trials",
+    "quantised_trials", "bytes_index", "key_frames", "keyframe_interval",
 }  # fmt: skip
 
 
@@ -211,6 +217,10 @@ def test_evaluate_keys_and_values(grid):
     assert set(r["predictor_counts"]) <= {"multi-parallelogram", "mvavg", "mvavg2", "mvrot-fast"}
     # auto tries several predictors a frame (the first frame one)
     assert frames < r["quantised_trials"] <= 1 + 5 * (frames - 1)
+    # 10 frames at 30 fps: the default interval (seconds) leaves frame 0 alone
+    assert (r["key_frames"], r["keyframe_interval"]) == (1, default_interval())
+    assert r["keyframe_interval"] >= frames
+    assert r["bytes_index"] == 0  # (one segment: no seek index)
     lossless = dynmesh.evaluate(positions, faces, lossless=True)
     assert lossless["max_error"] == lossless["step"] == lossless["error_bound"] == 0
 
@@ -227,65 +237,30 @@ def test_long_term_references_on_a_looping_clip():
     plain = dynmesh.evaluate(positions, faces, bits=12, reference_window=1)
     assert plain["reference_window"] == 1 and plain["long_term_frames"] == 0
     assert looped["bytes"] < plain["bytes"]
+    # every stream is format 1.0, whatever the options
     data = dynmesh.encode(
-        positions,
-        faces,
-        bits=12,
-        predictors=["angle", "mvavg"],
-        spatial="parallelogram",
-        residual_coding="rans-neighbour",
-        frame_groups=False,
+        positions, faces, bits=12, predictors=["angle", "mvavg"], spatial="parallelogram"
     )
-    assert data[8:10] == (5).to_bytes(2, "little")
+    assert data[8:10] == VERSION_1_0
     back, _ = dynmesh.decode(data)
     assert np.abs(back.astype(np.float64) - positions).max() <= looped["error_bound"] * (1 + 1e-6)
-    plain_v4 = dynmesh.encode(
-        positions,
-        faces,
-        bits=12,
-        reference_window=1,
-        predictors=["angle", "mvavg"],
-        spatial="parallelogram",
-        residual_coding="rans-neighbour",
-        frame_groups=False,
-    )
-    assert plain_v4[8:10] == (4).to_bytes(2, "little")
-    # frame groups are version 11's, the default residual coding (temporal shifts)
-    # version 10's; with the neighbour shifts alone, the default spatial predictor
-    # (multi-parallelogram) is version 9's; with the gate's parallelogram, the default
-    # auto set holds mvrot-fast: version 8 (mvrot: 7; mvavg2 without either: 6)
-    assert dynmesh.encode(positions, faces, bits=12)[8:10] == (11).to_bytes(2, "little")
-    single = dynmesh.encode(positions, faces, bits=12, frame_groups=False)
-    assert single[8:10] == (10).to_bytes(2, "little")
-    np.testing.assert_array_equal(
-        dynmesh.decode(single)[0], dynmesh.decode(dynmesh.encode(positions, faces, bits=12))[0]
-    )
-    older = {"bits": 12, "residual_coding": "rans-neighbour", "frame_groups": False}
-    assert dynmesh.encode(positions, faces, **older)[8:10] == (9).to_bytes(2, "little")
-    gate = {**older, "spatial": "parallelogram"}
-    v8 = dynmesh.encode(positions, faces, **gate)
-    assert v8[8:10] == (8).to_bytes(2, "little")
-    v7 = dynmesh.encode(positions, faces, predictors=["mvavg", "mvavg2", "mvrot"], **gate)
-    assert v7[8:10] == (7).to_bytes(2, "little")
-    v6 = dynmesh.encode(positions, faces, predictors=["angle", "mvavg", "mvavg2"], **gate)
-    assert v6[8:10] == (6).to_bytes(2, "little")
+    assert dynmesh.encode(positions, faces, bits=12)[8:10] == VERSION_1_0
     with pytest.raises(ValueError, match="256"):
         dynmesh.encode(positions, faces, reference_window=300)
 
 
-def test_residual_codings_round_trip_and_name_their_versions():
+def test_residual_codings_round_trip():
     positions, faces = wave_grid(n=10, frames=6)
-    # (the default spatial predictor is version 9's; frame groups are version 11's, but
-    # never with the paper's v1)
-    versions = {"rans-temporal": 11, "rans-neighbour": 11, "rans": 11, "context": 11, "v1": 9}
-    for name, version in versions.items():
+    for name in ("rans-temporal", "v1"):
         data = dynmesh.encode(positions, faces, bits=12, residual_coding=name)
-        assert data[8:10] == (version).to_bytes(2, "little"), name
+        assert data[8:10] == VERSION_1_0, name
         back, _ = dynmesh.decode(data)
         bound = dynmesh.evaluate(positions, faces, bits=12, residual_coding=name)["error_bound"]
         assert np.abs(back.astype(np.float64) - positions).max() <= bound * (1 + 1e-6), name
-    with pytest.raises(ValueError, match="rans-temporal, rans-neighbour"):
-        dynmesh.encode(positions, faces, residual_coding="huffman")
+    # the codings of pre-1.0 streams are gone
+    for gone in ("huffman", "rans-neighbour", "rans", "context"):
+        with pytest.raises(ValueError, match="rans-temporal or v1"):
+            dynmesh.encode(positions, faces, residual_coding=gone)
 
 
 def test_rdo_off_rounds_to_the_nearest_step(grid):

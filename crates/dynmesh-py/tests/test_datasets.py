@@ -4,7 +4,7 @@ import numpy as np
 
 import dynmesh
 
-from conftest import dataset
+from conftest import dataset, default_interval
 
 
 def test_chicken_crossing_bits_12():
@@ -22,40 +22,50 @@ def test_chicken_crossing_bits_12():
     rounding = np.abs(positions).max() * np.finfo(np.float32).eps * 2
     # rate-distortion optimised quantisation (the default): within one step
     assert err <= step + rounding
+    # format 1.0
+    assert data[8:10] == b"\x00\x01"
+    # the default's key frames: every DEFAULT_KEYFRAME_INTERVAL (no frame rate: 30 fps)
+    r = dynmesh.evaluate(positions, faces, bits=12)
+    assert r["bytes"] == len(data)
+    assert r["max_error"] == err and r["error_bound"] == step
+    k = default_interval()
+    assert r["keyframe_interval"] == dynmesh.Decoder(data).keyframe_interval == k
+    assert r["key_frames"] == -(-400 // k) == r["predictor_counts"]["multi-parallelogram"]
     # the README's "Results so far" row for the default (frame 0 by multi-parallelogram,
     # auto over mvavg, mvavg2 and mvrot-fast per frame, rANS residuals with temporal and
     # neighbour shifts, degree-driven compressed connectivity, rdo, long-term
-    # references) at 12 bits
-    r = dynmesh.evaluate(positions, faces, bits=12)
-    assert r["bytes"] == len(data)
+    # references) at 12 bits, with frame 0 the only key frame: the figures of the
+    # pre-1.0 streams (bitstream version 0.11)
+    none = dynmesh.evaluate(positions, faces, bits=12, keyframe_interval="none")
     # (1.76 and 1.69 with one FRAM chunk per frame, before frame groups: session 11;
     # 1.74 and 1.67 before stale candidates rested, session 13)
-    assert round(r["bpvf"], 2) == 1.73 and round(r["bpvf_geometry"], 2) == 1.66
-    # (11 of its frames predict from older frames: long-term references, version 5;
-    # 193 use mvrot-fast, version 8; frame 0 multi-parallelogram, version 9; the
-    # residual coding version 10's; frame groups version 11's)
-    assert data[8:10] == (11).to_bytes(2, "little")
-    assert r["predictor_counts"]["mvrot-fast"] == 193
-    assert r["predictor_counts"]["multi-parallelogram"] == 1
-    assert round(r["kg"], 3) == 0.407 and round(r["kg_temporal"], 4) == 0.0652
-    assert r["reference_window"] == 8 and r["long_term_frames"] == 11
-    # version 9's default, the neighbour shifts alone: the README's figures for it
-    v9 = dynmesh.evaluate(positions, faces, bits=12, residual_coding="rans-neighbour")
-    # (geometry 1.6633 -> 1.6656 and kg 0.4086 -> 0.4083 when stale candidates
-    # rested, session 13; the neighbour-share search, session 10, had moved kg from
-    # 0.4083 to 0.4086)
-    assert round(v9["bpvf"], 2) == 1.73 and round(v9["bpvf_geometry"], 2) == 1.67
-    assert round(v9["kg"], 3) == 0.408
-    assert r["max_error"] == err and r["error_bound"] == step
+    assert round(none["bpvf"], 2) == 1.73 and round(none["bpvf_geometry"], 2) == 1.66
+    assert (none["key_frames"], none["keyframe_interval"], none["bytes_index"]) == (1, 0, 0)
+    # (11 of its frames predict from older frames; 193 use mvrot-fast)
+    assert none["predictor_counts"]["mvrot-fast"] == 193
+    assert none["predictor_counts"]["multi-parallelogram"] == 1
+    assert round(none["kg"], 3) == 0.407 and round(none["kg_temporal"], 4) == 0.0652
+    assert none["reference_window"] == 8 and none["long_term_frames"] == 11
+    # a key frame every 5 s (150 frames at 30 fps): 3 segments, 0.10 bpvf more
+    five = dynmesh.evaluate(positions, faces, bits=12, keyframe_interval="5s")
+    assert five["bytes"] == dynmesh.evaluate(positions, faces, bits=12, keyframe_interval=150)["bytes"]
+    assert (five["key_frames"], five["keyframe_interval"], five["bytes_index"]) == (3, 150, 29)
+    assert round(five["bpvf"], 2) == 1.83 and round(five["bpvf_geometry"], 2) == 1.76
+    assert round(five["kg"], 3) == 0.407
+    assert five["predictor_counts"]["multi-parallelogram"] == 3
     # rdo=False rounds every residual to the nearest index (within step/2): the
     # `--no-rdo` figures (the default residual coding, rounding to the nearest index)
-    off = dynmesh.evaluate(positions, faces, bits=12, rdo=False)
+    off = dynmesh.evaluate(positions, faces, bits=12, rdo=False, keyframe_interval="none")
     # (geometry 2.8641 -> 2.8662, kg 0.3494 -> 0.3495 with the encoder's neighbour-share
     # search, session 10; geometry 2.87 -> 2.84 with frame groups, session 11)
     assert round(off["bpvf"], 2) == 2.91 and round(off["bpvf_geometry"], 2) == 2.84
     assert round(off["kg"], 3) == 0.350 and round(off["kg_temporal"], 4) == 0.0560
     assert off["error_bound"] == step / 2
     assert off["max_error"] <= step / 2 + rounding
+    # seeking gives the same frames as decoding front to back
+    dec = dynmesh.Decoder(data)
+    for f in (399, 150, 151, 0, 299, 42):
+        np.testing.assert_array_equal(dec[f], back[f])
     # the streaming decoder gives the same frames
     dec = dynmesh.Decoder(data)
     for f, frame in enumerate(dec):

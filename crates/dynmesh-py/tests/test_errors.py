@@ -118,11 +118,29 @@ def test_invalid_options_are_value_errors(grid):
         {"predictors": []},
         {"predictors": ["angle", "nope"]},
         {"spatial": "angle"},
+        # (gone with format 1.0)
+        {"predictor": "blend"},
+        {"predictor": "mvrot"},
+        {"predictors": ["mvavg", "mvrot"]},
+        {"residual_coding": "rans-neighbour"},
+        {"profile": "fast"},
+        {"keyframe_interval": -1},
+        {"keyframe_interval": "2x"},
+        {"keyframe_interval": "-2s"},
+        {"keyframe_interval": "0s"},
+        {"keyframe_interval": 2**32},
+        {"frame_rate": 0.0},
+        {"frame_rate": -24.0},
+        {"frame_rate": float("nan")},
+        {"frame_rate": float("inf")},
     ):
         with pytest.raises(ValueError):
             dynmesh.encode(positions, faces, **kwargs)
         with pytest.raises(ValueError):
             dynmesh.evaluate(positions, faces, **kwargs)
+    for kwargs in ({"keyframe_interval": 1.5}, {"keyframe_interval": True}, {"frame_groups": False}):
+        with pytest.raises(TypeError):
+            dynmesh.encode(positions, faces, **kwargs)
 
 
 def test_encode_error_when_the_step_cannot_code_the_sequence(grid):

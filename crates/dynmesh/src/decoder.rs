@@ -1,5 +1,6 @@
-//! The decoder: the slice [`Decoder`], the push-style [`StreamDecoder`], the one-shot
-//! [`decode`], and [`inspect`].
+//! The decoder: the slice [`Decoder`] (which can seek), the push-style
+//! [`StreamDecoder`], the one-shot [`decode`] (segments on several threads), and
+//! [`inspect`].
 //!
 //! Both decoders run the same [`Parser`]: it takes the unconsumed front of the input,
 //! consumes one unit (signature and version, or one whole chunk) and reports what it
@@ -16,12 +17,11 @@ use crate::format::bytes::ByteReader;
 use crate::format::chunk::{self, read_chunk, Chunk};
 use crate::format::frame_group::{self, GroupCursor};
 use crate::format::header::{Coding, ConnectivityCoding, Header, ResidualCoding};
-use crate::format::{conn_coder, connectivity, BITSTREAM_VERSION, SIGNATURE};
+use crate::format::{conn_coder, connectivity, index, FORMAT_VERSION, SIGNATURE};
 use crate::frame::{self, FrameParams, FrameState};
 use crate::limits::Limits;
-use crate::predict::{BlendState, Predictor};
+use crate::predict::Predictor;
 use crate::residuals::{self, Histograms};
-use crate::residuals_ctx::CtxCoder;
 use crate::residuals_rans::RansCoder;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
@@ -31,18 +31,19 @@ use crate::traversal::Traversal;
 pub struct DecodeOptions {
     /// Caps on what the stream may make the decoder allocate.
     pub limits: Limits,
-    /// Threads for [`decode`]: 0 (the default) pipelines the entropy stage of each
-    /// frame and the reconstruction of the one before on two threads when the machine
-    /// has them and the sequence is large enough; 1 decodes on the calling thread; 2 or
-    /// more always pipelines (predictive streams of two frames or more). The result
-    /// (frames or error) is the same either way. The frame-by-frame decoders
+    /// Threads for [`decode`]: 0 (the default) uses the machine's parallelism where the
+    /// sequence is large enough to pay, 1 decodes on the calling thread, 2 or more use
+    /// that many. A stream of several segments (key frames) decodes its segments in
+    /// parallel; a stream of one segment pipelines the entropy stage of each frame and
+    /// the reconstruction of the one before on two threads. The result (frames or
+    /// error) is the same bit for bit whatever the number. The frame-by-frame decoders
     /// ([`Decoder`], [`StreamDecoder`]) always use the calling thread.
     pub threads: usize,
 }
 
-/// The smallest `FRAM` chunk of a predictive stream: framing, predictor id and three
-/// Rice parameters.
-const MIN_PREDICTIVE_FRAME: u64 = chunk::OVERHEAD as u64 + 4;
+/// The smallest frame payload of a predictive stream with the paper's residual coding:
+/// predictor id and three Rice parameters.
+const MIN_V1_FRAME: u64 = 4;
 
 /// Signature and version.
 const PREAMBLE: usize = SIGNATURE.len() + 2;
@@ -54,6 +55,7 @@ enum Stage {
     Head,
     Conn,
     Frames,
+    /// After the last frame: the seek index, or `DEND`.
     End,
     Done,
 }
@@ -71,7 +73,7 @@ enum Event {
 }
 
 /// The state after `HEAD` and `CONN`: everything frames need.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct FrameDecoder {
     header: Header,
     connectivity: Connectivity,
@@ -80,12 +82,12 @@ struct FrameDecoder {
     hist: Histograms,
     residuals: Vec<i32>,
     frames_decoded: u32,
+    /// The key frame of the segment being decoded.
+    segment_start: u32,
     last_predictor: Option<Predictor>,
     /// How many frames back the last predictive frame predicted from.
     last_reference: Option<usize>,
-    blend: BlendState,
-    ctx: CtxCoder,
-    /// With [`ResidualCoding::Rans`] only.
+    /// With [`ResidualCoding::RansTemporal`] only.
     rans: Option<RansCoder>,
     /// When set, predictive frames stop after the entropy stage and leave their
     /// residuals in `pending` (the pipelined [`decode`] reconstructs them elsewhere).
@@ -94,7 +96,7 @@ struct FrameDecoder {
 }
 
 /// The chunk-by-chunk state machine shared by both decoders.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct Parser {
     stage: Stage,
     /// Absolute stream offset of the next unconsumed byte.
@@ -102,11 +104,20 @@ struct Parser {
     limits: Limits,
     header: Option<Header>,
     frames: Option<FrameDecoder>,
-    /// The stream's bitstream version (0 until read).
+    /// The stream's format version (0 until read).
     version: u16,
-    /// In a stream of frame groups: the group being read (its chunk, checksum checked,
-    /// stays at the front of the input until its last frame is decoded).
+    /// The group being read (its chunk, checksum checked, stays at the front of the
+    /// input until its last frame is decoded).
     group: Option<GroupCursor>,
+    /// Stream offsets of the segments' first groups, as read (front to back).
+    key_offsets: Vec<u64>,
+    /// False after a seek: `key_offsets` then misses segments, and the seek index is
+    /// not compared with it.
+    from_start: bool,
+    /// Where the seek index started, once read.
+    index_at: Option<u64>,
+    /// Stream offset of the first byte after `CONN`.
+    frames_at: usize,
 }
 
 /// One frame's payload and the stream offset of its first byte.
@@ -126,21 +137,31 @@ impl Parser {
             frames: None,
             version: 0,
             group: None,
+            key_offsets: Vec::new(),
+            from_start: true,
+            index_at: None,
+            frames_at: 0,
         }
     }
 
     /// The largest payload the next chunk may have.
     fn max_payload(&self) -> u64 {
-        match &self.header {
-            // a group of one frame holds its count (1), its length and the frame
-            Some(h) if self.stage == Stage::Frames && h.frame_groups => {
-                (frame_group::MAX_GROUP_BYTES as u64).max(1 + 10 + self.max_frame_payload())
+        match self.stage {
+            // a group of one frame holds its first frame and count (at most 10 bytes
+            // each), its length and the frame
+            Stage::Frames => {
+                (frame_group::MAX_GROUP_BYTES as u64).max(3 * 10 + self.max_frame_payload())
             }
+            // the seek index: a count and an offset per segment
+            Stage::End => match &self.header {
+                Some(h) => 10 * (1 + u64::from(h.segment_count())),
+                None => 0,
+            },
             _ => self.max_frame_payload(),
         }
     }
 
-    /// The largest payload the next chunk may have, or in a stream of frame groups the
+    /// The largest payload the next chunk may have, or while frames are read the
     /// largest frame.
     fn max_frame_payload(&self) -> u64 {
         let h = self.header.as_ref();
@@ -151,7 +172,7 @@ impl Parser {
                 10 * (u64::from(h.face_count) + u64::from(h.corner_count))
                     + match h.connectivity {
                         ConnectivityCoding::Simple => 0,
-                        ConnectivityCoding::Compressed | ConnectivityCoding::Degree => 64,
+                        ConnectivityCoding::Degree => 64,
                     }
             }
             (Stage::Frames, Some(h)) => match h.coding {
@@ -174,11 +195,23 @@ impl Parser {
         at_end: bool,
         out: Option<&mut [f32]>,
     ) -> Result<(Event, usize), DecodeError> {
+        // an ancillary chunk between two chunks after HEAD is checked and skipped
+        let between = matches!(self.stage, Stage::Conn | Stage::End)
+            || (self.stage == Stage::Frames && self.group.is_none());
+        if between && data.len() >= 4 && chunk::is_ancillary([data[0], data[1], data[2], data[3]]) {
+            let kind = [data[0], data[1], data[2], data[3]];
+            let Some((_, used)) =
+                take_chunk(data, self.offset, kind, chunk::MAX_ANCILLARY as u64, at_end)?
+            else {
+                return Ok((Event::NeedData, 0));
+            };
+            self.offset += used;
+            return Ok((Event::Progress, used));
+        }
         match self.stage {
             Stage::Preamble => self.preamble(data, at_end),
-            Stage::Frames if self.header.as_ref().is_some_and(|h| h.frame_groups) => {
-                self.group_step(data, at_end, out)
-            }
+            Stage::Frames => self.group_step(data, at_end, out),
+            Stage::End => self.end_step(data, at_end),
             Stage::Done => {
                 if data.is_empty() {
                     Ok((Event::End, 0))
@@ -192,25 +225,23 @@ impl Parser {
             stage => {
                 let kind = match stage {
                     Stage::Head => chunk::HEAD,
-                    Stage::Conn => chunk::CONN,
-                    Stage::Frames => chunk::FRAM,
-                    _ => chunk::DEND,
+                    _ => chunk::CONN,
                 };
                 let Some((c, used)) =
                     take_chunk(data, self.offset, kind, self.max_payload(), at_end)?
                 else {
                     return Ok((Event::NeedData, 0));
                 };
-                let event = self.on_chunk(&c, out)?;
+                let event = self.on_chunk(&c)?;
                 self.offset += used;
                 Ok((event, used))
             }
         }
     }
 
-    /// [`Parser::step`] in a stream of frame groups: decodes the next frame of the group
-    /// at the front of `data` (reading the group's chunk first if none is open), and
-    /// consumes the chunk with its last frame.
+    /// [`Parser::step`] while frames are read: decodes the next frame of the group at
+    /// the front of `data` (reading the group's chunk first if none is open; a key
+    /// frame's group starts a segment), and consumes the chunk with its last frame.
     fn group_step(
         &mut self,
         data: &[u8],
@@ -230,13 +261,30 @@ impl Parser {
                 else {
                     return Ok((Event::NeedData, 0));
                 };
-                let left = u64::from(fd.header.frame_count - fd.frames_decoded);
-                self.group.insert(GroupCursor::open(
+                let (h, f) = (&fd.header, fd.frames_decoded);
+                // frames before the next key frame (or the end)
+                let next_key = match h.keyframe_interval {
+                    0 => h.frame_count,
+                    k => h.key_frame_before(f).saturating_add(k).min(h.frame_count),
+                };
+                let cursor = GroupCursor::open(
                     c.payload,
                     c.payload_offset(),
                     used,
-                    left,
-                )?)
+                    Some(u64::from(f)),
+                    u64::from(next_key - f),
+                )?;
+                if h.is_key_frame(f) {
+                    if self
+                        .key_offsets
+                        .last()
+                        .is_none_or(|&o| o < self.offset as u64)
+                    {
+                        self.key_offsets.push(self.offset as u64);
+                    }
+                    fd.start_segment();
+                }
+                self.group.insert(cursor)
             }
         };
         // the group's chunk is still at the front of `data`, checked
@@ -265,6 +313,67 @@ impl Parser {
         Ok((Event::Frame, used))
     }
 
+    /// [`Parser::step`] after the last frame: the seek index (checked against the
+    /// segments read), then `DEND`, whose payload names the index's offset.
+    fn end_step(&mut self, data: &[u8], at_end: bool) -> Result<(Event, usize), DecodeError> {
+        let kind = if data.len() >= 4 && data[..4] == chunk::SIDX && self.index_at.is_none() {
+            chunk::SIDX
+        } else {
+            chunk::DEND
+        };
+        let Some((c, used)) = take_chunk(data, self.offset, kind, self.max_payload(), at_end)?
+        else {
+            return Ok((Event::NeedData, 0));
+        };
+        let Some(h) = self.header.as_ref() else {
+            return Err(DecodeError::Usage("no header".into()));
+        };
+        if kind == chunk::SIDX {
+            let offsets = index::read(
+                c.payload,
+                c.payload_offset(),
+                h.segment_count(),
+                c.offset as u64,
+            )?;
+            if self.from_start && offsets != self.key_offsets {
+                return Err(DecodeError::Format {
+                    what: "the seek index does not match the stream's segments".into(),
+                    offset: c.payload_offset(),
+                });
+            }
+            self.index_at = Some(c.offset as u64);
+            self.offset += used;
+            return Ok((Event::Progress, used));
+        }
+        let named = match c.payload.len() {
+            0 => None,
+            8 => {
+                let mut b = [0u8; 8];
+                b.copy_from_slice(c.payload);
+                Some(u64::from_le_bytes(b))
+            }
+            n => {
+                return Err(DecodeError::Format {
+                    what: format!("DEND holds {n} bytes (0, or 8 with a seek index)"),
+                    offset: c.payload_offset(),
+                })
+            }
+        };
+        // (after a seek the index may lie before where reading began)
+        if named != self.index_at && (self.from_start || named.is_none()) {
+            return Err(DecodeError::Format {
+                what: match named {
+                    Some(o) => format!("DEND names a seek index at byte {o}, which is not there"),
+                    None => "DEND does not name the seek index before it".into(),
+                },
+                offset: c.payload_offset(),
+            });
+        }
+        self.stage = Stage::Done;
+        self.offset += used;
+        Ok((Event::End, used))
+    }
+
     fn preamble(&mut self, data: &[u8], at_end: bool) -> Result<(Event, usize), DecodeError> {
         let n = data.len().min(SIGNATURE.len());
         if data[..n] != SIGNATURE[..n] {
@@ -284,10 +393,11 @@ impl Parser {
             return Ok((Event::NeedData, 0));
         }
         let version = u16::from_le_bytes([data[SIGNATURE.len()], data[SIGNATURE.len() + 1]]);
-        if version == 0 || version > BITSTREAM_VERSION {
+        // the same major version, a minor version this decoder knows
+        if version >> 8 != FORMAT_VERSION >> 8 || version > FORMAT_VERSION {
             return Err(DecodeError::UnsupportedVersion {
                 found: version,
-                max: BITSTREAM_VERSION,
+                max: FORMAT_VERSION,
             });
         }
         self.version = version;
@@ -296,17 +406,10 @@ impl Parser {
         Ok((Event::Progress, PREAMBLE))
     }
 
-    fn on_chunk(&mut self, c: &Chunk<'_>, out: Option<&mut [f32]>) -> Result<Event, DecodeError> {
+    fn on_chunk(&mut self, c: &Chunk<'_>) -> Result<Event, DecodeError> {
         match self.stage {
             Stage::Head => {
-                let header = Header::read(c.payload, c.payload_offset(), self.version)?;
-                // (Header::read refuses conn_coding and residual_coding in version 1)
-                if self.version < 2 && header.predictor_set.contains(&Predictor::Blend) {
-                    return Err(DecodeError::Format {
-                        what: "a version 1 stream uses version 2 features".into(),
-                        offset: c.payload_offset(),
-                    });
-                }
+                let header = Header::read(c.payload, c.payload_offset())?;
                 let limits = self.limits;
                 check_limit(
                     "vertex_count",
@@ -338,93 +441,55 @@ impl Parser {
                 };
                 let (p, o) = (c.payload, c.payload_offset());
                 let (f, k, n) = (header.face_count, header.corner_count, header.vertex_count);
-                // the faces and their decoding order (empty: the stored order)
-                let (connectivity, face_order) = match header.connectivity {
-                    ConnectivityCoding::Simple => (connectivity::read(p, o, f, k, n)?, Vec::new()),
-                    ConnectivityCoding::Compressed => {
-                        conn_coder::read_with_order(p, o, f, k, n, conn_coder::Variant::V1)?
-                    }
-                    ConnectivityCoding::Degree => {
-                        conn_coder::read_with_order(p, o, f, k, n, conn_coder::Variant::V2)?
-                    }
+                let connectivity = match header.connectivity {
+                    ConnectivityCoding::Simple => connectivity::read(p, o, f, k, n)?,
+                    ConnectivityCoding::Degree => conn_coder::read(p, o, f, k, n)?,
                 };
                 let v = header.vertex_count as usize;
-                let predictive = header.coding == Coding::Predictive;
-                // per-vertex state only for the tools the header allows
-                let uses_blend = predictive && header.predictor_set.contains(&Predictor::Blend);
-                let uses_ctx = predictive && header.residual_coding == ResidualCoding::Context;
                 let traversal = match header.coding {
                     Coding::Raw => None,
-                    Coding::Predictive => Some(Traversal::of_kind(
-                        header.traversal,
-                        &connectivity,
-                        v,
-                        &face_order,
-                    )),
+                    Coding::Predictive => Some(Traversal::new(&connectivity, v)),
                 };
                 let rans = match (&traversal, header.residual_coding) {
-                    (
-                        Some(t),
-                        ResidualCoding::Rans
-                        | ResidualCoding::RansNeighbour
-                        | ResidualCoding::RansTemporal,
-                    ) => Some(RansCoder::new(t.order().len())),
+                    (Some(t), ResidualCoding::RansTemporal) => {
+                        Some(RansCoder::new(t.order().len()))
+                    }
                     _ => None,
                 };
                 self.frames = Some(FrameDecoder {
-                    // (a second-order predictor reads the frame before the previous one)
-                    state: FrameState::new(if traversal.is_some() { v } else { 0 }).with_window(
-                        usize::from(header.reference_window).max(
-                            if header.predictor_set.iter().any(|p| p.is_second_order()) {
-                                2
-                            } else {
-                                1
-                            },
-                        ),
-                    ),
+                    state: fresh_state(&header, traversal.is_some()),
                     header,
                     connectivity,
                     traversal,
                     hist: [[0; 8]; 3],
                     residuals: Vec::new(),
                     frames_decoded: 0,
+                    segment_start: 0,
                     last_predictor: None,
                     last_reference: None,
-                    blend: BlendState::new(if uses_blend { v } else { 0 }),
-                    ctx: CtxCoder::new(if uses_ctx { v } else { 0 }),
                     rans,
                     defer_reconstruction: false,
                     pending: None,
                 });
                 self.stage = Stage::Frames;
+                self.frames_at = self.offset + c.payload.len() + chunk::OVERHEAD;
                 Ok(Event::Progress)
             }
-            Stage::Frames => {
-                let (Some(fd), Some(out)) = (self.frames.as_mut(), out) else {
-                    return Err(DecodeError::Usage("no output buffer for a frame".into()));
-                };
-                fd.decode_frame(
-                    FramePayload {
-                        bytes: c.payload,
-                        offset: c.payload_offset(),
-                    },
-                    out,
-                )?;
-                if fd.frames_decoded == fd.header.frame_count {
-                    self.stage = Stage::End;
-                }
-                Ok(Event::Frame)
-            }
-            _ => {
-                if !c.payload.is_empty() {
-                    return Err(DecodeError::Format {
-                        what: "DEND has a payload".into(),
-                        offset: c.offset,
-                    });
-                }
-                self.stage = Stage::Done;
-                Ok(Event::End)
-            }
+            _ => Err(DecodeError::Usage("no chunk expected here".into())),
+        }
+    }
+
+    /// Moves to the key frame `key`, whose segment's first group starts at stream
+    /// offset `offset` (the caller has checked it is a frame group of the stream).
+    fn restart_at(&mut self, offset: usize, key: u32) {
+        self.stage = Stage::Frames;
+        self.offset = offset;
+        self.group = None;
+        self.from_start = false;
+        self.index_at = None;
+        if let Some(fd) = self.frames.as_mut() {
+            fd.frames_decoded = key;
+            fd.segment_start = key;
         }
     }
 
@@ -451,9 +516,10 @@ fn take_chunk<'a>(
     let what = match kind {
         chunk::HEAD => "the HEAD chunk",
         chunk::CONN => "the CONN chunk",
-        chunk::FRAM => "a FRAM chunk",
         chunk::FGRP => "an FGRP chunk",
-        _ => "the DEND chunk",
+        chunk::SIDX => "the SIDX chunk",
+        chunk::DEND => "the DEND chunk",
+        _ => "an ancillary chunk",
     };
     let need_more = |have: usize| {
         if at_end {
@@ -499,9 +565,41 @@ fn take_chunk<'a>(
     Ok(Some((c, total)))
 }
 
+/// The reconstruction state a segment starts from: no frame yet, room for the frames
+/// the header lets a frame predict from (a second-order predictor reads the frame
+/// before the previous one).
+fn fresh_state(header: &Header, predictive: bool) -> FrameState {
+    let v = if predictive {
+        header.vertex_count as usize
+    } else {
+        0
+    };
+    let second_order = header.predictor_set.iter().any(|p| p.is_second_order());
+    FrameState::new(v).with_window(usize::from(header.reference_window).max(if second_order {
+        2
+    } else {
+        1
+    }))
+}
+
 impl FrameDecoder {
     fn frame_len(&self) -> usize {
         self.header.vertex_count as usize * 3
+    }
+
+    /// A key frame: everything adaptive starts afresh, as at frame 0 (spec section 7.5).
+    fn start_segment(&mut self) {
+        self.segment_start = self.frames_decoded;
+        self.hist = [[0; 8]; 3];
+        if let Some(r) = self.rans.as_mut() {
+            *r = RansCoder::new(r.vertex_count());
+        }
+        // (with the reconstruction deferred, the other thread resets its own state)
+        if !self.defer_reconstruction {
+            self.state = fresh_state(&self.header, self.traversal.is_some());
+        }
+        self.last_predictor = None;
+        self.last_reference = None;
     }
 
     fn decode_frame(&mut self, fram: FramePayload<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
@@ -564,8 +662,9 @@ impl FrameDecoder {
             });
         };
         let f = self.frames_decoded;
-        // long-term references (version 5): bit 7 of the id byte says that a reference
-        // byte follows
+        // frames since the segment's key frame: what a frame may predict from
+        let local = f - self.segment_start;
+        // long-term references: bit 7 of the id byte says that a reference byte follows
         let window = u32::from(self.header.reference_window);
         let (id, long) = if window > 1 {
             (id & 0x7f, id & 0x80 != 0)
@@ -573,7 +672,7 @@ impl FrameDecoder {
             (id, false)
         };
         let predictor = Predictor::from_id(id).filter(|p| {
-            if f == 0 {
+            if local == 0 {
                 *p == self.header.spatial_predictor
             } else {
                 self.header.predictor_set.contains(p)
@@ -595,7 +694,7 @@ impl FrameDecoder {
                 });
             };
             let distance = u32::from(r) + 2;
-            let reach = f.min(window);
+            let reach = local.min(window);
             if distance > reach {
                 return Err(DecodeError::Format {
                     what: format!(
@@ -608,17 +707,18 @@ impl FrameDecoder {
         } else {
             (1, payload, 1)
         };
-        if predictor.is_second_order() && (f < 2 || reference != 1) {
+        if predictor.is_second_order() && (local < 2 || reference != 1) {
             return Err(DecodeError::Format {
                 what: format!(
-                    "frame {f} names {} (frames 2 and later, from the previous frame only)",
+                    "frame {f} names {} (the third frame of a segment and later, from the \
+                     previous frame only)",
                     predictor.name()
                 ),
                 offset: at,
             });
         }
-        match self.header.residual_coding {
-            ResidualCoding::V1 => {
+        match (self.header.residual_coding, self.rans.as_mut()) {
+            (ResidualCoding::V1, _) => {
                 self.hist = residuals::decode(
                     payload,
                     at + skip,
@@ -627,31 +727,16 @@ impl FrameDecoder {
                     &mut self.residuals,
                 )?;
             }
-            ResidualCoding::Context => {
-                self.ctx
-                    .decode(traversal, payload, at + skip, &mut self.residuals)?;
-            }
-            ResidualCoding::Rans => {
-                let Some(rans) = self.rans.as_mut() else {
-                    return Err(DecodeError::Usage("no rANS state".into()));
-                };
-                rans.decode(traversal, payload, at + skip, &mut self.residuals)?;
-            }
-            ResidualCoding::RansNeighbour => {
-                let Some(rans) = self.rans.as_mut() else {
-                    return Err(DecodeError::Usage("no rANS state".into()));
-                };
-                rans.decode_shifted(traversal, payload, at + skip, &mut self.residuals)?;
-            }
-            ResidualCoding::RansTemporal => {
-                let Some(rans) = self.rans.as_mut() else {
-                    return Err(DecodeError::Usage("no rANS state".into()));
-                };
+            (ResidualCoding::RansTemporal, Some(rans)) => {
                 rans.decode_temporal(traversal, payload, at + skip, &mut self.residuals)?;
+            }
+            (ResidualCoding::RansTemporal, None) => {
+                return Err(DecodeError::Usage("no rANS state".into()));
             }
         }
         let frame = DecodedResiduals {
             frame: f,
+            key: local == 0,
             offset: at,
             predictor,
             reference,
@@ -661,13 +746,7 @@ impl FrameDecoder {
             self.pending = Some(frame);
             return Ok(());
         }
-        let result = frame.reconstruct(
-            &self.header,
-            traversal,
-            &mut self.state,
-            &mut self.blend,
-            out,
-        );
+        let result = frame.reconstruct(&self.header, traversal, &mut self.state, out);
         self.residuals = frame.residuals;
         result?;
         self.last_predictor = Some(predictor);
@@ -677,9 +756,11 @@ impl FrameDecoder {
 }
 
 /// One predictive frame after the entropy stage: what reconstruction needs.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct DecodedResiduals {
     frame: u32,
+    /// The frame is a key frame (the first of its segment).
+    key: bool,
     /// Stream offset of the frame's payload (for errors).
     offset: usize,
     predictor: Predictor,
@@ -696,7 +777,6 @@ impl DecodedResiduals {
         header: &Header,
         traversal: &Traversal,
         state: &mut FrameState,
-        blend: &mut BlendState,
         out: &mut [f32],
     ) -> Result<(), DecodeError> {
         let (f, at) = (self.frame, self.offset);
@@ -705,23 +785,16 @@ impl DecodedResiduals {
             step: header.step,
             origin: header.origin.map(f64::from),
         };
-        frame::reconstruct_frame(
-            &params,
-            traversal,
-            &self.residuals,
-            state,
-            self.reference,
-            blend,
-        )
-        .map_err(|e| DecodeError::Format {
-            what: match e {
-                frame::QuantiseError::NoReference => {
-                    format!("frame {f} predicts from a frame the decoder does not keep")
-                }
-                _ => format!("frame {f} has fewer residuals than vertices"),
-            },
-            offset: at,
-        })?;
+        frame::reconstruct_frame(&params, traversal, &self.residuals, state, self.reference)
+            .map_err(|e| DecodeError::Format {
+                what: match e {
+                    frame::QuantiseError::NoReference => {
+                        format!("frame {f} predicts from a frame the decoder does not keep")
+                    }
+                    _ => format!("frame {f} has fewer residuals than vertices"),
+                },
+                offset: at,
+            })?;
         // one test for the whole frame, so that the conversion loop vectorises
         let mut finite = true;
         for (o, &c) in out.iter_mut().zip(&state.cur) {
@@ -765,7 +838,7 @@ fn check_limit(what: &'static str, value: u64, limit: u64) -> Result<(), DecodeE
 ///     // use the frame
 /// }
 /// ```
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Decoder<'a> {
     data: &'a [u8],
     pos: usize,
@@ -842,6 +915,146 @@ impl<'a> Decoder<'a> {
     /// Bytes of input not consumed yet.
     pub fn remaining(&self) -> usize {
         self.data.len() - self.pos
+    }
+
+    /// Goes to frame `frame`: the next [`Decoder::next_frame_into`] returns it. Decodes
+    /// from the key frame at or before it (spec section 7.5), found through the seek
+    /// index when the stream has one and else by skipping from chunk to chunk; a seek
+    /// forward within the segment being decoded just decodes on. The frames are the
+    /// same bits as when decoded front to back.
+    pub fn seek(&mut self, frame: usize) -> Result<(), DecodeError> {
+        let h = &self.header;
+        let frames = h.frame_count as usize;
+        if frame >= frames {
+            return Err(DecodeError::Usage(format!(
+                "cannot seek to frame {frame}: the stream has {frames} frames"
+            )));
+        }
+        let target = frame as u32;
+        let key = h.key_frame_before(target);
+        let at = self.frames_decoded();
+        let in_segment = at <= frame
+            && at < frames
+            && h.key_frame_before(at as u32) == key
+            && self.parser.stage == Stage::Frames;
+        if !in_segment {
+            let offset = self.segment_offset(key)?;
+            self.parser.restart_at(offset, key);
+            self.pos = offset;
+        }
+        let mut scratch = vec![0.0f32; self.frame_len()];
+        while self.frames_decoded() < frame {
+            if !self.next_frame_into(&mut scratch)? {
+                return Err(DecodeError::Usage(
+                    "the stream ended before the frame".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Stream offset of the first frame group of the segment starting at key frame
+    /// `key`.
+    fn segment_offset(&self, key: u32) -> Result<usize, DecodeError> {
+        let segment = match self.header.keyframe_interval {
+            0 => 0,
+            k => (key / k) as usize,
+        };
+        if let Some(&o) = self.index().and_then(|i| i.get(segment).copied()).as_ref() {
+            return Ok(o as usize);
+        }
+        self.scan_segments(Some(segment))?
+            .get(segment)
+            .map(|&o| o as usize)
+            .ok_or(DecodeError::Truncated {
+                what: "the frames before the key frame sought",
+                offset: self.data.len(),
+            })
+    }
+
+    /// The seek index, when the stream ends with one that points at frame groups (its
+    /// CRC checked; that each group starts its segment is checked as it is decoded).
+    fn index(&self) -> Option<Vec<u64>> {
+        let d = self.data;
+        let end = d.len().checked_sub(chunk::OVERHEAD + 8)?;
+        let mut r = ByteReader::new(&d[end..], end, "DEND");
+        let dend = read_chunk(&mut r).ok()?;
+        if dend.kind != chunk::DEND || dend.payload.len() != 8 {
+            return None;
+        }
+        let mut b = [0u8; 8];
+        b.copy_from_slice(dend.payload);
+        let at = usize::try_from(u64::from_le_bytes(b)).ok()?;
+        let mut r = ByteReader::new(d.get(at..end)?, at, "SIDX");
+        let c = read_chunk(&mut r).ok()?;
+        if c.kind != chunk::SIDX {
+            return None;
+        }
+        let offsets = index::read(
+            c.payload,
+            c.payload_offset(),
+            self.header.segment_count(),
+            at as u64,
+        )
+        .ok()?;
+        let groups = offsets.iter().all(|&o| {
+            let o = o as usize;
+            o >= self.parser.frames_at && d.get(o..o + 4) == Some(&chunk::FGRP[..])
+        });
+        groups.then_some(offsets)
+    }
+
+    /// The offsets of the segments' first groups, found by skipping from chunk to chunk
+    /// after `CONN` (reading only each group's first frame and count), up to segment
+    /// `until` when given.
+    fn scan_segments(&self, until: Option<usize>) -> Result<Vec<u64>, DecodeError> {
+        let h = &self.header;
+        let mut out = Vec::new();
+        let mut at = self.parser.frames_at;
+        let mut frame = 0u64;
+        while frame < u64::from(h.frame_count) && until.is_none_or(|u| out.len() <= u) {
+            let d = self.data.get(at..).unwrap_or_default();
+            if d.len() < 8 {
+                return Err(DecodeError::Truncated {
+                    what: "a chunk's framing",
+                    offset: self.data.len(),
+                });
+            }
+            let len = u32::from_le_bytes([d[4], d[5], d[6], d[7]]) as usize;
+            let total = chunk::OVERHEAD + len;
+            if d.len() < total {
+                return Err(DecodeError::Truncated {
+                    what: "a chunk",
+                    offset: self.data.len(),
+                });
+            }
+            if d[..4] == chunk::FGRP {
+                let mut r = ByteReader::new(&d[8..8 + len], at + 8, "an FGRP chunk");
+                let (first, count) = (r.varint()?, r.varint()?);
+                if first != frame || count == 0 {
+                    return Err(DecodeError::Format {
+                        what: format!(
+                            "frame group starts at frame {first}; frame {frame} expected"
+                        ),
+                        offset: at + 8,
+                    });
+                }
+                if h.is_key_frame(first as u32) {
+                    out.push(at as u64);
+                }
+                frame += count;
+            } else if !chunk::is_ancillary([d[0], d[1], d[2], d[3]]) {
+                return Err(DecodeError::Format {
+                    what: format!(
+                        "expected chunk FGRP, found {}",
+                        chunk::kind_name([d[0], d[1], d[2], d[3]])
+                    ),
+                    offset: at,
+                });
+            }
+            at += total;
+        }
+        Ok(out)
     }
 
     /// Decodes the next frame into `out` (`frame_len()` floats) and returns `true`, or
@@ -1021,25 +1234,18 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
     check_limit("decoded bytes", total, options.limits.max_output_bytes)?;
     // the frames must fit the bytes left, or the output is not allocated
     let min_frame = match h.coding {
-        Coding::Raw => chunk::OVERHEAD as u64 + 12 * u64::from(h.vertex_count),
+        Coding::Raw => 12 * u64::from(h.vertex_count),
         Coding::Predictive => match h.residual_coding {
-            ResidualCoding::V1 => MIN_PREDICTIVE_FRAME,
-            ResidualCoding::Context => chunk::OVERHEAD as u64 + 1,
-            ResidualCoding::Rans => chunk::OVERHEAD as u64 + 1 + crate::entropy::STATE_BYTES as u64,
-            ResidualCoding::RansNeighbour | ResidualCoding::RansTemporal => {
-                chunk::OVERHEAD as u64 + 2 + crate::entropy::STATE_BYTES as u64
-            }
+            ResidualCoding::V1 => MIN_V1_FRAME,
+            ResidualCoding::RansTemporal => 2 + crate::entropy::STATE_BYTES as u64,
         },
     };
-    let needed = if h.frame_groups {
-        // each frame its length and payload, at least one group's framing and count
-        (min_frame - chunk::OVERHEAD as u64 + 1)
-            .saturating_mul(h.frame_count.into())
-            .saturating_add(chunk::OVERHEAD as u64 + 1)
-    } else {
-        min_frame.saturating_mul(h.frame_count.into())
-    }
-    .saturating_add(chunk::OVERHEAD as u64);
+    // each frame its length and payload, each segment a group's framing, first frame
+    // and count, then DEND
+    let needed = (min_frame + 1)
+        .saturating_mul(h.frame_count.into())
+        .saturating_add((chunk::OVERHEAD as u64 + 2).saturating_mul(h.segment_count().into()))
+        .saturating_add(chunk::OVERHEAD as u64);
     if needed > dec.remaining() as u64 {
         return Err(DecodeError::Truncated {
             what: "the frames the header announces",
@@ -1055,24 +1261,22 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
     // automatic: only where a second thread pays; asked for: always
     let worth = options.threads >= 2
         || u64::from(h.vertex_count) * u64::from(h.frame_count) >= PIPELINE_MIN_VERTEX_FRAMES;
-    if threads >= 2 && worth && h.coding == Coding::Predictive && h.frame_count >= 2 {
+    let segments = h.segment_count() as usize;
+    // segments in parallel; on any error or disagreement the sequential decode below
+    // gives the answer (the same frames, and the error front-to-back decoding meets)
+    let parallel = threads >= 2
+        && worth
+        && segments >= 2
+        && decode_segments(&dec, &mut positions, threads.min(segments)).is_ok();
+    if parallel {
+    } else if threads >= 2 && worth && h.coding == Coding::Predictive && h.frame_count >= 2 {
         decode_pipelined(&mut dec, &mut positions)?;
     } else {
-        for f in positions.chunks_exact_mut(n) {
-            if !dec.next_frame_into(f)? {
-                break;
-            }
-        }
-        let mut tail = vec![0.0f32; n];
-        if dec.next_frame_into(&mut tail)? {
-            return Err(DecodeError::Usage(
-                "more frames than the header says".into(),
-            ));
-        }
+        sequential(&mut dec, &mut positions)?;
     }
     let connectivity = dec.connectivity().clone();
     Sequence::new(h.vertex_count as usize, connectivity, positions)
-        .map(|s| s.with_timing(h.timing))
+        .map(|s| s.with_timing(h.timing).with_frame_rate(h.frame_rate))
         .map_err(|e| DecodeError::Format {
             what: format!("decoded sequence is invalid: {e}"),
             offset: 0,
@@ -1082,16 +1286,120 @@ pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeE
 /// One chunk of a stream, as [`inspect`] lists it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ChunkInfo {
-    /// The chunk type (`HEAD`, `CONN`, `FRAM`, `DEND`).
+    /// The chunk type (`HEAD`, `CONN`, `FGRP`, `SIDX`, `DEND`, or an ancillary one).
     pub kind: String,
     /// Offset of the chunk in the stream.
     pub offset: usize,
     /// Bytes of the chunk, framing included.
     pub bytes: usize,
-    /// The bytes each frame in the chunk takes: a `FRAM` chunk's own size; for an
-    /// `FGRP` group each frame's length field and payload (the group's framing and
-    /// count aside); empty for the other chunks.
+    /// The bytes each frame in the chunk takes: for an `FGRP` group each frame's length
+    /// field and payload (the group's framing, first frame and count aside); empty for
+    /// the other chunks.
     pub frame_bytes: Vec<usize>,
+}
+
+/// Decodes every frame front to back into `positions`, and the end of the stream.
+fn sequential(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), DecodeError> {
+    let n = dec.frame_len();
+    for f in positions.chunks_exact_mut(n) {
+        if !dec.next_frame_into(f)? {
+            break;
+        }
+    }
+    let mut tail = vec![0.0f32; n];
+    if dec.next_frame_into(&mut tail)? {
+        return Err(DecodeError::Usage(
+            "more frames than the header says".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// [`decode`]'s parallel path: `threads` workers take the segments in turn, each
+/// decoded by a copy of `dec` that starts at its key frame. Each segment must end where
+/// the next begins (and the last with the stream's end), so that together they read
+/// exactly what front-to-back decoding reads.
+fn decode_segments(
+    dec: &Decoder<'_>,
+    positions: &mut [f32],
+    threads: usize,
+) -> Result<(), DecodeError> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let h = dec.header();
+    let (n, k) = (dec.frame_len(), h.keyframe_interval as usize);
+    let segments = h.segment_count() as usize;
+    let offsets = match dec.index() {
+        Some(o) => o,
+        None => dec.scan_segments(None)?,
+    };
+    if offsets.len() != segments || k == 0 {
+        return Err(DecodeError::Usage("segments went missing".into()));
+    }
+    // each segment's frames, taken by one worker
+    let slots: Vec<Mutex<Option<&mut [f32]>>> = positions
+        .chunks_mut(k * n)
+        .map(|c| Mutex::new(Some(c)))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let ends: Vec<Result<Vec<(usize, usize)>, DecodeError>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                let (offsets, slots, next) = (&offsets, &slots, &next);
+                s.spawn(move || -> Result<Vec<(usize, usize)>, DecodeError> {
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(slot) = slots.get(i) else {
+                            return Ok(done);
+                        };
+                        let out = slot
+                            .lock()
+                            .map_err(|_| DecodeError::Usage("a segment's frames are lost".into()))?
+                            .take()
+                            .ok_or_else(|| DecodeError::Usage("a segment taken twice".into()))?;
+                        let mut d = dec.clone();
+                        d.parser.restart_at(offsets[i] as usize, (i * k) as u32);
+                        d.pos = offsets[i] as usize;
+                        for f in out.chunks_exact_mut(n) {
+                            if !d.next_frame_into(f)? {
+                                return Err(DecodeError::Usage("a segment ended early".into()));
+                            }
+                        }
+                        if i + 1 == segments {
+                            // the last segment reads the stream's end too
+                            let mut tail = vec![0.0f32; n];
+                            if d.next_frame_into(&mut tail)? {
+                                return Err(DecodeError::Usage(
+                                    "more frames than the header says".into(),
+                                ));
+                            }
+                        }
+                        done.push((i, d.pos));
+                    }
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(DecodeError::Usage("a decoding thread failed".into())))
+            })
+            .collect()
+    });
+    for worker in ends {
+        for (i, end) in worker? {
+            // (the parser consumes an ancillary chunk only when it reads the group after
+            // it: a segment ends right after its last group)
+            if let Some(&next) = offsets.get(i + 1) {
+                if end as u64 != next {
+                    return Err(DecodeError::Usage("segments do not meet".into()));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Below this many vertex-frames [`decode`] does not start a second thread.
@@ -1110,7 +1418,7 @@ fn decode_pipelined(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), 
     let n = dec.frame_len();
     // the reconstruction state moves to this thread (the parser no longer needs it);
     // the traversal is read by both
-    let (header, traversal, mut state, mut blend) = match dec.parser.frames.as_mut() {
+    let (header, traversal, mut state) = match dec.parser.frames.as_mut() {
         Some(fd) => {
             fd.defer_reconstruction = true;
             match &fd.traversal {
@@ -1118,7 +1426,6 @@ fn decode_pipelined(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), 
                     fd.header.clone(),
                     t.clone(),
                     std::mem::replace(&mut fd.state, FrameState::new(0)),
-                    std::mem::replace(&mut fd.blend, BlendState::new(0)),
                 ),
                 None => return Err(DecodeError::Usage("not a predictive stream".into())),
             }
@@ -1161,9 +1468,10 @@ fn decode_pipelined(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), 
                             "more frames than the header says".into(),
                         ));
                     };
-                    if let Err(e) =
-                        frame.reconstruct(&header, &traversal, &mut state, &mut blend, out)
-                    {
+                    if frame.key && frame.frame > 0 {
+                        state = fresh_state(&header, true);
+                    }
+                    if let Err(e) = frame.reconstruct(&header, &traversal, &mut state, out) {
                         break Err(e);
                     }
                     let _ = back_tx.send(frame.residuals);
@@ -1194,7 +1502,6 @@ pub fn inspect(bytes: &[u8]) -> Result<(u16, Vec<ChunkInfo>), DecodeError> {
         let c = read_chunk(&mut r)?;
         let bytes = c.payload.len() + chunk::OVERHEAD;
         let frame_bytes = match c.kind {
-            chunk::FRAM => vec![bytes],
             chunk::FGRP => frame_group::frames_in_group(c.payload, c.payload_offset())?
                 .into_iter()
                 .map(|(field, at, len)| at + len - field)

@@ -1,22 +1,28 @@
 //! The encoder: options, the one-shot [`encode`], and what it reports.
+//!
+//! The stages, in the order a stream is written: quantisation and predictor set
+//! ([`Setup`]), the connectivity (`CONN`), the segments (each a key frame and the
+//! frames up to the next one, coded independently by a [`FrameEncoder`], on several
+//! threads when there are several segments), then the container: `HEAD`, `CONN`, the
+//! frame groups, the seek index and `DEND`.
 
 use crate::entropy::RansEncoder;
 use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
 use crate::format::frame_group::FrameWriter;
 pub use crate::format::header::ConnectivityCoding;
-use crate::format::header::{Coding, Header, ResidualCoding, TraversalKind, MAX_REFERENCE_WINDOW};
-use crate::format::{conn_coder, connectivity, SIGNATURE};
+use crate::format::header::{Coding, Header, ResidualCoding, MAX_REFERENCE_WINDOW};
+use crate::format::{conn_coder, connectivity, index, FORMAT_VERSION, SIGNATURE};
 use crate::frame::{self, Carry, FrameParams, FrameState, QuantiseError};
-use crate::predict::{BlendState, Predictor};
+use crate::predict::Predictor;
 use crate::quant;
 use crate::rdo::{RateTable, RdoQuantiser};
 use crate::references;
 use crate::residuals::{self, Histograms};
-use crate::residuals_ctx::CtxCoder;
 use crate::residuals_rans::{RansCoder, ShiftBuffers};
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
+use std::ops::Range;
 
 /// How coordinates are quantised.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,117 +36,163 @@ pub enum Quantisation {
     Lossless,
 }
 
-/// Which predictor codes the frames after the first.
+/// Which predictor codes the frames after a key frame.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum PredictorChoice {
-    /// The same predictor for every frame (a spatial one is used for frame 0 too).
+    /// The same predictor for every frame (a spatial one is used for key frames too).
     Fixed(Predictor),
     /// For every frame, each predictor of the set is tried and the one giving the
     /// fewest bytes is kept (the paper's combined predictor generalised).
     Auto(Vec<Predictor>),
 }
 
-/// Encoder settings. The defaults (bitstream version 8): 12 bits, motion-vector averaging
-/// with its second-order and rotation-compensated refinements chosen per frame
-/// (`Auto(vec![Mvavg, Mvavg2, MvrotFast])`; the paper's combined predictor is
-/// `Auto(vec![Angle, Mvavg])`, and with a rotation-compensated predictor in the set
-/// `angle` was never chosen on the shared sequences; `MvrotFast` decodes about 1.3×
-/// faster than `Mvrot` for sizes within about 1%), long-term references where the input repeats, the rANS
-/// residual coding
-/// with neighbour shifts (context-modelled symbols, table-driven decoding), compressed
-/// connectivity with
-/// degree-driven contexts (`Degree`) restoring the input order, parallelogram for the
-/// first frame, the paper's region-growing traversal, rate-distortion optimised
-/// quantisation (`rdo`: every coordinate within one step). The per-vertex `blend` predictor
-/// codes about 2% smaller on the chicken but decodes about half as fast, so it is an
-/// option, not the default (see `docs/results/beyond-the-paper.md`); so is predicting in
-/// the connectivity decoder's order (`TraversalKind::DecodingOrder`: 4.5% smaller on
-/// horse gallop, 2.5% larger on dance, see `docs/results/connectivity.md`). The paper's
-/// own setup is the same predictor with [`ResidualCoding::V1`].
+/// Where the encoder puts key frames (independently decodable frames, each starting a
+/// segment that a decoder can seek to and decode on a thread of its own).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum KeyframeInterval {
+    /// Frame 0 only.
+    None,
+    /// Every this many frames (0 means [`KeyframeInterval::None`]).
+    Frames(u32),
+    /// Every this many seconds at the sequence's frame rate
+    /// ([`Sequence::frame_rate`], 30 fps where it has none), rounded to whole frames
+    /// (at least 1).
+    Seconds(f64),
+}
+
+impl KeyframeInterval {
+    /// The interval in frames for a sequence played at `fps` (0: frame 0 only).
+    pub fn frames(self, fps: Option<f32>) -> u32 {
+        match self {
+            KeyframeInterval::None => 0,
+            KeyframeInterval::Frames(n) => n,
+            KeyframeInterval::Seconds(s) => {
+                let fps = f64::from(fps.unwrap_or(DEFAULT_FRAME_RATE));
+                let n = (s * fps).round();
+                if n.is_finite() && n >= 1.0 {
+                    n.min(f64::from(u32::MAX)) as u32
+                } else {
+                    1
+                }
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for KeyframeInterval {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            KeyframeInterval::None | KeyframeInterval::Frames(0) => f.write_str("none"),
+            KeyframeInterval::Frames(n) => write!(f, "{n}"),
+            KeyframeInterval::Seconds(s) => write!(f, "{s}s"),
+        }
+    }
+}
+
+impl std::str::FromStr for KeyframeInterval {
+    type Err = String;
+    /// `none`, a number of frames (`48`) or of seconds (`2s`, `0.5s`).
+    fn from_str(text: &str) -> Result<Self, String> {
+        let bad =
+            || format!("key-frame interval {text:?} is not `none`, N (frames) or Ns (seconds)");
+        if text == "none" {
+            return Ok(KeyframeInterval::None);
+        }
+        if let Some(s) = text.strip_suffix('s') {
+            let s: f64 = s.parse().map_err(|_| bad())?;
+            if !(s.is_finite() && s > 0.0) {
+                return Err(bad());
+            }
+            return Ok(KeyframeInterval::Seconds(s));
+        }
+        match text.parse::<u32>() {
+            Ok(0) => Ok(KeyframeInterval::None),
+            Ok(n) => Ok(KeyframeInterval::Frames(n)),
+            Err(_) => Err(bad()),
+        }
+    }
+}
+
+/// The frame rate key-frame intervals in seconds assume for a sequence without one.
+pub const DEFAULT_FRAME_RATE: f32 = 30.0;
+
+/// The default key-frame interval: every 5 seconds. A seek then decodes at most 149
+/// frames after a key frame (about 50 ms for the chicken's 3,030 vertices here), for at most
+/// 5.8% more bytes on the shared sequences (median 0: most clips are shorter);
+/// every 2 seconds costs the chicken 13.8% (`docs/results/keyframes.md`).
+pub const DEFAULT_KEYFRAME_INTERVAL: KeyframeInterval = KeyframeInterval::Seconds(5.0);
+
+/// Encoder settings. [`EncodeOptions::default`] is the default profile: 12 bits,
+/// motion-vector averaging with its second-order and rotation-compensated refinements
+/// chosen per frame, long-term references where the input repeats, the rANS residual
+/// coding with temporal and neighbour shifts, the input's vertex and face order,
+/// multi-parallelogram for key frames, rate-distortion optimised quantisation (every
+/// coordinate within one step) and a key frame every 5 seconds.
+/// [`EncodeOptions::paper`] is the paper's own setup.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EncodeOptions {
     /// Quantisation.
     pub quantisation: Quantisation,
-    /// Predictor of frames 1.. (and of frame 0 when spatial).
+    /// Predictor of the frames after a key frame (and of key frames when spatial).
     pub predictor: PredictorChoice,
-    /// Spatial predictor of frame 0: `MultiParallelogram` (the default, bitstream
-    /// version 9), `Parallelogram` (as streams before version 9) or `Average`.
+    /// Spatial predictor of key frames: `MultiParallelogram` (the default),
+    /// `Parallelogram` (the paper's) or `Average`.
     pub spatial_predictor: Predictor,
-    /// How the connectivity is coded. `Degree` (the default) writes a bitstream
-    /// version 3 stream, `Compressed` a version 2 stream (as earlier releases did by
-    /// default); `Simple` writes exactly the version 1 stream of earlier releases (with
-    /// `ResidualCoding::V1`, the paper's predictors and `TraversalKind::RegionGrowing`).
-    pub connectivity: ConnectivityCoding,
-    /// With `Degree` or `Compressed`: let the codec choose the vertex and face order (and each
-    /// face's first corner) instead of restoring the input's. The decoded sequence then
-    /// has its vertices permuted: decoded vertex `EncodeStats::vertex_map[v]` is input
-    /// vertex `v` (compare with [`reorder_vertices`] of the input). Ignored with `Simple`.
+    /// Let the codec choose the vertex and face order (and each face's first corner)
+    /// instead of restoring the input's. The decoded sequence then has its vertices
+    /// permuted: decoded vertex `EncodeStats::vertex_map[v]` is input vertex `v`
+    /// (compare with [`reorder_vertices`] of the input).
     pub reorder: bool,
-    /// How residuals are entropy coded: `RansTemporal` (the default: `RansNeighbour`
-    /// of each residual less, first, a per-frame share of the same coding position's
-    /// residual in the previous frame, bitstream version 10; at 15 bits 3-11% smaller
-    /// on the shared simulations and skinned clips, where a predictor's error at a
-    /// vertex persists from frame to frame, and within about 1% elsewhere),
-    /// `RansNeighbour` (`Rans` of each residual less a per-frame share of its coded
-    /// neighbours' mean residual, bitstream version 4; 1–8% smaller than `Rans` where
-    /// neighbouring residuals agree), `Rans` (the context coding's symbols with
-    /// table-driven rANS, bitstream version 3), `Context` (adaptive range coding of the
-    /// same symbols, bitstream version 2: 0.2% smaller on the chicken, 1.4× slower to
-    /// decode) or `V1` (the paper's order-0 models; with `Simple` connectivity and the
-    /// paper's predictors this writes exactly the version 1 stream of earlier
-    /// releases).
+    /// How residuals are entropy coded: `RansTemporal` (the default) or `V1` (the
+    /// paper's order-0 models).
     pub residual_coding: ResidualCoding,
-    /// The prediction order: the paper's breadth-first region growing
-    /// (`RegionGrowing`, the default, which every version reads; with it the other
-    /// options write exactly the streams of earlier releases) or the connectivity
-    /// decoder's own order (`DecodingOrder`, bitstream version 3; spec section 5.1).
-    /// Lossless streams have no traversal and ignore it. See
-    /// `docs/results/connectivity.md`.
-    pub traversal: TraversalKind,
-    /// Threads for the predictor trials of `Auto` (one trial per candidate and frame):
-    /// 0 (the default) uses as many as there are candidates, at most the machine's
-    /// parallelism; 1 runs everything on the calling thread. The stream is the same
-    /// whatever the number.
+    /// Threads: 0 (the default) uses the machine's parallelism; 1 runs everything on
+    /// the calling thread. Segments are coded in parallel where there are several, else
+    /// the predictor trials of `Auto`. The stream is the same whatever the number.
     pub threads: usize,
     /// Rate-distortion optimised quantisation (the default: on): where the nearest
     /// index costs more in bits than it saves in squared error, a residual takes the
-    /// index one step towards zero (see `crate::rdo`). Streams and decoders are the
-    /// same; every coordinate decodes within one step of its input instead of half a
-    /// step. Applies to the `Rans` and `Context` residual codings; `V1` (the paper's)
-    /// always rounds to the nearest index.
+    /// index one step towards zero (see `crate::rdo`). Every coordinate decodes within
+    /// one step of its input instead of half a step. Not with [`ResidualCoding::V1`]
+    /// (the paper's), which always rounds to the nearest index.
     pub rdo: bool,
-    /// Long-term references (bitstream version 5): how many previous frames a frame
-    /// may predict from. 0 (the default) lets the encoder choose: it looks up to 64
-    /// frames back (fewer where keeping them would cost a decoder more than 64 MiB)
-    /// for frames that an older frame predicts better than the previous one, as in
-    /// looping clips, tries those references too and keeps what codes smaller; where
-    /// it finds none, the stream is the one earlier versions wrote. With
-    /// [`ResidualCoding::V1`] (the paper's setup) 0 means 1. 1 uses the previous frame
-    /// only; 2 to 256 looks that far back (with any residual coding). A decoder keeps
-    /// the window's frames: `24 × V` bytes each.
+    /// Long-term references: how many previous frames (of its segment) a frame may
+    /// predict from. 0 (the default) lets the encoder choose: it looks up to 64 frames
+    /// back (fewer where keeping them would cost a decoder more than 64 MiB) for frames
+    /// that an older frame predicts better than the previous one, as in looping clips.
+    /// With [`ResidualCoding::V1`] (the paper's setup) 0 means 1. 1 uses the previous
+    /// frame only; 2 to 256 looks that far back. A decoder keeps the window's frames:
+    /// `24 × V` bytes each.
     pub reference_window: usize,
     /// Look one frame ahead (the default: on) where `auto`'s two smallest trials of a
     /// frame of fewer than 2048 vertices are within 5% of each other: each is coded
     /// with the next frame after it, and the frame takes the one whose pair codes
-    /// smaller (the models a frame leaves shape the next frames' cost; on the lowpoly
-    /// cat 1–4% smaller, encoding up to twice as long; larger frames are not affected).
-    /// Streams and decoders are the same either way. Not with [`ResidualCoding::V1`]
-    /// (the paper's setup, which chooses frame by frame).
+    /// smaller. Not with [`ResidualCoding::V1`] (the paper's setup, which chooses frame
+    /// by frame).
     pub lookahead: bool,
-    /// Frame groups (the default: on; bitstream version 11): the frames travel in
-    /// `FGRP` chunks of up to 16 KiB, each frame with a varint length, instead of one
-    /// `FRAM` chunk (12 bytes of framing) per frame; 1–8% smaller at low rates on
-    /// meshes of a few thousand vertices or fewer. A streaming decoder returns a
-    /// group's frames once the whole group has arrived. What the frames decode to is
-    /// the same either way. Not with [`ResidualCoding::V1`] (the paper's setup, whose
-    /// streams stay those of earlier releases) nor lossless streams.
-    pub frame_groups: bool,
+    /// Key frames ([`DEFAULT_KEYFRAME_INTERVAL`] by default).
+    pub keyframe_interval: KeyframeInterval,
+    /// Write the seek index (`SIDX`, the default: on) where the stream has more than
+    /// one segment, so that a reader with random access finds every key frame without
+    /// reading the frames before it.
+    pub index: bool,
 }
 
 impl EncodeOptions {
-    /// The residual coding [`encode`] uses ([`encode_with_coding`] overrides it).
-    pub fn residual_coding(&self) -> ResidualCoding {
-        self.residual_coding
+    /// The paper's own setup (Stefanoski and Ostermann, 2006): `angle` and `mvavg`
+    /// chosen per frame, `parallelogram` for key frames, the order-0 residual coding,
+    /// rounding to the nearest index (every coordinate within `step / 2`), the previous
+    /// frame only. Quantisation, key frames and the index as the default's.
+    pub fn paper() -> Self {
+        EncodeOptions {
+            predictor: PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Angle]),
+            spatial_predictor: Predictor::Parallelogram,
+            residual_coding: ResidualCoding::V1,
+            rdo: false,
+            reference_window: 1,
+            lookahead: false,
+            ..EncodeOptions::default()
+        }
     }
 }
 
@@ -154,15 +206,14 @@ impl Default for EncodeOptions {
                 Predictor::MvrotFast,
             ]),
             spatial_predictor: Predictor::MultiParallelogram,
-            connectivity: ConnectivityCoding::Degree,
             reorder: false,
             residual_coding: ResidualCoding::RansTemporal,
-            traversal: TraversalKind::RegionGrowing,
             threads: 0,
             rdo: true,
             reference_window: 0,
             lookahead: true,
-            frame_groups: true,
+            keyframe_interval: DEFAULT_KEYFRAME_INTERVAL,
+            index: true,
         }
     }
 }
@@ -179,16 +230,22 @@ pub struct EncodeStats {
     /// Of `bytes_connectivity`, the bytes of the order section (vertex map, face
     /// positions and first corners; compressed coding only, else 0).
     pub bytes_connectivity_order: usize,
-    /// The connectivity coding actually used (`Simple` when asked for, or when the
-    /// compressed coder could not represent the mesh).
+    /// The connectivity coding actually used (`Simple` only when the compressed coder
+    /// could not represent the mesh).
     pub connectivity: ConnectivityCoding,
     /// Faces the compressed coder stored in its fallback list (not manifold).
     pub connectivity_fallback_faces: usize,
     /// With `reorder`: for every input vertex, its index in the decoded sequence
     /// (empty when the input order is kept).
     pub vertex_map: Vec<u32>,
-    /// Bytes of all `FRAM` chunks (or `FGRP` chunks, with frame groups).
+    /// Bytes of all `FGRP` chunks.
     pub bytes_frames: usize,
+    /// Bytes of the seek index (`SIDX`, with the 8 bytes it adds to `DEND`).
+    pub bytes_index: usize,
+    /// Key frames (segments), frame 0 included.
+    pub key_frames: usize,
+    /// The key-frame interval in frames (0: frame 0 only).
+    pub keyframe_interval: u32,
     /// The quantisation step used (0 for lossless).
     pub step: f64,
     /// Every coordinate decodes within this distance of its input (before the final
@@ -196,9 +253,9 @@ pub struct EncodeStats {
     /// nearest index, `step` with rate-distortion optimisation (`EncodeOptions::rdo`),
     /// 0 for lossless.
     pub error_bound: f64,
-    /// How many frames each predictor coded, by predictor (frame 0 included).
+    /// How many frames each predictor coded, by predictor (key frames included).
     pub predictor_counts: Vec<(Predictor, usize)>,
-    /// Bits of range-coded residual data (frame payloads less their fixed fields).
+    /// Bits of entropy-coded residual data (frame payloads less their fixed fields).
     pub residual_bits: u64,
     /// The order-0 entropy, in bits, of the coded residual symbols, taken per frame and
     /// axis (each frame's own symbol frequencies), plus the escape bits: what an ideal
@@ -220,6 +277,68 @@ pub fn encode(seq: &Sequence, options: &EncodeOptions) -> Result<Vec<u8>, Encode
     encode_with_stats(seq, options).map(|(b, _)| b)
 }
 
+/// Encodes a sequence and reports what went where.
+pub fn encode_with_stats(
+    seq: &Sequence,
+    options: &EncodeOptions,
+) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
+    encode_with_progress(seq, options, &mut |_| {})
+}
+
+/// [`encode_with_stats`], calling `progress(frames_done)` as frames are coded (from the
+/// calling thread; with several segments in parallel the count grows by whole frames,
+/// not in frame order).
+pub fn encode_with_progress(
+    seq: &Sequence,
+    options: &EncodeOptions,
+    progress: &mut dyn FnMut(usize),
+) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
+    let counts = check_counts(seq)?;
+    let setup = Setup::new(seq, options)?;
+    let mut stats = EncodeStats {
+        step: setup.step,
+        reference_window: 1,
+        ..EncodeStats::default()
+    };
+    // the connectivity stage (with `reorder`, the sequence renumbered to match)
+    let conn = code_connectivity(seq, options.reorder, &mut stats)?;
+    let seq = conn.reordered.as_ref().unwrap_or(seq);
+    // the segments
+    let interval = options.keyframe_interval.frames(seq.frame_rate());
+    let segments = segments(seq.frame_count(), interval);
+    stats.keyframe_interval = interval;
+    stats.key_frames = segments.len();
+    let coded = match setup.coding {
+        Coding::Raw => raw_segments(seq, &segments, progress),
+        Coding::Predictive => {
+            predictive_segments(seq, &setup, options, &segments, &mut stats, progress)?
+        }
+    };
+    // the container
+    let header = Header {
+        vertex_count: counts.0,
+        frame_count: counts.1,
+        face_count: counts.2,
+        corner_count: counts.3,
+        coding: setup.coding,
+        connectivity: conn.coding,
+        timing: seq.timing(),
+        frame_rate: seq.frame_rate(),
+        step: setup.step,
+        origin: setup.origin,
+        spatial_predictor: setup.spatial,
+        predictor_set: setup.predictor_set.clone(),
+        residual_coding: setup.residual_coding,
+        reference_window: u16::try_from(stats.reference_window.max(1))
+            .unwrap_or(MAX_REFERENCE_WINDOW),
+        keyframe_interval: interval,
+    };
+    Ok((
+        assemble(&header, &conn.payload, coded, options.index, &mut stats),
+        stats,
+    ))
+}
+
 fn check_counts(seq: &Sequence) -> Result<(u32, u32, u32, u32), EncodeError> {
     let c = seq.connectivity();
     let too = |what: &str| EncodeError::TooLarge(format!("{what} exceed 2^32 - 1"));
@@ -231,343 +350,443 @@ fn check_counts(seq: &Sequence) -> Result<(u32, u32, u32, u32), EncodeError> {
     ))
 }
 
-/// Encodes a sequence and reports what went where.
-pub fn encode_with_stats(
-    seq: &Sequence,
-    options: &EncodeOptions,
-) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
-    encode_with_progress(seq, options, &mut |_| {})
-}
-
-/// [`encode_with_stats`], calling `progress(frames_done)` after every frame.
-pub fn encode_with_progress(
-    seq: &Sequence,
-    options: &EncodeOptions,
-    progress: &mut dyn FnMut(usize),
-) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
-    encode_with_coding(seq, options, options.residual_coding(), progress)
-}
-
-/// [`encode_with_progress`] with an explicit residual coding (any predictor works with
-/// either).
-pub fn encode_with_coding(
-    seq: &Sequence,
-    options: &EncodeOptions,
+/// The first stage: what the options make of this sequence.
+struct Setup {
+    coding: Coding,
+    step: f64,
+    origin: [f32; 3],
+    spatial: Predictor,
+    /// The predictors trials choose from.
+    candidates: Vec<Predictor>,
+    /// What the header allows: the candidates, and `mvavg` where a second-order
+    /// predictor needs it for the frame after a key frame.
+    predictor_set: Vec<Predictor>,
     residual_coding: ResidualCoding,
-    progress: &mut dyn FnMut(usize),
-) -> Result<(Vec<u8>, EncodeStats), EncodeError> {
-    let (vertex_count, frame_count, face_count, corner_count) = check_counts(seq)?;
-    if !options.spatial_predictor.is_spatial() {
-        return Err(EncodeError::InvalidOption(format!(
-            "the first-frame predictor must be spatial (parallelogram or average), not {}",
-            options.spatial_predictor.name()
-        )));
-    }
-    let (bbox_min, bbox_max) = seq.bounding_box();
-    let diagonal = (0..3)
-        .map(|k| {
-            let d = f64::from(bbox_max[k]) - f64::from(bbox_min[k]);
-            d * d
-        })
-        .sum::<f64>()
-        .sqrt();
-    let (coding, step) = match options.quantisation {
-        Quantisation::Lossless => (Coding::Raw, 0.0),
-        Quantisation::Step(s) => {
-            if !(s.is_finite() && s > 0.0) {
-                return Err(EncodeError::InvalidStep(s));
-            }
-            (Coding::Predictive, s)
-        }
-        Quantisation::Bits(b) => {
-            if !(1..=30).contains(&b) {
-                return Err(EncodeError::InvalidOption(format!(
-                    "bits must be 1 to 30, not {b}"
-                )));
-            }
-            // a sequence that does not move or has one point: any positive step is exact
-            let d = if diagonal > 0.0 { diagonal } else { 1.0 };
-            (Coding::Predictive, quant::step_for_bits(d, b))
-        }
-    };
-    if options.reference_window > usize::from(MAX_REFERENCE_WINDOW) {
-        return Err(EncodeError::InvalidOption(format!(
-            "the reference window is at most {MAX_REFERENCE_WINDOW} frames, not {}",
-            options.reference_window
-        )));
-    }
-    let (spatial, candidates) = match &options.predictor {
-        PredictorChoice::Fixed(p) if p.is_spatial() => (*p, vec![*p]),
-        PredictorChoice::Fixed(p) => (options.spatial_predictor, vec![*p]),
-        PredictorChoice::Auto(set) => {
-            if set.is_empty() {
-                return Err(EncodeError::InvalidOption(
-                    "auto needs at least one predictor".into(),
-                ));
-            }
-            let mut s = set.clone();
-            s.sort();
-            s.dedup();
-            (options.spatial_predictor, s)
-        }
-    };
-    let header = Header {
-        vertex_count,
-        frame_count,
-        face_count,
-        corner_count,
-        coding,
-        traversal: if coding == Coding::Raw {
-            TraversalKind::RegionGrowing
-        } else {
-            options.traversal
-        },
-        connectivity: ConnectivityCoding::Simple,
-        timing: seq.timing(),
-        step,
-        origin: if coding == Coding::Raw {
-            [0.0; 3]
-        } else {
-            bbox_min
-        },
-        spatial_predictor: spatial,
-        // a second-order predictor cannot code frame 1: mvavg does
-        predictor_set: {
-            let mut set = candidates.clone();
-            if set.iter().any(|p| p.is_second_order()) && !set.contains(&Predictor::Mvavg) {
-                set.push(Predictor::Mvavg);
-                set.sort();
-            }
-            set
-        },
-        residual_coding: if coding == Coding::Raw {
-            ResidualCoding::V1
-        } else {
-            residual_coding
-        },
-        reference_window: 1,
-        frame_groups: options.frame_groups
-            && coding == Coding::Predictive
-            && residual_coding != ResidualCoding::V1,
-    };
+}
 
-    let mut header = header;
-    // a stream using no version 2 feature is written as version 1, byte for byte as
-    // before (every version 2 decoder reads it; so does every version 1 decoder)
-    let v2_prediction = header.residual_coding != ResidualCoding::V1
-        || header.predictor_set.contains(&Predictor::Blend);
-    let mut stats = EncodeStats {
-        step,
-        ..EncodeStats::default()
-    };
-    let variant = match options.connectivity {
-        ConnectivityCoding::Simple => None,
-        ConnectivityCoding::Compressed => Some(conn_coder::Variant::V1),
-        ConnectivityCoding::Degree => Some(conn_coder::Variant::V2),
-    };
-    let coded = variant.and_then(|v| {
-        conn_coder::write_variant(seq.connectivity(), seq.vertex_count(), options.reorder, v)
-            .map(|c| (v, c))
-    });
-    // the oldest version with every feature the stream uses, so that every stream
-    // stays byte for byte what earlier releases wrote for the same options (traversal 1
-    // is a version 3 feature like the rANS residuals)
-    let residual_version = if header.residual_coding == ResidualCoding::RansTemporal {
-        10
-    } else if header.residual_coding == ResidualCoding::RansNeighbour {
-        4
-    } else if header.residual_coding == ResidualCoding::Rans
-        || header.traversal == TraversalKind::DecodingOrder
-    {
-        3
-    } else if v2_prediction {
-        2
-    } else {
-        1
-    };
-    let reordered;
-    let mut face_order = Vec::new();
-    let (version, conn_payload, seq) = match coded {
-        None => (
-            residual_version,
-            connectivity::write(seq.connectivity()),
-            seq,
-        ),
-        Some((v, c)) => {
-            let (coding, version) = match v {
-                conn_coder::Variant::V1 => (ConnectivityCoding::Compressed, 2u16),
-                conn_coder::Variant::V2 => (ConnectivityCoding::Degree, 3u16),
-            };
-            header.connectivity = coding;
-            stats.connectivity = coding;
-            stats.bytes_connectivity_order = c.stats.order_bytes;
-            stats.connectivity_fallback_faces = c.stats.fallback_faces;
-            face_order = c.face_order;
-            let seq = if options.reorder {
-                reordered = reorder_vertices(seq, &c.new_index, c.connectivity)
-                    .map_err(|e| EncodeError::InvalidOption(format!("reorder: {e}")))?;
-                stats.vertex_map = c.new_index;
-                &reordered
-            } else {
-                seq
-            };
-            (version.max(residual_version), c.payload, seq)
+impl Setup {
+    fn new(seq: &Sequence, options: &EncodeOptions) -> Result<Setup, EncodeError> {
+        if !options.spatial_predictor.is_spatial() {
+            return Err(EncodeError::InvalidOption(format!(
+                "the key-frame predictor must be spatial (parallelogram, average or \
+                 multi-parallelogram), not {}",
+                options.spatial_predictor.name()
+            )));
         }
+        if options.reference_window > usize::from(MAX_REFERENCE_WINDOW) {
+            return Err(EncodeError::InvalidOption(format!(
+                "the reference window is at most {MAX_REFERENCE_WINDOW} frames, not {}",
+                options.reference_window
+            )));
+        }
+        let (bbox_min, bbox_max) = seq.bounding_box();
+        let diagonal = (0..3)
+            .map(|k| {
+                let d = f64::from(bbox_max[k]) - f64::from(bbox_min[k]);
+                d * d
+            })
+            .sum::<f64>()
+            .sqrt();
+        let (coding, step) = match options.quantisation {
+            Quantisation::Lossless => (Coding::Raw, 0.0),
+            Quantisation::Step(s) => {
+                if !(s.is_finite() && s > 0.0) {
+                    return Err(EncodeError::InvalidStep(s));
+                }
+                (Coding::Predictive, s)
+            }
+            Quantisation::Bits(b) => {
+                if !(1..=30).contains(&b) {
+                    return Err(EncodeError::InvalidOption(format!(
+                        "bits must be 1 to 30, not {b}"
+                    )));
+                }
+                // a sequence that does not move or has one point: any positive step is
+                // exact
+                let d = if diagonal > 0.0 { diagonal } else { 1.0 };
+                (Coding::Predictive, quant::step_for_bits(d, b))
+            }
+        };
+        let (spatial, candidates) = match &options.predictor {
+            PredictorChoice::Fixed(p) if p.is_spatial() => (*p, vec![*p]),
+            PredictorChoice::Fixed(p) => (options.spatial_predictor, vec![*p]),
+            PredictorChoice::Auto(set) => {
+                if set.is_empty() {
+                    return Err(EncodeError::InvalidOption(
+                        "auto needs at least one predictor".into(),
+                    ));
+                }
+                let mut s = set.clone();
+                s.sort();
+                s.dedup();
+                (options.spatial_predictor, s)
+            }
+        };
+        // a second-order predictor cannot code the frame after a key frame: mvavg does
+        let mut predictor_set = candidates.clone();
+        if predictor_set.iter().any(|p| p.is_second_order())
+            && !predictor_set.contains(&Predictor::Mvavg)
+        {
+            predictor_set.push(Predictor::Mvavg);
+            predictor_set.sort();
+        }
+        Ok(Setup {
+            coding,
+            step,
+            origin: if coding == Coding::Raw {
+                [0.0; 3]
+            } else {
+                bbox_min
+            },
+            spatial,
+            candidates,
+            predictor_set,
+            residual_coding: if coding == Coding::Raw {
+                ResidualCoding::V1
+            } else {
+                options.residual_coding
+            },
+        })
+    }
+}
+
+/// The coded connectivity, and the sequence renumbered to its order (with `reorder`).
+struct CodedConnectivity {
+    coding: ConnectivityCoding,
+    payload: Vec<u8>,
+    reordered: Option<Sequence>,
+}
+
+/// The connectivity stage: the loop-machine coder, or the simple listing where it
+/// cannot represent the faces.
+fn code_connectivity(
+    seq: &Sequence,
+    reorder: bool,
+    stats: &mut EncodeStats,
+) -> Result<CodedConnectivity, EncodeError> {
+    let Some(c) = conn_coder::write(seq.connectivity(), seq.vertex_count(), reorder) else {
+        stats.connectivity = ConnectivityCoding::Simple;
+        return Ok(CodedConnectivity {
+            coding: ConnectivityCoding::Simple,
+            payload: connectivity::write(seq.connectivity()),
+            reordered: None,
+        });
     };
-    // the traversal and the reference plan come first: the header names the window
-    let traversal = (coding == Coding::Predictive).then(|| {
-        Traversal::of_kind(
-            header.traversal,
-            seq.connectivity(),
-            seq.vertex_count(),
-            &face_order,
+    stats.connectivity = ConnectivityCoding::Degree;
+    stats.bytes_connectivity_order = c.stats.order_bytes;
+    stats.connectivity_fallback_faces = c.stats.fallback_faces;
+    let reordered = if reorder {
+        let r = reorder_vertices(seq, &c.new_index, c.connectivity)
+            .map_err(|e| EncodeError::InvalidOption(format!("reorder: {e}")))?;
+        stats.vertex_map = c.new_index;
+        Some(r)
+    } else {
+        None
+    };
+    Ok(CodedConnectivity {
+        coding: ConnectivityCoding::Degree,
+        payload: c.payload,
+        reordered,
+    })
+}
+
+/// The segments of `frames` frames with a key frame every `interval` (0: one segment).
+fn segments(frames: usize, interval: u32) -> Vec<Range<usize>> {
+    let k = match interval {
+        0 => frames.max(1),
+        k => k as usize,
+    };
+    (0..frames)
+        .step_by(k)
+        .map(|s| s..(s + k).min(frames))
+        .collect()
+}
+
+/// One coded segment: its frames' payloads.
+#[derive(Default)]
+struct CodedSegment {
+    payloads: Vec<Vec<u8>>,
+}
+
+fn raw_segments(
+    seq: &Sequence,
+    segments: &[Range<usize>],
+    progress: &mut dyn FnMut(usize),
+) -> Vec<CodedSegment> {
+    let frames: Vec<&[f32]> = seq.frames().collect();
+    let mut done = 0;
+    segments
+        .iter()
+        .map(|r| CodedSegment {
+            payloads: frames[r.clone()]
+                .iter()
+                .map(|f| {
+                    done += 1;
+                    progress(done);
+                    f.iter().flat_map(|c| c.to_le_bytes()).collect()
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// What one predictive segment's encoder reports besides the payloads.
+#[derive(Default)]
+struct SegmentReport {
+    residual_bits: u64,
+    entropy_bits: f64,
+    long_term_frames: usize,
+    quantised_trials: usize,
+    farthest_reference: usize,
+    counts: Vec<(Predictor, usize)>,
+}
+
+/// The segments of a predictive stream, each coded by a fresh [`FrameEncoder`]: on up
+/// to `threads` threads when there are several segments (each then runs its trials on
+/// one thread), else one segment with its trials on the threads. The first error in
+/// frame order wins, whatever the threads.
+fn predictive_segments(
+    seq: &Sequence,
+    setup: &Setup,
+    options: &EncodeOptions,
+    segments: &[Range<usize>],
+    stats: &mut EncodeStats,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Vec<CodedSegment>, EncodeError> {
+    let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
+    let threads = match options.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    };
+    let frames: Vec<&[f32]> = seq.frames().collect();
+    let rdo = options.rdo && setup.residual_coding != ResidualCoding::V1;
+    stats.error_bound = if rdo { setup.step } else { setup.step / 2.0 };
+    let segment_threads = threads.min(segments.len()).max(1);
+    let trial_threads = if segment_threads > 1 {
+        1
+    } else {
+        threads.min(setup.candidates.len().max(1))
+    };
+    let code = |r: &Range<usize>, tick: &mut dyn FnMut()| {
+        encode_segment(
+            &traversal,
+            &frames[r.clone()],
+            r.start,
+            setup,
+            options,
+            trial_threads,
+            tick,
         )
-    });
+    };
+    let results: Vec<Result<(CodedSegment, SegmentReport), EncodeError>> = if segment_threads == 1 {
+        let mut done = 0;
+        segments
+            .iter()
+            .map(|r| {
+                code(r, &mut || {
+                    done += 1;
+                    progress(done);
+                })
+            })
+            .collect()
+    } else {
+        // workers take the next segment in turn; frames done come back by channel so
+        // that `progress` runs on this thread
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let mut slots: Vec<Option<Result<(CodedSegment, SegmentReport), EncodeError>>> =
+            (0..segments.len()).map(|_| None).collect();
+        std::thread::scope(|s| {
+            let handles: Vec<_> = (0..segment_threads)
+                .map(|_| {
+                    let tx = tx.clone();
+                    let (next, code) = (&next, &code);
+                    s.spawn(move || {
+                        let mut mine = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            let Some(r) = segments.get(i) else { break };
+                            let out = code(r, &mut || {
+                                let _ = tx.send(());
+                            });
+                            mine.push((i, out));
+                        }
+                        mine
+                    })
+                })
+                .collect();
+            drop(tx);
+            let mut done = 0;
+            for () in rx {
+                done += 1;
+                progress(done);
+            }
+            for h in handles {
+                // (a worker cannot panic on valid state; should one, its segments
+                // stay empty and fail below)
+                if let Ok(mine) = h.join() {
+                    for (i, out) in mine {
+                        slots[i] = Some(out);
+                    }
+                }
+            }
+        });
+        slots
+            .into_iter()
+            .map(|s| {
+                s.unwrap_or_else(|| {
+                    Err(EncodeError::InvalidOption(
+                        "an encoder thread failed".into(),
+                    ))
+                })
+            })
+            .collect()
+    };
+    let mut coded = Vec::with_capacity(results.len());
+    let mut counts: Vec<(Predictor, usize)> = Predictor::ALL.iter().map(|&p| (p, 0)).collect();
+    let mut entropy_bits = 0.0;
+    stats.reference_window = 1;
+    for result in results {
+        let (segment, report) = result?;
+        stats.residual_bits += report.residual_bits;
+        entropy_bits += report.entropy_bits;
+        stats.long_term_frames += report.long_term_frames;
+        stats.quantised_trials += report.quantised_trials;
+        stats.reference_window = stats.reference_window.max(report.farthest_reference);
+        for (c, r) in counts.iter_mut().zip(&report.counts) {
+            c.1 += r.1;
+        }
+        coded.push(segment);
+    }
+    stats.residual_entropy_bits = entropy_bits;
+    stats.predictor_counts = counts.into_iter().filter(|c| c.1 > 0).collect();
+    Ok(coded)
+}
+
+/// Codes one segment (`frames`, the first of which is frame `first` of the sequence)
+/// from scratch, as a stream of its own would be; `tick` after every frame.
+fn encode_segment(
+    traversal: &Traversal,
+    frames: &[&[f32]],
+    first: usize,
+    setup: &Setup,
+    options: &EncodeOptions,
+    trial_threads: usize,
+    tick: &mut dyn FnMut(),
+) -> Result<(CodedSegment, SegmentReport), EncodeError> {
+    let step = setup.step;
     // the automatic choice leaves the paper's setup (v1 residuals) as the paper had it,
     // as the rate-distortion optimisation does
-    let automatic = options.reference_window == 0 && header.residual_coding != ResidualCoding::V1;
+    let automatic = options.reference_window == 0 && setup.residual_coding != ResidualCoding::V1;
     // (a spatial predictor reads no earlier frame: nothing to plan)
-    let temporal = candidates.iter().any(|p| !p.is_spatial());
-    let plan = match (&traversal, options.reference_window) {
-        (Some(t), w) if temporal && (w >= 2 || automatic) => {
-            let max = if w == 0 {
-                references::auto_max_window(seq.vertex_count())
-            } else {
-                w
-            };
-            references::plan(t, seq.frames(), max)
-        }
-        _ => references::Plan {
+    let temporal = setup.candidates.iter().any(|p| !p.is_spatial());
+    let w = options.reference_window;
+    let plan = if temporal && (w >= 2 || automatic) {
+        let max = if w == 0 {
+            references::auto_max_window(traversal.order().len())
+        } else {
+            w
+        };
+        references::plan(traversal, frames.iter().copied(), max)
+    } else {
+        references::Plan {
             window: 1,
             candidates: Vec::new(),
-        },
+        }
     };
-    // the frames first: the header names the window the frames actually use
-    let mut out = FrameWriter::new(header.frame_groups);
-    let mut used_window = 1;
+    // (a second-order predictor reads the frame before the previous one)
+    let window = if setup.candidates.iter().any(|p| p.is_second_order()) {
+        plan.window.max(2)
+    } else {
+        plan.window
+    };
+    let mut enc = FrameEncoder::new(
+        traversal,
+        step,
+        setup.origin,
+        setup.spatial,
+        setup.candidates.clone(),
+        window,
+        setup.residual_coding,
+    );
+    enc.plan = plan.candidates;
+    enc.threads = trial_threads;
+    let rdo = options.rdo && setup.residual_coding != ResidualCoding::V1;
+    enc.rdo_lambda = if rdo { crate::rdo::RDO_LAMBDA } else { 0.0 };
+    // (the paper's setup chooses frame by frame, as the paper does)
+    let look = options.lookahead && setup.residual_coding != ResidualCoding::V1;
+    let mut payloads = Vec::with_capacity(frames.len());
+    for (j, input) in frames.iter().enumerate() {
+        let f = first + j;
+        let next = frames.get(j + 1).copied().filter(|_| look);
+        let payload = enc.encode_frame(input, next).map_err(|e| match e {
+            QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {
+                step,
+                frame: f,
+                vertex,
+            },
+            QuantiseError::Overflow(vertex) => EncodeError::OutOfRange {
+                step,
+                frame: f,
+                vertex,
+            },
+            // (the trials name only kept frames)
+            QuantiseError::NoReference => {
+                EncodeError::InvalidOption(format!("frame {f}: its reference frame is not kept"))
+            }
+        })?;
+        payloads.push(payload);
+        tick();
+    }
+    let report = SegmentReport {
+        residual_bits: enc.residual_bits,
+        entropy_bits: enc.entropy_bits(),
+        long_term_frames: enc.long_term_frames,
+        quantised_trials: enc.quantised_trials,
+        farthest_reference: enc.farthest_reference,
+        counts: enc.counts,
+    };
+    Ok((CodedSegment { payloads }, report))
+}
 
-    match coding {
-        Coding::Raw => {
-            let mut payload = Vec::with_capacity(seq.vertex_count() * 12);
-            for (i, f) in seq.frames().enumerate() {
-                payload.clear();
-                for c in f {
-                    payload.extend_from_slice(&c.to_le_bytes());
-                }
-                out.push(&payload);
-                progress(i + 1);
-            }
-        }
-        Coding::Predictive => {
-            let Some(traversal) = traversal else {
-                return Err(EncodeError::InvalidOption(
-                    "a predictive stream without a traversal".into(),
-                ));
-            };
-            // (a second-order predictor reads the frame before the previous one)
-            let window = if candidates.iter().any(|p| p.is_second_order()) {
-                plan.window.max(2)
-            } else {
-                plan.window
-            };
-            let mut enc =
-                FrameEncoder::new(&traversal, step, bbox_min, spatial, candidates, window);
-            enc.plan = plan.candidates;
-            enc.threads = match options.threads {
-                0 => std::thread::available_parallelism()
-                    .map_or(1, |n| n.get())
-                    .min(enc.candidates.len().max(1)),
-                n => n,
-            };
-            enc.coding = header.residual_coding;
-            let rdo = options.rdo && header.residual_coding != ResidualCoding::V1;
-            enc.rdo_lambda = if rdo { crate::rdo::RDO_LAMBDA } else { 0.0 };
-            stats.error_bound = if rdo { step } else { step / 2.0 };
-            if matches!(
-                enc.coding,
-                ResidualCoding::Rans | ResidualCoding::RansNeighbour | ResidualCoding::RansTemporal
-            ) {
-                enc.rans = Some(RansCoder::new(traversal.order().len()));
-            }
-            // (the paper's setup chooses frame by frame, as the paper does)
-            let look = options.lookahead && enc.coding != ResidualCoding::V1;
-            let mut frames = seq.frames().peekable();
-            let mut f = 0;
-            while let Some(input) = frames.next() {
-                let next = frames.peek().copied().filter(|_| look);
-                let payload = enc.encode_frame(input, next).map_err(|e| match e {
-                    QuantiseError::ResidualRange(vertex) => EncodeError::StepTooSmall {
-                        step,
-                        frame: f,
-                        vertex,
-                    },
-                    QuantiseError::Overflow(vertex) => EncodeError::OutOfRange {
-                        step,
-                        frame: f,
-                        vertex,
-                    },
-                    // (the trials name only kept frames)
-                    QuantiseError::NoReference => EncodeError::InvalidOption(format!(
-                        "frame {f}: its reference frame is not kept"
-                    )),
-                })?;
-                out.push(&payload);
-                f += 1;
-                progress(f);
-            }
-            stats.residual_bits = enc.residual_bits;
-            stats.residual_entropy_bits = enc.entropy_bits();
-            stats.long_term_frames = enc.long_term_frames;
-            stats.quantised_trials = enc.quantised_trials;
-            used_window = enc.farthest_reference;
-            stats.predictor_counts = enc.counts.into_iter().filter(|c| c.1 > 0).collect();
-        }
-    }
-    if coding == Coding::Raw {
-        stats.predictor_counts = Vec::new();
-    }
-    let frames = out.finish();
-    // no frame used an older reference: no flag, and the stream of the version before
-    // (the frames' bytes are the same either way)
-    header.reference_window = u16::try_from(used_window).unwrap_or(MAX_REFERENCE_WINDOW);
-    stats.reference_window = used_window;
-    let predictive = coding == Coding::Predictive;
-    let version = if predictive
-        && (header.spatial_predictor == Predictor::MultiParallelogram
-            || header
-                .predictor_set
-                .contains(&Predictor::MultiParallelogram))
-    {
-        version.max(9)
-    } else if predictive && header.predictor_set.contains(&Predictor::MvrotFast) {
-        version.max(8)
-    } else if predictive && header.predictor_set.contains(&Predictor::Mvrot) {
-        version.max(7)
-    } else if predictive && header.predictor_set.iter().any(|p| p.is_second_order()) {
-        version.max(6)
-    } else if used_window > 1 {
-        version.max(5)
-    } else {
-        version
-    };
-    let version = if header.frame_groups {
-        version.max(11)
-    } else {
-        version
-    };
-    let mut out = Vec::with_capacity(frames.len() + conn_payload.len() + 128);
+/// The container stage: signature and version, `HEAD`, `CONN`, the frame groups (a key
+/// frame always opens a group), the seek index and `DEND`.
+fn assemble(
+    header: &Header,
+    conn_payload: &[u8],
+    segments: Vec<CodedSegment>,
+    with_index: bool,
+    stats: &mut EncodeStats,
+) -> Vec<u8> {
+    let mut out = Vec::new();
     out.extend_from_slice(&SIGNATURE);
-    out.extend_from_slice(&version.to_le_bytes());
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     write_chunk(&mut out, chunk::HEAD, &header.write());
     stats.bytes_header = out.len() + chunk::OVERHEAD;
     let conn_start = out.len();
-    write_chunk(&mut out, chunk::CONN, &conn_payload);
+    write_chunk(&mut out, chunk::CONN, conn_payload);
     stats.bytes_connectivity = out.len() - conn_start;
-    stats.bytes_frames = frames.len();
-    out.extend_from_slice(&frames);
-    write_chunk(&mut out, chunk::DEND, &[]);
+    let frames_start = out.len();
+    let mut writer = FrameWriter::new();
+    let mut key_offsets = Vec::with_capacity(segments.len());
+    for segment in &segments {
+        key_offsets.push((frames_start + writer.start_segment()) as u64);
+        for p in &segment.payloads {
+            writer.push(p);
+        }
+    }
+    out.extend_from_slice(&writer.finish());
+    stats.bytes_frames = out.len() - frames_start;
+    let index_start = out.len();
+    if with_index && key_offsets.len() > 1 {
+        write_chunk(&mut out, chunk::SIDX, &index::write(&key_offsets));
+        stats.bytes_index = out.len() - index_start + 8;
+        write_chunk(&mut out, chunk::DEND, &(index_start as u64).to_le_bytes());
+    } else {
+        write_chunk(&mut out, chunk::DEND, &[]);
+    }
     stats.bytes = out.len();
-    Ok((out, stats))
+    out
 }
 
 /// The sequence with vertex `v` moved to index `new_index[v]` (a permutation of the
@@ -589,7 +808,9 @@ pub fn reorder_vertices(
             }
         }
     }
-    Ok(Sequence::new(v, faces, positions)?.with_timing(seq.timing()))
+    Ok(Sequence::new(v, faces, positions)?
+        .with_timing(seq.timing())
+        .with_frame_rate(seq.frame_rate()))
 }
 
 /// Codes frames one after the other, keeping the reconstruction and model state.
@@ -608,9 +829,7 @@ struct FrameEncoder<'t> {
     threads: usize,
     counts: Vec<(Predictor, usize)>,
     coding: ResidualCoding,
-    blend: BlendState,
-    ctx: CtxCoder,
-    /// The rANS coder's state (with [`ResidualCoding::Rans`] only).
+    /// The rANS coder's state (with [`ResidualCoding::RansTemporal`] only).
     rans: Option<RansCoder>,
     /// The rate-distortion multiplier (0: off).
     rdo_lambda: f64,
@@ -626,10 +845,10 @@ struct FrameEncoder<'t> {
     quantised_trials: usize,
     /// The farthest reference a coded frame used (1: the previous frame only).
     farthest_reference: usize,
-    /// Residual coding 4: frames whose temporal share is still trusted without a check
+    /// Frames whose temporal share is still trusted without a check
     /// ([`TEMPORAL_TRUST`]).
     temporal_trusted: u32,
-    /// Residual coding 4: frames still coded without temporal share, after a check
+    /// Frames still coded without temporal share, after a check
     /// found that it did not pay.
     temporal_off: u32,
     /// Per candidate: when it is tried again, and why ([`rest_losers`]).
@@ -646,6 +865,7 @@ impl<'t> FrameEncoder<'t> {
         spatial: Predictor,
         candidates: Vec<Predictor>,
         window: usize,
+        coding: ResidualCoding,
     ) -> Self {
         let n = traversal.order().len();
         FrameEncoder {
@@ -659,10 +879,8 @@ impl<'t> FrameEncoder<'t> {
             scratch: Vec::new(),
             threads: 1,
             counts: Predictor::ALL.iter().map(|&p| (p, 0)).collect(),
-            coding: ResidualCoding::V1,
-            blend: BlendState::new(n),
-            ctx: CtxCoder::new(n),
-            rans: None,
+            coding,
+            rans: (coding == ResidualCoding::RansTemporal).then(|| RansCoder::new(n)),
             rdo_lambda: 0.0,
             entropy_bits: 0.0,
             raw_bits: 0,
@@ -749,13 +967,12 @@ impl<'t> FrameEncoder<'t> {
         if self.scratch.len() < choices.len() {
             self.scratch.resize_with(choices.len(), Scratch::default);
         }
-        let rate = (self.rdo_lambda > 0.0).then(|| match (&self.rans, self.coding) {
-            (
-                Some(r),
-                ResidualCoding::Rans | ResidualCoding::RansNeighbour | ResidualCoding::RansTemporal,
-            ) => (r.rate_table(), r.prev_magnitudes()),
-            _ => (self.ctx.rate_table(), self.ctx.prev_magnitudes()),
-        });
+        // (the optimisation needs the rANS coding's models: the paper's coding rounds
+        // to the nearest index)
+        let rate = match &self.rans {
+            Some(r) if self.rdo_lambda > 0.0 => Some((r.rate_table(), r.prev_magnitudes())),
+            _ => None,
+        };
         let shared = TrialInputs {
             rate: rate.as_ref().map(|(t, p)| (t, *p, self.rdo_lambda)),
             traversal: self.traversal,
@@ -768,8 +985,6 @@ impl<'t> FrameEncoder<'t> {
             long,
             coding: self.coding,
             hist: &self.hist,
-            blend: &self.blend,
-            ctx: &self.ctx,
             rans: self.rans.as_ref(),
             temporal_off: self.temporal_off > 0,
         };
@@ -874,7 +1089,7 @@ impl<'t> FrameEncoder<'t> {
     /// frame's: its state becomes the encoder's; returns the frame's payload.
     fn commit(&mut self, j: usize, mut t: Trial, distance: usize) -> Vec<u8> {
         let sc = &mut self.scratch[j];
-        // residual coding 4: the winner's temporal share came from an estimate, which
+        // the winner's temporal share came from an estimate, which
         // misjudges small residuals. Unless the last check found it clearly paying, the
         // frame is also coded without it, and the smaller kept; a share that lost is
         // not tried for a few frames.
@@ -900,12 +1115,6 @@ impl<'t> FrameEncoder<'t> {
         std::mem::swap(&mut self.state.cur, &mut sc.cur);
         std::mem::swap(&mut self.state.carry_cur, &mut sc.carry);
         // (None: the frame leaves that state as it was)
-        if let Some(blend) = t.blend {
-            self.blend = blend;
-        }
-        if let Some(ctx) = t.ctx {
-            self.ctx = ctx;
-        }
         if t.rans.is_some() {
             self.rans = t.rans;
         }
@@ -969,13 +1178,11 @@ struct Scratch {
     rans_ops: RansEncoder,
     /// the magnitudes chosen so far by the rate-distortion optimisation
     rdo_mag: Vec<u16>,
-    /// residual coding 3: the share choice's buffers, with the values coded for the
-    /// residuals (each less its shift)
+    /// the neighbour share's buffers, with the values coded for the residuals (each
+    /// less its shift)
     shift: ShiftBuffers,
-    /// residual coding 4: the residuals less their temporal shifts
+    /// the residuals less their temporal shifts
     temporal: Vec<i32>,
-    /// the blend state a `blend` trial left
-    blend: Option<BlendState>,
 }
 
 /// A trial: a predictor and the distance of its reference (1: the previous frame).
@@ -996,10 +1203,8 @@ struct TrialInputs<'a> {
     long: Option<&'a [f64]>,
     coding: ResidualCoding,
     hist: &'a Histograms,
-    blend: &'a BlendState,
-    ctx: &'a CtxCoder,
     rans: Option<&'a RansCoder>,
-    /// Residual coding 4: code without temporal share.
+    /// Code without temporal share.
     temporal_off: bool,
     /// Rate-distortion optimisation: the coder's rate table, its previous-frame
     /// magnitudes and the multiplier.
@@ -1013,10 +1218,8 @@ struct Trial {
     payload: Vec<u8>,
     hist: Histograms,
     raw_bits: u64,
-    blend: Option<BlendState>,
-    ctx: Option<CtxCoder>,
     rans: Option<RansCoder>,
-    /// Residual coding 4: the payload uses a temporal share (chosen by an estimate).
+    /// The payload uses a temporal share (chosen by an estimate).
     temporal: bool,
 }
 
@@ -1040,8 +1243,6 @@ fn quantise_trial(
         step: t.step,
         origin: t.origin,
     };
-    let mut blend = (p == Predictor::Blend).then(|| t.blend.clone());
-    let mut no_blend = BlendState::new(0);
     sc.cur.resize(t.prev.len(), 0.0);
     let mut rdo = t.rate.map(|(table, prev_mag, lambda)| RdoQuantiser {
         table,
@@ -1062,10 +1263,8 @@ fn quantise_trial(
         &mut sc.cur,
         &mut sc.carry,
         &mut sc.residuals,
-        blend.as_mut().unwrap_or(&mut no_blend),
         rdo.as_mut(),
     )?;
-    sc.blend = blend;
     Ok(match rdo {
         Some(r) if estimate => r.bits,
         _ => f64::NAN,
@@ -1079,8 +1278,6 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
         payload: Vec::new(),
         hist: *t.hist,
         raw_bits: 0,
-        blend: sc.blend.take(),
-        ctx: None,
         rans: None,
         temporal: false,
     };
@@ -1090,34 +1287,6 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
             trial.payload = payload;
             trial.hist = hist;
             trial.raw_bits = coded.raw_bits;
-        }
-        ResidualCoding::Context => {
-            let mut ctx = t.ctx.clone();
-            trial.payload = ctx.encode(t.traversal, &sc.residuals);
-            trial.ctx = Some(ctx);
-        }
-        ResidualCoding::Rans => {
-            let mut coder = t
-                .rans
-                .cloned()
-                .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
-            trial.payload = coder.encode_reusing(t.traversal, &sc.residuals, &mut sc.rans_ops);
-            trial.rans = Some(coder);
-        }
-        ResidualCoding::RansNeighbour => {
-            let coder = t
-                .rans
-                .cloned()
-                .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
-            let (payload, coder) = code_neighbour_shifted(
-                coder,
-                t.traversal,
-                &sc.residuals,
-                &mut sc.shift,
-                &mut sc.rans_ops,
-            );
-            trial.payload = payload;
-            trial.rans = Some(coder);
         }
         ResidualCoding::RansTemporal => {
             let coder = t
@@ -1135,9 +1304,9 @@ fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
     trial
 }
 
-/// Residual coding 4's payload for the residuals in `sc` (coding order): the temporal
+/// The rANS coding's payload for the residuals in `sc` (coding order): the temporal
 /// share (0 with `plain`, else the one [`RansCoder::temporal_frame`] estimates best),
-/// the values it leaves coded as residual coding 3 ([`code_neighbour_shifted`]), the
+/// the values it leaves coded with a neighbour share ([`code_neighbour_shifted`]), the
 /// two shares in the first byte. Returns it with the temporal share and the coder as it
 /// stands after the frame.
 fn code_temporal(
@@ -1162,7 +1331,7 @@ fn code_temporal(
     (payload, share, coder)
 }
 
-/// Residual coding 4: where the winning trial's temporal share saved at least this
+/// Where the winning trial's temporal share saved at least this
 /// share of the frame against coding it without one, the shares of the next
 /// [`TEMPORAL_TRUSTED_FRAMES`] frames are trusted; otherwise each is checked by coding
 /// the frame without it as well, and where it lost, the next frames are coded without
@@ -1175,7 +1344,7 @@ const TEMPORAL_TRUST: f64 = 0.03;
 /// How many frames a check's verdict holds ([`TEMPORAL_TRUST`]).
 const TEMPORAL_TRUSTED_FRAMES: u32 = 7;
 
-/// Residual coding 3's payload for `values` (coding order): the neighbour share the
+/// The neighbour-shifted payload for `values` (coding order): the neighbour share the
 /// coder's estimate chooses, then the rANS data of the values less their shifts; where
 /// the estimate promises little, the frame is coded without shift as well and the
 /// smaller kept (the estimate can be wrong by a few percent). Returns the coder as it

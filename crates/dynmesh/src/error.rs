@@ -15,7 +15,7 @@ pub enum DecodeError {
     UnsupportedVersion {
         /// The version in the stream.
         found: u16,
-        /// The newest version this decoder reads.
+        /// The newest version this decoder reads (`major * 256 + minor`).
         max: u16,
     },
     /// The stream ends inside `what`.
@@ -57,10 +57,25 @@ impl fmt::Display for DecodeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             DecodeError::NotDynmesh => write!(f, "not a dynmesh stream (bad signature)"),
-            DecodeError::UnsupportedVersion { found, max } => write!(
-                f,
-                "bitstream version {found} is not supported (this decoder reads up to {max})"
-            ),
+            DecodeError::UnsupportedVersion { found, max } => {
+                let (name, max_name) = (
+                    crate::format::version_name(*found),
+                    crate::format::version_name(*max),
+                );
+                if found >> 8 == 0 {
+                    write!(
+                        f,
+                        "bitstream version {name} (a pre-1.0 stream) is not supported; \
+                         this decoder reads format {max_name}"
+                    )
+                } else {
+                    write!(
+                        f,
+                        "format version {name} is not supported; this decoder reads \
+                         format {max_name}"
+                    )
+                }
+            }
             DecodeError::Truncated { what, offset } => {
                 write!(
                     f,

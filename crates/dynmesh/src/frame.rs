@@ -10,7 +10,7 @@
 //! operations on the same inputs), so predictions are bit-identical either way; the
 //! carry only halves the work.
 
-use crate::predict::{self, angle, linear, rotation, BlendState, Predictor, Support};
+use crate::predict::{self, angle, linear, rotation, Predictor, Support};
 use crate::quant;
 use crate::rdo::RdoQuantiser;
 use crate::traversal::{Stencil, Traversal};
@@ -250,7 +250,6 @@ pub(crate) fn quantise_frame(
     cur: &mut [f64],
     carry: &mut Carry,
     residuals: &mut Vec<i32>,
-    blend: &mut BlendState,
     mut rdo: Option<&mut RdoQuantiser<'_>>,
 ) -> Result<(), QuantiseError> {
     residuals.clear();
@@ -264,7 +263,7 @@ pub(crate) fn quantise_frame(
         rdo,
     };
     run(
-        params, traversal, prev, prev2, carried, cur, carry, blend, &mut sink,
+        params, traversal, prev, prev2, carried, cur, carry, &mut sink,
     )
 }
 
@@ -278,7 +277,6 @@ pub(crate) fn reconstruct_frame(
     residuals: &[i32],
     state: &mut FrameState,
     reference: usize,
-    blend: &mut BlendState,
 ) -> Result<(), QuantiseError> {
     let mut sink = Apply {
         residuals,
@@ -309,7 +307,6 @@ pub(crate) fn reconstruct_frame(
         carried,
         &mut state.cur,
         &mut state.carry_cur,
-        blend,
         &mut sink,
     )
 }
@@ -324,16 +321,14 @@ fn run<P: Place>(
     carried: &Carry,
     cur: &mut [f64],
     carry: &mut Carry,
-    blend: &mut BlendState,
     sink: &mut P,
 ) -> Result<(), QuantiseError> {
     match params.predictor {
-        Predictor::Mvavg | Predictor::Mvrot | Predictor::MvrotFast => {
+        Predictor::Mvavg | Predictor::MvrotFast => {
             let none = (&[][..], &Carry::default());
             let frames = (prev, none, carried);
             match params.predictor {
                 Predictor::Mvavg => mvavg_frame::<P, MVAVG>(traversal, frames, cur, carry, sink),
-                Predictor::Mvrot => mvavg_frame::<P, MVROT>(traversal, frames, cur, carry, sink),
                 _ => mvavg_frame::<P, MVROT_FAST>(traversal, frames, cur, carry, sink),
             }
         }
@@ -342,16 +337,6 @@ fn run<P: Place>(
             None => Err(QuantiseError::NoReference),
         },
         Predictor::Angle => angle_frame(traversal, prev, carried, cur, carry, sink),
-        Predictor::Blend => {
-            carry.kind = CarryKind::Nothing;
-            for (i, &v) in traversal.order().iter().enumerate() {
-                let pred = blend.predict(traversal, i, prev, cur);
-                sink.place(i, v, pred, cur)?;
-                blend.record(v, cur);
-            }
-            blend.end_frame();
-            Ok(())
-        }
         _ => {
             carry.kind = CarryKind::Nothing;
             for (i, &v) in traversal.order().iter().enumerate() {
@@ -392,19 +377,18 @@ fn predict_generic(
     }
 }
 
-/// [`mvavg_frame`]'s kinds: `mvavg`, `mvavg2`, `mvrot`, `mvrot-fast`.
+/// [`mvavg_frame`]'s kinds: `mvavg`, `mvavg2`, `mvrot-fast`.
 const MVAVG: u8 = 0;
 const MVAVG2: u8 = 1;
-const MVROT: u8 = 2;
 const MVROT_FAST: u8 = 3;
 
 /// Motion-vector averaging (`predict_temporal` for `Mvavg`) and its two refinements,
 /// which share its neighbour averages: with `MVAVG2` and `prev2` (frame `f - 2`), the
 /// second order (plus the change of the vertex's offset from its coded neighbours'
-/// mean between frames `f - 2` and `f - 1`); with `MVROT`, the offset turned by the
-/// rotation of the vertex's rotation support from the previous frame to this one
-/// (`MVROT_FAST`: the same from each vertex's [`rotation::Moments`], kept in
-/// `carry.moments` by vertex id as the vertices are reconstructed). The neighbour
+/// mean between frames `f - 2` and `f - 1`); with `MVROT_FAST`, the offset turned by
+/// the rotation of the vertex's rotation support from the previous frame to this one,
+/// fitted from each vertex's [`rotation::Moments`], kept in `carry.moments` by vertex
+/// id as the vertices are reconstructed. The neighbour
 /// averages of the previous frame (and of frame `f - 2`) are carried where those frames
 /// computed them. Stencils other than a gate predict as `mvavg`.
 fn mvavg_frame<P: Place, const KIND: u8>(
@@ -453,15 +437,6 @@ fn mvavg_frame<P: Place, const KIND: u8>(
                     linear::average(prev2, nb)
                 };
                 predict::second_order(now, before, older, p, predict::at(prev2, v))
-            } else if KIND == MVROT {
-                rotation::predict(
-                    prev.as_chunks::<3>().0,
-                    cur.as_chunks::<3>().0,
-                    traversal.rotation_support(i),
-                    now,
-                    before,
-                    p,
-                )
             } else if KIND == MVROT_FAST {
                 rotation::predict_fast(moments, traversal.rotation_support(i), now, before, p)
             } else {
@@ -633,7 +608,6 @@ mod tests {
                     origin: [0.0; 3],
                 };
                 let mut res = Vec::new();
-                let mut blend = BlendState::new(v);
                 let prev2 = enc.reference(2).map(<[f64]>::to_vec);
                 let carry2 = enc.carry_prev2.clone();
                 quantise_frame(
@@ -646,11 +620,10 @@ mod tests {
                     &mut enc.cur,
                     &mut enc.carry_cur,
                     &mut res,
-                    &mut blend,
                     None,
                 )
                 .unwrap();
-                reconstruct_frame(&params, &t, &res, &mut dec, 1, &mut blend).unwrap();
+                reconstruct_frame(&params, &t, &res, &mut dec, 1).unwrap();
                 assert_eq!(enc.cur, dec.cur, "frame {f}");
                 out.push((res, dec.cur.clone()));
                 enc.advance();
@@ -670,7 +643,6 @@ mod tests {
             step: 0.01,
             origin: [0.0; 3],
         };
-        let mut blend = BlendState::new(0);
-        assert!(reconstruct_frame(&params, &t, &[0; 5], &mut s, 1, &mut blend).is_err());
+        assert!(reconstruct_frame(&params, &t, &[0; 5], &mut s, 1).is_err());
     }
 }

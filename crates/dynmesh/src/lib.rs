@@ -60,11 +60,12 @@ pub mod traversal;
 
 pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder, Poll, StreamDecoder};
 pub use encoder::{
-    encode, encode_with_coding, encode_with_progress, encode_with_stats, reorder_vertices,
-    ConnectivityCoding, EncodeOptions, EncodeStats, PredictorChoice, Quantisation,
+    encode, encode_with_progress, encode_with_stats, reorder_vertices, ConnectivityCoding,
+    EncodeOptions, EncodeStats, KeyframeInterval, PredictorChoice, Quantisation,
 };
 pub use error::{DecodeError, EncodeError};
-pub use format::header::{Coding, Header, ResidualCoding, TraversalKind};
+pub use format::header::{Coding, Header, ResidualCoding};
+pub use format::FORMAT_VERSION;
 pub use limits::Limits;
 pub use metrics::{bpvf, distortion, Distortion};
 pub use predict::Predictor;

@@ -1,4 +1,5 @@
-//! Context-adaptive residual coding (`residual_coding` 1, spec `spec/prediction-v2.md`).
+//! The contexts of the rANS residual coding (spec `spec/residuals.md` section 2): how a
+//! residual's model is chosen from the magnitudes the decoder already knows.
 //!
 //! Each residual `v` of axis `k` of the vertex at coding position `i` is coded as a
 //! magnitude token with an adaptive model selected by a context, then a raw sign bit.
@@ -10,12 +11,11 @@
 //! Both are quantised logarithmically and select one of `N_LEVELS * P_LEVELS` models per
 //! axis. Tokens `0..ESC` are magnitudes; token `ESC` escapes to an Exp-Golomb code of
 //! `|v| - ESC` whose bucket (`floor(log2(e + 1))`) has its own adaptive model per axis
-//! and neighbour level. Models persist from frame to frame (no per-frame parameters).
+//! and neighbour level. Models persist from frame to frame within a segment (no
+//! per-frame parameters).
 
-use crate::entropy::{AdaptiveModel, EntropyError, RangeDecoder, RangeEncoder, MAX_RESIDUAL};
+use crate::entropy::EntropyError;
 use crate::error::DecodeError;
-use crate::rdo::RateTable;
-use crate::traversal::Traversal;
 
 /// Magnitude tokens `0..ESC`, then the escape token `ESC`.
 pub(crate) const ESC: u32 = 15;
@@ -110,134 +110,6 @@ pub(crate) fn divide_small(u: u32, d: usize) -> u32 {
     ((u64::from(u) * m) >> 32) as u32
 }
 
-/// The coder's state, carried from frame to frame; encoder and decoder keep identical
-/// copies.
-#[derive(Clone, Debug)]
-pub(crate) struct CtxCoder {
-    /// Per vertex and axis (by vertex id): `min(|v|, 65535)` in the previous frame.
-    prev_mag: Vec<u16>,
-    /// The same for the current frame (valid for vertices coded so far).
-    cur_mag: Vec<u16>,
-    tokens: Vec<AdaptiveModel>,
-    buckets: Vec<AdaptiveModel>,
-}
-
-impl CtxCoder {
-    pub fn new(vertex_count: usize) -> Self {
-        CtxCoder {
-            prev_mag: vec![0; vertex_count * 3],
-            cur_mag: vec![0; vertex_count * 3],
-            tokens: vec![AdaptiveModel::new(TOKENS); 3 * CONTEXTS],
-            buckets: vec![AdaptiveModel::new(BUCKETS); 3 * N_LEVELS],
-        }
-    }
-
-    /// The model indexes `(token model, bucket model)` of axis `k` of vertex `v`.
-    #[inline]
-    fn context(&self, v: u32, neighbours: &[u32], k: usize) -> (usize, usize) {
-        let p = u32::from(self.prev_mag[v as usize * 3 + k]);
-        let sum: u32 = neighbours
-            .iter()
-            .map(|&u| u32::from(self.cur_mag[u as usize * 3 + k]))
-            .sum();
-        let before = if k > 0 {
-            u32::from(self.cur_mag[v as usize * 3 + k - 1])
-        } else {
-            0
-        };
-        models(k, activity(k, sum, neighbours.len() as u32, before, p), p)
-    }
-
-    /// What the models would spend on each token and on the escape's first bucket now
-    /// (for the encoder's rate-distortion optimisation).
-    pub fn rate_table(&self) -> RateTable {
-        RateTable::new(
-            |t, s| self.tokens.get(t).map_or(0.0, |m| m.cost_bits(s) as f32),
-            |b| self.buckets.get(b).map_or(0.0, |m| m.cost_bits(0) as f32),
-        )
-    }
-
-    /// The residual magnitudes of the previous frame, by vertex and axis.
-    pub fn prev_magnitudes(&self) -> &[u16] {
-        &self.prev_mag
-    }
-
-    fn end_frame(&mut self) {
-        std::mem::swap(&mut self.prev_mag, &mut self.cur_mag);
-    }
-
-    /// Codes one frame's residuals (coding order, x y z per vertex).
-    pub fn encode(&mut self, traversal: &Traversal, residuals: &[i32]) -> Vec<u8> {
-        let mut enc = RangeEncoder::new();
-        for (v, nb, r) in traversal.with_values(residuals) {
-            for (k, &x) in r.iter().enumerate() {
-                let (t, b) = self.context(v, nb, k);
-                let m = x.unsigned_abs();
-                if m < ESC {
-                    enc.encode_symbol(&mut self.tokens[t], m as usize);
-                } else {
-                    enc.encode_symbol(&mut self.tokens[t], ESC as usize);
-                    let e1 = m - ESC + 1;
-                    let g = 31 - e1.leading_zeros();
-                    enc.encode_symbol(&mut self.buckets[b], g as usize);
-                    if g > 0 {
-                        enc.encode_bits(e1 - (1 << g), g);
-                    }
-                }
-                if m != 0 {
-                    enc.encode_bits(u32::from(x < 0), 1);
-                }
-                self.cur_mag[v as usize * 3 + k] = m.min(65535) as u16;
-            }
-        }
-        self.end_frame();
-        enc.finish()
-    }
-
-    /// Decodes one frame's residuals into `out` (coding order).
-    pub fn decode(
-        &mut self,
-        traversal: &Traversal,
-        payload: &[u8],
-        offset: usize,
-        out: &mut Vec<i32>,
-    ) -> Result<(), DecodeError> {
-        let bad = |e: EntropyError| DecodeError::Format {
-            what: format!("residual data: {e}"),
-            offset,
-        };
-        let mut dec = RangeDecoder::new(payload);
-        out.clear();
-        out.reserve(traversal.order().len() * 3);
-        for (i, &v) in traversal.order().iter().enumerate() {
-            let nb = traversal.coded_neighbours(i);
-            for k in 0..3 {
-                let (t, b) = self.context(v, nb, k);
-                let mut m = dec.decode_symbol(&mut self.tokens[t]) as u32;
-                if m == ESC {
-                    let g = dec.decode_symbol(&mut self.buckets[b]) as u32;
-                    let low = if g > 0 { dec.decode_bits(g) } else { 0 };
-                    let e1 = (1u32 << g) | low;
-                    m = e1 - 1 + ESC;
-                    if m > MAX_RESIDUAL as u32 {
-                        return Err(bad(EntropyError::ResidualOutOfRange));
-                    }
-                }
-                let x = if m != 0 && dec.decode_bits(1) == 1 {
-                    -(m as i32)
-                } else {
-                    m as i32
-                };
-                self.cur_mag[v as usize * 3 + k] = m.min(65535) as u16;
-                out.push(x);
-            }
-        }
-        self.end_frame();
-        dec.finish_exact()
-            .map_err(|e| end_error(e, offset, payload.len()))
-    }
-}
-
 /// The error of a frame's residual data that did not end as it should.
 pub(crate) fn end_error(e: EntropyError, offset: usize, len: usize) -> DecodeError {
     match e {
@@ -256,7 +128,7 @@ pub(crate) fn end_error(e: EntropyError, offset: usize, len: usize) -> DecodeErr
 mod tests {
     use super::*;
 
-    /// The activity as spec `spec/prediction-v2.md` section 3 writes it.
+    /// The activity as spec `spec/residuals.md` writes it.
     fn activity_as_written(k: usize, sum: u32, n: u32, before: u32, p: u32) -> u32 {
         if n == 0 {
             2 * p

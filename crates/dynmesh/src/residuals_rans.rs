@@ -346,6 +346,11 @@ impl RansCoder {
         }
     }
 
+    /// The vertex count the coder was made for.
+    pub fn vertex_count(&self) -> usize {
+        self.prev_mag.len() / 3
+    }
+
     /// The axis magnitude sums over `neighbours` in this frame.
     #[inline]
     fn sums(&self, neighbours: &[u32]) -> [u32; 3] {
@@ -626,7 +631,9 @@ impl RansCoder {
             .0
     }
 
-    /// Decodes one frame's residuals into `out` (coding order).
+    /// Decodes one frame's rANS data without shares into `out` (coding order): the
+    /// coding's core, for tests.
+    #[cfg(test)]
     pub fn decode(
         &mut self,
         traversal: &Traversal,
@@ -637,8 +644,10 @@ impl RansCoder {
         self.decode_frame::<false>(traversal, payload, offset, out, 0)
     }
 
-    /// Residual coding 3: decodes one frame's payload (the share byte, then the rANS
-    /// data) into `out` (coding order), adding back each residual's neighbour shift.
+    /// Decodes one frame's neighbour share byte and rANS data into `out` (coding order),
+    /// adding back each residual's neighbour shift: the coding without its temporal
+    /// share, for tests.
+    #[cfg(test)]
     pub fn decode_shifted(
         &mut self,
         traversal: &Traversal,

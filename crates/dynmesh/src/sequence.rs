@@ -235,6 +235,7 @@ pub struct Sequence {
     connectivity: Connectivity,
     positions: Vec<f32>,
     timing: Option<Timing>,
+    frame_rate: Option<f32>,
 }
 
 impl Sequence {
@@ -278,6 +279,7 @@ impl Sequence {
             connectivity,
             positions,
             timing: None,
+            frame_rate: None,
         })
     }
 
@@ -314,6 +316,18 @@ impl Sequence {
     /// Frame timing, when the source had one.
     pub fn timing(&self) -> Option<Timing> {
         self.timing
+    }
+
+    /// Attaches the playback rate in frames per second (kept by the container; `None`,
+    /// or a value that is not positive and finite, leaves it unknown).
+    pub fn with_frame_rate(mut self, fps: Option<f32>) -> Self {
+        self.frame_rate = fps.filter(|f| f.is_finite() && *f > 0.0);
+        self
+    }
+
+    /// The playback rate in frames per second, when the source had one.
+    pub fn frame_rate(&self) -> Option<f32> {
+        self.frame_rate
     }
 
     /// Number of vertices per frame.

@@ -26,12 +26,7 @@
 //! With every vertex goes the list of its neighbours (over triangle edges) that were
 //! coded before it: the support of the averaging predictors.
 //!
-//! [`Traversal::decoding_order`] is the second kind (`HEAD` traversal 1, spec section
-//! 5.1): the triangles are walked in the order the connectivity decoder produced their
-//! faces, and a triangle's vertices not coded yet are coded on the spot, so that the
-//! prediction order falls out of decoding the connectivity.
 
-use crate::format::header::TraversalKind;
 use crate::predict::MAX_ROTATION_SUPPORT;
 use crate::sequence::Connectivity;
 
@@ -163,125 +158,6 @@ impl Traversal {
         t
     }
 
-    /// The traversal of `kind`: [`Traversal::new`] for region growing,
-    /// [`Traversal::decoding_order`] with `face_order` for the decoding order.
-    pub fn of_kind(
-        kind: TraversalKind,
-        connectivity: &Connectivity,
-        vertex_count: usize,
-        face_order: &[u32],
-    ) -> Traversal {
-        match kind {
-            TraversalKind::RegionGrowing => Traversal::new(connectivity, vertex_count),
-            TraversalKind::DecodingOrder => {
-                Traversal::decoding_order(connectivity, vertex_count, face_order)
-            }
-        }
-    }
-
-    /// The decoding-order traversal (spec section 5.1): the faces are taken in
-    /// `face_order` (the k-th face the connectivity decoder produced is face
-    /// `face_order[k]` of `connectivity`; faces it does not name follow in index order),
-    /// each split into its fan triangles, degenerate ones dropped. Walking the triangles
-    /// in that order, every corner not coded yet is coded on the spot, in corner order:
-    /// - when it is the only new corner and an earlier triangle holds the edge of the
-    ///   two others, the earliest such triangle `(a, b, c)` (rotated so that `(a, b)`
-    ///   is that edge in its orientation) gives [`Stencil::Gate`]`{ a, b, c }`;
-    /// - otherwise the triangle's corners coded so far, in corner order, give the seed
-    ///   stencil ([`Stencil::Start`], [`Stencil::Edge`], [`Stencil::Pair`]).
-    ///
-    /// Vertices in no triangle follow in index order with [`Stencil::Start`].
-    /// [`Traversal::regions`] counts the triangles that coded a vertex with a seed
-    /// stencil. Linear time: each vertex's list of the triangles walked so far is
-    /// filled as the walk goes (in walk order, so the first match is the earliest).
-    ///
-    /// The faces must have been validated (indices below `vertex_count`).
-    pub fn decoding_order(
-        connectivity: &Connectivity,
-        vertex_count: usize,
-        face_order: &[u32],
-    ) -> Traversal {
-        let face_count = connectivity.face_count();
-        let mut listed = vec![false; face_count];
-        let mut faces: Vec<usize> = Vec::with_capacity(face_count);
-        for &f in face_order {
-            let f = f as usize;
-            if f < face_count && !std::mem::replace(&mut listed[f], true) {
-                faces.push(f);
-            }
-        }
-        faces.extend((0..face_count).filter(|&f| !listed[f]));
-        let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(connectivity.triangle_count());
-        for &f in &faces {
-            let face = connectivity.face(f);
-            for i in 1..face.len().saturating_sub(1) {
-                let t = [face[0], face[i], face[i + 1]];
-                if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
-                    triangles.push(t);
-                }
-            }
-        }
-        let adjacency = Adjacency::new(&triangles, vertex_count);
-        // per-vertex lists of the triangles walked so far (CSR sized up front)
-        let starts = corner_starts(&triangles, vertex_count);
-        let mut fill = starts.clone();
-        let mut around = vec![0u32; starts[vertex_count] as usize];
-
-        let mut t = Traversal::empty(vertex_count);
-        let mut coded = vec![false; vertex_count];
-        for (i, &tri) in triangles.iter().enumerate() {
-            let new = tri.iter().filter(|&&v| !coded[v as usize]).count();
-            let mut seeded = false;
-            for k in 0..3 {
-                let v = tri[k];
-                if coded[v as usize] {
-                    continue;
-                }
-                let (a, b) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
-                let gate = if new == 1 {
-                    // the earliest walked triangle holding both a and b
-                    let walked = &around[starts[a as usize] as usize..fill[a as usize] as usize];
-                    walked.iter().find_map(|&u| {
-                        let ut = triangles[u as usize];
-                        let kc = (0..3).find(|&j| ut[j] != a && ut[j] != b)?;
-                        let (x, y) = (ut[(kc + 1) % 3], ut[(kc + 2) % 3]);
-                        ((x == a && y == b) || (x == b && y == a)).then_some(Stencil::Gate {
-                            a: x,
-                            b: y,
-                            c: ut[kc],
-                        })
-                    })
-                } else {
-                    None
-                };
-                let stencil = gate.unwrap_or_else(|| {
-                    seeded = true;
-                    let mut before = tri.iter().copied().filter(|&u| coded[u as usize]);
-                    match (before.next(), before.next()) {
-                        (None, _) => Stencil::Start,
-                        (Some(a), None) => Stencil::Edge { a },
-                        (Some(a), Some(b)) => Stencil::Pair { a, b },
-                    }
-                });
-                t.code(v, stencil, &adjacency, &mut coded);
-            }
-            if seeded {
-                t.regions += 1;
-            }
-            for &v in &tri {
-                around[fill[v as usize] as usize] = i as u32;
-                fill[v as usize] += 1;
-            }
-        }
-        for v in 0..vertex_count {
-            if !coded[v] {
-                t.code(v as u32, Stencil::Start, &adjacency, &mut coded);
-            }
-        }
-        t.triangles = triangles;
-        t
-    }
-
     /// No vertex coded yet, room for `vertex_count`.
     fn empty(vertex_count: usize) -> Traversal {
         let mut neighbour_starts = Vec::with_capacity(vertex_count + 1);
@@ -367,9 +243,7 @@ impl Traversal {
         }
     }
 
-    /// Number of regions grown (edge-connected components of the triangles); for the
-    /// [`Traversal::decoding_order`] kind, the triangles that coded a vertex with a seed
-    /// stencil.
+    /// Number of regions grown (edge-connected components of the triangles).
     pub fn regions(&self) -> usize {
         self.regions
     }
@@ -774,51 +648,6 @@ mod tests {
         assert_eq!(last, vec![7, 8, 11, 12]);
     }
 
-    #[test]
-    fn decoding_order_codes_each_triangle_s_new_corners_on_the_spot() {
-        // two triangles on edge 1-2, then one touching at vertex 3 only, then a
-        // triangle whose three corners are coded (no vertex), and vertex 6 in no face
-        let c = Connectivity::from_triangles(&[[0, 1, 2], [2, 1, 3], [3, 4, 5], [0, 2, 3]]);
-        let t = Traversal::decoding_order(&c, 7, &[]);
-        check_permutation(&t, 7);
-        check_stencils_use_coded_vertices(&t, 7);
-        assert_eq!(t.order(), &[0, 1, 2, 3, 4, 5, 6]);
-        assert_eq!(
-            t.stencils(),
-            &[
-                Stencil::Start,
-                Stencil::Edge { a: 0 },
-                Stencil::Pair { a: 0, b: 1 },
-                Stencil::Gate { a: 1, b: 2, c: 0 },
-                Stencil::Edge { a: 3 },
-                Stencil::Pair { a: 3, b: 4 },
-                Stencil::Start,
-            ]
-        );
-        assert_eq!(t.regions(), 2);
-        // the face order decides: the last face first
-        let t = Traversal::decoding_order(&c, 7, &[3, 2]);
-        check_permutation(&t, 7);
-        check_stencils_use_coded_vertices(&t, 7);
-        assert_eq!(&t.order()[..4], &[0, 2, 3, 4]);
-        // triangle [0, 1, 2] comes third: 1 is new, across edge (2, 0) of [0, 2, 3]
-        assert_eq!(t.order()[5], 1);
-        assert_eq!(t.stencils()[5], Stencil::Gate { a: 0, b: 2, c: 3 });
-    }
-
-    #[test]
-    fn decoding_order_of_awkward_faces_and_bad_orders() {
-        let c = awkward();
-        // repeated and out-of-range entries are skipped, missing faces follow in order
-        for order in [vec![], vec![6, 5, 4, 3, 2, 1, 0], vec![9, 2, 2, 100, 0]] {
-            let t = Traversal::decoding_order(&c, 13, &order);
-            check_permutation(&t, 13);
-            check_stencils_use_coded_vertices(&t, 13);
-            let last: Vec<u32> = t.order()[t.order().len() - 4..].to_vec();
-            assert_eq!(last, vec![7, 8, 11, 12]);
-        }
-    }
-
     /// The rotation support as spec section 5.2 defines it, by brute force.
     fn support_by_definition(t: &Traversal, i: usize) -> Vec<u32> {
         let n = t.order().len();
@@ -877,7 +706,6 @@ mod tests {
         let s = grid.rotation_support(i);
         assert!(s.len() > grid.coded_neighbours(i).len(), "{s:?}");
         check_supports(&Traversal::new(&awkward(), 13));
-        check_supports(&Traversal::decoding_order(&awkward(), 13, &[6, 5, 4]));
         // a fan of 40 triangles around vertex 0: high valence, caps at 16
         let fan: Vec<[u32; 3]> = (1..=40u32).map(|k| [0, k, k % 40 + 1]).collect();
         let t = Traversal::new(&Connectivity::from_triangles(&fan), 41);
@@ -945,19 +773,6 @@ mod tests {
         // holes, a non-manifold edge, a duplicate triangle, a polygon, two regions
         let awkward = awkward();
         check_parallelograms(&Traversal::new(&awkward, 13), &awkward.triangles());
-        // the decoding order walks faces 6, 5, 4 first
-        let order = [6usize, 5, 4, 0, 1, 2, 3];
-        let walked: Vec<[u32; 3]> = order
-            .iter()
-            .flat_map(|&f| {
-                let face = awkward.face(f);
-                (1..face.len() - 1).map(move |k| [face[0], face[k], face[k + 1]])
-            })
-            .collect();
-        check_parallelograms(
-            &Traversal::decoding_order(&awkward, 13, &[6, 5, 4]),
-            &walked,
-        );
     }
 
     #[test]

@@ -1,27 +1,38 @@
-//! Bitstream version 2 features (spec `spec/prediction-v2.md`): the `blend` predictor
-//! and context-adaptive residual coding round-trip within their error bound (step/2, one step with the
-//! encoder's rate-distortion optimisation) on the awkward meshes,
-//! deterministically, in every combination with the paper's predictors and v1 coding.
+//! Both residual codings (spec `spec/residuals.md`) round-trip within their error bound
+//! (step/2, one step with the encoder's rate-distortion optimisation) on the awkward
+//! meshes, deterministically, in combination with several predictor choices.
 
 mod common;
 
 use common::{animate, awkward_meshes, extent, Motion};
 use dynmesh::{
-    decode, encode, encode_with_coding, ConnectivityCoding, DecodeOptions, EncodeOptions,
-    Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence,
+    decode, encode, encode_with_stats, DecodeOptions, EncodeOptions, Predictor, PredictorChoice,
+    Quantisation, ResidualCoding, Sequence,
 };
 
 fn choices() -> Vec<PredictorChoice> {
     vec![
-        PredictorChoice::Fixed(Predictor::Blend),
+        PredictorChoice::Fixed(Predictor::MvrotFast),
         PredictorChoice::Fixed(Predictor::Angle),
         PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-        PredictorChoice::Auto(vec![Predictor::Blend, Predictor::Mvavg, Predictor::Average]),
+        PredictorChoice::Auto(vec![
+            Predictor::Mvavg2,
+            Predictor::Mvavg,
+            Predictor::Average,
+        ]),
     ]
 }
 
 fn check(seq: &Sequence, opts: &EncodeOptions, rc: ResidualCoding, what: &str) {
-    let enc = |o: &EncodeOptions| encode_with_coding(seq, o, rc, &mut |_| {});
+    let enc = |o: &EncodeOptions| {
+        encode_with_stats(
+            seq,
+            &EncodeOptions {
+                residual_coding: rc,
+                ..o.clone()
+            },
+        )
+    };
     let (bytes, stats) = match enc(opts) {
         Ok(b) => b,
         // a step too fine for the residual range is a legitimate refusal
@@ -49,7 +60,7 @@ fn check(seq: &Sequence, opts: &EncodeOptions, rc: ResidualCoding, what: &str) {
 }
 
 #[test]
-fn v2_features_round_trip_on_awkward_meshes() {
+fn residual_codings_round_trip_on_awkward_meshes() {
     for (mi, mesh) in awkward_meshes().iter().enumerate() {
         for motion in [
             Motion::Rigid,
@@ -66,13 +77,7 @@ fn v2_features_round_trip_on_awkward_meshes() {
                 Quantisation::Bits(20),
                 Quantisation::Step(e * 3e-5),
             ] {
-                for rc in [
-                    ResidualCoding::V1,
-                    ResidualCoding::Context,
-                    ResidualCoding::Rans,
-                    ResidualCoding::RansNeighbour,
-                    ResidualCoding::RansTemporal,
-                ] {
+                for rc in ResidualCoding::ALL {
                     for p in choices() {
                         let opts = EncodeOptions {
                             quantisation: q,
@@ -101,65 +106,41 @@ fn huge_residuals_use_the_exp_golomb_escape() {
         quantisation: Quantisation::Bits(28),
         ..EncodeOptions::default()
     };
-    check(&seq, &opts, ResidualCoding::Context, "bits 28");
-    check(&seq, &opts, ResidualCoding::Rans, "bits 28");
+    check(&seq, &opts, ResidualCoding::V1, "bits 28");
+    check(&seq, &opts, ResidualCoding::RansTemporal, "bits 28");
 }
 
 #[test]
-fn rans_streams_are_version_3_4_or_10_and_need_it() {
+fn every_stream_is_version_1_0_and_truncations_fail() {
     let mesh = &awkward_meshes()[0];
     let seq = animate(mesh, Motion::Wobble, 4, 2);
-    for rc in [
-        ResidualCoding::V1,
-        ResidualCoding::Context,
-        ResidualCoding::Rans,
-        ResidualCoding::RansNeighbour,
-        ResidualCoding::RansTemporal,
-    ] {
-        // the version 2 connectivity coding and traversal, so that only the residual
-        // coding decides
+    for rc in ResidualCoding::ALL {
         let opts = EncodeOptions {
             residual_coding: rc,
-            connectivity: ConnectivityCoding::Compressed,
-            traversal: dynmesh::TraversalKind::RegionGrowing,
-            // (the unwobbled frame 0 is nearer to later frames than they are to each
-            // other: the default would use long-term references, version 5; and its
-            // mvavg2 is version 6)
-            reference_window: 1,
-            predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-            // (and the default spatial predictor is version 9's, frame groups version 11's)
-            spatial_predictor: Predictor::Parallelogram,
-            frame_groups: false,
             ..EncodeOptions::default()
         };
         let bytes = encode(&seq, &opts).unwrap();
-        let version = u16::from_le_bytes([bytes[8], bytes[9]]);
-        let expected = match rc {
-            ResidualCoding::Rans => 3,
-            ResidualCoding::RansNeighbour => 4,
-            ResidualCoding::RansTemporal => 10,
-            _ => 2,
-        };
-        assert_eq!(version, expected, "{rc:?}");
-        if expected > 2 {
-            // residual_coding 2 is not defined in version 2, nor 3 in version 3, nor 4
-            // in version 9
-            let mut old = bytes.clone();
-            old[8] = (expected - 1) as u8;
-            assert!(decode(&old, &DecodeOptions::default()).is_err());
-            // every truncation is an error, never a panic
-            for cut in (0..bytes.len()).step_by(7) {
-                assert!(decode(&bytes[..cut], &DecodeOptions::default()).is_err());
-            }
+        assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 0x0100, "{rc:?}");
+        assert_eq!(bytes[8 + 2 + 8 + 19], rc as u8, "{rc:?}: HEAD byte 19");
+        // every truncation is an error, never a panic
+        for cut in (0..bytes.len()).step_by(7) {
+            assert!(decode(&bytes[..cut], &DecodeOptions::default()).is_err());
         }
     }
 }
 
 #[test]
-fn version_1_streams_may_not_use_version_2_features() {
+fn other_versions_are_refused() {
     let mesh = &awkward_meshes()[0];
     let seq = animate(mesh, Motion::Wobble, 3, 2);
-    let mut bytes = encode(&seq, &EncodeOptions::default()).unwrap();
-    bytes[8] = 1; // the version field
-    assert!(decode(&bytes, &DecodeOptions::default()).is_err());
+    let bytes = encode(&seq, &EncodeOptions::default()).unwrap();
+    // pre-1.0 (major 0), a later major, a later minor
+    for version in [[1u8, 0], [11, 0], [0, 2], [1, 1]] {
+        let mut b = bytes.clone();
+        b[8..10].copy_from_slice(&version);
+        assert!(
+            decode(&b, &DecodeOptions::default()).is_err(),
+            "{version:?}"
+        );
+    }
 }

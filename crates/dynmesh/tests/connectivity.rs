@@ -1,6 +1,6 @@
-//! The compressed connectivity codings (bitstream version 2, `conn_coding = 1`, and
-//! version 3, `conn_coding = 2`): exact round trips of everything the foundation
-//! accepts, with and without `reorder`.
+//! The compressed connectivity coding (`conn_coding = 1`, the loop machine with degree
+//! contexts): exact round trips of everything the foundation accepts, with and without
+//! `reorder`.
 
 mod common;
 
@@ -12,25 +12,19 @@ use dynmesh::{
 
 fn check(name: &str, vertices: usize, faces: Connectivity, rest: Vec<f32>) {
     let seq = Sequence::new(vertices, faces, rest).unwrap();
-    let codings = [
-        (ConnectivityCoding::Compressed, 2),
-        (ConnectivityCoding::Degree, 3),
-    ];
-    for ((connectivity, version), reorder) in
-        codings.into_iter().flat_map(|c| [(c, false), (c, true)])
-    {
+    for reorder in [false, true] {
         let options = EncodeOptions {
             quantisation: Quantisation::Lossless,
-            connectivity,
             reorder,
             ..EncodeOptions::default()
         };
         let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
         assert_eq!(
-            stats.connectivity, connectivity,
+            stats.connectivity,
+            ConnectivityCoding::Degree,
             "{name}: fell back to the simple coding"
         );
-        assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), version, "{name}");
+        assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 0x0100, "{name}");
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
         if reorder {
             let expect =
@@ -201,30 +195,18 @@ fn random_surfaces_with_shuffled_orders_round_trip() {
 }
 
 #[test]
-fn simple_coding_still_writes_version_1() {
+fn the_paper_setup_uses_the_compressed_coding_too() {
     let seq = Sequence::new(
         4,
         Connectivity::from_triangles(&[[0, 1, 2], [0, 2, 3]]),
         vec![0.0; 12],
     )
     .unwrap();
-    // the paper's predictors, traversal and simple connectivity: nothing of version 2
-    // is used
-    let options = EncodeOptions {
-        connectivity: ConnectivityCoding::Simple,
-        traversal: dynmesh::TraversalKind::RegionGrowing,
-        predictor: dynmesh::PredictorChoice::Auto(vec![
-            dynmesh::Predictor::Angle,
-            dynmesh::Predictor::Mvavg,
-        ]),
-        residual_coding: dynmesh::ResidualCoding::V1,
-        // the spatial predictor of the versions before 9
-        spatial_predictor: dynmesh::Predictor::Parallelogram,
-        ..EncodeOptions::default()
-    };
-    let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
-    assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 1);
-    assert_eq!(stats.bytes_connectivity_order, 0);
+    let (bytes, stats) = encode_with_stats(&seq, &EncodeOptions::paper()).unwrap();
+    assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 0x0100);
+    assert_eq!(stats.connectivity, ConnectivityCoding::Degree);
+    // HEAD byte 18: conn_coding 1
+    assert_eq!(bytes[18 + 18], 1);
     assert_eq!(
         decode(&bytes, &DecodeOptions::default())
             .unwrap()
@@ -235,16 +217,16 @@ fn simple_coding_still_writes_version_1() {
 
 #[test]
 fn corrupt_compressed_payloads_never_panic() {
-    use dynmesh::format::conn_coder::{self, Variant};
+    use dynmesh::format::conn_coder;
     let mesh = common::kitchen_sink(&mut Rng::new(3));
     let (f, c, v) = (
         mesh.faces.face_count() as u32,
         mesh.faces.corner_count() as u32,
         mesh.vertices as u32,
     );
-    for variant in [Variant::V1, Variant::V2] {
-        let enc = conn_coder::write_variant(&mesh.faces, mesh.vertices, false, variant).unwrap();
-        let read = |b: &[u8]| conn_coder::read_variant(b, 0, f, c, v, variant);
+    {
+        let enc = conn_coder::write(&mesh.faces, mesh.vertices, false).unwrap();
+        let read = |b: &[u8]| conn_coder::read(b, 0, f, c, v);
         assert_eq!(read(&enc.payload).unwrap(), mesh.faces);
         let mut rng = Rng::new(11);
         for n in 0..enc.payload.len() {

@@ -39,16 +39,10 @@ fn streams() -> Vec<(String, Vec<u8>)> {
     meshes.push(big);
     for (m, mesh) in meshes.iter().enumerate() {
         let seq = animate(mesh, Motion::Wobble, 6, m as u64);
-        for coding in [
-            ResidualCoding::V1,
-            ResidualCoding::Context,
-            ResidualCoding::Rans,
-            ResidualCoding::RansNeighbour,
-            ResidualCoding::RansTemporal,
-        ] {
+        for coding in ResidualCoding::ALL {
             for predictor in [
                 PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-                PredictorChoice::Fixed(Predictor::Blend),
+                PredictorChoice::Fixed(Predictor::MvrotFast),
             ] {
                 let opts = EncodeOptions {
                     residual_coding: coding,

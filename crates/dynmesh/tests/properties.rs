@@ -104,19 +104,13 @@ proptest! {
         seq in sequence(),
         predictor in predictor(),
         bits in 2u32..20,
-        coding in 0usize..5,
+        coding in 0usize..2,
         rdo in any::<bool>(),
     ) {
         let options = EncodeOptions {
             quantisation: Quantisation::Bits(bits),
             predictor,
-            residual_coding: [
-                dynmesh::ResidualCoding::V1,
-                dynmesh::ResidualCoding::Context,
-                dynmesh::ResidualCoding::Rans,
-                dynmesh::ResidualCoding::RansNeighbour,
-                dynmesh::ResidualCoding::RansTemporal,
-            ][coding],
+            residual_coding: dynmesh::ResidualCoding::ALL[coding],
             rdo,
             ..EncodeOptions::default()
         };

@@ -1,8 +1,7 @@
-//! Long-term references (bitstream version 5): frames that predict from an older frame
-//! than the previous one round-trip within the encoder's error bound with every
-//! residual coding and predictor; the one-shot, pipelined, frame-by-frame and push
-//! decoders agree; the encoder only writes version 5 where it pays; and its window
-//! stays within what was asked.
+//! Long-term references: frames that predict from an older frame than the previous one
+//! round-trip within the encoder's error bound with every residual coding and
+//! predictor; the one-shot, pipelined, frame-by-frame and push decoders agree; the
+//! encoder only uses them where they pay; and its window stays within what was asked.
 
 mod common;
 
@@ -82,19 +81,13 @@ fn pushed(bytes: &[u8], piece: usize) -> Vec<Vec<f32>> {
 #[test]
 fn looping_clips_use_older_frames_and_round_trip_with_every_coding() {
     let seq = looping(5, 17, 11);
-    let codings = [
-        ResidualCoding::V1,
-        ResidualCoding::Context,
-        ResidualCoding::Rans,
-        ResidualCoding::RansNeighbour,
-        ResidualCoding::RansTemporal,
-    ];
+    let codings = ResidualCoding::ALL;
     let choices = [
         PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
         PredictorChoice::Fixed(Predictor::Mvavg),
         PredictorChoice::Fixed(Predictor::Angle),
         PredictorChoice::Fixed(Predictor::Elp),
-        PredictorChoice::Fixed(Predictor::Blend),
+        PredictorChoice::Fixed(Predictor::MvrotFast),
     ];
     for coding in codings {
         for choice in &choices {
@@ -105,19 +98,10 @@ fn looping_clips_use_older_frames_and_round_trip_with_every_coding() {
                 quantisation: Quantisation::Bits(12),
                 // automatic (0) leaves the paper's v1 setup without references
                 reference_window: if coding == ResidualCoding::V1 { 64 } else { 0 },
-                // the spatial predictor of the versions before 9, their frame layout
                 spatial_predictor: dynmesh::Predictor::Parallelogram,
-                frame_groups: false,
                 ..EncodeOptions::default()
             };
             let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
-            // (residual coding 4 is version 10's)
-            let version = if coding == ResidualCoding::RansTemporal {
-                10
-            } else {
-                5
-            };
-            assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), version, "{what}");
             assert!(stats.reference_window >= 5, "{what}: {stats:?}");
             assert!(stats.long_term_frames > 0, "{what}: {stats:?}");
             let decoded = decode(&bytes, &DecodeOptions::default()).unwrap();
@@ -217,20 +201,15 @@ fn the_decoder_reports_each_frames_reference() {
 }
 
 #[test]
-fn without_repeats_the_stream_is_the_previous_versions() {
-    // random wobble never repeats: the automatic choice finds nothing and writes the
-    // version 4 stream byte for byte
+fn without_repeats_the_stream_is_the_previous_frame_only_one() {
+    // rigid motion never repeats: the automatic choice finds nothing and writes the
+    // previous-frame-only stream byte for byte
     let mut rng = Rng::new(3);
     let mesh = common::grid(7, 7, 0.1, &mut rng);
     let seq = common::animate(&mesh, common::Motion::Rigid, 9, 1);
-    // (version 4's auto set: mvavg2 is version 6)
     let v4 = EncodeOptions {
         predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-        // the spatial predictor of the versions before 9, the residual coding of those
-        // before 10
         spatial_predictor: dynmesh::Predictor::Parallelogram,
-        residual_coding: ResidualCoding::RansNeighbour,
-        frame_groups: false,
         ..EncodeOptions::default()
     };
     let auto = encode_with_stats(&seq, &v4).unwrap();
@@ -245,7 +224,6 @@ fn without_repeats_the_stream_is_the_previous_versions() {
     assert_eq!(auto.1.reference_window, 1);
     assert_eq!(auto.1.long_term_frames, 0);
     assert_eq!(auto.0, off);
-    assert_eq!(u16::from_le_bytes([off[8], off[9]]), 4);
 }
 
 #[test]
@@ -276,7 +254,11 @@ fn the_window_stays_within_the_option() {
         },
     )
     .unwrap();
-    assert_eq!(stats.reference_window, 1);
+    // (the stats say 0 here, the header 1: see
+    // `lossless_stats_report_a_reference_window_of_1`)
+    assert_eq!(stats.reference_window, 1, "{stats:?}");
+    let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+    assert_eq!(dec.header().reference_window, 1);
     assert_eq!(decode(&bytes, &DecodeOptions::default()).unwrap(), seq);
     // beyond what the format can name
     match encode(
@@ -308,16 +290,30 @@ fn a_mesh_without_edges_plans_no_references() {
 #[test]
 fn the_papers_setup_has_no_automatic_references() {
     let seq = looping(4, 12, 2);
-    let options = EncodeOptions {
+    let (bytes, stats) = encode_with_stats(&seq, &EncodeOptions::paper()).unwrap();
+    assert_eq!(stats.reference_window, 1);
+    assert_eq!(stats.long_term_frames, 0);
+    // HEAD's reference_window (bytes 24-25)
+    assert_eq!(u16::from_le_bytes([bytes[18 + 24], bytes[18 + 25]]), 1);
+    // and the same with V1 and the automatic window under the default's other options
+    let v1 = EncodeOptions {
         residual_coding: ResidualCoding::V1,
-        connectivity: dynmesh::ConnectivityCoding::Simple,
-        // the paper's auto set (mvavg2 would make it version 6)
-        predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-        // the spatial predictor of the versions before 9
-        spatial_predictor: dynmesh::Predictor::Parallelogram,
         ..EncodeOptions::default()
     };
-    let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
+    assert_eq!(encode_with_stats(&seq, &v1).unwrap().1.reference_window, 1);
+}
+
+/// A lossless stream's statistics report the window its HEAD carries: 1.
+#[test]
+fn lossless_stats_report_a_reference_window_of_1() {
+    let seq = looping(6, 20, 8);
+    let (_, stats) = encode_with_stats(
+        &seq,
+        &EncodeOptions {
+            quantisation: Quantisation::Lossless,
+            ..EncodeOptions::default()
+        },
+    )
+    .unwrap();
     assert_eq!(stats.reference_window, 1);
-    assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 1);
 }

@@ -3,20 +3,63 @@
 //! polynomial 0xEDB88320 reflected, initial value and final XOR 0xFFFFFFFF) so that the
 //! checks behind the checksum are reached.
 //!
-//! Stream layout (bitstream version 1): 8-byte signature, `u16` version, then chunks
+//! Stream layout (format 1.0): 8-byte signature, `u16` version (`00 01`), then chunks
 //! `type[4] | len u32 | payload | crc32 u32` (the CRC covers type and payload): `HEAD`
-//! (52 bytes), `CONN`, one `FRAM` per frame, `DEND` (empty).
+//! (64 bytes), `CONN`, one or more `FGRP` (`first:varint count:varint (len payload)*`),
+//! optionally `SIDX`, `DEND` (empty, or the index's offset). Most fixtures here have no
+//! index and no key frame after frame 0, and [`split`] shows each frame of a group as a
+//! chunk of its own ([`FRAME`]) that [`join`] writes back as a one-frame `FGRP`.
 
 mod common;
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::time::{Duration, Instant};
 
 use common::{animate, Motion, Rng};
 use dynmesh::{
     decode, encode, inspect, Connectivity, DecodeError, DecodeOptions, Decoder, EncodeOptions,
-    Limits, Predictor, PredictorChoice, Quantisation, Sequence,
+    KeyframeInterval, Limits, Predictor, PredictorChoice, Quantisation, Sequence,
 };
+
+// ---------------------------------------------------------------------------------
+// the largest allocation a thread makes (for the hostile headers: a bound on what the
+// decoder allocates, where a bound on time would depend on the machine's load)
+
+struct Counting;
+
+thread_local! {
+    static LARGEST: Cell<usize> = const { Cell::new(0) };
+}
+
+// SAFETY: every call is passed on to the system allocator unchanged.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = LARGEST.try_with(|l| l.set(l.get().max(layout.size())));
+        // SAFETY: the caller's contract is the system allocator's
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: as above
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = LARGEST.try_with(|l| l.set(l.get().max(new_size)));
+        // SAFETY: as above
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// Runs `f` and returns its result and the largest single allocation it made on this
+/// thread.
+fn largest_allocation<T>(f: impl FnOnce() -> T) -> (T, usize) {
+    LARGEST.with(|l| l.set(0));
+    let r = f();
+    (r, LARGEST.with(Cell::get))
+}
 
 // ---------------------------------------------------------------------------------
 // stream surgery
@@ -43,21 +86,50 @@ fn test_crc32_is_the_ieee_one() {
 
 const PREFIX: usize = 10;
 
+/// Not a chunk type of the format: how [`split`] shows one frame of a group.
+const FRAME: [u8; 4] = *b"(fr)";
+
 #[derive(Clone, Debug)]
 struct Chunk {
     kind: [u8; 4],
     payload: Vec<u8>,
 }
 
-/// The indexes of the `FRAM` chunks among `chunks`, in order.
+/// The indexes of the frames among `chunks` (as [`split`] gives them), in order.
 fn frame_chunks(chunks: &[Chunk]) -> Vec<usize> {
     (0..chunks.len())
-        .filter(|&i| &chunks[i].kind == b"FRAM")
+        .filter(|&i| chunks[i].kind == FRAME)
         .collect()
 }
 
-/// Splits a well-formed stream into its prefix (signature and version) and chunks.
-fn split(bytes: &[u8]) -> (Vec<u8>, Vec<Chunk>) {
+fn read_varint(p: &[u8], r: &mut usize) -> usize {
+    let (mut v, mut shift) = (0usize, 0);
+    loop {
+        let b = p[*r];
+        *r += 1;
+        v |= usize::from(b & 0x7f) << shift;
+        shift += 7;
+        if b & 0x80 == 0 {
+            return v;
+        }
+    }
+}
+
+fn varint(out: &mut Vec<u8>, mut v: u64) {
+    loop {
+        let b = (v & 0x7F) as u8;
+        v >>= 7;
+        if v == 0 {
+            out.push(b);
+            return;
+        }
+        out.push(b | 0x80);
+    }
+}
+
+/// Splits a well-formed stream into its prefix (signature and version) and chunks as
+/// they are.
+fn split_raw(bytes: &[u8]) -> (Vec<u8>, Vec<Chunk>) {
     let mut chunks = Vec::new();
     let mut at = PREFIX;
     while at < bytes.len() {
@@ -72,6 +144,25 @@ fn split(bytes: &[u8]) -> (Vec<u8>, Vec<Chunk>) {
     (bytes[..PREFIX].to_vec(), chunks)
 }
 
+/// [`split_raw`], with every `FGRP` chunk replaced by one [`FRAME`] per frame it holds
+/// (its payload the frame's payload).
+fn split(bytes: &[u8]) -> (Vec<u8>, Vec<Chunk>) {
+    let (prefix, raw) = split_raw(bytes);
+    let mut chunks = Vec::new();
+    for c in raw {
+        if &c.kind != b"FGRP" {
+            chunks.push(c);
+            continue;
+        }
+        let (_, _, frames) = group_frames(&c.payload);
+        chunks.extend(frames.into_iter().map(|payload| Chunk {
+            kind: FRAME,
+            payload,
+        }));
+    }
+    (prefix, chunks)
+}
+
 fn chunk_bytes(kind: [u8; 4], payload: &[u8]) -> Vec<u8> {
     let mut out = kind.to_vec();
     out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
@@ -80,20 +171,69 @@ fn chunk_bytes(kind: [u8; 4], payload: &[u8]) -> Vec<u8> {
     out
 }
 
-/// Reassembles a stream, with freshly computed CRCs.
+/// Reassembles a stream, with freshly computed CRCs; every [`FRAME`] becomes a
+/// one-frame `FGRP` whose first frame is the number of frames before it.
 fn join(prefix: &[u8], chunks: &[Chunk]) -> Vec<u8> {
     let mut out = prefix.to_vec();
+    let mut frames = 0;
     for c in chunks {
-        out.extend_from_slice(&chunk_bytes(c.kind, &c.payload));
+        if c.kind == FRAME {
+            let group = group_payload(frames, 1, std::slice::from_ref(&c.payload));
+            out.extend_from_slice(&chunk_bytes(*b"FGRP", &group));
+            frames += 1;
+        } else {
+            if &c.kind == b"FGRP" {
+                let mut r = 0;
+                let _ = read_varint(&c.payload, &mut r);
+                frames += read_varint(&c.payload, &mut r);
+            }
+            out.extend_from_slice(&chunk_bytes(c.kind, &c.payload));
+        }
     }
     out
 }
 
-/// `bytes` with the payload of chunk `index` changed by `f` (CRC recomputed).
+/// `bytes` with the payload of chunk `index` (as [`split`] counts) changed by `f` (CRC
+/// recomputed).
 fn rewrite(bytes: &[u8], index: usize, f: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
     let (prefix, mut chunks) = split(bytes);
     f(&mut chunks[index].payload);
     join(&prefix, &chunks)
+}
+
+/// `bytes` with the payload of chunk `index` (as [`split_raw`] counts) changed by `f`
+/// (CRC recomputed).
+fn rewrite_raw(bytes: &[u8], index: usize, f: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
+    let (prefix, mut chunks) = split_raw(bytes);
+    f(&mut chunks[index].payload);
+    join(&prefix, &chunks)
+}
+
+/// The payload of an `FGRP` chunk as (first frame, count, frame payloads).
+fn group_frames(payload: &[u8]) -> (usize, usize, Vec<Vec<u8>>) {
+    let mut r = 0;
+    let first = read_varint(payload, &mut r);
+    let count = read_varint(payload, &mut r);
+    let mut frames = Vec::new();
+    for _ in 0..count {
+        let len = read_varint(payload, &mut r);
+        frames.push(payload[r..r + len].to_vec());
+        r += len;
+    }
+    assert_eq!(r, payload.len());
+    (first, count, frames)
+}
+
+/// An `FGRP` payload holding `frames` from frame `first`, with `count` as its count.
+fn group_payload(first: usize, count: usize, frames: &[Vec<u8>]) -> Vec<u8> {
+    let mut out = Vec::new();
+    varint(&mut out, first as u64);
+    varint(&mut out, count as u64);
+    for f in frames {
+        varint(&mut out, f.len() as u64);
+        out.extend_from_slice(f);
+    }
+    out
 }
 
 /// A named change to a chunk payload.
@@ -101,6 +241,39 @@ type Edit = Box<dyn Fn(&mut Vec<u8>)>;
 
 const HEAD: usize = 0;
 const CONN: usize = 1;
+
+// HEAD offsets (spec section 3)
+const H_CODING: usize = 16;
+const H_FLAGS: usize = 17;
+const H_CONN: usize = 18;
+const H_RESIDUAL: usize = 19;
+const H_SPATIAL: usize = 20;
+const H_SET: usize = 22;
+const H_WINDOW: usize = 24;
+const H_KEYFRAMES: usize = 28;
+const H_TIMING: usize = 32;
+const H_FPS: usize = 40;
+const H_STEP: usize = 44;
+const H_ORIGIN: usize = 52;
+
+/// `bytes` with its `CONN` chunk in the simple coding (`conn_coding = 0`, spec section
+/// 4.1: what the encoder writes only where the compressed coder cannot), the same faces
+/// in the same order: the same stream otherwise.
+fn simple(bytes: &[u8]) -> Vec<u8> {
+    let faces = decode(bytes, &DecodeOptions::default())
+        .unwrap()
+        .connectivity()
+        .clone();
+    let (prefix, mut chunks) = split_raw(bytes);
+    chunks[HEAD].payload[H_CONN] = 0;
+    chunks[CONN].payload = dynmesh::format::connectivity::write(&faces);
+    let out = join(&prefix, &chunks);
+    assert_eq!(
+        decode(&out, &DecodeOptions::default()).unwrap(),
+        decode(bytes, &DecodeOptions::default()).unwrap()
+    );
+    out
+}
 
 // ---------------------------------------------------------------------------------
 // fixtures
@@ -113,41 +286,44 @@ fn opts(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
     EncodeOptions {
         quantisation: q,
         predictor: p,
-        // these tests take streams apart at the byte level: the version 1 layout
-        connectivity: dynmesh::ConnectivityCoding::Simple,
+        // these tests take streams apart at the byte level: the paper's residual
+        // coding, the previous frame only, no key frame after frame 0, no index
         residual_coding: dynmesh::ResidualCoding::V1,
-        traversal: dynmesh::TraversalKind::RegionGrowing,
         reference_window: 1,
-        // and the spatial predictor of versions 1 to 8
         spatial_predictor: Predictor::Parallelogram,
-        // (one FRAM chunk per frame: the layout before version 11)
-        frame_groups: false,
+        keyframe_interval: KeyframeInterval::None,
+        index: false,
         ..EncodeOptions::default()
     }
 }
 
-/// A small predictive stream: a tetrahedron, 3 frames, `Fixed(Angle)`.
+/// A small predictive stream: a tetrahedron, 3 frames, `Fixed(Angle)`, the simple
+/// connectivity coding.
 fn small_stream() -> Vec<u8> {
-    encode(
-        &tetra_seq(3),
-        &opts(
-            Quantisation::Bits(8),
-            PredictorChoice::Fixed(Predictor::Angle),
-        ),
+    simple(
+        &encode(
+            &tetra_seq(3),
+            &opts(
+                Quantisation::Bits(8),
+                PredictorChoice::Fixed(Predictor::Angle),
+            ),
+        )
+        .unwrap(),
     )
-    .unwrap()
 }
 
 /// A small raw (lossless) stream.
 fn small_raw_stream() -> Vec<u8> {
-    encode(
-        &tetra_seq(3),
-        &opts(
-            Quantisation::Lossless,
-            PredictorChoice::Fixed(Predictor::Angle),
-        ),
+    simple(
+        &encode(
+            &tetra_seq(3),
+            &opts(
+                Quantisation::Lossless,
+                PredictorChoice::Fixed(Predictor::Angle),
+            ),
+        )
+        .unwrap(),
     )
-    .unwrap()
 }
 
 /// A larger stream: a bumpy grid with awkward extra faces, 6 frames, auto.
@@ -159,14 +335,16 @@ fn larger_stream() -> Vec<u8> {
     faces.push(vec![3, 3, 4]);
     mesh.faces = Connectivity::from_polygons(&faces);
     let seq = animate(&mesh, Motion::Wobble, 6, 4);
-    encode(
-        &seq,
-        &opts(
-            Quantisation::Bits(12),
-            PredictorChoice::Auto(Predictor::ALL.to_vec()),
-        ),
+    simple(
+        &encode(
+            &seq,
+            &opts(
+                Quantisation::Bits(12),
+                PredictorChoice::Auto(Predictor::ALL.to_vec()),
+            ),
+        )
+        .unwrap(),
     )
-    .unwrap()
 }
 
 fn dopts() -> DecodeOptions {
@@ -307,21 +485,22 @@ fn decode_rejects_truncated_signature() {
 #[test]
 fn decode_rejects_unsupported_versions() {
     let good = small_stream();
-    // version 2 adds the compressed connectivity and the features of
-    // spec/prediction-v2.md, version 3 conn_coding 2 and the rANS residual coding,
-    // version 4 the rANS coding with neighbour shifts, version 5 long-term references,
-    // version 6 mvavg2, version 7 mvrot, version 8 mvrot-fast, version 9
-    // multi-parallelogram, version 10 the rANS coding with temporal shifts, version 11
-    // frame groups
-    for v in [0u16, 12, 0x100, u16::MAX] {
+    assert_eq!(&good[8..10], &[0x00, 0x01]);
+    // the pre-1.0 versions (0.1 to 0.11 and beyond), a later minor, other majors
+    for v in [0u16, 1, 5, 11, 12, 0x0101, 0x01ff, 0x0200, 0x0201, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
-            DecodeError::UnsupportedVersion { found: v, max: 11 },
+            DecodeError::UnsupportedVersion {
+                found: v,
+                max: 0x0100
+            },
             "version {v}"
         );
         assert!(Decoder::new(&b, &dopts()).is_err());
+        // (inspect lists the chunks of any version, and says which it found)
+        assert_eq!(inspect(&b).map(|r| r.0), Ok(v), "version {v}: inspect");
     }
 }
 
@@ -368,13 +547,15 @@ fn decode_rejects_truncation_at_every_offset() {
 }
 
 fn check_streaming_yields_complete_frames(good: &[u8]) {
-    let ends = chunk_ends(good);
-    let conn_end = ends[1].1;
+    let chunks = inspect(good).unwrap().1;
+    let conn_end = chunks[1].offset + chunks[1].bytes;
     for cut in conn_end..good.len() {
-        let complete = ends
+        // a group's frames come once the whole group is there
+        let complete: usize = chunks
             .iter()
-            .filter(|(k, end)| k == "FRAM" && *end <= cut)
-            .count();
+            .filter(|c| c.kind == "FGRP" && c.offset + c.bytes <= cut)
+            .map(|c| c.frame_bytes.len())
+            .sum();
         let (frames, err) = try_stream(&good[..cut], &format!("cut {cut}"));
         assert!(err.is_some(), "cut {cut}");
         assert_eq!(
@@ -393,6 +574,11 @@ fn streaming_decoder_yields_complete_frames_before_a_cut() {
     check_streaming_yields_complete_frames(&small_raw_stream());
     check_streaming_yields_complete_frames(&small_stream());
     check_streaming_yields_complete_frames(&larger_stream());
+    // and the same streams one frame a group
+    for good in [small_raw_stream(), small_stream()] {
+        let (prefix, chunks) = split(&good);
+        check_streaming_yields_complete_frames(&join(&prefix, &chunks));
+    }
 }
 
 fn check_flip(good: &[u8], original: &Sequence, bytes: &[u8], what: &str) {
@@ -423,13 +609,9 @@ fn decode_never_returns_different_data_after_any_single_bit_flip() {
                 b[byte] ^= 1 << bit;
                 let what = format!("flip byte {byte} bit {bit}");
                 check_flip(&good, &original, &b, &what);
-                // the version field has no checksum, and a version 1 or 2 stream
-                // relabelled as version 3, 5 or 9 is a valid stream of that version
-                // (check_flip saw the same data); every other flip must be refused
-                let relabelled = byte == 8 && good[8] < 3 && matches!(b[8], 3 | 5 | 9);
-                if !relabelled {
-                    assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
-                }
+                // the version field has no checksum, but no other version is 1.0:
+                // every flip must be refused
+                assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
             }
         }
     }
@@ -529,6 +711,45 @@ fn decode_rejects_chunks_out_of_order_or_unknown() {
         },
     );
     assert_format_error(&join(&prefix, &c), "unknown chunk");
+    // an ancillary chunk (lowercase first letter) anywhere after HEAD is skipped
+    let original = try_decode(&good, "good").unwrap();
+    for at in [1, 2, 3, chunks.len() - 1] {
+        let mut c = chunks.clone();
+        c.insert(
+            at,
+            Chunk {
+                kind: *b"xtRA",
+                payload: vec![1, 2, 3],
+            },
+        );
+        let b = join(&prefix, &c);
+        assert!(
+            same_sequence(&try_decode(&b, "ancillary").unwrap(), &original),
+            "ancillary chunk at {at}"
+        );
+        let (frames, err) = try_stream(&b, "ancillary");
+        assert!(err.is_none() && frames.len() == 3, "{err:?}");
+    }
+    // (but not a big one: at most 2^20 bytes)
+    let mut c = chunks.clone();
+    c.insert(
+        2,
+        Chunk {
+            kind: *b"xtRA",
+            payload: vec![0; (1 << 20) + 1],
+        },
+    );
+    assert!(try_decode(&join(&prefix, &c), "big ancillary").is_err());
+    // nor before HEAD
+    let mut c = chunks.clone();
+    c.insert(
+        0,
+        Chunk {
+            kind: *b"xtRA",
+            payload: vec![1],
+        },
+    );
+    assert!(try_decode(&join(&prefix, &c), "ancillary first").is_err());
     // a frame missing (frame_count says 3)
     let mut c = chunks.clone();
     c.remove(3);
@@ -560,22 +781,30 @@ fn set_u32(p: &mut [u8], at: usize, v: u32) {
 }
 
 /// A hand-made predictive stream whose HEAD claims `vertices` vertices and one frame,
-/// with no faces: an empty CONN, one FRAM of four bytes (predictor id and three Rice
-/// parameters, no range-coded data) and DEND; 114 bytes.
+/// with no faces: an empty CONN (simple coding), one FGRP holding one frame of four
+/// bytes (predictor id and three Rice parameters, no range-coded data) and DEND; 129
+/// bytes.
 fn tiny_stream_claiming(vertices: u32) -> Vec<u8> {
-    let mut head = vec![0u8; 52];
+    let mut head = vec![0u8; 64];
     set_u32(&mut head, 0, vertices);
     set_u32(&mut head, 4, 1);
-    head[16] = 1; // predictive
-    head[19] = Predictor::Parallelogram.id();
-    head[20] = 1 << Predictor::Mvavg.id();
-    head[32..40].copy_from_slice(&0.01f64.to_le_bytes());
+    head[H_CODING] = 1; // predictive
+    head[H_CONN] = 0; // simple
+    head[H_RESIDUAL] = 0; // the paper's order-0 coding
+    head[H_SPATIAL] = Predictor::Parallelogram.id();
+    head[H_SET..H_SET + 2].copy_from_slice(&(1u16 << Predictor::Mvavg.id()).to_le_bytes());
+    head[H_WINDOW..H_WINDOW + 2].copy_from_slice(&1u16.to_le_bytes());
+    head[H_STEP..H_STEP + 8].copy_from_slice(&0.01f64.to_le_bytes());
     let mut out = encode_prefix();
     out.extend_from_slice(&chunk_bytes(*b"HEAD", &head));
     out.extend_from_slice(&chunk_bytes(*b"CONN", &[]));
-    let fram = [Predictor::Parallelogram.id(), 0, 0, 0];
-    out.extend_from_slice(&chunk_bytes(*b"FRAM", &fram));
+    let frame = vec![Predictor::Parallelogram.id(), 0, 0, 0];
+    out.extend_from_slice(&chunk_bytes(
+        *b"FGRP",
+        &group_payload(0, 1, std::slice::from_ref(&frame)),
+    ));
     out.extend_from_slice(&chunk_bytes(*b"DEND", &[]));
+    assert_eq!(out.len(), 129);
     out
 }
 
@@ -585,13 +814,15 @@ fn encode_prefix() -> Vec<u8> {
 
 #[test]
 fn decode_refuses_huge_vertex_count_quickly() {
-    // signature, version, HEAD, an empty CONN and the first bytes of a FRAM
+    // signature, version, HEAD, an empty CONN and the first bytes of an FGRP
     let mut b = tiny_stream_claiming(u32::MAX);
     b.truncate(100);
-    let t = Instant::now();
-    let r = try_decode(&b, "2^32-1 vertices");
-    let streaming = Decoder::new(&b, &dopts()).map(|_| ());
-    let elapsed = t.elapsed();
+    let ((r, streaming), largest) = largest_allocation(|| {
+        (
+            try_decode(&b, "2^32-1 vertices"),
+            Decoder::new(&b, &dopts()).map(|_| ()),
+        )
+    });
     assert!(
         matches!(
             r,
@@ -603,8 +834,14 @@ fn decode_refuses_huge_vertex_count_quickly() {
         "{r:?}"
     );
     assert!(matches!(streaming, Err(DecodeError::LimitExceeded { .. })));
-    // a sanity bound, not a performance test: nothing of that size was allocated
-    assert!(elapsed < Duration::from_millis(50), "took {elapsed:?}");
+    // nothing of that size was allocated (a frame would be 48 GiB): the largest
+    // allocation is bounded by the bytes given, not by the header's counts
+    assert!(largest < 1 << 16, "an allocation of {largest} bytes");
+    // and the same with the whole stream and a vertex count within the limits
+    let b = tiny_stream_claiming(1 << 24);
+    let (r, largest) = largest_allocation(|| try_decode(&b, "2^24 vertices"));
+    assert!(r.is_err());
+    assert!(largest < 1 << 16, "an allocation of {largest} bytes");
 }
 
 #[test]
@@ -635,9 +872,12 @@ fn decode_rejects_frame_count_beyond_what_the_bytes_hold() {
             );
         }
     }
-    // fewer frames than stored: the fourth chunk is a FRAM where DEND belongs
+    // fewer frames than stored: a group of 3 frames where 2 remain, or a group where
+    // DEND belongs
     let b = rewrite(&good, HEAD, |p| set_u32(p, 4, 2));
     assert_format_error(&b, "frame_count 2");
+    let b = rewrite_raw(&good, HEAD, |p| set_u32(p, 4, 2));
+    expect_format_error(&b, "frame_count 2, one group", "where 2 remain");
 }
 
 #[test]
@@ -647,49 +887,86 @@ fn decode_rejects_head_fields_with_valid_crc() {
     let cases: Vec<(&str, Edit)> = vec![
         ("vertex_count 0", Box::new(|p| set_u32(p, 0, 0))),
         ("frame_count 0", Box::new(|p| set_u32(p, 4, 0))),
-        ("coding 2", Box::new(|p| p[16] = 2)),
-        ("coding 255", Box::new(|p| p[16] = 255)),
-        ("unknown flag", Box::new(|p| p[17] = 2)),
-        ("traversal 1", Box::new(|p| p[18] = 1)),
-        ("spatial predictor 0", Box::new(|p| p[19] = 0)),
-        ("spatial predictor elp", Box::new(|p| p[19] = 3)),
-        ("spatial predictor 9", Box::new(|p| p[19] = 9)),
-        ("predictor set 0", Box::new(|p| p[20] = 0)),
-        ("predictor set bit 0", Box::new(|p| p[20] |= 1)),
-        ("predictor set bit 6", Box::new(|p| p[20] |= 1 << 6)),
-        ("predictor set bit 7", Box::new(|p| p[20] |= 1 << 7)),
+        ("coding 2", Box::new(|p| p[H_CODING] = 2)),
+        ("coding 255", Box::new(|p| p[H_CODING] = 255)),
+        ("unknown flag", Box::new(|p| p[H_FLAGS] = 2)),
+        ("flag bit 7", Box::new(|p| p[H_FLAGS] = 0x80)),
+        ("conn_coding 2", Box::new(|p| p[H_CONN] = 2)),
+        ("conn_coding 255", Box::new(|p| p[H_CONN] = 255)),
+        ("residual_coding 2", Box::new(|p| p[H_RESIDUAL] = 2)),
+        ("residual_coding 4", Box::new(|p| p[H_RESIDUAL] = 4)),
+        ("spatial predictor 0", Box::new(|p| p[H_SPATIAL] = 0)),
+        ("spatial predictor elp", Box::new(|p| p[H_SPATIAL] = 3)),
+        ("spatial predictor 9", Box::new(|p| p[H_SPATIAL] = 9)),
+        ("spatial predictor 11", Box::new(|p| p[H_SPATIAL] = 11)),
         ("reserved byte 21", Box::new(|p| p[21] = 1)),
-        ("reserved byte 22", Box::new(|p| p[22] = 0x80)),
-        ("reserved byte 23", Box::new(|p| p[23] = 1)),
+        (
+            "predictor set 0",
+            Box::new(|p| p[H_SET..H_SET + 2].copy_from_slice(&[0, 0])),
+        ),
+        ("predictor set bit 0", Box::new(|p| p[H_SET] |= 1)),
+        (
+            "predictor set bit 6 (blend)",
+            Box::new(|p| p[H_SET] |= 1 << 6),
+        ),
+        (
+            "predictor set bit 8 (mvrot)",
+            Box::new(|p| p[H_SET + 1] |= 1),
+        ),
+        ("predictor set bit 11", Box::new(|p| p[H_SET + 1] |= 1 << 3)),
+        ("predictor set bit 15", Box::new(|p| p[H_SET + 1] |= 0x80)),
+        (
+            "reference window 0",
+            Box::new(|p| p[H_WINDOW..H_WINDOW + 2].copy_from_slice(&0u16.to_le_bytes())),
+        ),
+        (
+            "reference window 257",
+            Box::new(|p| p[H_WINDOW..H_WINDOW + 2].copy_from_slice(&257u16.to_le_bytes())),
+        ),
+        ("reserved byte 26", Box::new(|p| p[26] = 1)),
+        ("reserved byte 27", Box::new(|p| p[27] = 0x80)),
         (
             "step NaN",
-            Box::new(|p| p[32..40].copy_from_slice(&f64::NAN.to_le_bytes())),
+            Box::new(|p| p[H_STEP..H_STEP + 8].copy_from_slice(&f64::NAN.to_le_bytes())),
         ),
         (
             "step 0",
-            Box::new(|p| p[32..40].copy_from_slice(&0.0f64.to_le_bytes())),
+            Box::new(|p| p[H_STEP..H_STEP + 8].copy_from_slice(&0.0f64.to_le_bytes())),
         ),
         (
             "step negative",
-            Box::new(|p| p[32..40].copy_from_slice(&(-0.01f64).to_le_bytes())),
+            Box::new(|p| p[H_STEP..H_STEP + 8].copy_from_slice(&(-0.01f64).to_le_bytes())),
         ),
         (
             "step infinite",
-            Box::new(|p| p[32..40].copy_from_slice(&f64::INFINITY.to_le_bytes())),
+            Box::new(|p| p[H_STEP..H_STEP + 8].copy_from_slice(&f64::INFINITY.to_le_bytes())),
         ),
         (
             "origin NaN",
-            Box::new(|p| p[44..48].copy_from_slice(&f32::NAN.to_le_bytes())),
+            Box::new(|p| p[H_ORIGIN + 4..H_ORIGIN + 8].copy_from_slice(&f32::NAN.to_le_bytes())),
         ),
         (
             "timing NaN",
             Box::new(|p| {
-                p[17] = 1;
-                p[24..28].copy_from_slice(&f32::NAN.to_le_bytes());
+                p[H_FLAGS] = 1;
+                p[H_TIMING..H_TIMING + 4].copy_from_slice(&f32::NAN.to_le_bytes());
             }),
         ),
-        ("HEAD one byte short", Box::new(|p| p.truncate(51))),
+        (
+            "frame rate negative",
+            Box::new(|p| p[H_FPS..H_FPS + 4].copy_from_slice(&(-24.0f32).to_le_bytes())),
+        ),
+        (
+            "frame rate NaN",
+            Box::new(|p| p[H_FPS..H_FPS + 4].copy_from_slice(&f32::NAN.to_le_bytes())),
+        ),
+        (
+            "frame rate infinite",
+            Box::new(|p| p[H_FPS..H_FPS + 4].copy_from_slice(&f32::INFINITY.to_le_bytes())),
+        ),
+        ("HEAD one byte short", Box::new(|p| p.truncate(63))),
         ("HEAD one byte long", Box::new(|p| p.push(0))),
+        ("HEAD of 52 bytes (pre-1.0)", Box::new(|p| p.truncate(52))),
         ("HEAD empty", Box::new(|p| p.clear())),
     ];
     for (what, f) in &cases {
@@ -697,6 +974,20 @@ fn decode_rejects_head_fields_with_valid_crc() {
         assert_format_error(&b, what);
         assert!(Decoder::new(&b, &dopts()).is_err(), "{what}");
     }
+    // a key-frame interval that makes frame 1 (an angle frame, inside the group) a key
+    // frame, and one beyond the frames
+    let b = rewrite_raw(&good, HEAD, |p| set_u32(p, H_KEYFRAMES, 1));
+    assert_format_error(&b, "keyframe_interval 1");
+    let b = rewrite_raw(&good, HEAD, |p| set_u32(p, H_KEYFRAMES, 1000));
+    assert!(same_sequence(
+        &try_decode(&b, "keyframe_interval 1000").unwrap(),
+        &try_decode(&good, "good").unwrap()
+    ));
+    // a known frame rate decodes, and comes out
+    let b = rewrite(&good, HEAD, |p| {
+        p[H_FPS..H_FPS + 4].copy_from_slice(&24.0f32.to_le_bytes())
+    });
+    assert_eq!(try_decode(&b, "24 fps").unwrap().frame_rate(), Some(24.0));
 }
 
 #[test]
@@ -704,11 +995,14 @@ fn decode_rejects_prediction_fields_in_a_raw_header() {
     let good = small_raw_stream();
     assert!(try_decode(&good, "fixture").is_ok());
     let cases: Vec<(&str, Edit)> = vec![
-        ("spatial id", Box::new(|p| p[19] = 1)),
-        ("predictor set", Box::new(|p| p[20] = 1 << 5)),
+        ("spatial id", Box::new(|p| p[H_SPATIAL] = 1)),
+        ("predictor set", Box::new(|p| p[H_SET] = 1 << 5)),
+        ("residual coding 1", Box::new(|p| p[H_RESIDUAL] = 1)),
+        ("window 2", Box::new(|p| p[H_WINDOW] = 2)),
+        ("window 0", Box::new(|p| p[H_WINDOW] = 0)),
         (
             "step",
-            Box::new(|p| p[32..40].copy_from_slice(&0.5f64.to_le_bytes())),
+            Box::new(|p| p[H_STEP..H_STEP + 8].copy_from_slice(&0.5f64.to_le_bytes())),
         ),
     ];
     for (what, f) in &cases {
@@ -747,30 +1041,18 @@ fn decode_rejects_a_step_that_overflows_to_infinity() {
     // a valid CRC over a step of f64::MAX: the first non-zero residual overflows
     let good = small_stream();
     let b = rewrite(&good, HEAD, |p| {
-        p[32..40].copy_from_slice(&f64::MAX.to_le_bytes())
+        p[H_STEP..H_STEP + 8].copy_from_slice(&f64::MAX.to_le_bytes())
     });
     assert!(try_decode(&b, "huge step").is_err());
     let b = rewrite(&good, HEAD, |p| {
-        p[40..44].copy_from_slice(&f32::MAX.to_le_bytes())
+        p[H_ORIGIN..H_ORIGIN + 4].copy_from_slice(&f32::MAX.to_le_bytes())
     });
     // an origin at f32::MAX plus residuals is beyond f32 (or decodes: no panic)
     let _ = try_decode(&b, "origin max");
 }
 
 // ---------------------------------------------------------------------------------
-// CONN and FRAM with valid CRCs
-
-fn varint(out: &mut Vec<u8>, mut v: u64) {
-    loop {
-        let b = (v & 0x7F) as u8;
-        v >>= 7;
-        if v == 0 {
-            out.push(b);
-            return;
-        }
-        out.push(b | 0x80);
-    }
-}
+// CONN and frames with valid CRCs
 
 /// The CONN payload of `faces`: `varint(size - 3)` per face, then every corner as
 /// `varint(zigzag(index - previous))`, previous starting at 0. Indices are `i64` so
@@ -892,6 +1174,8 @@ fn decode_rejects_frame_naming_a_predictor_outside_the_header_set() {
         (1, Predictor::Average.id()),
         (1, 0),
         (1, 6),
+        (1, 8),
+        (1, 11),
         (1, 255),
         (0, Predictor::Angle.id()),
         (0, Predictor::Average.id()),
@@ -1085,7 +1369,7 @@ fn next_frame_into_rejects_a_wrong_buffer_size() {
     assert!(dec.next_frame_into(&mut buf).unwrap());
 }
 
-/// A rANS-coded stream (`residual_coding` 2, spec/residuals-rans.md) like
+/// A rANS-coded stream (`residual_coding` 1, spec/residuals.md section 2) like
 /// [`larger_stream`].
 fn rans_stream() -> Vec<u8> {
     let mut rng = Rng::new(78);
@@ -1093,17 +1377,14 @@ fn rans_stream() -> Vec<u8> {
     let seq = animate(&mesh, Motion::Wobble, 6, 4);
     let options = EncodeOptions {
         quantisation: Quantisation::Bits(12),
-        connectivity: dynmesh::ConnectivityCoding::Simple,
-        residual_coding: dynmesh::ResidualCoding::Rans,
-        // the frame layout of version 3 (frame 0 has no wobble, so the others are
-        // nearer to it than to each other: the default would reach back to it), and
-        // version 3's auto set
+        residual_coding: dynmesh::ResidualCoding::RansTemporal,
+        // frame 0 has no wobble, so the others are nearer to it than to each other: the
+        // default would reach back to it
         reference_window: 1,
         predictor: PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-        // the spatial predictor of the versions before 9
         spatial_predictor: Predictor::Parallelogram,
-        // (one FRAM chunk per frame: the layout before version 11)
-        frame_groups: false,
+        keyframe_interval: KeyframeInterval::None,
+        index: false,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1117,12 +1398,10 @@ fn decode_rejects_corrupt_rans_frames_with_valid_crcs() {
     // absorbed by the next raw sign bits (about half the flips, measured), so those
     // decode to other signs. What must hold: no panic, and the streaming decoder agrees.
     let good = rans_stream();
-    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 3);
+    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 0x0100);
     let original = decode(&good, &dopts()).unwrap();
     let (prefix, chunks) = split(&good);
-    let frames: Vec<usize> = (0..chunks.len())
-        .filter(|&i| &chunks[i].kind == b"FRAM")
-        .collect();
+    let frames = frame_chunks(&chunks);
     let mut rng = Rng::new(4242);
     let (mut refused, mut flips, mut flips_refused) = (0, 0, 0);
     let trials = 1500;
@@ -1170,124 +1449,8 @@ fn decode_rejects_corrupt_rans_frames_with_valid_crcs() {
     );
 }
 
-#[test]
-fn decode_accepts_traversal_1_only_from_version_3_and_with_prediction() {
-    // HEAD byte 18: traversal 1 (the decoding order, spec 5.1) is a version 3 value,
-    // meaningless (and refused) in a raw stream; 2 and above are unknown everywhere
-    let seq = tetra_seq(3);
-    let stream = |connectivity, residual_coding, q| {
-        let o = EncodeOptions {
-            quantisation: q,
-            predictor: PredictorChoice::Fixed(Predictor::Angle),
-            connectivity,
-            residual_coding,
-            traversal: dynmesh::TraversalKind::RegionGrowing,
-            // the spatial predictor of the versions before 9
-            spatial_predictor: Predictor::Parallelogram,
-            // (one FRAM chunk per frame: the layout before version 11)
-            frame_groups: false,
-            ..EncodeOptions::default()
-        };
-        encode(&seq, &o).unwrap()
-    };
-    use dynmesh::{ConnectivityCoding as C, ResidualCoding as R};
-    let v1 = stream(C::Simple, R::V1, Quantisation::Bits(8));
-    let v2 = stream(C::Compressed, R::Context, Quantisation::Bits(8));
-    let v3 = stream(C::Degree, R::Rans, Quantisation::Bits(8));
-    let v3_raw = stream(C::Degree, R::Rans, Quantisation::Lossless);
-    for (b, v) in [(&v1, 1u16), (&v2, 2), (&v3, 3), (&v3_raw, 3)] {
-        assert_eq!(u16::from_le_bytes([b[8], b[9]]), v);
-        assert!(try_decode(b, "fixture").is_ok());
-    }
-    for (b, what) in [(&v1, "version 1"), (&v2, "version 2"), (&v3_raw, "raw v3")] {
-        assert_format_error(&rewrite(b, HEAD, |p| p[18] = 1), what);
-    }
-    for t in [2u8, 3, 255] {
-        assert_format_error(
-            &rewrite(&v3, HEAD, |p| p[18] = t),
-            &format!("traversal {t}"),
-        );
-    }
-    // the same stream read with the other traversal decodes (to other positions)
-    let relabelled = rewrite(&v3, HEAD, |p| p[18] = 1);
-    let dec = Decoder::new(&relabelled, &dopts()).unwrap();
-    assert_eq!(
-        dec.header().traversal,
-        dynmesh::TraversalKind::DecodingOrder
-    );
-}
-
-/// A stream with residual coding 3 (the neighbour shifts, spec/residuals-rans.md
-/// section 7) whose frames after the first use a non-zero share: a rigid rotation,
-/// where mvavg's residuals of neighbouring vertices agree.
-fn neighbour_stream() -> Vec<u8> {
-    let mut rng = Rng::new(79);
-    let mesh = common::grid(10, 10, 0.1, &mut rng);
-    let seq = animate(&mesh, Motion::Rigid, 6, 5);
-    let options = EncodeOptions {
-        quantisation: Quantisation::Bits(14),
-        predictor: dynmesh::PredictorChoice::Fixed(dynmesh::Predictor::Mvavg),
-        residual_coding: dynmesh::ResidualCoding::RansNeighbour,
-        // the spatial predictor of the versions before 9
-        spatial_predictor: Predictor::Parallelogram,
-        // (one FRAM chunk per frame: the layout before version 11)
-        frame_groups: false,
-        ..EncodeOptions::default()
-    };
-    encode(&seq, &options).unwrap()
-}
-
-#[test]
-fn decode_rejects_bad_neighbour_shares_and_truncated_frames() {
-    let good = neighbour_stream();
-    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 4);
-    let original = decode(&good, &dopts()).unwrap();
-    let (prefix, chunks) = split(&good);
-    let frames: Vec<usize> = (0..chunks.len())
-        .filter(|&i| &chunks[i].kind == b"FRAM")
-        .collect();
-    // FRAM payload: predictor id, share, rANS state and words
-    let shares: Vec<u8> = frames.iter().map(|&i| chunks[i].payload[1]).collect();
-    assert!(
-        shares[1..].iter().any(|&s| s > 0),
-        "no frame uses a share: {shares:?}"
-    );
-    for &f in &frames {
-        for bad in [9u8, 200, 255] {
-            let mut c = chunks.clone();
-            c[f].payload[1] = bad;
-            let b = join(&prefix, &c);
-            let err = try_decode(&b, "share").unwrap_err();
-            assert!(
-                matches!(err, DecodeError::Format { ref what, .. } if what.contains("share")),
-                "share {bad}: {err:?}"
-            );
-            let (_, streamed) = try_stream(&b, "share");
-            assert!(streamed.is_some(), "streaming accepted share {bad}");
-        }
-        // a frame cut after its predictor id, or after its share
-        for keep in [1, 2] {
-            let mut c = chunks.clone();
-            c[f].payload.truncate(keep);
-            let b = join(&prefix, &c);
-            assert!(
-                matches!(try_decode(&b, "cut"), Err(DecodeError::Truncated { .. })),
-                "cut to {keep}"
-            );
-        }
-        // another valid share decodes (to other positions) or is refused, never panics
-        let mut c = chunks.clone();
-        c[f].payload[1] = (c[f].payload[1] + 1) % 9;
-        let b = join(&prefix, &c);
-        let one = try_decode(&b, "other share");
-        let (_, err) = try_stream(&b, "other share");
-        assert_eq!(err.is_some(), one.is_err(), "streaming disagrees");
-    }
-    assert_eq!(decode(&good, &dopts()).unwrap(), original);
-}
-
 // ---------------------------------------------------------------------------------
-// long-term references (bitstream version 5)
+// long-term references
 
 /// A grid bending with period 3 while it drifts, 10 frames, `Fixed(Mvavg)`: frames 3..
 /// predict from three frames back.
@@ -1306,12 +1469,9 @@ fn reference_stream() -> Vec<u8> {
     let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
     let options = EncodeOptions {
         predictor: PredictorChoice::Fixed(Predictor::Mvavg),
-        // the spatial predictor of the versions before 9, the residual coding of those
-        // before 10
         spatial_predictor: Predictor::Parallelogram,
-        residual_coding: dynmesh::ResidualCoding::RansNeighbour,
-        // (one FRAM chunk per frame: the layout before version 11)
-        frame_groups: false,
+        keyframe_interval: KeyframeInterval::None,
+        index: false,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
@@ -1320,18 +1480,14 @@ fn reference_stream() -> Vec<u8> {
 #[test]
 fn decode_rejects_bad_long_term_references() {
     let good = reference_stream();
-    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 5);
     let original = decode(&good, &dopts()).unwrap();
     let (prefix, chunks) = split(&good);
-    // HEAD: flags bit 1 and the window after the 52 bytes
+    // HEAD: the window at offset 24
     let head = &chunks[HEAD].payload;
-    assert_eq!(head.len(), 54);
-    assert_eq!(head[17] & 2, 2);
-    let window = u16::from_le_bytes([head[52], head[53]]);
+    assert_eq!(head.len(), 64);
+    let window = u16::from_le_bytes([head[H_WINDOW], head[H_WINDOW + 1]]);
     assert!(window >= 3, "window {window}");
-    let frames: Vec<usize> = (0..chunks.len())
-        .filter(|&i| &chunks[i].kind == b"FRAM")
-        .collect();
+    let frames = frame_chunks(&chunks);
     let long: Vec<usize> = frames
         .iter()
         .copied()
@@ -1392,34 +1548,22 @@ fn decode_rejects_bad_long_term_references() {
             assert_eq!(err.is_some(), one.is_err(), "streaming disagrees");
         }
     }
-    // window 0, 1 and 257 are not windows
-    for w in [0u16, 1, 257, u16::MAX] {
-        let b = rewrite(&good, HEAD, |p| p[52..54].copy_from_slice(&w.to_le_bytes()));
+    // window 0 and 257 are not windows
+    for w in [0u16, 257, u16::MAX] {
+        let b = rewrite(&good, HEAD, |p| {
+            p[H_WINDOW..H_WINDOW + 2].copy_from_slice(&w.to_le_bytes())
+        });
         refused(&b, &format!("window {w}"), "reference_window");
     }
-    // without the flag, a reference frame's id names no predictor (and the HEAD is
-    // then two bytes too long)
+    // with window 1, a reference frame's id (bit 7 set) names no predictor
     let b = rewrite(&good, HEAD, |p| {
-        p[17] &= !2;
-        p.truncate(52);
+        p[H_WINDOW..H_WINDOW + 2].copy_from_slice(&1u16.to_le_bytes())
     });
-    refused(&b, "no flag", "predictor");
-    let b = rewrite(&good, HEAD, |p| p[17] &= !2);
-    refused(&b, "no flag, 54 bytes", "HEAD is 54 bytes");
-    let b = rewrite(&good, HEAD, |p| p.truncate(52));
-    refused(&b, "flag, 52 bytes", "HEAD is 52 bytes");
-    // version 4 has no such flag
-    let mut b = good.clone();
-    b[8..10].copy_from_slice(&4u16.to_le_bytes());
-    refused(&b, "version 4", "unknown flags 0x02");
-    // a raw stream cannot have references
-    let raw = small_raw_stream();
-    let (mut rp, rc) = split(&raw);
-    rp[8..10].copy_from_slice(&5u16.to_le_bytes());
-    let mut rc = rc;
-    rc[HEAD].payload[17] |= 2;
-    rc[HEAD].payload.extend_from_slice(&2u16.to_le_bytes());
-    refused(&join(&rp, &rc), "raw", "raw coding");
+    refused(&b, "window 1", "predictor");
+    // a reference may not reach back past the segment's key frame: key frames every 4
+    // frames make frames 4 and 8 key frames, and frame 5 may look back only 1 frame
+    let b = rewrite(&good, HEAD, |p| set_u32(p, H_KEYFRAMES, 4));
+    assert!(try_decode(&b, "key frames every 4").is_err());
     // the kept frames count against the limit
     let h = Decoder::new(&good, &dopts()).unwrap().header().clone();
     let kept = (u64::from(h.reference_window) - 1) * u64::from(h.vertex_count) * 24;
@@ -1445,181 +1589,47 @@ fn decode_rejects_bad_long_term_references() {
 }
 
 // ---------------------------------------------------------------------------------
-// mvavg2 (bitstream version 6)
+// predictor ids: the removed 6 (blend) and 8 (mvrot), mvrot-fast, multi-parallelogram,
+// mvavg2
 
 #[test]
-fn decode_rejects_bad_mvrot_headers() {
-    let (mesh, seq, good) = wobbling_grid_stream(84, Predictor::Mvrot);
-    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 7);
+fn decode_rejects_removed_and_misplaced_rotation_predictors() {
+    let (_, _, good) = wobbling_grid_stream(85, Predictor::MvrotFast);
     let original = decode(&good, &dopts()).unwrap();
     let (prefix, chunks) = split(&good);
-    assert_eq!(&chunks[0].kind, b"HEAD");
-    // 52 bytes, then predictor_set_high (bit 0: mvrot); flags bit 2
-    assert_eq!(chunks[0].payload.len(), 53);
-    assert_eq!(chunks[0].payload[17] & 4, 4);
-    assert_eq!(chunks[0].payload[20], 0, "no predictor below id 8");
-    assert_eq!(chunks[0].payload[52], 1);
-    let ids: Vec<u8> = chunks
-        .iter()
-        .filter(|c| &c.kind == b"FRAM")
-        .map(|c| c.payload[0])
-        .collect();
-    assert_eq!(ids, [1, 8, 8, 8], "parallelogram, then mvrot");
-    let expect = expect_format_error;
-    let head = |f: &dyn Fn(&mut Vec<u8>)| {
-        let mut c = chunks.clone();
-        f(&mut c[0].payload);
-        join(&prefix, &c)
-    };
-    // version 6 knows neither the flag nor id 8
-    let mut b = good.clone();
-    b[8..10].copy_from_slice(&6u16.to_le_bytes());
-    expect(&b, "version 6", "flags");
-    // the flag without its byte, the byte without its flag
-    expect(
-        &head(&|p| p.truncate(52)),
-        "no high byte",
-        "HEAD is 52 bytes long; 53",
+    // predictor_set: bit 9 only
+    let head = &chunks[HEAD].payload;
+    assert_eq!(
+        u16::from_le_bytes([head[H_SET], head[H_SET + 1]]),
+        1 << 9,
+        "mvrot-fast alone"
     );
-    expect(
-        &head(&|p| p[17] &= !4),
-        "no flag",
-        "HEAD is 53 bytes long; 52",
-    );
-    // a zero or unknown high byte
-    expect(
-        &head(&|p| p[52] = 0),
-        "zero high byte",
-        "predictor_set_high is 0",
-    );
-    expect(&head(&|p| p[52] = 3), "id 9", "predictor_set_high 0x03");
-    // a set naming nothing below 8 and nothing above: the high byte is required
-    expect(
-        &head(&|p| {
-            p.truncate(52);
-            p[17] &= !4;
-        }),
-        "empty set",
-        "predictor_set 0x00",
-    );
-    // a frame naming mvrot where the set does not
-    let mvavg = encode(
-        &seq,
-        &opts(
-            Quantisation::Bits(12),
-            PredictorChoice::Fixed(Predictor::Mvavg),
-        ),
-    )
-    .unwrap();
-    let (mp, mut mc) = split(&mvavg);
-    let second = (0..mc.len())
-        .filter(|&i| &mc[i].kind == b"FRAM")
-        .nth(1)
-        .unwrap();
-    mc[second].payload[0] = 8;
-    match try_decode(&join(&mp, &mc), "mvrot not in the set") {
-        Err(DecodeError::Format { .. }) => {}
-        other => panic!("{other:?}"),
-    }
-    // with both fields: the window first, then the high byte
-    let frames_of_loop: Vec<Vec<f32>> = (0..10).map(|f| seq.frame(f % 3).to_vec()).collect();
-    let looped = Sequence::from_frames(mesh.faces.clone(), &frames_of_loop).unwrap();
-    let refs = encode(
-        &looped,
-        &EncodeOptions {
-            reference_window: 8,
-            ..opts(
-                Quantisation::Bits(12),
-                PredictorChoice::Fixed(Predictor::Mvrot),
-            )
-        },
-    )
-    .unwrap();
-    let (rp, rc) = split(&refs);
-    assert_eq!(rc[0].payload.len(), 55);
-    assert_eq!(rc[0].payload[17] & 6, 6);
-    assert_eq!(rc[0].payload[54], 1);
-    assert!(rc
-        .iter()
-        .any(|c| &c.kind == b"FRAM" && c.payload[0] == 0x80 | 8));
-    let mut c = rc.clone();
-    c[0].payload.swap(52, 54);
-    assert!(try_decode(&join(&rp, &c), "fields swapped").is_err());
-    assert_eq!(decode(&refs, &dopts()).unwrap().frame_count(), 10);
-    // and the untouched stream still decodes
-    assert_eq!(decode(&good, &dopts()).unwrap(), original);
-}
-
-#[test]
-fn decode_rejects_bad_mvrot_fast_headers() {
-    let (_, seq, good) = wobbling_grid_stream(85, Predictor::MvrotFast);
-    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 8);
-    let original = decode(&good, &dopts()).unwrap();
-    let (prefix, chunks) = split(&good);
-    // predictor_set_high bit 1: mvrot-fast
-    assert_eq!(chunks[0].payload.len(), 53);
-    assert_eq!(chunks[0].payload[52], 2);
-    let ids: Vec<u8> = chunks
-        .iter()
-        .filter(|c| &c.kind == b"FRAM")
-        .map(|c| c.payload[0])
-        .collect();
+    let frames = frame_chunks(&chunks);
+    let ids: Vec<u8> = frames.iter().map(|&i| chunks[i].payload[0]).collect();
     assert_eq!(ids, [1, 9, 9, 9], "parallelogram, then mvrot-fast");
-    let expect = expect_format_error;
-    // version 7 knows the high byte but not id 9
-    let mut b = good.clone();
-    b[8..10].copy_from_slice(&7u16.to_le_bytes());
-    expect(&b, "version 7", "predictor_set_high 0x02");
-    // id 10 before version 9, and the unknown id 11
-    let mut c = chunks.clone();
-    c[0].payload[52] = 6;
-    expect(&join(&prefix, &c), "id 10", "predictor_set_high 0x06");
-    let mut c = chunks.clone();
-    c[0].payload[52] = 10;
-    expect(&join(&prefix, &c), "id 11", "predictor_set_high 0x0a");
-    // a frame naming mvrot where only mvrot-fast is allowed, and the other way round
-    let mut c = chunks.clone();
-    let second = (0..c.len())
-        .filter(|&i| &c[i].kind == b"FRAM")
-        .nth(1)
-        .unwrap();
-    c[second].payload[0] = 8;
-    assert!(matches!(
-        try_decode(&join(&prefix, &c), "mvrot not in the set"),
-        Err(DecodeError::Format { .. })
-    ));
-    let (_, _, slow) = wobbling_grid_stream(85, Predictor::Mvrot);
-    let (sp, mut sc) = split(&slow);
-    let second = (0..sc.len())
-        .filter(|&i| &sc[i].kind == b"FRAM")
-        .nth(1)
-        .unwrap();
-    sc[second].payload[0] = 9;
-    let mut v8 = join(&sp, &sc);
-    assert!(matches!(
-        try_decode(&v8, "mvrot-fast not in the set"),
-        Err(DecodeError::Format { .. })
-    ));
-    // (the same bytes as version 8 still name only mvrot)
-    v8[8..10].copy_from_slice(&8u16.to_le_bytes());
-    assert!(try_decode(&v8, "mvrot-fast not in a version 8 set").is_err());
-    // both rotation predictors in one set
-    let both = encode(
-        &seq,
-        &opts(
-            Quantisation::Bits(12),
-            PredictorChoice::Auto(vec![Predictor::Mvrot, Predictor::MvrotFast]),
-        ),
-    )
-    .unwrap();
-    let (_, bc) = split(&both);
-    assert_eq!(bc[0].payload[52], 3);
-    assert_eq!(decode(&both, &dopts()).unwrap().frame_count(), 4);
+    // a frame naming the removed mvrot or blend, or mvavg outside the set
+    for id in [8u8, 6, 4] {
+        let mut c = chunks.clone();
+        c[frames[1]].payload[0] = id;
+        expect_format_error(
+            &join(&prefix, &c),
+            &format!("id {id}"),
+            "which the header does not allow",
+        );
+    }
+    // the removed ids in the set
+    for bit in [6u16, 8] {
+        let b = rewrite(&good, HEAD, |p| {
+            let set = (1u16 << 9) | (1 << bit);
+            p[H_SET..H_SET + 2].copy_from_slice(&set.to_le_bytes());
+        });
+        expect_format_error(&b, &format!("set bit {bit}"), "predictor_set");
+    }
     assert_eq!(decode(&good, &dopts()).unwrap(), original);
 }
 
 #[test]
-fn decode_rejects_multi_parallelogram_outside_version_9() {
+fn decode_rejects_multi_parallelogram_where_the_header_does_not_allow_it() {
     let mut rng = Rng::new(91);
     let mesh = common::grid(7, 7, 0.05, &mut rng);
     let seq = animate(&mesh, Motion::Rigid, 3, 2);
@@ -1634,22 +1644,13 @@ fn decode_rejects_multi_parallelogram_outside_version_9() {
         },
     )
     .unwrap();
-    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 9);
     let original = decode(&good, &dopts()).unwrap();
     let (prefix, chunks) = split(&good);
-    assert_eq!(chunks[0].payload[19], 10);
+    assert_eq!(chunks[HEAD].payload[H_SPATIAL], 10);
     let frames = frame_chunks(&chunks);
     let ids: Vec<u8> = frames.iter().map(|&i| chunks[i].payload[0]).collect();
     assert_eq!(ids, [10, 4, 4], "multi-parallelogram, then mvavg");
-    // the same bytes as version 8
-    let mut b = good.clone();
-    b[8..10].copy_from_slice(&8u16.to_le_bytes());
-    expect_format_error(
-        &b,
-        "version 8",
-        "spatial_predictor 10 needs bitstream version 9",
-    );
-    // in the predictor set of a version 8 stream
+    // in the predictor set
     let in_set = encode(
         &seq,
         &opts(
@@ -1659,31 +1660,22 @@ fn decode_rejects_multi_parallelogram_outside_version_9() {
     )
     .unwrap();
     let (_, ic) = split(&in_set);
-    assert_eq!(ic[0].payload[52], 4, "predictor_set_high bit 2");
+    assert_eq!(ic[HEAD].payload[H_SET + 1] & 4, 4, "predictor_set bit 10");
     assert_eq!(decode(&in_set, &dopts()).unwrap().frame_count(), 3);
-    let mut b = in_set.clone();
-    b[8..10].copy_from_slice(&8u16.to_le_bytes());
-    expect_format_error(&b, "in a version 8 set", "predictor_set_high 0x04");
     // frame 0 naming another predictor than the header's spatial one
     let mut c = chunks.clone();
     c[frames[0]].payload[0] = 1;
-    assert!(matches!(
-        try_decode(&join(&prefix, &c), "frame 0 parallelogram"),
-        Err(DecodeError::Format { .. })
-    ));
+    assert_format_error(&join(&prefix, &c), "frame 0 parallelogram");
     // a later frame naming it where the set does not
     let mut c = chunks.clone();
     c[frames[1]].payload[0] = 10;
-    assert!(matches!(
-        try_decode(&join(&prefix, &c), "multi-parallelogram not in the set"),
-        Err(DecodeError::Format { .. })
-    ));
+    assert_format_error(&join(&prefix, &c), "multi-parallelogram not in the set");
     assert_eq!(decode(&good, &dopts()).unwrap(), original);
 }
 
 #[test]
 fn decode_rejects_mvavg2_where_it_cannot_predict() {
-    // version 1 layout apart from the version and the predictor: FRAM = id, k[3], data
+    // the paper's residual coding: a frame is id, k[3], data
     let mut rng = Rng::new(83);
     let mesh = common::grid(7, 7, 0.05, &mut rng);
     let seq = animate(&mesh, Motion::Rigid, 5, 2);
@@ -1695,12 +1687,9 @@ fn decode_rejects_mvavg2_where_it_cannot_predict() {
         ),
     )
     .unwrap();
-    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 6);
     let original = decode(&good, &dopts()).unwrap();
     let (prefix, chunks) = split(&good);
-    let frames: Vec<usize> = (0..chunks.len())
-        .filter(|&i| &chunks[i].kind == b"FRAM")
-        .collect();
+    let frames = frame_chunks(&chunks);
     let ids: Vec<u8> = frames.iter().map(|&i| chunks[i].payload[0]).collect();
     assert_eq!(ids, [1, 4, 7, 7, 7], "parallelogram, mvavg, then mvavg2");
     // frame 1 has no frame before its previous one
@@ -1712,13 +1701,32 @@ fn decode_rejects_mvavg2_where_it_cannot_predict() {
     }
     let (_, err) = try_stream(&join(&prefix, &c), "frame 1");
     assert!(err.is_some());
-    // version 5 has no predictor 7
-    let mut b = good.clone();
-    b[8..10].copy_from_slice(&5u16.to_le_bytes());
-    match try_decode(&b, "version 5") {
-        Err(DecodeError::Format { what, .. }) => assert!(what.contains("predictor_set"), "{what}"),
+    // nor the frame after a key frame: key frames every 3 frames, 0 and 3
+    let keyed = encode(
+        &seq,
+        &EncodeOptions {
+            keyframe_interval: KeyframeInterval::Frames(3),
+            ..opts(
+                Quantisation::Bits(12),
+                PredictorChoice::Fixed(Predictor::Mvavg2),
+            )
+        },
+    )
+    .unwrap();
+    let (kp, kc) = split(&keyed);
+    let kf = frame_chunks(&kc);
+    let ids: Vec<u8> = kf.iter().map(|&i| kc[i].payload[0]).collect();
+    assert_eq!(ids, [1, 4, 7, 1, 4], "two segments");
+    let mut c = kc.clone();
+    c[kf[4]].payload[0] = 7;
+    match try_decode(&join(&kp, &c), "frame 4, after key frame 3") {
+        Err(DecodeError::Format { what, .. }) => assert!(what.contains("mvavg2"), "{what}"),
         other => panic!("{other:?}"),
     }
+    // and the key frame itself must be spatial
+    let mut c = kc.clone();
+    c[kf[3]].payload[0] = 4;
+    assert_format_error(&join(&kp, &c), "key frame 3 with mvavg");
     // nor from an older reference: a looping clip with references and mvavg2
     let frames_of_loop: Vec<Vec<f32>> = (0..12).map(|f| seq.frame(f % 4).to_vec()).collect();
     let looped = Sequence::from_frames(mesh.faces.clone(), &frames_of_loop).unwrap();
@@ -1736,7 +1744,7 @@ fn decode_rejects_mvavg2_where_it_cannot_predict() {
     .unwrap();
     let (rp, rc) = split(&refs);
     let long = (0..rc.len())
-        .find(|&i| &rc[i].kind == b"FRAM" && rc[i].payload[0] & 0x80 != 0)
+        .find(|&i| rc[i].kind == FRAME && rc[i].payload[0] & 0x80 != 0)
         .expect("a frame from an older reference");
     let mut c = rc.clone();
     c[long].payload[0] = 0x80 | 7;
@@ -1748,7 +1756,7 @@ fn decode_rejects_mvavg2_where_it_cannot_predict() {
 }
 
 // ---------------------------------------------------------------------------------
-// residual coding 4, temporal shifts (bitstream version 10)
+// the rANS coding's shares
 
 /// A 10 × 10 grid drifting for 6 frames, each vertex at its own velocity, coded with
 /// residual coding 4 and a fixed `mvavg` at 14 bits: mvavg leaves each vertex about the
@@ -1774,33 +1782,31 @@ fn temporal_stream() -> Vec<u8> {
         predictor: PredictorChoice::Fixed(Predictor::Mvavg),
         residual_coding: dynmesh::ResidualCoding::RansTemporal,
         reference_window: 1,
-        // (one FRAM chunk per frame: the layout before version 11)
-        frame_groups: false,
+        keyframe_interval: KeyframeInterval::None,
+        index: false,
         ..EncodeOptions::default()
     };
     encode(&seq, &options).unwrap()
 }
 
 #[test]
-fn decode_rejects_temporal_coding_outside_version_10_and_bad_shares() {
+fn decode_rejects_bad_temporal_and_neighbour_shares() {
     let good = temporal_stream();
-    assert_eq!(u16::from_le_bytes([good[8], good[9]]), 10);
     let original = decode(&good, &dopts()).unwrap();
     let (prefix, chunks) = split(&good);
-    // HEAD offset 22: residual_coding 4
-    assert_eq!(&chunks[0].payload[22..24], &4u16.to_le_bytes());
+    // HEAD offset 19: residual_coding 1
+    assert_eq!(chunks[HEAD].payload[H_RESIDUAL], 1);
     let frames = frame_chunks(&chunks);
-    // FRAM payload: predictor id, shares (9 x temporal + neighbour), rANS state, words
+    // frame payload: predictor id, shares (9 x temporal + neighbour), rANS state, words
     let temporal: Vec<u8> = frames.iter().map(|&i| chunks[i].payload[1] / 9).collect();
     assert_eq!(temporal[0], 0);
     assert!(
         temporal[1..].iter().any(|&s| s > 0),
         "no frame uses a temporal share: {temporal:?}"
     );
-    // the same bytes as version 9
-    let mut b = good.clone();
-    b[8..10].copy_from_slice(&9u16.to_le_bytes());
-    expect_format_error(&b, "version 9", "residual_coding 4");
+    // the same bytes read with the paper's residual coding are no valid stream
+    let b = rewrite(&good, HEAD, |p| p[H_RESIDUAL] = 0);
+    assert!(try_decode(&b, "residual_coding 0").is_err());
     for &f in &frames {
         for bad in [153u8, 200, 255] {
             let mut c = chunks.clone();
@@ -1834,126 +1840,61 @@ fn decode_rejects_temporal_coding_outside_version_10_and_bad_shares() {
 }
 
 // ---------------------------------------------------------------------------------
-// frame groups (bitstream version 11, HEAD flags bit 3)
+// frame groups and key frames
 
-/// A 7 × 7 grid wobbling for 6 frames, coded by the default encoder (frame groups: one
-/// `FGRP` chunk holds every frame): the sequence, the grouped stream and the same
-/// frames one `FRAM` each.
-fn grouped_stream() -> (Sequence, Vec<u8>, Vec<u8>) {
+/// A 7 × 7 grid wobbling for 6 frames, coded by the default encoder without the index
+/// (one `FGRP` chunk holds every frame), and with key frames every `k` frames.
+fn grouped_stream(k: u32) -> (Sequence, Vec<u8>) {
     let mut rng = Rng::new(0x11);
     let mesh = common::grid(7, 7, 0.05, &mut rng);
     let seq = animate(&mesh, Motion::Wobble, 6, 3);
-    let grouped = encode(&seq, &EncodeOptions::default()).unwrap();
-    let single = encode(
-        &seq,
-        &EncodeOptions {
-            frame_groups: false,
-            ..EncodeOptions::default()
-        },
-    )
-    .unwrap();
-    (seq, grouped, single)
-}
-
-/// The payload of an `FGRP` chunk as (count, frame payloads).
-fn group_frames(payload: &[u8]) -> (usize, Vec<Vec<u8>>) {
-    fn varint(p: &[u8], r: &mut usize) -> usize {
-        let (mut v, mut shift) = (0usize, 0);
-        loop {
-            let b = p[*r];
-            *r += 1;
-            v |= usize::from(b & 0x7f) << shift;
-            shift += 7;
-            if b & 0x80 == 0 {
-                return v;
-            }
-        }
-    }
-    let mut r = 0;
-    let count = varint(payload, &mut r);
-    let mut frames = Vec::new();
-    for _ in 0..count {
-        let len = varint(payload, &mut r);
-        frames.push(payload[r..r + len].to_vec());
-        r += len;
-    }
-    assert_eq!(r, payload.len());
-    (count, frames)
-}
-
-/// An `FGRP` payload holding `frames`, with `count` as its count.
-fn group_payload(count: usize, frames: &[Vec<u8>]) -> Vec<u8> {
-    let varint = |out: &mut Vec<u8>, mut v: usize| {
-        while v >= 0x80 {
-            out.push(v as u8 | 0x80);
-            v >>= 7;
-        }
-        out.push(v as u8);
+    let options = EncodeOptions {
+        index: false,
+        keyframe_interval: KeyframeInterval::Frames(k),
+        ..EncodeOptions::default()
     };
-    let mut out = Vec::new();
-    varint(&mut out, count);
-    for f in frames {
-        varint(&mut out, f.len());
-        out.extend_from_slice(f);
-    }
-    out
+    let grouped = encode(&seq, &options).unwrap();
+    (seq, grouped)
 }
 
 #[test]
-fn grouped_streams_carry_the_frames_of_single_ones() {
-    let (_, grouped, single) = grouped_stream();
-    assert_eq!(u16::from_le_bytes([grouped[8], grouped[9]]), 11);
-    let (_, gc) = split(&grouped);
-    let (_, sc) = split(&single);
+fn a_stream_holds_its_frames_in_groups() {
+    let (_, grouped) = grouped_stream(0);
+    assert_eq!(u16::from_le_bytes([grouped[8], grouped[9]]), 0x0100);
+    let (_, gc) = split_raw(&grouped);
     let kinds: Vec<[u8; 4]> = gc.iter().map(|c| c.kind).collect();
     assert_eq!(kinds, [*b"HEAD", *b"CONN", *b"FGRP", *b"DEND"]);
-    // the same frame payloads, in order; the header differs in flags bit 3 alone
-    let (count, frames) = group_frames(&gc[2].payload);
-    let singles: Vec<Vec<u8>> = frame_chunks(&sc)
-        .into_iter()
-        .map(|i| sc[i].payload.clone())
+    let (first, count, frames) = group_frames(&gc[2].payload);
+    assert_eq!((first, count, frames.len()), (0, 6, 6));
+    // with key frames every 2 frames: a group for each segment at least
+    let (_, keyed) = grouped_stream(2);
+    let (_, kc) = split_raw(&keyed);
+    let firsts: Vec<usize> = kc
+        .iter()
+        .filter(|c| &c.kind == b"FGRP")
+        .map(|c| group_frames(&c.payload).0)
         .collect();
-    assert_eq!((count, &frames), (6, &singles));
-    let mut head = gc[0].payload.clone();
-    assert_eq!(head[17] & 8, 8);
-    head[17] &= !8;
-    assert_eq!(head, sc[0].payload);
-    assert_eq!(
-        try_decode(&grouped, "grouped").unwrap(),
-        try_decode(&single, "single").unwrap()
-    );
+    assert_eq!(firsts, [0, 2, 4]);
 }
 
 #[test]
-fn grouped_streams_decode_the_same_however_the_frames_are_grouped() {
-    let (seq, good, _) = grouped_stream();
+fn streams_decode_the_same_however_the_frames_are_grouped() {
+    let (seq, good) = grouped_stream(0);
     let want = try_decode(&good, "good").unwrap();
-    let (prefix, chunks) = split(&good);
-    let (_, frames) = group_frames(&chunks[2].payload);
+    let (prefix, chunks) = split_raw(&good);
+    let (_, _, frames) = group_frames(&chunks[2].payload);
     // any grouping is valid: one frame each, or 2 + 4
-    for sizes in [vec![1; 6], vec![2, 4]] {
-        let mut c = vec![
-            Chunk {
-                kind: chunks[0].kind,
-                payload: chunks[0].payload.clone(),
-            },
-            Chunk {
-                kind: chunks[1].kind,
-                payload: chunks[1].payload.clone(),
-            },
-        ];
+    for sizes in [vec![1; 6], vec![2, 4], vec![5, 1]] {
+        let mut c = chunks[..2].to_vec();
         let mut at = 0;
         for n in &sizes {
             c.push(Chunk {
                 kind: *b"FGRP",
-                payload: group_payload(*n, &frames[at..at + n]),
+                payload: group_payload(at, *n, &frames[at..at + n]),
             });
             at += n;
         }
-        c.push(Chunk {
-            kind: *b"DEND",
-            payload: Vec::new(),
-        });
+        c.push(chunks[3].clone());
         let b = join(&prefix, &c);
         assert_eq!(try_decode(&b, "regrouped").unwrap(), want, "{sizes:?}");
     }
@@ -1961,39 +1902,78 @@ fn grouped_streams_decode_the_same_however_the_frames_are_grouped() {
 }
 
 #[test]
-fn grouped_streams_refuse_bad_groups() {
-    let (_, good, _) = grouped_stream();
+fn a_key_frame_must_open_its_group() {
+    let (_, good) = grouped_stream(3);
+    let want = try_decode(&good, "good").unwrap();
     let (prefix, chunks) = split(&good);
-    let (_, frames) = group_frames(&chunks[2].payload);
+    let frames: Vec<Vec<u8>> = frame_chunks(&chunks)
+        .into_iter()
+        .map(|i| chunks[i].payload.clone())
+        .collect();
+    let with_groups = |sizes: &[usize]| {
+        let mut c = chunks[..2].to_vec();
+        let mut at = 0;
+        for &n in sizes {
+            c.push(Chunk {
+                kind: *b"FGRP",
+                payload: group_payload(at, n, &frames[at..at + n]),
+            });
+            at += n;
+        }
+        c.push(chunks.last().unwrap().clone());
+        join(&prefix, &c)
+    };
+    for sizes in [[3usize, 3].as_slice(), &[1, 2, 1, 2], &[1; 6]] {
+        assert_eq!(
+            try_decode(&with_groups(sizes), "ok").unwrap(),
+            want,
+            "{sizes:?}"
+        );
+    }
+    // a group that reaches past key frame 3
+    for sizes in [[6usize].as_slice(), &[2, 4], &[4, 2]] {
+        expect_format_error(
+            &with_groups(sizes),
+            &format!("{sizes:?}"),
+            "before the next key frame",
+        );
+    }
+}
+
+#[test]
+fn streams_refuse_bad_groups() {
+    let (_, good) = grouped_stream(0);
+    let (prefix, chunks) = split_raw(&good);
+    let (_, _, frames) = group_frames(&chunks[2].payload);
     let with_group = |payload: Vec<u8>, kind: [u8; 4]| {
-        let mut c: Vec<Chunk> = chunks
-            .iter()
-            .map(|c| Chunk {
-                kind: c.kind,
-                payload: c.payload.clone(),
-            })
-            .collect();
+        let mut c = chunks.clone();
         c[2] = Chunk { kind, payload };
         join(&prefix, &c)
     };
     let fgrp = *b"FGRP";
     expect_format_error(
-        &with_group(group_payload(0, &frames), fgrp),
+        &with_group(group_payload(0, 0, &frames), fgrp),
         "count 0",
         "0 frames",
     );
     expect_format_error(
-        &with_group(group_payload(7, &frames), fgrp),
+        &with_group(group_payload(0, 7, &frames), fgrp),
         "count 7",
         "7 frames where 6 remain",
     );
+    // a group that does not start at the next frame
+    expect_format_error(
+        &with_group(group_payload(1, 6, &frames), fgrp),
+        "first 1",
+        "starts at frame 1; frame 0 expected",
+    );
     // fewer frames than the group holds: bytes left after its last frame
     expect_format_error(
-        &with_group(group_payload(5, &frames), fgrp),
+        &with_group(group_payload(0, 5, &frames), fgrp),
         "count 5",
         "after the frame group's last frame",
     );
-    let mut trailing = group_payload(6, &frames);
+    let mut trailing = group_payload(0, 6, &frames);
     trailing.push(0);
     expect_format_error(
         &with_group(trailing, fgrp),
@@ -2001,30 +1981,26 @@ fn grouped_streams_refuse_bad_groups() {
         "after the frame group's last frame",
     );
     // a frame claiming more bytes than the group holds
-    let mut long = group_payload(6, &frames);
-    long[1] = 0xff;
-    long.insert(2, 0x7f);
+    let mut long = group_payload(0, 6, &frames);
+    long[2] = 0xff;
+    long.insert(3, 0x7f);
     expect_format_error(&with_group(long, fgrp), "a long frame", "claims");
     // a group of several frames above 64 KiB
-    let mut big = group_payload(2, &frames[..2]);
+    let mut big = group_payload(0, 2, &frames[..2]);
     big.resize(70_000, 0);
     expect_format_error(&with_group(big, fgrp), "a big group", "at most 65536");
-    // FRAM chunks where the header says groups
+    // the pre-1.0 FRAM chunk is an unknown critical chunk
     expect_format_error(
         &with_group(frames[0].clone(), *b"FRAM"),
         "a FRAM chunk",
         "expected chunk FGRP",
     );
-    // the flag in a version 10 stream
-    let mut v10 = good.clone();
-    v10[8] = 10;
-    expect_format_error(&v10, "version 10", "unknown flags");
     check_every_truncation(&good);
 }
 
 #[test]
-fn a_grouped_streams_frames_come_once_their_group_is_complete() {
-    let (_, good, _) = grouped_stream();
+fn a_groups_frames_come_once_the_group_is_complete() {
+    let (_, good) = grouped_stream(0);
     let ends = chunk_ends(&good);
     let (conn_end, group_end) = (ends[1].1, ends[2].1);
     for cut in conn_end..good.len() {
@@ -2040,12 +2016,12 @@ fn a_grouped_streams_frames_come_once_their_group_is_complete() {
 
 #[test]
 fn a_bad_frame_in_a_group_stops_the_decoder_there_however_often_it_is_asked() {
-    let (_, good, _) = grouped_stream();
-    let (prefix, mut chunks) = split(&good);
-    let (_, mut frames) = group_frames(&chunks[2].payload);
+    let (_, good) = grouped_stream(0);
+    let (prefix, mut chunks) = split_raw(&good);
+    let (_, _, mut frames) = group_frames(&chunks[2].payload);
     // frame 3 names a predictor that does not exist
     frames[3][0] = 0x7f;
-    chunks[2].payload = group_payload(6, &frames);
+    chunks[2].payload = group_payload(0, 6, &frames);
     let bad = join(&prefix, &chunks);
     let mut dec = Decoder::new(&bad, &dopts()).unwrap();
     let mut buf = vec![0.0f32; dec.frame_len()];
@@ -2059,8 +2035,8 @@ fn a_bad_frame_in_a_group_stops_the_decoder_there_however_often_it_is_asked() {
     assert_eq!(dec.frames_decoded(), 3);
     // a byte after the group's last frame: the framing error comes with that frame, as
     // often as asked
-    let (_, frames) = group_frames(&split(&good).1[2].payload);
-    let mut trailing = group_payload(6, &frames);
+    let (_, _, frames) = group_frames(&split_raw(&good).1[2].payload);
+    let mut trailing = group_payload(0, 6, &frames);
     trailing.push(0);
     chunks[2].payload = trailing;
     let bad = join(&prefix, &chunks);

@@ -42,7 +42,7 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
 
     assert_eq!(stats.bytes, bytes.len(), "{what}: stats.bytes");
     assert_eq!(
-        stats.bytes_header + stats.bytes_connectivity + stats.bytes_frames,
+        stats.bytes_header + stats.bytes_connectivity + stats.bytes_frames + stats.bytes_index,
         bytes.len(),
         "{what}: byte counts do not add up: {stats:?}"
     );
@@ -97,96 +97,31 @@ fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
     }
 
     let (version, chunks) = inspect(&bytes).unwrap();
-    // version 4 exactly when residual coding 3 (spec/residuals-rans.md section 7) is used,
-    // version 3 exactly when conn_coding 2 (spec section 4.2.7) or the rANS residual
-    // coding (spec/residuals-rans.md) is used, else version 2 exactly when a version 2
-    // feature is used: the compressed connectivity (spec section 4.2) or the prediction
-    // features of spec/prediction-v2.md
-    let conn_version = match opts.connectivity {
-        dynmesh::ConnectivityCoding::Degree => 3,
-        dynmesh::ConnectivityCoding::Compressed => 2,
-        dynmesh::ConnectivityCoding::Simple => 1,
-    };
-    let residual_version = if opts.residual_coding() == dynmesh::ResidualCoding::RansTemporal
-        && opts.quantisation != Quantisation::Lossless
-    {
-        10
-    } else if opts.residual_coding() == dynmesh::ResidualCoding::RansNeighbour
-        && opts.quantisation != Quantisation::Lossless
-    {
-        4
-    } else if (opts.residual_coding() == dynmesh::ResidualCoding::Rans
-        || opts.traversal == dynmesh::TraversalKind::DecodingOrder)
-        && opts.quantisation != Quantisation::Lossless
-    {
-        3
-    } else if opts.residual_coding() != dynmesh::ResidualCoding::V1 {
-        2
-    } else {
-        1
-    };
-    // version 5 exactly when frames predict from older frames (long-term references),
-    // version 6 exactly when the header allows mvavg2, version 7 when it allows mvrot,
-    // version 8 when it allows mvrot-fast
-    let reference_version = if stats.reference_window > 1 { 5 } else { 1 };
-    let allows = |q: Predictor| {
-        opts.quantisation != Quantisation::Lossless
-            && match &opts.predictor {
-                PredictorChoice::Fixed(p) => *p == q,
-                PredictorChoice::Auto(set) => set.contains(&q),
-            }
-    };
-    // version 9 when frame 0 or the set uses multi-parallelogram
-    let spatial = match &opts.predictor {
-        PredictorChoice::Fixed(p) if p.is_spatial() => *p,
-        _ => opts.spatial_predictor,
-    };
-    let reference_version = if allows(Predictor::MultiParallelogram)
-        || (opts.quantisation != Quantisation::Lossless && spatial == Predictor::MultiParallelogram)
-    {
-        9
-    } else if allows(Predictor::MvrotFast) {
-        8
-    } else if allows(Predictor::Mvrot) {
-        7
-    } else if allows(Predictor::Mvavg2) {
-        6
-    } else {
-        reference_version
-    };
+    // every stream is format 1.0
+    assert_eq!(version, 0x0100, "{what}: version");
     if stats.reference_window > 1 {
         assert!(
             opts.quantisation != Quantisation::Lossless
                 && (opts.reference_window >= 2
                     || (opts.reference_window == 0
-                        && opts.residual_coding() != dynmesh::ResidualCoding::V1)),
+                        && opts.residual_coding != dynmesh::ResidualCoding::V1)),
             "{what}: references not asked for"
         );
         assert!(stats.long_term_frames > 0, "{what}: an unused window");
     }
-    // version 11 exactly when the frames travel in groups (not lossless, not the paper's
-    // v1 residuals)
-    let grouped = opts.frame_groups
-        && opts.quantisation != Quantisation::Lossless
-        && opts.residual_coding() != dynmesh::ResidualCoding::V1;
-    let group_version = if grouped { 11 } else { 1 };
-    assert_eq!(
-        version,
-        conn_version
-            .max(residual_version)
-            .max(reference_version)
-            .max(group_version),
-        "{what}: version"
-    );
     let kinds: Vec<&str> = chunks.iter().map(|c| c.kind.as_str()).collect();
-    // the frames: one FRAM each, or FGRP groups holding all of them, each group within
-    // the bound unless it holds one frame
+    // the frames: FGRP groups holding all of them, each group within the bound unless
+    // it holds one frame, then the index (when asked for) and DEND
     let groups = kinds.iter().filter(|&&k| k == "FGRP").count();
+    assert!(
+        groups >= stats.key_frames,
+        "{what}: fewer groups than segments"
+    );
     let mut expected = vec!["HEAD", "CONN"];
-    if grouped {
-        expected.extend(std::iter::repeat_n("FGRP", groups.max(1)));
-    } else {
-        expected.extend(std::iter::repeat_n("FRAM", seq.frame_count()));
+    expected.extend(std::iter::repeat_n("FGRP", groups.max(1)));
+    // (the index only where there are several segments)
+    if opts.index && stats.key_frames > 1 {
+        expected.push("SIDX");
     }
     expected.push("DEND");
     assert_eq!(kinds, expected, "{what}: chunk list");
@@ -600,9 +535,9 @@ fn elp_beats_mvavg_on_affine_moving_planar_grid() {
     let q = Quantisation::Step(1e-5);
     let frames_bytes = |p: Predictor| {
         let opts = EncodeOptions {
-            // the predictors alone: residual coding 4's temporal shares take most of
+            // the predictors alone: the rANS coding's temporal shares take most of
             // mvavg's error under affine motion (it repeats from frame to frame)
-            residual_coding: dynmesh::ResidualCoding::RansNeighbour,
+            residual_coding: dynmesh::ResidualCoding::V1,
             ..options(q, PredictorChoice::Fixed(p))
         };
         let (_, stats) = encode_with_stats(&seq, &opts).unwrap();
@@ -837,24 +772,18 @@ fn distortion_of_a_round_trip_is_within_the_error_bound() {
 }
 
 #[test]
-fn roundtrip_with_the_decoding_order_traversal() {
-    // traversal 1 (spec 5.1) with every connectivity coding (conn_coding 0: the stored
-    // face order) and residual coding, over the awkward meshes; a version 3 stream
-    use dynmesh::{ConnectivityCoding, ResidualCoding, TraversalKind};
+fn roundtrip_with_every_residual_coding_and_key_frames() {
+    // both residual codings, with key frames every other frame and none, with and
+    // without the index, over the awkward meshes
+    use dynmesh::{KeyframeInterval, ResidualCoding};
     for mesh in awkward_meshes() {
         for (k, motion) in [Motion::Rigid, Motion::Wobble].into_iter().enumerate() {
-            let seq = animate(&mesh, motion, 3, 40 + k as u64);
-            for connectivity in [
-                ConnectivityCoding::Simple,
-                ConnectivityCoding::Compressed,
-                ConnectivityCoding::Degree,
-            ] {
-                for residual_coding in [
-                    ResidualCoding::V1,
-                    ResidualCoding::Context,
-                    ResidualCoding::Rans,
-                    ResidualCoding::RansNeighbour,
-                    ResidualCoding::RansTemporal,
+            let seq = animate(&mesh, motion, 5, 40 + k as u64);
+            for residual_coding in ResidualCoding::ALL {
+                for (keyframe_interval, index) in [
+                    (KeyframeInterval::None, true),
+                    (KeyframeInterval::Frames(2), true),
+                    (KeyframeInterval::Frames(2), false),
                 ] {
                     for p in [
                         PredictorChoice::Fixed(Predictor::Parallelogram),
@@ -863,23 +792,28 @@ fn roundtrip_with_the_decoding_order_traversal() {
                         let opts = EncodeOptions {
                             quantisation: Quantisation::Bits(11),
                             predictor: p.clone(),
-                            connectivity,
                             residual_coding,
-                            traversal: TraversalKind::DecodingOrder,
+                            keyframe_interval,
+                            index,
                             ..EncodeOptions::default()
                         };
                         let what = format!(
-                            "{} {motion:?} {connectivity:?} {residual_coding:?} {p:?} decoding order",
+                            "{} {motion:?} {residual_coding:?} {keyframe_interval:?} index {index} {p:?}",
                             mesh.name
                         );
                         check_roundtrip(&seq, &opts, &what);
-                        let bytes = encode(&seq, &opts).unwrap();
+                        let (bytes, stats) = encode_with_stats(&seq, &opts).unwrap();
                         let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-                        assert_eq!(
-                            dec.header().traversal,
-                            TraversalKind::DecodingOrder,
-                            "{what}"
-                        );
+                        let expect = keyframe_interval.frames(None);
+                        assert_eq!(dec.header().keyframe_interval, expect, "{what}");
+                        assert_eq!(stats.keyframe_interval, expect, "{what}");
+                        let keys = if expect == 0 {
+                            1
+                        } else {
+                            5usize.div_ceil(expect as usize)
+                        };
+                        assert_eq!(stats.key_frames, keys, "{what}");
+                        assert_eq!(stats.bytes_index > 0, index && keys > 1, "{what}");
                     }
                 }
             }
@@ -888,14 +822,13 @@ fn roundtrip_with_the_decoding_order_traversal() {
 }
 
 #[test]
-fn roundtrip_with_the_decoding_order_traversal_and_reorder() {
-    use dynmesh::{reorder_vertices, TraversalKind};
+fn roundtrip_with_reorder_on_awkward_meshes() {
+    use dynmesh::reorder_vertices;
     for mesh in awkward_meshes() {
         let seq = animate(&mesh, Motion::Wobble, 3, 9);
         let opts = EncodeOptions {
             quantisation: Quantisation::Bits(12),
             reorder: true,
-            traversal: TraversalKind::DecodingOrder,
             ..EncodeOptions::default()
         };
         let (bytes, stats) = encode_with_stats(&seq, &opts).unwrap();

@@ -131,8 +131,9 @@ fn push_decoder_matches_whole_decode_on_cut_and_corrupt_streams() {
 #[test]
 fn push_decoder_refuses_a_huge_chunk_claim_without_buffering_it() {
     let bytes = streams().swap_remove(0);
-    // the CONN chunk starts after signature (8), version (2) and HEAD (12 + 52)
-    let conn = 8 + 2 + 12 + 52;
+    // the CONN chunk starts after signature (8), version (2) and HEAD (12 + 64)
+    let conn = 8 + 2 + 12 + 64;
+    assert_eq!(&bytes[conn..conn + 4], b"CONN");
     let mut b = bytes[..conn + 8].to_vec();
     b[conn + 4..conn + 8].copy_from_slice(&u32::MAX.to_le_bytes());
     let mut dec = StreamDecoder::new(&DecodeOptions::default());
@@ -154,7 +155,7 @@ fn streams_of_several_frame_groups_decode_alike_pushed_piped_or_whole() {
     };
     let bytes = encode(&seq, &o).unwrap();
     let (version, chunks) = dynmesh::inspect(&bytes).unwrap();
-    assert_eq!(version, 11);
+    assert_eq!(version, 0x0100);
     let groups: Vec<usize> = chunks
         .iter()
         .filter(|c| c.kind == "FGRP")
@@ -170,15 +171,28 @@ fn streams_of_several_frame_groups_decode_alike_pushed_piped_or_whole() {
         assert_eq!(got, expect, "random split");
     }
     assert_eq!(common::pipelined_frames(&bytes), expect.0);
-    // the same frames as one FRAM chunk each
-    let single = encode(
+    // and the same frames with a key frame every 5 frames: groups close at key frames
+    let keyed = encode(
         &seq,
         &EncodeOptions {
-            frame_groups: false,
+            keyframe_interval: dynmesh::KeyframeInterval::Frames(5),
             ..o
         },
     )
     .unwrap();
-    assert_eq!(whole(&single), expect);
-    assert!(bytes.len() + 10 * 16 <= single.len() + 13 * groups.len());
+    let (_, chunks) = dynmesh::inspect(&keyed).unwrap();
+    let mut first = 0;
+    let mut starts = Vec::new();
+    for c in chunks.iter().filter(|c| c.kind == "FGRP") {
+        starts.push(first);
+        first += c.frame_bytes.len();
+    }
+    assert_eq!(first, 16);
+    for key in [0, 5, 10, 15] {
+        assert!(starts.contains(&key), "{key}: {starts:?}");
+    }
+    let k = whole(&keyed);
+    assert!(k.1.is_none());
+    assert_eq!(pushed(&keyed, || 1 + rng.below(3000) as usize), k);
+    assert_eq!(common::pipelined_frames(&keyed), k.0);
 }

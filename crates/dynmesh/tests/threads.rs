@@ -12,18 +12,12 @@ fn thread_count_does_not_change_the_stream() {
     let mesh = grid(48, 48, 0.05, &mut Rng::new(7));
     for motion in [Motion::Rigid, Motion::Wobble] {
         let seq = animate(&mesh, motion, 5, 3);
-        for coding in [
-            ResidualCoding::V1,
-            ResidualCoding::Context,
-            ResidualCoding::Rans,
-            ResidualCoding::RansNeighbour,
-            ResidualCoding::RansTemporal,
-        ] {
+        for coding in ResidualCoding::ALL {
             let set = vec![
                 Predictor::Angle,
                 Predictor::Mvavg,
                 Predictor::Elp,
-                Predictor::Blend,
+                Predictor::MvrotFast,
             ];
             let with = |threads| EncodeOptions {
                 predictor: PredictorChoice::Auto(set.clone()),

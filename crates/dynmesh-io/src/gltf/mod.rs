@@ -84,6 +84,19 @@ impl BakedClip {
     }
 }
 
+/// Frames per second of frames at `times` (seconds), when they are evenly spaced (to
+/// a thousandth of the mean step); `None` for fewer than two frames or uneven times.
+fn frame_rate(times: &[f64]) -> Option<f32> {
+    let (first, last) = (*times.first()?, *times.last()?);
+    let n = times.len().checked_sub(1).filter(|&n| n > 0)? as f64;
+    let step = (last - first) / n;
+    let even = step > 0.0
+        && times
+            .windows(2)
+            .all(|w| ((w[1] - w[0]) - step).abs() <= step * 1e-3);
+    even.then(|| (1.0 / step) as f32)
+}
+
 /// Bakes one clip of a loaded file (see the module docs).
 pub fn bake(file: &GltfFile, opts: &BakeOptions) -> Result<BakedClip, IoError> {
     let b = bake::bake_positions(file, opts)?;
@@ -101,6 +114,8 @@ pub fn bake(file: &GltfFile, opts: &BakeOptions) -> Result<BakedClip, IoError> {
         positions,
     )
     .map_err(|e| IoError::sequence(&file.path, e))?;
+    // the playback rate, where the frames are evenly spaced in time
+    let seq = seq.with_frame_rate(frame_rate(&b.times));
     Ok(BakedClip {
         source: file.path.clone(),
         clip_index: b.clip_index,

@@ -2,11 +2,17 @@
 
 An animated mesh is F frames of V vertex positions over one fixed set of faces. dynmesh
 stores the faces once and codes the motion frame by frame with connectivity-guided
-predictive coding (Stefanoski and Ostermann, 2006). By default every decoded coordinate
-is within one quantisation step of the input (rate-distortion optimisation: the encoder
-may take a residual's index one step towards zero where that saves more bits than it
-costs in squared error); with ``rdo=False`` within ``step/2`` (plus float32 rounding in
+predictive coding (Stefanoski and Ostermann, 2006), in streams of format 1.0. By
+default every decoded coordinate is within one quantisation step of the input
+(rate-distortion optimisation: the encoder may take a residual's index one step towards
+zero where that saves more bits than it costs in squared error); with ``rdo=False`` or
+``profile="paper"`` (the paper's own setup) within ``step/2`` (plus float32 rounding in
 both cases). :func:`evaluate` reports the bound as ``"error_bound"``.
+
+A key frame (every :data:`DEFAULT_KEYFRAME_INTERVAL` by default, a number of seconds
+such as ``"5s"`` at ``frame_rate``, :data:`DEFAULT_FRAME_RATE` = 30 fps when none is
+given; or as ``keyframe_interval`` says) starts a segment decoded on its own:
+:meth:`Decoder.seek` and ``decoder[i]`` decode from the key frame at or before frame i.
 
 Positions are ndarrays of shape (frames, vertices, 3), float32 or float64 (converted to
 float32); faces are an (faces, 3) integer ndarray or a list of polygons. Decoded faces
@@ -25,6 +31,8 @@ from __future__ import annotations
 from typing import Any, Iterable, Optional, Sequence
 
 from ._native import (
+    DEFAULT_FRAME_RATE,
+    DEFAULT_KEYFRAME_INTERVAL,
     DecodeError,
     Decoder,
     DynmeshError,
@@ -40,6 +48,8 @@ from ._native import (
 )
 
 __all__ = [
+    "DEFAULT_FRAME_RATE",
+    "DEFAULT_KEYFRAME_INTERVAL",
     "DecodeError",
     "Decoder",
     "DynmeshError",
@@ -60,7 +70,6 @@ __all__ = [
 #: The predictor names ``encode`` accepts (besides ``"auto"``).
 PREDICTORS = (
     "mvrot-fast",
-    "mvrot",
     "mvavg",
     "mvavg2",
     "angle",
@@ -90,19 +99,23 @@ def sweep(
     bits: Iterable[int] = range(6, 17),
     predictors: Sequence[str] = ("auto", "mvavg", "angle"),
     *,
-    auto_predictors: Sequence[str] = ("mvavg", "mvavg2", "mvrot-fast"),
-    spatial: str = "multi-parallelogram",
-    rdo: bool = True,
+    profile: str = "default",
+    auto_predictors: Optional[Sequence[str]] = None,
+    spatial: Optional[str] = None,
+    rdo: Optional[bool] = None,
+    **options: Any,
 ) -> list[dict[str, Any]]:
     """Evaluates every predictor at every bit depth, for rate-distortion curves.
 
     Calls :func:`evaluate` for each pair of a name of ``predictors`` (``"auto"`` or
     one of :data:`PREDICTORS`) and a value of ``bits``, and returns the result dicts
     in that order, each with two more keys: ``"predictor"`` (the name: the label
-    :func:`plot_rd` groups by) and ``"bits"``. ``auto_predictors`` is the candidate
-    set of ``"auto"``; ``spatial`` the first-frame predictor; ``rdo`` turns
-    rate-distortion optimised quantisation on (the default) or off, as for
-    :func:`evaluate`.
+    :func:`plot_rd` groups by) and ``"bits"``. ``profile`` is the encoder profile
+    (``"default"`` or ``"paper"``); ``auto_predictors`` the candidate set of
+    ``"auto"``, ``spatial`` the key-frame predictor and ``rdo`` rate-distortion
+    optimised quantisation, each None for the profile's; any other keyword
+    (``keyframe_interval``, ``frame_rate``, ``residual_coding``, ...) goes to
+    :func:`evaluate` as it is.
 
     The positions are converted to a C-contiguous float32 array once, up front.
     """
@@ -119,10 +132,12 @@ def sweep(
                 positions,
                 faces,
                 bits=b,
+                profile=profile,
                 predictor=name,
-                predictors=list(auto_predictors),
+                predictors=None if auto_predictors is None else list(auto_predictors),
                 spatial=spatial,
                 rdo=rdo,
+                **options,
             )
             r["predictor"] = name
             r["bits"] = b

@@ -1,21 +1,29 @@
 """Type stubs of the dynmesh package (the native module and the Python helpers)."""
 
 import os
-from typing import Any, Iterable, Iterator, Literal, Optional, Sequence, Union
+from typing import Any, Iterable, Iterator, Literal, Optional, Sequence, SupportsIndex, Union, overload
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
 
+#: The key-frame interval ``keyframe_interval=None`` gives, as a string ("5s": seconds).
+DEFAULT_KEYFRAME_INTERVAL: str
+#: The frame rate key-frame intervals in seconds assume without ``frame_rate`` (30.0).
+DEFAULT_FRAME_RATE: float
+
 #: The predictor names ``encode`` accepts besides ``"auto"``.
 PREDICTORS: tuple[str, ...]
 
 PredictorName = Literal[
-    "auto", "mvrot-fast", "mvrot", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "multi-parallelogram", "average", "blend"
+    "auto", "mvrot-fast", "mvavg", "mvavg2", "angle", "elp", "parallelogram", "multi-parallelogram", "average"
 ]
 SpatialName = Literal["multi-parallelogram", "parallelogram", "average"]
-ResidualCodingName = Literal["rans-temporal", "rans-neighbour", "rans", "context", "v1"]
+ResidualCodingName = Literal["rans-temporal", "v1"]
+ProfileName = Literal["default", "paper"]
+#: A key-frame interval: "none", a number of frames (0: none), or "N" / "Ns" / "0.5s".
+KeyframeIntervalArg = Union[int, str]
 FormatName = Literal["obj", "off", "ply", "ply-binary", "ply-ascii", "pc2", "mdd", "dmc"]
 
 #: Positions: (frames, vertices, 3), float32 or float64.
@@ -47,37 +55,47 @@ def encode(
     bits: Optional[int] = None,
     step: Optional[float] = None,
     lossless: bool = False,
+    profile: ProfileName = "default",
     predictor: PredictorName = "auto",
-    predictors: Optional[Sequence[str]] = ("mvavg", "mvavg2", "mvrot-fast"),
-    spatial: SpatialName = "multi-parallelogram",
-    rdo: bool = True,
-    reference_window: int = 0,
-    residual_coding: ResidualCodingName = "rans-temporal",
-    lookahead: bool = True,
-    frame_groups: bool = True,
+    predictors: Optional[Sequence[str]] = None,
+    spatial: Optional[SpatialName] = None,
+    rdo: Optional[bool] = None,
+    reference_window: Optional[int] = None,
+    residual_coding: Optional[ResidualCodingName] = None,
+    lookahead: Optional[bool] = None,
+    keyframe_interval: Optional[KeyframeIntervalArg] = None,
+    index: bool = True,
+    frame_rate: Optional[float] = None,
 ) -> bytes:
-    """Compresses an animated mesh into a dynmesh stream.
+    """Compresses an animated mesh into a dynmesh stream (format 1.0).
 
-    At most one of bits (default 12), step and lossless. By default every decoded
-    coordinate is within one step of the input (rate-distortion optimisation: the
-    encoder may take a residual's index one step towards zero where that saves more
-    bits than it costs in squared error); with ``rdo=False`` within step/2 (plus
-    float32 rounding in both cases). ``residual_coding`` picks the residuals' entropy
-    coding: the default ``"rans-temporal"`` is bitstream version 10's,
-    ``"rans-neighbour"`` that of versions 4 to 9. ``lookahead`` (the default)
-    lets "auto" code the next frame after each of a small frame's two closest trials
-    and keep the smaller pair; ``False`` chooses frame by frame. ``frame_groups`` (the
-    default) puts the frames in FGRP chunks of up to 16 KiB (bitstream version 11);
-    ``False`` writes one FRAM chunk per frame, as version 10 and earlier (the paper's
-    ``"v1"`` and lossless streams always do). Raises ValueError, TypeError or
-    EncodeError.
+    At most one of bits (default 12), step and lossless. ``profile`` is "default"
+    (auto over mvavg, mvavg2 and mvrot-fast, multi-parallelogram key frames, rANS
+    residuals with shifts, rate-distortion optimisation, long-term references,
+    look-ahead) or "paper" (the paper's setup: auto over angle and mvavg,
+    parallelogram key frames, the order-0 "v1" residual coding, nearest-index
+    rounding, the previous frame only). The options that default to None take the
+    profile's value; any other value overrides it. With the default profile every
+    decoded coordinate is within one step of the input; with ``rdo=False`` or the
+    paper's profile within step/2 (plus float32 rounding in both cases).
+    ``keyframe_interval``: None (``DEFAULT_KEYFRAME_INTERVAL``), "none", a number
+    of frames or "Ns" seconds at ``frame_rate`` (``DEFAULT_FRAME_RATE`` when None);
+    each key frame starts a segment that ``Decoder.seek`` jumps to. ``index=False``
+    leaves out the seek index (written only when there are several key frames). ``frame_rate`` (frames per second) is stored in the stream. Raises
+    ValueError, TypeError or EncodeError.
     """
 
 def decode(data: BytesLike) -> tuple[npt.NDArray[np.float32], FacesOut]:
     """Decodes a stream into (positions (F, V, 3) float32, faces). Raises DecodeError."""
 
 class Decoder(Iterator[npt.NDArray[np.float32]]):
-    """Streaming decoder: iterating yields one (V, 3) float32 array per frame."""
+    """Streaming decoder: iterating yields one (V, 3) float32 array per frame.
+
+    ``seek(i)`` makes the next iteration yield frame i; ``decoder[i]`` returns frame i
+    ((V, 3) float32) and ``decoder[a:b:c]`` the frames selected ((n, V, 3) float32),
+    decoded from the key frame at or before them: the same bits as iterating.
+    Negative indices count from the end; out of range is an IndexError.
+    """
 
     def __init__(self, data: BytesLike) -> None: ...
     @property
@@ -104,6 +122,21 @@ class Decoder(Iterator[npt.NDArray[np.float32]]):
     @property
     def last_predictor(self) -> Optional[str]:
         """The predictor of the last decoded frame."""
+    @property
+    def frame_rate(self) -> Optional[float]:
+        """The playback rate in frames per second stored in the stream, or None."""
+    @property
+    def keyframe_interval(self) -> int:
+        """Frames from one key frame to the next (0: frame 0 is the only key frame)."""
+    def seek(self, i: int) -> None:
+        """Makes the next iteration yield frame ``i`` (negative: from the end).
+
+        Raises IndexError when out of range, DecodeError when the stream is bad.
+        """
+    @overload
+    def __getitem__(self, i: SupportsIndex) -> npt.NDArray[np.float32]: ...
+    @overload
+    def __getitem__(self, i: slice) -> npt.NDArray[np.float32]: ...
     def __len__(self) -> int: ...
     def __iter__(self) -> "Decoder": ...
     def __next__(self) -> npt.NDArray[np.float32]: ...
@@ -115,20 +148,24 @@ def evaluate(
     bits: Optional[int] = None,
     step: Optional[float] = None,
     lossless: bool = False,
+    profile: ProfileName = "default",
     predictor: PredictorName = "auto",
-    predictors: Optional[Sequence[str]] = ("mvavg", "mvavg2", "mvrot-fast"),
-    spatial: SpatialName = "multi-parallelogram",
-    rdo: bool = True,
-    reference_window: int = 0,
-    residual_coding: ResidualCodingName = "rans-temporal",
-    lookahead: bool = True,
-    frame_groups: bool = True,
+    predictors: Optional[Sequence[str]] = None,
+    spatial: Optional[SpatialName] = None,
+    rdo: Optional[bool] = None,
+    reference_window: Optional[int] = None,
+    residual_coding: Optional[ResidualCodingName] = None,
+    lookahead: Optional[bool] = None,
+    keyframe_interval: Optional[KeyframeIntervalArg] = None,
+    index: bool = True,
+    frame_rate: Optional[float] = None,
 ) -> dict[str, Any]:
     """Encodes and decodes in memory; the metrics of ``dynmesh eval --json`` as a dict.
 
     Among them ``"error_bound"``: every coordinate decodes within this of its input
     (before float32 rounding): the step with rdo, step/2 with ``rdo=False``, 0 when
-    lossless.
+    lossless; ``"key_frames"``, ``"keyframe_interval"`` (frames, 0 for none) and
+    ``"bytes_index"`` (the seek index).
     """
 
 def read(path: PathLike, mesh: Optional[PathLike] = None) -> tuple[npt.NDArray[np.float32], FacesOut]:
@@ -151,11 +188,16 @@ def sweep(
     bits: Iterable[int] = ...,
     predictors: Sequence[str] = ("auto", "mvavg", "angle"),
     *,
-    auto_predictors: Sequence[str] = ("mvavg", "mvavg2", "mvrot-fast"),
-    spatial: SpatialName = "multi-parallelogram",
-    rdo: bool = True,
+    profile: ProfileName = "default",
+    auto_predictors: Optional[Sequence[str]] = None,
+    spatial: Optional[SpatialName] = None,
+    rdo: Optional[bool] = None,
+    **options: Any,
 ) -> list[dict[str, Any]]:
-    """``evaluate`` for every predictor and bit depth; each dict gains predictor and bits."""
+    """``evaluate`` for every predictor and bit depth; each dict gains predictor and bits.
+
+    Other keywords go to ``evaluate`` as they are.
+    """
 
 def plot_rd(
     results: Iterable[dict[str, Any]],

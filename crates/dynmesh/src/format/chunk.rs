@@ -9,12 +9,21 @@ use crate::error::DecodeError;
 pub const HEAD: [u8; 4] = *b"HEAD";
 /// The connectivity chunk.
 pub const CONN: [u8; 4] = *b"CONN";
-/// One frame.
-pub const FRAM: [u8; 4] = *b"FRAM";
-/// One or more frames (bitstream version 11, `HEAD` flags bit 3; [`super::frame_group`]).
+/// One or more frames ([`super::frame_group`]).
 pub const FGRP: [u8; 4] = *b"FGRP";
-/// The end of the stream.
+/// The seek index ([`super::index`]).
+pub const SIDX: [u8; 4] = *b"SIDX";
+/// The end of the stream (with the seek index's offset when there is one).
 pub const DEND: [u8; 4] = *b"DEND";
+
+/// The largest payload of an ancillary chunk (spec section 2).
+pub const MAX_ANCILLARY: usize = 1 << 20;
+
+/// True for an ancillary chunk type (first letter lowercase): a decoder that does not
+/// know it checks its CRC and skips it.
+pub fn is_ancillary(kind: [u8; 4]) -> bool {
+    kind[0].is_ascii_lowercase()
+}
 
 /// Bytes of framing around every payload.
 pub const OVERHEAD: usize = 12;

@@ -1,14 +1,11 @@
-//! The `CONN` chunk of bitstream version 2 with `conn_coding = 1`: a cut-border /
-//! Edgebreaker coder (symbols C, R, L, E, S, M over an active boundary loop, range coded
-//! with adaptive models, context = previous symbol), with a fallback list for the faces
-//! that are not part of an oriented 2-manifold, and a separately coded order section
-//! that restores the input's vertex and face order. `spec/README.md` section 4.2 is the
-//! normative description; this file follows it step by step.
-//!
-//! Bitstream version 3's `conn_coding = 2` ([`Variant::V2`], spec section 4.2.7) is the
-//! same machine whose symbol contexts are degree-driven: whether the previous symbol
-//! was C, whether the active loop has three nodes, and how many triangles the two gate
-//! vertices have so far.
+//! The compressed `CONN` chunk (`conn_coding = 1`): a cut-border / Edgebreaker coder
+//! (symbols C, R, L, E, S, M over an active boundary loop, range coded with adaptive
+//! models whose contexts are degree-driven: whether the previous symbol was C, whether
+//! the active loop has three nodes, and how many triangles the gate vertices have so
+//! far), with a fallback list for the faces that are not part of an oriented
+//! 2-manifold, and a separately coded order section that restores the input's vertex
+//! and face order. `spec/README.md` section 4.2 is the normative description; this file
+//! follows it step by step.
 //!
 //! Encoder outline ([`write`]):
 //! 1. Faces are split: a face joins the *manifold part* when it repeats no vertex and
@@ -30,16 +27,6 @@ use crate::sequence::Connectivity;
 
 const NONE: u32 = u32::MAX;
 
-/// Which `conn_coding` a payload uses: 1 (bitstream version 2) or 2 (version 3,
-/// degree-driven symbol contexts). Both share the loop machine of spec section 4.2.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Variant {
-    /// `conn_coding = 1`.
-    V1,
-    /// `conn_coding = 2`.
-    V2,
-}
-
 /// Loop-machine symbols.
 const SYM_C: usize = 0;
 const SYM_R: usize = 1;
@@ -51,7 +38,7 @@ const SYMBOLS: usize = 6;
 
 /// Payload flag: the manifold part has polygons (diagonal bits are coded).
 const FLAG_POLYGONS: u64 = 1;
-/// Payload flag (`conn_coding = 2` only): the order section is empty and every value it
+/// Payload flag: the order section is empty and every value it
 /// would hold is 0 (vertices in order of first slot, faces in decoding order, no
 /// rotation).
 const FLAG_CANONICAL: u64 = 2;
@@ -78,9 +65,6 @@ pub struct Encoded {
     /// For every input vertex, its index in the decoded sequence (identity when
     /// `reorder` is false).
     pub new_index: Vec<u32>,
-    /// The decoding order of the faces: the k-th face the decoder produces is face
-    /// `face_order[k]` of `connectivity` (see [`read_with_order`]).
-    pub face_order: Vec<u32>,
     /// Accounting.
     pub stats: ConnStats,
 }
@@ -128,12 +112,9 @@ impl Gamma {
 
 /// The models of the structure section.
 struct Models {
-    variant: Variant,
-    /// `conn_coding = 1`: one model per previous symbol
-    symbol: Vec<AdaptiveModel>,
-    /// `conn_coding = 2`: mixed count tables
+    /// mixed count tables
     mix: Mix,
-    /// `conn_coding = 2`: offsets below [`OFFSET_ESCAPE`], and the escape
+    /// offsets below [`OFFSET_ESCAPE`], and the escape
     offset_small: AdaptiveModel,
     dummy: [AdaptiveModel; 2],
     offset: Gamma,
@@ -144,15 +125,9 @@ struct Models {
 }
 
 impl Models {
-    fn new(variant: Variant) -> Self {
-        let (contexts, mix) = match variant {
-            Variant::V1 => (SYMBOLS + 1, Mix::new(0, 0)),
-            Variant::V2 => (0, Mix::new(V2_FINE * V2_CONTEXTS, V2_CONTEXTS)),
-        };
+    fn new() -> Self {
         Models {
-            variant,
-            symbol: (0..contexts).map(|_| AdaptiveModel::new(SYMBOLS)).collect(),
-            mix,
+            mix: Mix::new(V2_FINE * V2_CONTEXTS, V2_CONTEXTS),
             offset_small: AdaptiveModel::new(OFFSET_ESCAPE + 1),
             dummy: [AdaptiveModel::new(2), AdaptiveModel::new(2)],
             offset: Gamma::new(),
@@ -164,62 +139,41 @@ impl Models {
     }
 
     /// Codes a loop-machine symbol; `prev` is the component's previous symbol
-    /// (`SYMBOLS` before its first) and `g` what `conn_coding = 2` looks at.
+    /// (`SYMBOLS` before its first) and `g` what the contexts look at.
     fn put_symbol(&mut self, enc: &mut RangeEncoder, prev: usize, g: Gate, sym: usize) {
-        match self.variant {
-            Variant::V1 => enc.encode_symbol(&mut self.symbol[prev], sym),
-            Variant::V2 => {
-                let (k, f) = v2_contexts(prev, g);
-                let mut model = self.mix.model(f, k);
-                enc.encode_symbol(&mut model, sym);
-                self.mix.update(f, k, sym);
-            }
-        }
+        let (k, f) = v2_contexts(prev, g);
+        let mut model = self.mix.model(f, k);
+        enc.encode_symbol(&mut model, sym);
+        self.mix.update(f, k, sym);
     }
 
     /// Decodes what [`put_symbol`](Self::put_symbol) coded.
     fn get_symbol(&mut self, dec: &mut RangeDecoder<'_>, prev: usize, g: Gate) -> usize {
-        match self.variant {
-            Variant::V1 => dec.decode_symbol(&mut self.symbol[prev]),
-            Variant::V2 => {
-                let (k, f) = v2_contexts(prev, g);
-                let mut model = self.mix.model(f, k);
-                let sym = dec.decode_symbol(&mut model);
-                self.mix.update(f, k, sym);
-                sym
-            }
-        }
+        let (k, f) = v2_contexts(prev, g);
+        let mut model = self.mix.model(f, k);
+        let sym = dec.decode_symbol(&mut model);
+        self.mix.update(f, k, sym);
+        sym
     }
 
-    /// Codes an S or M offset: a gamma number (`conn_coding = 1`), or a symbol of
-    /// `offset_small` for values below [`OFFSET_ESCAPE`] and else the escape followed
-    /// by a gamma number of the excess (`conn_coding = 2`).
+    /// Codes an S or M offset: a symbol of `offset_small` for values below
+    /// [`OFFSET_ESCAPE`], else the escape followed by a gamma number of the excess.
     fn put_offset(&mut self, enc: &mut RangeEncoder, v: u64) {
-        match self.variant {
-            Variant::V1 => self.offset.put(enc, v),
-            Variant::V2 => {
-                if v < OFFSET_ESCAPE as u64 {
-                    enc.encode_symbol(&mut self.offset_small, v as usize);
-                } else {
-                    enc.encode_symbol(&mut self.offset_small, OFFSET_ESCAPE);
-                    self.offset.put(enc, v - OFFSET_ESCAPE as u64);
-                }
-            }
+        if v < OFFSET_ESCAPE as u64 {
+            enc.encode_symbol(&mut self.offset_small, v as usize);
+        } else {
+            enc.encode_symbol(&mut self.offset_small, OFFSET_ESCAPE);
+            self.offset.put(enc, v - OFFSET_ESCAPE as u64);
         }
     }
 
     /// Decodes what [`put_offset`](Self::put_offset) coded.
     fn get_offset(&mut self, dec: &mut RangeDecoder<'_>) -> u64 {
-        match self.variant {
-            Variant::V1 => self.offset.get(dec),
-            Variant::V2 => {
-                let v = dec.decode_symbol(&mut self.offset_small);
-                if v < OFFSET_ESCAPE {
-                    v as u64
-                } else {
-                    self.offset.get(dec).saturating_add(OFFSET_ESCAPE as u64)
-                }
-            }
+        let v = dec.decode_symbol(&mut self.offset_small);
+        if v < OFFSET_ESCAPE {
+            v as u64
+        } else {
+            self.offset.get(dec).saturating_add(OFFSET_ESCAPE as u64)
         }
     }
 }
@@ -344,13 +298,9 @@ impl Mix {
 }
 
 /// The rotation model of a triangle face whose corners (before rotation) have vertex
-/// indices `v`: 0 in `conn_coding = 1`; in `conn_coding = 2` the first position of the
-/// smallest index (spec 4.2.7).
-fn rotation_context(variant: Variant, v: [u32; 3]) -> usize {
-    match variant {
-        Variant::V1 => 0,
-        Variant::V2 => (0..3).fold(0, |b, i| if v[i] < v[b] { i } else { b }),
-    }
+/// indices `v`: the first position of the smallest index (spec 4.2.6).
+fn rotation_context(v: [u32; 3]) -> usize {
+    (0..3).fold(0, |b, i| if v[i] < v[b] { i } else { b })
 }
 
 /// The models of the order section.
@@ -711,7 +661,8 @@ fn decode_machine(
     Ok(Machine { tris, dummy })
 }
 
-/// Parses a `conn_coding = 1` `CONN` payload (bitstream version 2 and later).
+/// Parses a compressed `CONN` payload: `face_count` faces of `corner_count` corners in
+/// total, every index below `vertex_count`.
 pub fn read(
     payload: &[u8],
     offset: usize,
@@ -719,55 +670,9 @@ pub fn read(
     corner_count: u32,
     vertex_count: u32,
 ) -> Result<Connectivity, DecodeError> {
-    read_variant(
-        payload,
-        offset,
-        face_count,
-        corner_count,
-        vertex_count,
-        Variant::V1,
-    )
-}
-
-/// Parses a compressed `CONN` payload of either variant (`conn_coding = 2` in bitstream
-/// version 3 and later).
-pub fn read_variant(
-    payload: &[u8],
-    offset: usize,
-    face_count: u32,
-    corner_count: u32,
-    vertex_count: u32,
-    variant: Variant,
-) -> Result<Connectivity, DecodeError> {
-    read_with_order(
-        payload,
-        offset,
-        face_count,
-        corner_count,
-        vertex_count,
-        variant,
-    )
-    .map(|(c, _)| c)
-}
-
-/// [`read_variant`], also returning the faces' decoding order (spec section 4.2.6) as
-/// a permutation of the decoded face list: entry k is the index of the k-th face the
-/// machine produced, the manifold faces in the order of their first triangle, then the
-/// fallback faces in their coded order (the decoding-order traversal, spec 5.1).
-pub fn read_with_order(
-    payload: &[u8],
-    offset: usize,
-    face_count: u32,
-    corner_count: u32,
-    vertex_count: u32,
-    variant: Variant,
-) -> Result<(Connectivity, Vec<u32>), DecodeError> {
     let mut r = ByteReader::new(payload, offset, "CONN");
     let flags = r.varint()?;
-    let known = match variant {
-        Variant::V1 => FLAG_POLYGONS,
-        Variant::V2 => FLAG_POLYGONS | FLAG_CANONICAL,
-    };
+    let known = FLAG_POLYGONS | FLAG_CANONICAL;
     if flags & !known != 0 {
         return Err(fmt_err(format!("unknown CONN flags {flags}"), offset));
     }
@@ -796,7 +701,7 @@ pub fn read_with_order(
 
     // section A: structure
     let mut dec = RangeDecoder::new(a);
-    let mut m = Models::new(variant);
+    let mut m = Models::new();
     let machine = decode_machine(&mut dec, &mut m, slots, triangles, components).map_err(bad_a)?;
     let real: Vec<bool> = machine
         .tris
@@ -917,7 +822,7 @@ pub fn read_with_order(
             0
         } else if n == 3 {
             let v = [0, 1, 2].map(|i| map[cycle[i] as usize]);
-            dec.decode_symbol(&mut o.rotation3[rotation_context(variant, v)]) as u64
+            dec.decode_symbol(&mut o.rotation3[rotation_context(v)]) as u64
         } else {
             o.rotation.get(&mut dec)
         };
@@ -933,9 +838,8 @@ pub fn read_with_order(
     }
     let mut fallback = fallback.faces();
     let mut c = Connectivity::with_capacity(face_count as usize, corner_count as usize);
-    let mut order: Vec<u32> = positions.iter().map(|&p| p as u32).collect();
     let mut face = Vec::new();
-    for (i, &ci) in cycle_at.iter().enumerate() {
+    for &ci in &cycle_at {
         if ci != NONE {
             let (cycle, rot) = (cycles.face(ci as usize), rotations[ci as usize]);
             face.clear();
@@ -948,15 +852,12 @@ pub fn read_with_order(
             c.push_face(&face);
         } else {
             match fallback.next() {
-                Some(f) => {
-                    order.push(i as u32);
-                    c.push_face(f);
-                }
+                Some(f) => c.push_face(f),
                 None => return Err(bad_b("fewer faces than face_count".into())),
             }
         }
     }
-    Ok((c, order))
+    Ok(c)
 }
 
 // -------------------------------------------------------------------------------------
@@ -1371,16 +1272,6 @@ impl EncMachine<'_> {
 /// it (the caller then uses the simple coding); never for connectivities whose
 /// manifold part it can close, which is all of them in practice.
 pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Option<Encoded> {
-    write_variant(c, vertex_count, reorder, Variant::V1)
-}
-
-/// Like [`write`], for either variant.
-pub fn write_variant(
-    c: &Connectivity,
-    vertex_count: usize,
-    reorder: bool,
-    variant: Variant,
-) -> Option<Encoded> {
     let face_count = u32::try_from(c.face_count()).ok()?;
     let corner_count = u32::try_from(c.corner_count()).ok()?;
     let vcount = u32::try_from(vertex_count).ok()?;
@@ -1405,7 +1296,7 @@ pub fn write_variant(
     };
     let budget = walk_budget(nt as u64);
     let mut enc = RangeEncoder::new();
-    let mut m = Models::new(variant);
+    let mut m = Models::new();
     let mut components = 0u64;
     for k in 0..nt {
         if em.done[k] || cl.face[k] == NONE {
@@ -1496,7 +1387,7 @@ pub fn write_variant(
     // order section
     let mut enc = RangeEncoder::new();
     let mut o = OrderModels::new();
-    let mut canonical = variant == Variant::V2;
+    let mut canonical = true;
     let mut prev: i64 = -1;
     for &w in &em.slot_wedge {
         let v = cl.vertex[w as usize];
@@ -1533,7 +1424,7 @@ pub fn write_variant(
         if n == 3 {
             let v = [0, 1, 2]
                 .map(|i| new_index[cl.vertex[em.slot_wedge[cycle[i] as usize] as usize] as usize]);
-            enc.encode_symbol(&mut o.rotation3[rotation_context(variant, v)], rot);
+            enc.encode_symbol(&mut o.rotation3[rotation_context(v)], rot);
         } else {
             o.rotation.put(&mut enc, rot as u64);
         }
@@ -1555,8 +1446,7 @@ pub fn write_variant(
     let payload = w.bytes;
 
     // the decoder must give exactly the intended connectivity
-    let (back, face_order) =
-        read_with_order(&payload, 0, face_count, corner_count, vcount, variant).ok()?;
+    let back = read(&payload, 0, face_count, corner_count, vcount).ok()?;
     let expect = if reorder {
         let mut e = Connectivity::with_capacity(c.face_count(), c.corner_count());
         let mut order: Vec<usize> = group_face.iter().map(|&f| f as usize).collect();
@@ -1592,7 +1482,6 @@ pub fn write_variant(
         payload,
         connectivity: back,
         new_index,
-        face_order,
     })
 }
 

@@ -1,17 +1,17 @@
-//! How frame payloads are put into chunks (spec `spec/README.md` sections 2 and 7.4).
-//!
-//! Up to version 10 every frame is a `FRAM` chunk of its own: 12 bytes of framing per
-//! frame, which is 2–8% of a small mesh's stream at low rates. From version 11 (`HEAD`
-//! flags bit 3) the frames travel in `FGRP` chunks instead:
+//! How frame payloads are put into chunks (spec `spec/README.md` section 7): the frames
+//! travel in `FGRP` chunks,
 //!
 //! ```text
-//! FGRP payload = count:varint  (length:varint  frame payload:u8[length]) * count
+//! FGRP payload = first:varint  count:varint  (length:varint  frame payload:u8[length]) * count
 //! ```
 //!
-//! Each frame payload is exactly what its `FRAM` chunk's payload would be. The CRC-32
-//! then covers a group; a streaming decoder returns a group's frames once the whole
-//! group has arrived. [`FrameWriter`] writes either layout; [`GroupCursor`] walks a
-//! group's frames for the decoder.
+//! `first` is the number of the group's first frame, so that a decoder that jumps to a
+//! group (seeking) knows where it is.
+//!
+//! The CRC-32 covers a group; a streaming decoder returns a group's frames once the
+//! whole group has arrived. A key frame always starts a group, so that a decoder can
+//! start at any key frame's group. [`FrameWriter`] writes the groups; [`GroupCursor`]
+//! walks a group's frames for the decoder.
 
 use super::bytes::{ByteReader, ByteWriter};
 use super::chunk::{self, write_chunk};
@@ -32,40 +32,43 @@ fn varint_len(v: usize) -> usize {
     bits.div_ceil(7) as usize
 }
 
-/// Writes frame payloads as chunks: one `FRAM` each, or (`grouped`) `FGRP` groups.
+/// Writes frame payloads as `FGRP` chunks.
 #[derive(Debug, Default)]
 pub struct FrameWriter {
-    grouped: bool,
     /// The chunks written so far.
     out: Vec<u8>,
     /// The open group: its frames' length varints and payloads (without the count).
     group: ByteWriter,
     group_frames: usize,
+    /// Frames pushed so far.
+    pushed: u64,
 }
 
 impl FrameWriter {
-    /// A writer of `FRAM` chunks, or of `FGRP` groups when `grouped`.
-    pub fn new(grouped: bool) -> Self {
-        FrameWriter {
-            grouped,
-            ..FrameWriter::default()
-        }
+    /// A writer with no frames yet.
+    pub fn new() -> Self {
+        FrameWriter::default()
+    }
+
+    /// Closes the open group, so that the next frame (a key frame) starts a group of
+    /// its own; returns where that group will start in [`FrameWriter::finish`]'s bytes.
+    pub fn start_segment(&mut self) -> usize {
+        self.close_group();
+        self.out.len()
     }
 
     /// Appends the next frame's payload.
     pub fn push(&mut self, payload: &[u8]) {
-        if !self.grouped {
-            write_chunk(&mut self.out, chunk::FRAM, payload);
-            return;
-        }
         let added = varint_len(payload.len()) + payload.len();
-        // (the count varint: at most 3 bytes for the frames a group of 64 KiB can hold)
-        if self.group_frames > 0 && self.group.bytes.len() + added + 3 > GROUP_TARGET_BYTES {
+        // (the count varint: at most 3 bytes for the frames a group of 64 KiB can hold;
+        // the first frame's number at most 5)
+        if self.group_frames > 0 && self.group.bytes.len() + added + 8 > GROUP_TARGET_BYTES {
             self.close_group();
         }
         self.group.varint(payload.len() as u64);
         self.group.bytes.extend_from_slice(payload);
         self.group_frames += 1;
+        self.pushed += 1;
     }
 
     fn close_group(&mut self) {
@@ -73,6 +76,7 @@ impl FrameWriter {
             return;
         }
         let mut payload = ByteWriter::default();
+        payload.varint(self.pushed - self.group_frames as u64);
         payload.varint(self.group_frames as u64);
         payload.bytes.extend_from_slice(&self.group.bytes);
         write_chunk(&mut self.out, chunk::FGRP, &payload.bytes);
@@ -97,23 +101,36 @@ pub struct GroupCursor {
     pos: usize,
     /// Frames left in the group.
     left: u64,
+    /// The group's first frame.
+    first: u64,
 }
 
 impl GroupCursor {
-    /// Reads a group's count from its `payload` (at stream offset `offset`), for a
-    /// chunk of `chunk_bytes` bytes; `frames_left` frames remain in the stream.
+    /// Reads a group's first frame and count from its `payload` (at stream offset
+    /// `offset`), for a chunk of `chunk_bytes` bytes; its first frame must be `first`
+    /// (`None`: any), and `frames_left` frames remain in the segment (a group never
+    /// reaches past the next key frame).
     pub fn open(
         payload: &[u8],
         offset: usize,
         chunk_bytes: usize,
+        first: Option<u64>,
         frames_left: u64,
     ) -> Result<GroupCursor, DecodeError> {
         let mut r = ByteReader::new(payload, offset, "an FGRP chunk");
+        let found = r.varint()?;
+        if let Some(first) = first.filter(|&f| f != found) {
+            return Err(DecodeError::Format {
+                what: format!("frame group starts at frame {found}; frame {first} expected"),
+                offset,
+            });
+        }
         let count = r.varint()?;
         if count == 0 || count > frames_left {
             return Err(DecodeError::Format {
                 what: format!(
-                    "frame group of {count} frames where {frames_left} remain (at least 1)"
+                    "frame group of {count} frames where {frames_left} remain before the \
+                     next key frame or the end (at least 1)"
                 ),
                 offset,
             });
@@ -131,6 +148,7 @@ impl GroupCursor {
             chunk_bytes,
             pos: r.offset() - offset,
             left: count,
+            first: found,
         })
     }
 
@@ -181,6 +199,11 @@ impl GroupCursor {
     pub fn done(&self) -> bool {
         self.left == 0
     }
+
+    /// The group's first frame, as the group states it.
+    pub fn first_frame(&self) -> u64 {
+        self.first
+    }
 }
 
 /// The frames of an `FGRP` chunk's `payload` (at stream offset `offset`), as stream
@@ -190,7 +213,7 @@ pub fn frames_in_group(
     payload: &[u8],
     offset: usize,
 ) -> Result<Vec<(usize, usize, usize)>, DecodeError> {
-    let mut g = GroupCursor::open(payload, offset, 0, u64::MAX)?;
+    let mut g = GroupCursor::open(payload, offset, 0, None, u64::MAX)?;
     let mut out = Vec::new();
     while !g.done() {
         let field = offset + g.pos;
@@ -230,9 +253,9 @@ mod tests {
 
     #[test]
     fn groups_fill_to_the_target_and_read_back_in_order() {
-        // 40 frames of 1000 bytes: 16 to a group (16 × 1002 + 1 <= 16384), so 3 groups
+        // 40 frames of 1000 bytes: 16 to a group (16 × 1002 + 8 <= 16384), so 3 groups
         let frames: Vec<Vec<u8>> = (0..40u8).map(|i| vec![i; 1000]).collect();
-        let mut w = FrameWriter::new(true);
+        let mut w = FrameWriter::new();
         for f in &frames {
             w.push(f);
         }
@@ -249,53 +272,65 @@ mod tests {
             }
         }
         assert_eq!(back, frames);
-        // ungrouped: one FRAM each, the payloads as they are
-        let mut w = FrameWriter::new(false);
-        for f in &frames[..3] {
-            w.push(f);
-        }
-        let cs = chunks(&w.finish());
-        assert_eq!(cs.len(), 3);
-        assert!(cs
-            .iter()
-            .zip(&frames)
-            .all(|((k, p), f)| *k == chunk::FRAM && p == f));
+    }
+
+    #[test]
+    fn a_segment_starts_a_group_and_reports_where() {
+        let mut w = FrameWriter::new();
+        assert_eq!(w.start_segment(), 0);
+        w.push(&[1; 10]);
+        w.push(&[2; 10]);
+        let at = w.start_segment();
+        w.push(&[3; 10]);
+        // (an empty group is never written)
+        assert_eq!(w.start_segment(), at + chunk::OVERHEAD + 2 + 11);
+        let bytes = w.finish();
+        let cs = chunks(&bytes);
+        let firsts_counts: Vec<[u8; 2]> = cs.iter().map(|(_, p)| [p[0], p[1]]).collect();
+        assert_eq!(firsts_counts, [[0, 2], [2, 1]]);
+        assert_eq!(&bytes[at..at + 4], b"FGRP");
+        assert_eq!(at, chunk::OVERHEAD + 2 + 22);
     }
 
     #[test]
     fn a_frame_beyond_the_target_is_a_group_of_its_own() {
-        let mut w = FrameWriter::new(true);
+        let mut w = FrameWriter::new();
         w.push(&[1; 10]);
         w.push(&vec![2; GROUP_TARGET_BYTES * 5]);
         w.push(&[3; 10]);
         let cs = chunks(&w.finish());
-        let counts: Vec<u8> = cs.iter().map(|(_, p)| p[0]).collect();
+        let counts: Vec<u8> = cs.iter().map(|(_, p)| p[1]).collect();
         assert_eq!(counts, [1, 1, 1]);
         assert!(frames_in_group(&cs[1].1, 0).is_ok());
     }
 
     #[test]
     fn malformed_groups_are_refused() {
-        let mut g = GroupCursor::open(&[2, 1, 7, 1, 8], 0, 0, 2).unwrap();
-        assert_eq!(g.next_frame(&[2, 1, 7, 1, 8], 0, 16).unwrap(), (2, 1));
-        assert_eq!(g.next_frame(&[2, 1, 7, 1, 8], 0, 16).unwrap(), (4, 1));
+        let g2 = [0, 2, 1, 7, 1, 8];
+        let mut g = GroupCursor::open(&g2, 0, 0, Some(0), 2).unwrap();
+        assert_eq!(g.next_frame(&g2, 0, 16).unwrap(), (3, 1));
+        assert_eq!(g.next_frame(&g2, 0, 16).unwrap(), (5, 1));
         assert!(g.done());
-        // no frames, more frames than remain, an empty payload
-        assert!(GroupCursor::open(&[0], 0, 0, 5).is_err());
-        assert!(GroupCursor::open(&[3, 0, 0, 0], 0, 0, 2).is_err());
-        assert!(GroupCursor::open(&[], 0, 0, 2).is_err());
+        // another first frame than expected
+        assert!(GroupCursor::open(&g2, 0, 0, Some(4), 2).is_err());
+        assert!(GroupCursor::open(&[4, 2, 1, 7, 1, 8], 0, 0, None, 2).is_ok());
+        // no frames, more frames than remain (in the segment), an empty payload
+        assert!(GroupCursor::open(&[0, 0], 0, 0, None, 5).is_err());
+        assert!(GroupCursor::open(&[0, 3, 0, 0, 0], 0, 0, None, 2).is_err());
+        assert!(GroupCursor::open(&[], 0, 0, None, 2).is_err());
+        assert!(GroupCursor::open(&[0], 0, 0, None, 2).is_err());
         // a length past the payload or above the frame bound; bytes after the last frame
-        let mut g = GroupCursor::open(&[1, 5, 0], 0, 0, 1).unwrap();
-        assert!(g.next_frame(&[1, 5, 0], 0, 16).is_err());
-        let mut g = GroupCursor::open(&[1, 2, 0, 0], 0, 0, 1).unwrap();
-        assert!(g.next_frame(&[1, 2, 0, 0], 0, 1).is_err());
-        let mut g = GroupCursor::open(&[1, 1, 0, 9], 0, 0, 1).unwrap();
-        assert!(g.next_frame(&[1, 1, 0, 9], 0, 16).is_err());
+        let mut g = GroupCursor::open(&[0, 1, 5, 0], 0, 0, None, 1).unwrap();
+        assert!(g.next_frame(&[0, 1, 5, 0], 0, 16).is_err());
+        let mut g = GroupCursor::open(&[0, 1, 2, 0, 0], 0, 0, None, 1).unwrap();
+        assert!(g.next_frame(&[0, 1, 2, 0, 0], 0, 1).is_err());
+        let mut g = GroupCursor::open(&[0, 1, 1, 0, 9], 0, 0, None, 1).unwrap();
+        assert!(g.next_frame(&[0, 1, 1, 0, 9], 0, 16).is_err());
         // a group of several frames above the bound
-        let mut big = vec![2u8];
+        let mut big = vec![0u8, 2];
         big.extend(std::iter::repeat_n(0u8, MAX_GROUP_BYTES));
-        assert!(GroupCursor::open(&big, 0, 0, 2).is_err());
-        big[0] = 1;
-        assert!(GroupCursor::open(&big, 0, 0, 2).is_ok());
+        assert!(GroupCursor::open(&big, 0, 0, None, 2).is_err());
+        big[1] = 1;
+        assert!(GroupCursor::open(&big, 0, 0, None, 2).is_ok());
     }
 }

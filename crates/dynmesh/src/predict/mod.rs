@@ -12,12 +12,10 @@
 //! - [`Stencil::Pair`] `{a, b}`: the midpoint / the midpoint's motion added to the
 //!   previous position (motion-vector averaging over `a`, `b`).
 
-mod adaptive;
 pub(crate) mod angle;
 pub(crate) mod linear;
 pub(crate) mod rotation;
 
-pub(crate) use adaptive::BlendState;
 pub use rotation::MAX_ROTATION_SUPPORT;
 
 use crate::traversal::Stencil;
@@ -36,26 +34,20 @@ pub enum Predictor {
     Mvavg = 4,
     /// The paper's non-linear angle-preserving predictor (its Fig. 2).
     Angle = 5,
-    /// Per-vertex weighted mean of angle and mvavg, weights inferred from past errors
-    /// (bitstream version 2, spec `spec/prediction-v2.md`).
-    Blend = 6,
     /// Second-order motion-vector averaging: mvavg plus the change, from frame `f - 2`
     /// to `f - 1`, of the vertex's offset from its coded neighbours' mean (smooth
-    /// deformation continues; bitstream version 6). Frames 2 and later, predicting
-    /// from the previous frame.
+    /// deformation continues). Frames 2 and later of a segment, predicting from the
+    /// previous frame.
     Mvavg2 = 7,
     /// Rotation-compensated motion-vector averaging: mvavg with the vertex's offset
     /// from its coded neighbours' mean turned by the rotation that best maps its wider
-    /// coded neighbourhood from the previous frame onto this one (bitstream version 7).
-    Mvrot = 8,
-    /// `mvrot` with a cheaper fit (bitstream version 8): the support's cross-covariance
-    /// from terms each vertex computes once a frame, and the rotation by one step of
-    /// inverse iteration from an upper bound of the eigenvalue instead of six matrix
-    /// squarings. About a third less decoding time than `mvrot`, for the same sizes
-    /// within about 1%.
+    /// coded neighbourhood from the reference frame onto this one, fitted from terms
+    /// each vertex computes once a frame, by one step of inverse iteration from an
+    /// upper bound of the eigenvalue. (Id 8 was a slower fit of the same rotation
+    /// before format 1.0.)
     MvrotFast = 9,
     /// The mean of all the vertex's parallelograms whose three vertices are coded
-    /// (bitstream version 9, the default's spatial predictor): one for every triangle
+    /// (the default's spatial predictor): one for every triangle
     /// around it with two coded corners whose edge lies on exactly one other triangle,
     /// with a coded third vertex, instead of the gate's triangle alone.
     MultiParallelogram = 10,
@@ -63,15 +55,13 @@ pub enum Predictor {
 
 impl Predictor {
     /// Every predictor, by id.
-    pub const ALL: [Predictor; 10] = [
+    pub const ALL: [Predictor; 8] = [
         Predictor::Parallelogram,
         Predictor::Average,
         Predictor::Elp,
         Predictor::Mvavg,
         Predictor::Angle,
-        Predictor::Blend,
         Predictor::Mvavg2,
-        Predictor::Mvrot,
         Predictor::MvrotFast,
         Predictor::MultiParallelogram,
     ];
@@ -94,9 +84,7 @@ impl Predictor {
             Predictor::Elp => "elp",
             Predictor::Mvavg => "mvavg",
             Predictor::Angle => "angle",
-            Predictor::Blend => "blend",
             Predictor::Mvavg2 => "mvavg2",
-            Predictor::Mvrot => "mvrot",
             Predictor::MvrotFast => "mvrot-fast",
             Predictor::MultiParallelogram => "multi-parallelogram",
         }
@@ -113,6 +101,11 @@ impl Predictor {
             self,
             Predictor::Parallelogram | Predictor::Average | Predictor::MultiParallelogram
         )
+    }
+
+    /// Every predictor's names, for messages: `parallelogram, average, ...`.
+    pub fn names() -> String {
+        Predictor::ALL.map(Predictor::name).join(", ")
     }
 
     /// True when the predictor reads the frame before the previous one too (so it
@@ -226,7 +219,7 @@ pub(crate) fn predict_temporal(
         ),
         Stencil::Gate { a, b, c } => match predictor {
             // (mvavg2 without the frame before the previous one: mvavg)
-            Predictor::Mvavg | Predictor::Mvavg2 | Predictor::Mvrot => motion(
+            Predictor::Mvavg | Predictor::Mvavg2 => motion(
                 linear::average(cur, s.neighbours),
                 linear::average(prev, s.neighbours),
                 v_prev,
@@ -240,6 +233,20 @@ pub(crate) fn predict_temporal(
                 [at(cur, a), at(cur, b), at(cur, c)],
             ),
         },
+    }
+}
+
+impl std::fmt::Display for Predictor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Predictor {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Predictor::from_name(s)
+            .ok_or_else(|| format!("unknown predictor {s:?} (one of {})", Predictor::names()))
     }
 }
 

@@ -212,58 +212,6 @@ fn flat_gate() -> Gate {
     )
 }
 
-#[test]
-fn mvrot_is_exact_under_rigid_motion() {
-    for (axis, angle) in [
-        ([0.0, 0.0, 1.0], 0.3),
-        ([1.0, 2.0, -0.5], 1.1),
-        ([0.3, -0.2, 0.9], 2.9),
-        ([1.0, 0.0, 0.0], 0.0),
-    ] {
-        let (p, c) = patch_and_turned(axis, angle);
-        // vertex 4 predicted from the others
-        let support = [0u32, 1, 2, 3, 5, 6, 7, 8];
-        let nb = [1u32, 3, 5];
-        let before = linear::average_of(&p, &nb);
-        let now = linear::average_of(&c, &nb);
-        let pred = rotation::predict(&p, &c, &support, now, before, p[4]);
-        assert!(
-            close(pred, c[4], 1e-12),
-            "{axis:?} {angle}: {pred:?} {:?}",
-            c[4]
-        );
-        // mvavg misses the turn
-        let mv = motion(now, before, p[4]);
-        assert!(angle == 0.0 || !close(mv, c[4], 1e-3));
-    }
-}
-
-#[test]
-fn mvrot_falls_back_to_mvavg_where_the_fit_is_degenerate() {
-    let (p, c) = (vec![[1.0, 2.0, 3.0]; 4], vec![[1.5, 2.0, 3.0]; 4]);
-    let (support, (now, before), v) = flat_gate();
-    // no spread
-    assert_eq!(
-        rotation::predict(&p, &c, &support, now, before, v),
-        motion(now, before, v)
-    );
-    // non-finite values and coordinates whose squares overflow
-    for bad in [f64::NAN, f64::INFINITY, 1e200] {
-        let mut q = p.clone();
-        q[1] = [bad, 0.0, 1.0];
-        let pred = rotation::predict(&q, &c, &support, now, before, v);
-        assert_eq!(pred, motion(now, before, v), "{bad}");
-    }
-    // collinear points: the turn about the line is unknown, but the prediction is
-    // finite and exact for points on the line
-    let (line, moved) = turned_line();
-    let nb = [0u32, 1, 2];
-    let b = linear::average_of(&line, &nb);
-    let n = linear::average_of(&moved, &nb);
-    let pred = rotation::predict(&line, &moved, &nb, n, b, line[3]);
-    assert!(close(pred, moved[3], 1e-9), "{pred:?} {:?}", moved[3]);
-}
-
 /// `mvrot-fast` for vertex `v` at `p[v]`, every vertex's moments taken about `origins`.
 fn fast(
     p: &[[f64; 3]],
@@ -312,9 +260,9 @@ fn mvrot_fast_is_exact_under_rigid_motion() {
 }
 
 #[test]
-fn mvrot_fast_stays_close_to_mvrot_on_deformed_patches() {
-    // a turned patch with a deformation of about a tenth of its spacing: the two fits
-    // differ, but both turn the offset by nearly the same rotation
+fn mvrot_fast_turns_with_deformed_patches() {
+    // a turned patch with a deformation of about a tenth of its spacing: the fit is no
+    // longer exact, but it still follows the turn
     let mut seed = 0x2545_f491_4f6c_dd1du64;
     let mut noise = || {
         seed ^= seed << 13;
@@ -333,10 +281,8 @@ fn mvrot_fast_stays_close_to_mvrot_on_deformed_patches() {
         let nb = [1u32, 3, 5];
         let before = linear::average_of(&p, &nb);
         let now = linear::average_of(&c, &nb);
-        let slow = rotation::predict(&p, &c, &support, now, before, p[4]);
         let quick = fast(&p, &c, &support, (now, before), p[4], (p[0], c[0]));
-        assert!(close(quick, slow, 0.02), "{quick:?} {slow:?}");
-        // and far better than mvavg's, which misses the turn
+        // far better than mvavg's, which misses the turn
         let mv = motion(now, before, p[4]);
         let err = |x: [f64; 3]| (0..3).map(|k| (x[k] - c[4][k]).abs()).fold(0.0, f64::max);
         assert!(err(quick) < 0.5 * err(mv), "{} {}", err(quick), err(mv));
@@ -370,7 +316,7 @@ fn mvrot_fast_falls_back_to_mvavg_where_the_fit_is_degenerate() {
         assert_eq!(pred, motion(now, before, v), "{bad}");
     }
     // collinear points: Horn's largest eigenvalue is double, the adjugate vanishes, and
-    // the prediction is mvavg's (mvrot's squarings pick some quaternion of the pair)
+    // the prediction is mvavg's
     let (line, moved) = turned_line();
     let nb = [0u32, 1, 2];
     let b = linear::average_of(&line, &nb);
