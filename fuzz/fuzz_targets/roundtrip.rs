@@ -6,7 +6,7 @@
 
 use arbitrary::Arbitrary;
 use dynmesh::{
-    decode, encode_with_stats, Connectivity, DecodeOptions, Decoder, EncodeOptions,
+    decode, Encoder, Connectivity, DecodeOptions, Decoder, EncodeOptions,
     KeyframeInterval, Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence,
 };
 use libfuzzer_sys::fuzz_target;
@@ -88,7 +88,7 @@ fuzz_target!(|input: Input| {
         index: !input.no_index,
         ..EncodeOptions::default()
     };
-    let Ok((bytes, stats)) = encode_with_stats(&seq, &options) else {
+    let Ok((bytes, stats)) = Encoder::new(&options).encode(&seq) else {
         return;
     };
     let back = decode(&bytes, &DecodeOptions::default()).expect("the encoder's own stream decodes");

@@ -33,7 +33,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use dynmesh::{
-    encode_with_stats, DecodeOptions, Decoder, EncodeOptions, Predictor, PredictorChoice, Sequence,
+    DecodeOptions, Decoder, EncodeOptions, Encoder, Predictor, PredictorChoice, Sequence,
 };
 
 struct Args {
@@ -183,8 +183,9 @@ fn threads_section(args: &Args) -> Result<(), String> {
             threads,
             ..EncodeOptions::default()
         };
-        let (bytes, stats) =
-            dynmesh::encode_with_stats(&seq, &with(1)).map_err(|e| e.to_string())?;
+        let (bytes, stats) = dynmesh::Encoder::new(&with(1))
+            .encode(&seq)
+            .map_err(|e| e.to_string())?;
         let two = dynmesh::encode(&seq, &with(2)).map_err(|e| e.to_string())?;
         if two != bytes {
             return Err(format!("{name}: two encoder threads wrote another stream"));
@@ -307,10 +308,12 @@ fn decode_section(args: &Args) -> Result<(), String> {
     for name in names {
         let seq = load(&args.data, name)?;
         let vf = (seq.vertex_count() * seq.frame_count()) as f64;
-        let (default_bytes, stats) =
-            encode_with_stats(&seq, &EncodeOptions::default()).map_err(|e| e.to_string())?;
-        let (paper_bytes, paper_stats) =
-            encode_with_stats(&seq, &paper_options()).map_err(|e| e.to_string())?;
+        let (default_bytes, stats) = Encoder::new(&EncodeOptions::default())
+            .encode(&seq)
+            .map_err(|e| e.to_string())?;
+        let (paper_bytes, paper_stats) = Encoder::new(&paper_options())
+            .encode(&seq)
+            .map_err(|e| e.to_string())?;
         let (lo, _) = seq.bounding_box();
         let peer = peer::MeshoptZstd::encode(&seq, lo.map(f64::from), stats.step)?;
         let sketch = speed_first::SpeedFirst::encode(&seq, stats.step);
@@ -450,7 +453,7 @@ fn scaling_section(args: &Args) -> Result<(), String> {
         ] {
             let mut coded = None;
             let te = median_secs(encode_reps(args.reps).min(3), || {
-                coded = dynmesh::encode_with_stats(&seq, &opts).ok();
+                coded = dynmesh::Encoder::new(&opts).encode(&seq).ok();
             });
             let Some((bytes, stats)) = coded else {
                 return Err(format!("encoding the {n} × {n} grid failed"));

@@ -108,8 +108,9 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
                 ..EncodeOptions::default()
             };
             let t = Instant::now();
-            let (bytes, stats) =
-                dynmesh::encode_with_stats(seq, &options).map_err(|e| e.to_string())?;
+            let (bytes, stats) = dynmesh::Encoder::new(&options)
+                .encode(seq)
+                .map_err(|e| e.to_string())?;
             let te = t.elapsed().as_secs_f64() * 1e3;
             let t = Instant::now();
             let back =

@@ -242,7 +242,9 @@ pub fn encode_sequence(
     options: &EncodeOptions,
 ) -> Result<(Vec<u8>, dynmesh::EncodeStats), String> {
     let mut progress = Progress::new("encoding frames", seq.frame_count() as u64);
-    dynmesh::encode_with_progress(seq, options, &mut |done| progress.set(done as u64))
+    dynmesh::Encoder::new(options)
+        .with_progress(&mut |done| progress.set(done as u64))
+        .encode(seq)
         .map_err(|e| e.to_string())
 }
 

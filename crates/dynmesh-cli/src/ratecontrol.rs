@@ -35,7 +35,9 @@ fn probe(
         residual_coding: rc,
         ..opts
     };
-    let enc = dynmesh::encode_with_stats(seq, &opts).map_err(|e| e.to_string())?;
+    let enc = dynmesh::Encoder::new(&opts)
+        .encode(seq)
+        .map_err(|e| e.to_string())?;
     let dec = dynmesh::decode(&enc.0, &DecodeOptions::default()).map_err(|e| e.to_string())?;
     let d = dynmesh::distortion(seq, &dec).ok_or("decoded sequence has other counts")?;
     Ok((enc, d.kg, d.max_error))
@@ -100,14 +102,12 @@ pub fn encode(
     if !(target.is_finite() && target > 0.0) {
         return Err(format!("--target-kg must be positive, not {target}"));
     }
-    let first = dynmesh::encode_with_stats(
-        seq,
-        &EncodeOptions {
-            quantisation: Quantisation::Bits(12),
-            residual_coding: rc,
-            ..options.clone()
-        },
-    )
+    let first = dynmesh::Encoder::new(&EncodeOptions {
+        quantisation: Quantisation::Bits(12),
+        residual_coding: rc,
+        ..options.clone()
+    })
+    .encode(seq)
     .map_err(|e| e.to_string())?;
     let (_, kg12, _) = probe(seq, o, first.1.step)?;
     let guess = if kg12 > 0.0 {

@@ -383,7 +383,8 @@ fn measure(
         residual_coding: coding.unwrap_or(options.residual_coding),
         ..options.clone()
     };
-    let (bytes, stats) = dynmesh::encode_with_stats(seq, options)
+    let (bytes, stats) = dynmesh::Encoder::new(options)
+        .encode(seq)
         .map_err(|e| format!("{pname} at {bits} bits: {e}"))?;
     let encode_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();

@@ -5,8 +5,8 @@
 mod common;
 
 use dynmesh::{
-    decode, distortion, encode_with_stats, DecodeOptions, EncodeOptions, Predictor,
-    PredictorChoice, Quantisation, Sequence, TopologyReport, Traversal,
+    decode, distortion, DecodeOptions, EncodeOptions, Encoder, Predictor, PredictorChoice,
+    Quantisation, Sequence, TopologyReport, Traversal,
 };
 use dynmesh_io::{read_sequence, ReadOptions};
 
@@ -62,7 +62,7 @@ fn every_predictor_round_trips_within_its_error_bound() {
                     predictor: predictor.clone(),
                     ..EncodeOptions::default()
                 };
-                let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
+                let (bytes, stats) = Encoder::new(&options).encode(&seq).unwrap();
                 assert_eq!(bytes.len(), stats.bytes);
                 let back = decode(&bytes, &DecodeOptions::default()).unwrap();
                 // the default optimises rate against distortion: within one step
@@ -81,7 +81,7 @@ fn every_predictor_round_trips_within_its_error_bound() {
             rdo: false,
             ..EncodeOptions::default()
         };
-        let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
+        let (bytes, stats) = Encoder::new(&options).encode(&seq).unwrap();
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
         assert_eq!(stats.error_bound, stats.step / 2.0);
         assert_within_bound(name, "step 1e-3", &seq, &back, stats.error_bound);
@@ -161,7 +161,7 @@ fn auto_is_no_worse_than_its_members_on_the_chicken() {
             residual_coding: dynmesh::ResidualCoding::V1,
             ..EncodeOptions::default()
         };
-        encode_with_stats(&seq, &options).unwrap().1
+        Encoder::new(&options).encode(&seq).unwrap().1
     };
     let auto = size(PredictorChoice::Auto(vec![
         Predictor::Angle,
@@ -208,8 +208,8 @@ fn default_beats_the_papers_auto_on_the_chicken() {
         if let Some(p) = predictor {
             new.predictor = PredictorChoice::Fixed(p);
         }
-        let (_, a) = encode_with_stats(&seq, &paper).unwrap();
-        let (_, b) = encode_with_stats(&seq, &new).unwrap();
+        let (_, a) = Encoder::new(&paper).encode(&seq).unwrap();
+        let (_, b) = Encoder::new(&new).encode(&seq).unwrap();
         let ratio = b.bytes_frames as f64 / a.bytes_frames as f64;
         assert!(
             ratio <= limit,

@@ -7,8 +7,8 @@
 mod common;
 
 use dynmesh::{
-    decode, encode_with_stats, Connectivity, ConnectivityCoding, DecodeOptions, EncodeOptions,
-    Quantisation, Sequence, TopologyReport,
+    decode, Connectivity, ConnectivityCoding, DecodeOptions, EncodeOptions, Encoder, Quantisation,
+    Sequence, TopologyReport,
 };
 use dynmesh_io::{read_sequence, ReadOptions};
 
@@ -57,7 +57,7 @@ fn measure(name: &'static str, seq: &Sequence) -> Row {
             reorder,
             ..EncodeOptions::default()
         };
-        let (bytes, stats) = encode_with_stats(&one, &options).unwrap();
+        let (bytes, stats) = Encoder::new(&options).encode(&one).unwrap();
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
         if !reorder {
             assert_eq!(back.connectivity(), seq.connectivity(), "{name}");

@@ -9,7 +9,7 @@
 
 mod common;
 
-use dynmesh::{encode_with_stats, Connectivity, EncodeOptions, Quantisation, Sequence};
+use dynmesh::{Connectivity, EncodeOptions, Encoder, Quantisation, Sequence};
 use dynmesh_io::{read_sequence, ReadOptions};
 
 /// How much larger than its pin a stream may be.
@@ -91,7 +91,7 @@ fn synthetic_sizes_stay_within_two_percent_of_their_pins() {
             ("default", EncodeOptions::default(), default_pin),
             ("paper", EncodeOptions::paper(), paper_pin),
         ] {
-            let (bytes, _) = encode_with_stats(&seq, &options).unwrap();
+            let (bytes, _) = Encoder::new(&options).encode(&seq).unwrap();
             failures.extend(check(&format!("{name} ({profile})"), bytes.len(), pin));
         }
     }
@@ -131,7 +131,7 @@ fn shared_sequence_sizes_stay_within_two_percent_of_their_pins() {
                 quantisation: Quantisation::Bits(bits),
                 ..EncodeOptions::default()
             };
-            let (bytes, _) = encode_with_stats(&seq, &options).unwrap();
+            let (bytes, _) = Encoder::new(&options).encode(&seq).unwrap();
             failures.extend(check(&format!("{name} at {bits} bits"), bytes.len(), pin));
         }
     }

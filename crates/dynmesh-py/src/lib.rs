@@ -689,7 +689,9 @@ struct Evaluation {
 
 fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluation> {
     let t = Instant::now();
-    let (bytes, stats) = dynmesh::encode_with_stats(seq, options).map_err(encode_error)?;
+    let (bytes, stats) = dynmesh::Encoder::new(options)
+        .encode(seq)
+        .map_err(encode_error)?;
     let encode_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let decoded = dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(decode_error)?;

@@ -11,8 +11,8 @@
 //! carry only halves the work.
 
 use crate::predict::{self, angle, linear, rotation, Predictor, Support};
-use crate::quant;
-use crate::rdo::RdoQuantiser;
+use crate::quantise as quant;
+use crate::quantise::rdo::RdoQuantiser;
 use crate::traversal::{Stencil, Traversal};
 
 /// What a frame leaves for the next one, per coding position.

@@ -39,6 +39,7 @@
 )]
 #![deny(missing_docs)]
 
+pub mod connectivity;
 pub mod decoder;
 pub mod encoder;
 pub mod entropy;
@@ -48,20 +49,16 @@ mod frame;
 pub mod limits;
 pub mod metrics;
 pub mod predict;
-pub mod quant;
-mod rdo;
-mod references;
-mod residuals;
-mod residuals_ctx;
-mod residuals_rans;
+pub mod quantise;
+mod residual;
 pub mod sequence;
 pub mod topology;
 pub mod traversal;
 
 pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder, Poll, StreamDecoder};
 pub use encoder::{
-    encode, encode_with_progress, encode_with_stats, reorder_vertices, ConnectivityCoding,
-    EncodeOptions, EncodeStats, KeyframeInterval, PredictorChoice, Quantisation,
+    encode, reorder_vertices, ConnectivityCoding, EncodeOptions, EncodeStats, Encoder,
+    KeyframeInterval, PredictorChoice, Quantisation,
 };
 pub use error::{DecodeError, EncodeError};
 pub use format::header::{Coding, Header, ResidualCoding};

@@ -6,7 +6,7 @@ mod common;
 
 use common::{animate, awkward_meshes, extent, Motion};
 use dynmesh::{
-    decode, encode, encode_with_stats, DecodeOptions, EncodeOptions, Predictor, PredictorChoice,
+    decode, encode, DecodeOptions, EncodeOptions, Encoder, Predictor, PredictorChoice,
     Quantisation, ResidualCoding, Sequence,
 };
 
@@ -25,13 +25,11 @@ fn choices() -> Vec<PredictorChoice> {
 
 fn check(seq: &Sequence, opts: &EncodeOptions, rc: ResidualCoding, what: &str) {
     let enc = |o: &EncodeOptions| {
-        encode_with_stats(
-            seq,
-            &EncodeOptions {
-                residual_coding: rc,
-                ..o.clone()
-            },
-        )
+        Encoder::new(&EncodeOptions {
+            residual_coding: rc,
+            ..o.clone()
+        })
+        .encode(seq)
     };
     let (bytes, stats) = match enc(opts) {
         Ok(b) => b,

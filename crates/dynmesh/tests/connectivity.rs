@@ -6,8 +6,8 @@ mod common;
 
 use common::{awkward_meshes, Rng};
 use dynmesh::{
-    decode, encode_with_stats, reorder_vertices, Connectivity, ConnectivityCoding, DecodeOptions,
-    EncodeOptions, Quantisation, Sequence,
+    decode, reorder_vertices, Connectivity, ConnectivityCoding, DecodeOptions, EncodeOptions,
+    Encoder, Quantisation, Sequence,
 };
 
 fn check(name: &str, vertices: usize, faces: Connectivity, rest: Vec<f32>) {
@@ -18,7 +18,7 @@ fn check(name: &str, vertices: usize, faces: Connectivity, rest: Vec<f32>) {
             reorder,
             ..EncodeOptions::default()
         };
-        let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
+        let (bytes, stats) = Encoder::new(&options).encode(&seq).unwrap();
         assert_eq!(
             stats.connectivity,
             ConnectivityCoding::Degree,
@@ -202,7 +202,7 @@ fn the_paper_setup_uses_the_compressed_coding_too() {
         vec![0.0; 12],
     )
     .unwrap();
-    let (bytes, stats) = encode_with_stats(&seq, &EncodeOptions::paper()).unwrap();
+    let (bytes, stats) = Encoder::new(&EncodeOptions::paper()).encode(&seq).unwrap();
     assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 0x0100);
     assert_eq!(stats.connectivity, ConnectivityCoding::Degree);
     // HEAD byte 18: conn_coding 1
@@ -217,7 +217,7 @@ fn the_paper_setup_uses_the_compressed_coding_too() {
 
 #[test]
 fn corrupt_compressed_payloads_never_panic() {
-    use dynmesh::format::conn_coder;
+    use dynmesh::connectivity::compressed as conn_coder;
     let mesh = common::kitchen_sink(&mut Rng::new(3));
     let (f, c, v) = (
         mesh.faces.face_count() as u32,

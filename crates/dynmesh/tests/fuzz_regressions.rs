@@ -1,8 +1,8 @@
 //! Inputs the fuzzers found, kept as tests (ruzstd's `fuzz_regressions.rs`).
 
 use dynmesh::{
-    decode, encode_with_stats, Connectivity, DecodeOptions, EncodeOptions, Predictor,
-    PredictorChoice, Quantisation, Sequence,
+    decode, Connectivity, DecodeOptions, EncodeOptions, Encoder, Predictor, PredictorChoice,
+    Quantisation, Sequence,
 };
 
 /// `roundtrip` found: subnormal coordinates (1.2e-41) at 1 bit. Not a codec bug: the
@@ -19,7 +19,7 @@ fn subnormal_coordinates_round_trip_within_half_a_step() {
         predictor: PredictorChoice::Fixed(Predictor::Parallelogram),
         ..EncodeOptions::default()
     };
-    let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
+    let (bytes, stats) = Encoder::new(&options).encode(&seq).unwrap();
     let back = decode(&bytes, &DecodeOptions::default()).unwrap();
     for (&a, &b) in seq.positions().iter().zip(back.positions()) {
         let err = (f64::from(a) - f64::from(b)).abs();

@@ -873,7 +873,9 @@ fn golden_streams_match_their_generated_inputs() {
         // with reorder the decoded vertices are renumbered: compare with the input
         // renumbered the way the encoder reports
         let input = if case.options.reorder {
-            let (_, stats) = dynmesh::encode_with_stats(&case.seq, &case.options).unwrap();
+            let (_, stats) = dynmesh::Encoder::new(&case.options)
+                .encode(&case.seq)
+                .unwrap();
             dynmesh::reorder_vertices(&case.seq, &stats.vertex_map, back.connectivity().clone())
                 .unwrap()
         } else {

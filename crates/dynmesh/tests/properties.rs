@@ -3,8 +3,8 @@
 //! `tests/properties.proptest-regressions`.
 
 use dynmesh::{
-    decode, encode, encode_with_stats, Connectivity, DecodeOptions, EncodeError, EncodeOptions,
-    Predictor, PredictorChoice, Quantisation, Sequence,
+    decode, encode, Connectivity, DecodeOptions, EncodeError, EncodeOptions, Encoder, Predictor,
+    PredictorChoice, Quantisation, Sequence,
 };
 use proptest::prelude::*;
 
@@ -114,7 +114,7 @@ proptest! {
             rdo,
             ..EncodeOptions::default()
         };
-        let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
+        let (bytes, stats) = Encoder::new(&options).encode(&seq).unwrap();
         prop_assert_eq!(bytes.len(), stats.bytes);
         // half a step rounding to the nearest index, one step with the optimisation
         let optimised = rdo && coding != 0;

@@ -7,9 +7,8 @@ mod common;
 
 use common::Rng;
 use dynmesh::{
-    decode, encode, encode_with_stats, Connectivity, DecodeOptions, Decoder, EncodeError,
-    EncodeOptions, Poll, Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence,
-    StreamDecoder,
+    decode, encode, Connectivity, DecodeOptions, Decoder, EncodeError, EncodeOptions, Encoder,
+    Poll, Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence, StreamDecoder,
 };
 
 /// A bumpy grid whose bending repeats every `period` frames while the grid drifts
@@ -101,7 +100,7 @@ fn looping_clips_use_older_frames_and_round_trip_with_every_coding() {
                 spatial_predictor: dynmesh::Predictor::Parallelogram,
                 ..EncodeOptions::default()
             };
-            let (bytes, stats) = encode_with_stats(&seq, &options).unwrap();
+            let (bytes, stats) = Encoder::new(&options).encode(&seq).unwrap();
             assert!(stats.reference_window >= 5, "{what}: {stats:?}");
             assert!(stats.long_term_frames > 0, "{what}: {stats:?}");
             let decoded = decode(&bytes, &DecodeOptions::default()).unwrap();
@@ -147,7 +146,9 @@ fn where_an_older_frame_repeats_the_previous_frames_trials_rest() {
     // previous frame costs hundreds of times more than from the frame 8 back
     let (period, frames) = (8, 24);
     let seq = looping_grid(48, 48, period, frames, 5);
-    let (bytes, stats) = encode_with_stats(&seq, &EncodeOptions::default()).unwrap();
+    let (bytes, stats) = Encoder::new(&EncodeOptions::default())
+        .encode(&seq)
+        .unwrap();
     let back = decode(&bytes, &DecodeOptions::default()).unwrap();
     assert!(max_error(&seq, &back) <= stats.error_bound * (1.0 + 1e-6) + 1e-6);
     let later = frames - period;
@@ -168,7 +169,7 @@ fn where_an_older_frame_repeats_the_previous_frames_trials_rest() {
         predictor: PredictorChoice::Fixed(Predictor::Mvavg),
         ..EncodeOptions::default()
     };
-    let (_, stats) = encode_with_stats(&seq, &fixed).unwrap();
+    let (_, stats) = Encoder::new(&fixed).encode(&seq).unwrap();
     assert!(stats.quantised_trials >= frames, "{stats:?}");
     assert!(stats.quantised_trials <= 2 * frames, "{stats:?}");
 }
@@ -176,7 +177,9 @@ fn where_an_older_frame_repeats_the_previous_frames_trials_rest() {
 #[test]
 fn the_decoder_reports_each_frames_reference() {
     let seq = looping(4, 12, 5);
-    let (bytes, stats) = encode_with_stats(&seq, &EncodeOptions::default()).unwrap();
+    let (bytes, stats) = Encoder::new(&EncodeOptions::default())
+        .encode(&seq)
+        .unwrap();
     let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
     assert_eq!(
         usize::from(dec.header().reference_window),
@@ -212,7 +215,7 @@ fn without_repeats_the_stream_is_the_previous_frame_only_one() {
         spatial_predictor: dynmesh::Predictor::Parallelogram,
         ..EncodeOptions::default()
     };
-    let auto = encode_with_stats(&seq, &v4).unwrap();
+    let auto = Encoder::new(&v4).encode(&seq).unwrap();
     let off = encode(
         &seq,
         &EncodeOptions {
@@ -230,13 +233,11 @@ fn without_repeats_the_stream_is_the_previous_frame_only_one() {
 fn the_window_stays_within_the_option() {
     let seq = looping(6, 20, 8);
     for window in [2, 3, 5, 6, 7, 40] {
-        let (bytes, stats) = encode_with_stats(
-            &seq,
-            &EncodeOptions {
-                reference_window: window,
-                ..EncodeOptions::default()
-            },
-        )
+        let (bytes, stats) = Encoder::new(&EncodeOptions {
+            reference_window: window,
+            ..EncodeOptions::default()
+        })
+        .encode(&seq)
         .unwrap();
         assert!(stats.reference_window <= window, "{window}: {stats:?}");
         if window >= 6 {
@@ -246,13 +247,11 @@ fn the_window_stays_within_the_option() {
         assert!(max_error(&seq, &decoded) <= stats.error_bound * (1.0 + 1e-6) + 1e-6);
     }
     // lossless streams have no references
-    let (bytes, stats) = encode_with_stats(
-        &seq,
-        &EncodeOptions {
-            quantisation: Quantisation::Lossless,
-            ..EncodeOptions::default()
-        },
-    )
+    let (bytes, stats) = Encoder::new(&EncodeOptions {
+        quantisation: Quantisation::Lossless,
+        ..EncodeOptions::default()
+    })
+    .encode(&seq)
     .unwrap();
     // (the stats say 0 here, the header 1: see
     // `lossless_stats_report_a_reference_window_of_1`)
@@ -281,7 +280,9 @@ fn a_mesh_without_edges_plans_no_references() {
         .map(|f| (0..12).map(|i| ((i + f % 2) as f32) / 8.0).collect())
         .collect();
     let seq = Sequence::from_frames(c, &frames).unwrap();
-    let (bytes, stats) = encode_with_stats(&seq, &EncodeOptions::default()).unwrap();
+    let (bytes, stats) = Encoder::new(&EncodeOptions::default())
+        .encode(&seq)
+        .unwrap();
     assert_eq!(stats.reference_window, 1);
     let decoded = decode(&bytes, &DecodeOptions::default()).unwrap();
     assert!(max_error(&seq, &decoded) <= stats.error_bound * (1.0 + 1e-6) + 1e-6);
@@ -290,7 +291,7 @@ fn a_mesh_without_edges_plans_no_references() {
 #[test]
 fn the_papers_setup_has_no_automatic_references() {
     let seq = looping(4, 12, 2);
-    let (bytes, stats) = encode_with_stats(&seq, &EncodeOptions::paper()).unwrap();
+    let (bytes, stats) = Encoder::new(&EncodeOptions::paper()).encode(&seq).unwrap();
     assert_eq!(stats.reference_window, 1);
     assert_eq!(stats.long_term_frames, 0);
     // HEAD's reference_window (bytes 24-25)
@@ -300,20 +301,21 @@ fn the_papers_setup_has_no_automatic_references() {
         residual_coding: ResidualCoding::V1,
         ..EncodeOptions::default()
     };
-    assert_eq!(encode_with_stats(&seq, &v1).unwrap().1.reference_window, 1);
+    assert_eq!(
+        Encoder::new(&v1).encode(&seq).unwrap().1.reference_window,
+        1
+    );
 }
 
 /// A lossless stream's statistics report the window its HEAD carries: 1.
 #[test]
 fn lossless_stats_report_a_reference_window_of_1() {
     let seq = looping(6, 20, 8);
-    let (_, stats) = encode_with_stats(
-        &seq,
-        &EncodeOptions {
-            quantisation: Quantisation::Lossless,
-            ..EncodeOptions::default()
-        },
-    )
+    let (_, stats) = Encoder::new(&EncodeOptions {
+        quantisation: Quantisation::Lossless,
+        ..EncodeOptions::default()
+    })
+    .encode(&seq)
     .unwrap();
     assert_eq!(stats.reference_window, 1);
 }

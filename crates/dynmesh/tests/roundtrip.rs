@@ -7,8 +7,8 @@ mod common;
 
 use common::{animate, awkward_meshes, extent, predictor_choices, Mesh, Motion, Rng, MOTIONS};
 use dynmesh::{
-    decode, distortion, encode, encode_with_stats, inspect, Connectivity, DecodeOptions, Decoder,
-    EncodeError, EncodeOptions, Predictor, PredictorChoice, Quantisation, Sequence, Timing,
+    decode, distortion, encode, inspect, Connectivity, DecodeOptions, Decoder, EncodeError,
+    EncodeOptions, Encoder, Predictor, PredictorChoice, Quantisation, Sequence, Timing,
 };
 
 fn options(q: Quantisation, p: PredictorChoice) -> EncodeOptions {
@@ -35,8 +35,9 @@ fn stream_frames(bytes: &[u8]) -> Vec<Vec<f32>> {
 
 /// Checks everything a round trip must satisfy; returns the stream length.
 fn check_roundtrip(seq: &Sequence, opts: &EncodeOptions, what: &str) -> usize {
-    let (bytes, stats) =
-        encode_with_stats(seq, opts).unwrap_or_else(|e| panic!("{what}: encode failed: {e}"));
+    let (bytes, stats) = Encoder::new(opts)
+        .encode(seq)
+        .unwrap_or_else(|e| panic!("{what}: encode failed: {e}"));
     let again = encode(seq, opts).unwrap();
     assert!(bytes == again, "{what}: encoding twice differs");
 
@@ -380,8 +381,9 @@ fn auto_retries_a_resting_candidate_within_a_few_frames() {
         .collect();
     let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
     let auto = PredictorChoice::Auto(vec![Predictor::Mvavg, Predictor::Parallelogram]);
-    let (_, stats) =
-        dynmesh::encode_with_stats(&seq, &options(Quantisation::Bits(12), auto)).unwrap();
+    let (_, stats) = dynmesh::Encoder::new(&options(Quantisation::Bits(12), auto))
+        .encode(&seq)
+        .unwrap();
     let count = |p: Predictor| {
         stats
             .predictor_counts
@@ -453,21 +455,19 @@ fn mvavg_frames_cost_almost_nothing_under_pure_translation() {
         })
         .collect();
     let seq = Sequence::from_frames(mesh.faces.clone(), &frames).unwrap();
-    let (bytes, _) = encode_with_stats(
-        &seq,
-        &EncodeOptions {
-            // the gate's parallelogram is exact on the grid (the mean of several
-            // divides by their count)
-            spatial_predictor: Predictor::Parallelogram,
-            // rounding to the nearest index: exact residuals stay exact (the
-            // optimisation may move an index by one step wherever its models say so)
-            rdo: false,
-            ..options(
-                Quantisation::Step(1.0 / 64.0),
-                PredictorChoice::Fixed(Predictor::Mvavg),
-            )
-        },
-    )
+    let (bytes, _) = Encoder::new(&EncodeOptions {
+        // the gate's parallelogram is exact on the grid (the mean of several
+        // divides by their count)
+        spatial_predictor: Predictor::Parallelogram,
+        // rounding to the nearest index: exact residuals stay exact (the
+        // optimisation may move an index by one step wherever its models say so)
+        rdo: false,
+        ..options(
+            Quantisation::Step(1.0 / 64.0),
+            PredictorChoice::Fixed(Predictor::Mvavg),
+        )
+    })
+    .encode(&seq)
     .unwrap();
     let (_, chunks) = inspect(&bytes).unwrap();
     let frame_chunks: Vec<usize> = chunks
@@ -540,7 +540,7 @@ fn elp_beats_mvavg_on_affine_moving_planar_grid() {
             residual_coding: dynmesh::ResidualCoding::V1,
             ..options(q, PredictorChoice::Fixed(p))
         };
-        let (_, stats) = encode_with_stats(&seq, &opts).unwrap();
+        let (_, stats) = Encoder::new(&opts).encode(&seq).unwrap();
         stats.bytes_frames
     };
     let elp = frames_bytes(Predictor::Elp);
@@ -746,13 +746,11 @@ fn distortion_of_a_round_trip_is_within_the_error_bound() {
     let mut rng = Rng::new(40);
     let seq = animate(&common::grid(9, 9, 0.2, &mut rng), Motion::Wobble, 5, 1);
     let step = 1e-3;
-    let (bytes, stats) = encode_with_stats(
-        &seq,
-        &options(
-            Quantisation::Step(step),
-            PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
-        ),
-    )
+    let (bytes, stats) = Encoder::new(&options(
+        Quantisation::Step(step),
+        PredictorChoice::Auto(vec![Predictor::Angle, Predictor::Mvavg]),
+    ))
+    .encode(&seq)
     .unwrap();
     assert_eq!(stats.error_bound, step);
     let back = decode(&bytes, &DecodeOptions::default()).unwrap();
@@ -802,7 +800,7 @@ fn roundtrip_with_every_residual_coding_and_key_frames() {
                             mesh.name
                         );
                         check_roundtrip(&seq, &opts, &what);
-                        let (bytes, stats) = encode_with_stats(&seq, &opts).unwrap();
+                        let (bytes, stats) = Encoder::new(&opts).encode(&seq).unwrap();
                         let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
                         let expect = keyframe_interval.frames(None);
                         assert_eq!(dec.header().keyframe_interval, expect, "{what}");
@@ -831,7 +829,7 @@ fn roundtrip_with_reorder_on_awkward_meshes() {
             reorder: true,
             ..EncodeOptions::default()
         };
-        let (bytes, stats) = encode_with_stats(&seq, &opts).unwrap();
+        let (bytes, stats) = Encoder::new(&opts).encode(&seq).unwrap();
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
         let expect =
             reorder_vertices(&seq, &stats.vertex_map, back.connectivity().clone()).unwrap();

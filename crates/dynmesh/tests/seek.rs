@@ -8,7 +8,7 @@ mod common;
 
 use common::{grid, Mesh, Rng};
 use dynmesh::{
-    decode, encode, encode_with_stats, inspect, DecodeError, DecodeOptions, Decoder, EncodeOptions,
+    decode, encode, inspect, DecodeError, DecodeOptions, Decoder, EncodeOptions, Encoder,
     KeyframeInterval, Quantisation, Sequence,
 };
 
@@ -210,7 +210,7 @@ fn the_header_and_stats_count_the_segments() {
     for (name, seq) in sequences() {
         let n = seq.frame_count();
         for k in intervals() {
-            let (bytes, stats) = encode_with_stats(&seq, &options(k, true)).unwrap();
+            let (bytes, stats) = Encoder::new(&options(k, true)).encode(&seq).unwrap();
             let h = Decoder::new(&bytes, &DecodeOptions::default())
                 .unwrap()
                 .header()

@@ -3,16 +3,13 @@
 //! `SIDX` (optional) and `DEND`, each with a CRC-32.
 //!
 //! One file per part of the specification: [`chunk`] (framing and checksums),
-//! [`header`] (`HEAD`), [`connectivity`] and [`conn_coder`] (`CONN`), [`frame_group`]
-//! (how frames are put into chunks), [`index`] (`SIDX`); frame payloads are written by
-//! the encoder and read by the decoder.
+//! [`header`] (`HEAD`), [`frame_group`] (how frames are put into chunks), [`index`]
+//! (`SIDX`). What the chunks hold is coded by the stages: `CONN` by
+//! [`crate::connectivity`], the frame payloads by the encoder and the decoder.
 
 pub mod bytes;
 pub mod chunk;
-pub mod conn_coder;
-pub mod connectivity;
 pub mod crc32;
-mod edge_table;
 pub mod frame_group;
 pub mod header;
 pub mod index;

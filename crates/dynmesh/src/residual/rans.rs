@@ -17,10 +17,10 @@ use crate::entropy::{
     EntropyError, RansDecoder, RansEncoder, RansModel, MAX_RESIDUAL, STATE_BYTES,
 };
 use crate::error::DecodeError;
-use crate::rdo::RateTable;
+use crate::quantise::rdo::RateTable;
 use crate::traversal::Traversal;
 
-use crate::residuals_ctx::{
+use crate::residual::contexts::{
     activity, divide_small, end_error, magnitude_sums, models, BUCKETS, CONTEXTS, ESC, N_LEVELS,
     P_LEVELS, SMALL_DIVISORS, TOKENS,
 };
@@ -344,11 +344,6 @@ impl RansCoder {
             tokens,
             buckets: vec![RansModel::new(BUCKETS, &[]); 3 * N_LEVELS],
         }
-    }
-
-    /// The vertex count the coder was made for.
-    pub fn vertex_count(&self) -> usize {
-        self.prev_mag.len() / 3
     }
 
     /// The axis magnitude sums over `neighbours` in this frame.

@@ -24,7 +24,9 @@
 //! the unshifted residual (not modelled: the shift is not known yet). The same holds for
 //! residual coding 4's temporal shift.
 
-use crate::residuals_ctx::{activity, magnitude_sums, models, CONTEXTS, ESC, N_LEVELS, TOKENS};
+use crate::residual::contexts::{
+    activity, magnitude_sums, models, CONTEXTS, ESC, N_LEVELS, TOKENS,
+};
 use crate::traversal::Traversal;
 
 /// The Lagrange multiplier of the encoder's rate-distortion optimisation, in squared
@@ -197,7 +199,7 @@ impl RdoQuantiser<'_> {
 mod tests {
     use super::*;
     use crate::entropy::testutil::XorShift;
-    use crate::residuals_rans::tests::grid;
+    use crate::residual::rans::tests::grid;
 
     #[test]
     fn the_running_estimate_is_the_frames_estimate() {
@@ -227,7 +229,7 @@ mod tests {
                 let scale = [0.7, 3.0, 40.0][rng.below(3) as usize];
                 f64::from(rng.below(20_000)) / 10_000.0 * scale - scale
             });
-            let q = x.map(|xk| crate::quant::quantise_steps(xk).unwrap());
+            let q = x.map(|xk| crate::quantise::quantise_steps(xk).unwrap());
             residuals.extend_from_slice(&rdo.choose(i, v, x, q));
         }
         let running = rdo.bits;

@@ -1,9 +1,9 @@
-//! The `CONN` chunk, version 1: faces stored losslessly and simply. For each face,
+//! The simple `CONN` coding (`conn_coding = 0`, spec section 4.1): faces stored losslessly and simply. For each face,
 //! `varint(size - 3)`; then every corner in face order as `varint(zigzag(index -
 //! previous index))`, the previous index starting at 0.
 
-use super::bytes::{unzigzag, zigzag, ByteReader, ByteWriter};
 use crate::error::DecodeError;
+use crate::format::bytes::{unzigzag, zigzag, ByteReader, ByteWriter};
 use crate::sequence::Connectivity;
 
 /// Serialises the faces (all of at least three corners).

@@ -12,19 +12,23 @@
 //! decoder never buffers without bound), every chunk's CRC-32 is verified, and no input
 //! makes it panic.
 
+mod frames;
+mod parallel;
+
+use crate::connectivity;
 use crate::error::DecodeError;
 use crate::format::bytes::ByteReader;
 use crate::format::chunk::{self, read_chunk, Chunk};
 use crate::format::frame_group::{self, GroupCursor};
 use crate::format::header::{Coding, ConnectivityCoding, Header, ResidualCoding};
-use crate::format::{conn_coder, connectivity, index, FORMAT_VERSION, SIGNATURE};
-use crate::frame::{self, FrameParams, FrameState};
+use crate::format::{index, FORMAT_VERSION, SIGNATURE};
 use crate::limits::Limits;
 use crate::predict::Predictor;
-use crate::residuals::{self, Histograms};
-use crate::residuals_rans::RansCoder;
+use crate::residual::ResidualState;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
+use frames::{fresh_state, FrameDecoder, FramePayload};
+use parallel::{decode_pipelined, decode_segments, sequential, PIPELINE_MIN_VERTEX_FRAMES};
 
 /// Decoder settings.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -72,29 +76,6 @@ enum Event {
     End,
 }
 
-/// The state after `HEAD` and `CONN`: everything frames need.
-#[derive(Clone, Debug)]
-struct FrameDecoder {
-    header: Header,
-    connectivity: Connectivity,
-    traversal: Option<Traversal>,
-    state: FrameState,
-    hist: Histograms,
-    residuals: Vec<i32>,
-    frames_decoded: u32,
-    /// The key frame of the segment being decoded.
-    segment_start: u32,
-    last_predictor: Option<Predictor>,
-    /// How many frames back the last predictive frame predicted from.
-    last_reference: Option<usize>,
-    /// With [`ResidualCoding::RansTemporal`] only.
-    rans: Option<RansCoder>,
-    /// When set, predictive frames stop after the entropy stage and leave their
-    /// residuals in `pending` (the pipelined [`decode`] reconstructs them elsewhere).
-    defer_reconstruction: bool,
-    pending: Option<DecodedResiduals>,
-}
-
 /// The chunk-by-chunk state machine shared by both decoders.
 #[derive(Clone, Debug)]
 struct Parser {
@@ -118,13 +99,6 @@ struct Parser {
     index_at: Option<u64>,
     /// Stream offset of the first byte after `CONN`.
     frames_at: usize,
-}
-
-/// One frame's payload and the stream offset of its first byte.
-#[derive(Clone, Copy, Debug)]
-struct FramePayload<'a> {
-    bytes: &'a [u8],
-    offset: usize,
 }
 
 impl Parser {
@@ -441,33 +415,27 @@ impl Parser {
                 };
                 let (p, o) = (c.payload, c.payload_offset());
                 let (f, k, n) = (header.face_count, header.corner_count, header.vertex_count);
-                let connectivity = match header.connectivity {
-                    ConnectivityCoding::Simple => connectivity::read(p, o, f, k, n)?,
-                    ConnectivityCoding::Degree => conn_coder::read(p, o, f, k, n)?,
-                };
+                let connectivity = connectivity::read(header.connectivity, p, o, (f, k, n))?;
                 let v = header.vertex_count as usize;
                 let traversal = match header.coding {
                     Coding::Raw => None,
                     Coding::Predictive => Some(Traversal::new(&connectivity, v)),
                 };
-                let rans = match (&traversal, header.residual_coding) {
-                    (Some(t), ResidualCoding::RansTemporal) => {
-                        Some(RansCoder::new(t.order().len()))
-                    }
-                    _ => None,
-                };
+                let residual = ResidualState::new(
+                    header.residual_coding,
+                    traversal.as_ref().map_or(0, |t| t.order().len()),
+                );
                 self.frames = Some(FrameDecoder {
                     state: fresh_state(&header, traversal.is_some()),
                     header,
                     connectivity,
                     traversal,
-                    hist: [[0; 8]; 3],
+                    residual,
                     residuals: Vec::new(),
                     frames_decoded: 0,
                     segment_start: 0,
                     last_predictor: None,
                     last_reference: None,
-                    rans,
                     defer_reconstruction: false,
                     pending: None,
                 });
@@ -563,254 +531,6 @@ fn take_chunk<'a>(
     let mut r = ByteReader::new(&data[..total], offset, what);
     let c = read_chunk(&mut r)?;
     Ok(Some((c, total)))
-}
-
-/// The reconstruction state a segment starts from: no frame yet, room for the frames
-/// the header lets a frame predict from (a second-order predictor reads the frame
-/// before the previous one).
-fn fresh_state(header: &Header, predictive: bool) -> FrameState {
-    let v = if predictive {
-        header.vertex_count as usize
-    } else {
-        0
-    };
-    let second_order = header.predictor_set.iter().any(|p| p.is_second_order());
-    FrameState::new(v).with_window(usize::from(header.reference_window).max(if second_order {
-        2
-    } else {
-        1
-    }))
-}
-
-impl FrameDecoder {
-    fn frame_len(&self) -> usize {
-        self.header.vertex_count as usize * 3
-    }
-
-    /// A key frame: everything adaptive starts afresh, as at frame 0 (spec section 7.5).
-    fn start_segment(&mut self) {
-        self.segment_start = self.frames_decoded;
-        self.hist = [[0; 8]; 3];
-        if let Some(r) = self.rans.as_mut() {
-            *r = RansCoder::new(r.vertex_count());
-        }
-        // (with the reconstruction deferred, the other thread resets its own state)
-        if !self.defer_reconstruction {
-            self.state = fresh_state(&self.header, self.traversal.is_some());
-        }
-        self.last_predictor = None;
-        self.last_reference = None;
-    }
-
-    fn decode_frame(&mut self, fram: FramePayload<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
-        if out.len() != self.frame_len() {
-            return Err(DecodeError::Usage(format!(
-                "output buffer holds {} floats; a frame needs {}",
-                out.len(),
-                self.frame_len()
-            )));
-        }
-        match self.header.coding {
-            Coding::Raw => self.decode_raw(fram, out)?,
-            Coding::Predictive => self.decode_predictive(fram, out)?,
-        }
-        self.frames_decoded += 1;
-        Ok(())
-    }
-
-    fn decode_raw(&mut self, fram: FramePayload<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
-        if fram.bytes.len() != out.len() * 4 {
-            return Err(DecodeError::Format {
-                what: format!(
-                    "raw frame {} holds {} bytes; {} expected",
-                    self.frames_decoded,
-                    fram.bytes.len(),
-                    out.len() * 4
-                ),
-                offset: fram.offset,
-            });
-        }
-        for (o, b) in out.iter_mut().zip(fram.bytes.chunks_exact(4)) {
-            let x = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-            if !x.is_finite() {
-                return Err(DecodeError::Format {
-                    what: format!(
-                        "raw frame {} holds a non-finite coordinate",
-                        self.frames_decoded
-                    ),
-                    offset: fram.offset,
-                });
-            }
-            *o = x;
-        }
-        Ok(())
-    }
-
-    fn decode_predictive(
-        &mut self,
-        fram: FramePayload<'_>,
-        out: &mut [f32],
-    ) -> Result<(), DecodeError> {
-        let Some(traversal) = &self.traversal else {
-            return Err(DecodeError::Usage("not a predictive stream".into()));
-        };
-        let at = fram.offset;
-        let Some((&id, payload)) = fram.bytes.split_first() else {
-            return Err(DecodeError::Truncated {
-                what: "a frame's predictor id",
-                offset: at,
-            });
-        };
-        let f = self.frames_decoded;
-        // frames since the segment's key frame: what a frame may predict from
-        let local = f - self.segment_start;
-        // long-term references: bit 7 of the id byte says that a reference byte follows
-        let window = u32::from(self.header.reference_window);
-        let (id, long) = if window > 1 {
-            (id & 0x7f, id & 0x80 != 0)
-        } else {
-            (id, false)
-        };
-        let predictor = Predictor::from_id(id).filter(|p| {
-            if local == 0 {
-                *p == self.header.spatial_predictor
-            } else {
-                self.header.predictor_set.contains(p)
-            }
-        });
-        let Some(predictor) = predictor else {
-            return Err(DecodeError::Format {
-                what: format!(
-                    "frame {f} names predictor {id}, which the header does not allow here"
-                ),
-                offset: at,
-            });
-        };
-        let (reference, payload, skip) = if long {
-            let Some((&r, rest)) = payload.split_first() else {
-                return Err(DecodeError::Truncated {
-                    what: "a frame's reference",
-                    offset: at + 1,
-                });
-            };
-            let distance = u32::from(r) + 2;
-            let reach = local.min(window);
-            if distance > reach {
-                return Err(DecodeError::Format {
-                    what: format!(
-                        "frame {f} predicts from {distance} frames back; at most {reach} possible"
-                    ),
-                    offset: at + 1,
-                });
-            }
-            (distance as usize, rest, 2)
-        } else {
-            (1, payload, 1)
-        };
-        if predictor.is_second_order() && (local < 2 || reference != 1) {
-            return Err(DecodeError::Format {
-                what: format!(
-                    "frame {f} names {} (the third frame of a segment and later, from the \
-                     previous frame only)",
-                    predictor.name()
-                ),
-                offset: at,
-            });
-        }
-        match (self.header.residual_coding, self.rans.as_mut()) {
-            (ResidualCoding::V1, _) => {
-                self.hist = residuals::decode(
-                    payload,
-                    at + skip,
-                    self.header.vertex_count as usize * 3,
-                    &self.hist,
-                    &mut self.residuals,
-                )?;
-            }
-            (ResidualCoding::RansTemporal, Some(rans)) => {
-                rans.decode_temporal(traversal, payload, at + skip, &mut self.residuals)?;
-            }
-            (ResidualCoding::RansTemporal, None) => {
-                return Err(DecodeError::Usage("no rANS state".into()));
-            }
-        }
-        let frame = DecodedResiduals {
-            frame: f,
-            key: local == 0,
-            offset: at,
-            predictor,
-            reference,
-            residuals: std::mem::take(&mut self.residuals),
-        };
-        if self.defer_reconstruction {
-            self.pending = Some(frame);
-            return Ok(());
-        }
-        let result = frame.reconstruct(&self.header, traversal, &mut self.state, out);
-        self.residuals = frame.residuals;
-        result?;
-        self.last_predictor = Some(predictor);
-        self.last_reference = Some(reference);
-        Ok(())
-    }
-}
-
-/// One predictive frame after the entropy stage: what reconstruction needs.
-#[derive(Clone, Debug)]
-struct DecodedResiduals {
-    frame: u32,
-    /// The frame is a key frame (the first of its segment).
-    key: bool,
-    /// Stream offset of the frame's payload (for errors).
-    offset: usize,
-    predictor: Predictor,
-    /// How many frames back the frame predicts from (1: the previous frame).
-    reference: usize,
-    residuals: Vec<i32>,
-}
-
-impl DecodedResiduals {
-    /// The reconstruction stage: predicts and applies the residuals into `state`, writes
-    /// the frame to `out` and advances `state`.
-    fn reconstruct(
-        &self,
-        header: &Header,
-        traversal: &Traversal,
-        state: &mut FrameState,
-        out: &mut [f32],
-    ) -> Result<(), DecodeError> {
-        let (f, at) = (self.frame, self.offset);
-        let params = FrameParams {
-            predictor: self.predictor,
-            step: header.step,
-            origin: header.origin.map(f64::from),
-        };
-        frame::reconstruct_frame(&params, traversal, &self.residuals, state, self.reference)
-            .map_err(|e| DecodeError::Format {
-                what: match e {
-                    frame::QuantiseError::NoReference => {
-                        format!("frame {f} predicts from a frame the decoder does not keep")
-                    }
-                    _ => format!("frame {f} has fewer residuals than vertices"),
-                },
-                offset: at,
-            })?;
-        // one test for the whole frame, so that the conversion loop vectorises
-        let mut finite = true;
-        for (o, &c) in out.iter_mut().zip(&state.cur) {
-            let x = c as f32;
-            finite &= x.is_finite();
-            *o = x;
-        }
-        if !finite {
-            return Err(DecodeError::Format {
-                what: format!("frame {f} decodes to a non-finite coordinate"),
-                offset: at,
-            });
-        }
-        state.advance();
-        Ok(())
-    }
 }
 
 fn check_limit(what: &'static str, value: u64, limit: u64) -> Result<(), DecodeError> {
@@ -1296,197 +1016,6 @@ pub struct ChunkInfo {
     /// field and payload (the group's framing, first frame and count aside); empty for
     /// the other chunks.
     pub frame_bytes: Vec<usize>,
-}
-
-/// Decodes every frame front to back into `positions`, and the end of the stream.
-fn sequential(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), DecodeError> {
-    let n = dec.frame_len();
-    for f in positions.chunks_exact_mut(n) {
-        if !dec.next_frame_into(f)? {
-            break;
-        }
-    }
-    let mut tail = vec![0.0f32; n];
-    if dec.next_frame_into(&mut tail)? {
-        return Err(DecodeError::Usage(
-            "more frames than the header says".into(),
-        ));
-    }
-    Ok(())
-}
-
-/// [`decode`]'s parallel path: `threads` workers take the segments in turn, each
-/// decoded by a copy of `dec` that starts at its key frame. Each segment must end where
-/// the next begins (and the last with the stream's end), so that together they read
-/// exactly what front-to-back decoding reads.
-fn decode_segments(
-    dec: &Decoder<'_>,
-    positions: &mut [f32],
-    threads: usize,
-) -> Result<(), DecodeError> {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    use std::sync::Mutex;
-    let h = dec.header();
-    let (n, k) = (dec.frame_len(), h.keyframe_interval as usize);
-    let segments = h.segment_count() as usize;
-    let offsets = match dec.index() {
-        Some(o) => o,
-        None => dec.scan_segments(None)?,
-    };
-    if offsets.len() != segments || k == 0 {
-        return Err(DecodeError::Usage("segments went missing".into()));
-    }
-    // each segment's frames, taken by one worker
-    let slots: Vec<Mutex<Option<&mut [f32]>>> = positions
-        .chunks_mut(k * n)
-        .map(|c| Mutex::new(Some(c)))
-        .collect();
-    let next = AtomicUsize::new(0);
-    let ends: Vec<Result<Vec<(usize, usize)>, DecodeError>> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads)
-            .map(|_| {
-                let (offsets, slots, next) = (&offsets, &slots, &next);
-                s.spawn(move || -> Result<Vec<(usize, usize)>, DecodeError> {
-                    let mut done = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(slot) = slots.get(i) else {
-                            return Ok(done);
-                        };
-                        let out = slot
-                            .lock()
-                            .map_err(|_| DecodeError::Usage("a segment's frames are lost".into()))?
-                            .take()
-                            .ok_or_else(|| DecodeError::Usage("a segment taken twice".into()))?;
-                        let mut d = dec.clone();
-                        d.parser.restart_at(offsets[i] as usize, (i * k) as u32);
-                        d.pos = offsets[i] as usize;
-                        for f in out.chunks_exact_mut(n) {
-                            if !d.next_frame_into(f)? {
-                                return Err(DecodeError::Usage("a segment ended early".into()));
-                            }
-                        }
-                        if i + 1 == segments {
-                            // the last segment reads the stream's end too
-                            let mut tail = vec![0.0f32; n];
-                            if d.next_frame_into(&mut tail)? {
-                                return Err(DecodeError::Usage(
-                                    "more frames than the header says".into(),
-                                ));
-                            }
-                        }
-                        done.push((i, d.pos));
-                    }
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err(DecodeError::Usage("a decoding thread failed".into())))
-            })
-            .collect()
-    });
-    for worker in ends {
-        for (i, end) in worker? {
-            // (the parser consumes an ancillary chunk only when it reads the group after
-            // it: a segment ends right after its last group)
-            if let Some(&next) = offsets.get(i + 1) {
-                if end as u64 != next {
-                    return Err(DecodeError::Usage("segments do not meet".into()));
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Below this many vertex-frames [`decode`] does not start a second thread.
-const PIPELINE_MIN_VERTEX_FRAMES: u64 = 1 << 16;
-
-/// Frames in flight between the two stages of [`decode_pipelined`].
-const PIPELINE_DEPTH: usize = 4;
-
-/// [`decode`]'s two-stage pipeline: a second thread runs the parser with the
-/// reconstruction deferred (chunks, checksums and the entropy stage of every frame, in
-/// order, as [`Decoder`] would), and this thread reconstructs the frames from their
-/// residuals as they arrive. The entropy stage depends only on earlier entropy stages,
-/// so the two overlap. Errors come out in stream order, exactly as from the sequential
-/// loop: a frame's reconstruction error before any error the parser met later.
-fn decode_pipelined(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), DecodeError> {
-    let n = dec.frame_len();
-    // the reconstruction state moves to this thread (the parser no longer needs it);
-    // the traversal is read by both
-    let (header, traversal, mut state) = match dec.parser.frames.as_mut() {
-        Some(fd) => {
-            fd.defer_reconstruction = true;
-            match &fd.traversal {
-                Some(t) => (
-                    fd.header.clone(),
-                    t.clone(),
-                    std::mem::replace(&mut fd.state, FrameState::new(0)),
-                ),
-                None => return Err(DecodeError::Usage("not a predictive stream".into())),
-            }
-        }
-        None => return Err(DecodeError::Usage("no frames to decode".into())),
-    };
-    std::thread::scope(|s| {
-        let (tx, rx) =
-            std::sync::mpsc::sync_channel::<Result<DecodedResiduals, DecodeError>>(PIPELINE_DEPTH);
-        // residual buffers go back to the parser once reconstructed
-        let (back_tx, back_rx) = std::sync::mpsc::channel::<Vec<i32>>();
-        let producer = s.spawn(move || {
-            // the parser writes nothing into this buffer while reconstruction is deferred
-            let mut unused = vec![0.0f32; n];
-            loop {
-                if let (Ok(buf), Some(fd)) = (back_rx.try_recv(), dec.parser.frames.as_mut()) {
-                    fd.residuals = buf;
-                }
-                let item = match dec.next_frame_into(&mut unused) {
-                    Ok(true) => match dec.parser.frames.as_mut().and_then(|f| f.pending.take()) {
-                        Some(frame) => Ok(frame),
-                        None => Err(DecodeError::Usage("a frame went missing".into())),
-                    },
-                    // the end chunk, and nothing after it
-                    Ok(false) => return,
-                    Err(e) => Err(e),
-                };
-                let last = item.is_err();
-                if tx.send(item).is_err() || last {
-                    return;
-                }
-            }
-        });
-        let mut frames = positions.chunks_exact_mut(n);
-        let result = loop {
-            match rx.recv() {
-                Ok(Ok(frame)) => {
-                    let Some(out) = frames.next() else {
-                        break Err(DecodeError::Usage(
-                            "more frames than the header says".into(),
-                        ));
-                    };
-                    if frame.key && frame.frame > 0 {
-                        state = fresh_state(&header, true);
-                    }
-                    if let Err(e) = frame.reconstruct(&header, &traversal, &mut state, out) {
-                        break Err(e);
-                    }
-                    let _ = back_tx.send(frame.residuals);
-                }
-                Ok(Err(e)) => break Err(e),
-                // the parser reached the end properly
-                Err(_) => break Ok(()),
-            }
-        };
-        drop(rx);
-        if producer.join().is_err() {
-            return Err(DecodeError::Usage("the decoding thread failed".into()));
-        }
-        result
-    })
 }
 
 /// Lists a stream's chunks with their sizes, checking framing and checksums only.

@@ -19,10 +19,10 @@
 //! 5. The decoder is run on the result; the encoder only returns streams that decode to
 //!    exactly the intended connectivity.
 
-use super::bytes::{unzigzag, zigzag, ByteReader, ByteWriter};
 use super::edge_table::EdgeTable;
 use crate::entropy::{AdaptiveModel, RangeDecoder, RangeEncoder};
 use crate::error::DecodeError;
+use crate::format::bytes::{unzigzag, zigzag, ByteReader, ByteWriter};
 use crate::sequence::Connectivity;
 
 const NONE: u32 = u32::MAX;
@@ -57,6 +57,7 @@ pub struct ConnStats {
 }
 
 /// The encoder's output.
+#[derive(Clone, Debug)]
 pub struct Encoded {
     /// The `CONN` payload.
     pub payload: Vec<u8>,

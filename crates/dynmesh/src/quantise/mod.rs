@@ -4,8 +4,10 @@
 //! a closed loop: the encoder reconstructs each vertex exactly as the decoder will, and
 //! later predictions read only reconstructions, so the error of every coordinate is at
 //! most `step / 2` (before the final rounding of the output to `f32`). The encoder's
-//! rate-distortion optimisation (`crate::rdo`) may then move an index one step towards
+//! rate-distortion optimisation (`crate::quantise::rdo`) may then move an index one step towards
 //! zero, which bounds the error by `step` instead.
+
+pub(crate) mod rdo;
 
 /// The largest residual magnitude a stream may carry, in steps. The encoder refuses a
 /// step that would need more; the decoder never produces more.
