@@ -16,7 +16,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BITS=${1:-8..19}
 D=../shared/datasets
-OUT=docs/results/beyond
+OUT=${OUT:-docs/results/beyond}
 mkdir -p "$OUT"
 cargo build --release -p dynmesh-cli >/dev/null 2>&1
 for s in chicken_crossing cow_elastic_cowheavy dance_briceno horse_gallop_sumner/original \

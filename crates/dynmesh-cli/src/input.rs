@@ -3,13 +3,14 @@
 use std::path::Path;
 
 use dynmesh::{
-    DecodeOptions, Decoder, EncodeOptions, Predictor, PredictorChoice, Quantisation, Sequence,
+    DecodeOptions, Decoder, EncodeOptions, Predictor, PredictorChoice, Profile, Quantisation,
+    Sequence,
 };
 use dynmesh_io::gltf::{is_gltf_path, BakeOptions, BakedClip};
 use dynmesh_io::{OutputFormat, ReadOptions};
 
 use crate::progress::Progress;
-use crate::{CodecArgs, FormatArgs, InputArgs};
+use crate::{CodecArgs, FormatArgs, InputArgs, ToolArgs};
 
 /// True when `path` names a .dmc stream.
 pub fn is_dmc(path: &Path) -> bool {
@@ -168,15 +169,6 @@ pub(crate) fn predictor_names(keep: impl Fn(Predictor) -> bool) -> String {
 
 /// The encoder options the flags ask for: the profile's, with what the flags override.
 pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
-    let base = match c.profile.as_str() {
-        "default" => EncodeOptions::default(),
-        "paper" => EncodeOptions::paper(),
-        other => {
-            return Err(format!(
-                "unknown --profile '{other}': expected default or paper"
-            ))
-        }
-    };
     let quantisation = if c.lossless {
         Quantisation::Lossless
     } else if let Some(s) = c.step {
@@ -187,23 +179,34 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
     let parse = |name: &str| name.trim().parse::<Predictor>();
     let predictor = if c.predictor == "auto" {
         match &c.predictors {
-            Some(names) => PredictorChoice::Auto(
+            Some(names) => Some(PredictorChoice::Auto(
                 names
                     .iter()
                     .map(|p| parse(p))
                     .collect::<Result<Vec<_>, _>>()?,
-            ),
-            None => base.predictor.clone(),
+            )),
+            None => None,
         }
     } else {
-        PredictorChoice::Fixed(
+        Some(PredictorChoice::Fixed(
             parse(&c.predictor).map_err(|e| e.replace("one of", "auto or one of"))?,
-        )
+        ))
     };
-    let spatial_predictor = match &c.spatial {
+    tool_options(&c.tools, quantisation, predictor)
+}
+
+/// The options of the `tools` flags (`encode`, `eval`, `sweep`) with this quantisation
+/// and predictor choice (`None`: the profile's).
+pub fn tool_options(
+    t: &ToolArgs,
+    quantisation: Quantisation,
+    predictor: Option<PredictorChoice>,
+) -> Result<EncodeOptions, String> {
+    let base = EncodeOptions::from_profile(t.profile.parse::<Profile>()?);
+    let spatial_predictor = match &t.spatial {
         None => base.spatial_predictor,
         Some(name) => {
-            let p = parse(name)?;
+            let p = name.trim().parse::<Predictor>()?;
             if !p.is_spatial() {
                 return Err(format!(
                     "--spatial must be one of {}, not {name}",
@@ -213,26 +216,26 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
             p
         }
     };
-    let residual_coding = match c.residual_coding.as_deref() {
+    let residual_coding = match t.residual_coding.as_deref() {
         None => base.residual_coding,
         Some(name) => name.parse::<dynmesh::ResidualCoding>()?,
     };
-    let keyframe_interval = match c.keyframe_interval.as_deref() {
+    let keyframe_interval = match t.keyframe_interval.as_deref() {
         None => base.keyframe_interval,
         Some(text) => text.parse::<dynmesh::KeyframeInterval>()?,
     };
     Ok(EncodeOptions {
         quantisation,
-        predictor,
+        predictor: predictor.unwrap_or(base.predictor),
         spatial_predictor,
-        reorder: c.reorder,
+        reorder: t.reorder,
         residual_coding,
-        threads: c.threads,
-        rdo: base.rdo && !c.no_rdo,
-        reference_window: c.reference_window.unwrap_or(base.reference_window),
-        lookahead: base.lookahead && !c.no_lookahead,
+        threads: t.threads,
+        rdo: base.rdo && !t.no_rdo,
+        reference_window: t.reference_window.unwrap_or(base.reference_window),
+        lookahead: base.lookahead && !t.no_lookahead,
         keyframe_interval,
-        index: base.index && !c.no_index,
+        index: base.index && !t.no_index,
     })
 }
 

@@ -148,11 +148,6 @@ pub struct CodecArgs {
     /// Store frames losslessly (raw float32).
     #[arg(long)]
     pub lossless: bool,
-    /// Profile: default (the smallest files) or paper (Stefanoski and Ostermann's own
-    /// setup: auto over angle and mvavg, parallelogram key frames, order-0 residual
-    /// coding, nearest-index rounding, previous frame only). The flags below override it.
-    #[arg(long, default_value = "default")]
-    pub profile: String,
     /// Predictor: auto (the default: each frame tries --predictors and keeps the
     /// smallest), or one of mvrot-fast, mvavg, mvavg2, angle, elp, parallelogram,
     /// multi-parallelogram, average for every frame.
@@ -162,6 +157,24 @@ pub struct CodecArgs {
     /// mvrot-fast (the paper profile: angle, mvavg).
     #[arg(long, value_delimiter = ',')]
     pub predictors: Option<Vec<String>>,
+    #[command(flatten)]
+    pub tools: ToolArgs,
+    /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.
+    #[arg(long, conflicts_with_all = ["bits", "step", "lossless", "max_error"])]
+    pub target_kg: Option<f64>,
+    /// Rate control: the smallest stream decoding every coordinate within this error.
+    #[arg(long, conflicts_with_all = ["bits", "step", "lossless"])]
+    pub max_error: Option<f64>,
+}
+
+/// The coding tools and their settings, shared by `encode`, `eval` and `sweep`.
+#[derive(Args, Debug)]
+pub struct ToolArgs {
+    /// Profile: default (the smallest files) or paper (Stefanoski and Ostermann's own
+    /// setup: auto over angle and mvavg, parallelogram key frames, order-0 residual
+    /// coding, nearest-index rounding, previous frame only). The flags below override it.
+    #[arg(long, default_value = "default")]
+    pub profile: String,
     /// Spatial predictor of key frames: multi-parallelogram (the default), parallelogram
     /// (the paper's) or average.
     #[arg(long)]
@@ -207,12 +220,6 @@ pub struct CodecArgs {
     /// chunk to chunk.
     #[arg(long)]
     pub no_index: bool,
-    /// Rate control: the smallest stream whose KG (per-frame centroid) is at most this.
-    #[arg(long, conflicts_with_all = ["bits", "step", "lossless", "max_error"])]
-    pub target_kg: Option<f64>,
-    /// Rate control: the smallest stream decoding every coordinate within this error.
-    #[arg(long, conflicts_with_all = ["bits", "step", "lossless"])]
-    pub max_error: Option<f64>,
 }
 
 /// Writes one line to standard output (see [`outln`]).

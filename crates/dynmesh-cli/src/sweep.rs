@@ -29,10 +29,7 @@ use std::time::Instant;
 
 use dynmesh::traversal::Stencil;
 use dynmesh::Traversal;
-use dynmesh::{
-    DecodeOptions, EncodeOptions, Predictor, PredictorChoice, Quantisation, ResidualCoding,
-    Sequence,
-};
+use dynmesh::{DecodeOptions, EncodeOptions, Predictor, PredictorChoice, Quantisation, Sequence};
 use serde_json::{json, Value};
 
 use crate::input;
@@ -53,14 +50,10 @@ pub struct SweepArgs {
         value_delimiter = ','
     )]
     pub predictors: Vec<String>,
-    /// The set `auto` chooses from per frame (the encoder's default set; the paper's is
+    /// The set `auto` chooses from per frame (default: the profile's; the paper's is
     /// angle,mvavg).
-    #[arg(long, default_value = "mvavg,mvavg2,mvrot-fast", value_delimiter = ',')]
-    pub auto_set: Vec<String>,
-    /// Spatial predictor of the first frame: multi-parallelogram (the encoder's
-    /// default), parallelogram (the paper's) or average.
-    #[arg(long, default_value = "multi-parallelogram")]
-    pub spatial: String,
+    #[arg(long, value_delimiter = ',')]
+    pub auto_set: Option<Vec<String>>,
     /// Write the rows as CSV (with a header row) to this file.
     #[arg(long)]
     pub csv: Option<PathBuf>,
@@ -85,25 +78,9 @@ pub struct SweepArgs {
     /// Print the rows as JSON (an array) instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Residual coding of every grid point: v1, context, rans, rans-neighbour or
-    /// rans-temporal (default: the encoder's).
-    #[arg(long)]
-    pub residual_coding: Option<String>,
-    /// Round every residual to the nearest step (no rate-distortion optimisation; v1
-    /// residuals always round).
-    #[arg(long)]
-    pub no_rdo: bool,
-    /// Long-term references of every grid point: 0 (the default) the encoder's choice,
-    /// 1 the previous frame only, N up to N frames back.
-    #[arg(long, default_value_t = 0)]
-    pub reference_window: usize,
-    /// Choose each frame's predictor by that frame's size alone (no look ahead on small
-    /// meshes).
-    #[arg(long)]
-    pub no_lookahead: bool,
-    /// Key frames: N frames, Ns seconds or none (default: the encoder's, 2s).
-    #[arg(long)]
-    pub keyframe_interval: Option<String>,
+    /// The coding tools of every grid point (as for `encode`).
+    #[command(flatten)]
+    pub tools: crate::ToolArgs,
 }
 
 /// One (predictor, bits) measurement.
@@ -231,50 +208,27 @@ fn sequence_name(args: &SweepArgs) -> String {
 /// `dynmesh sweep`.
 pub fn run(args: &SweepArgs) -> Result<(), String> {
     let bits = parse_bits(&args.bits)?;
-    let auto_set = args
-        .auto_set
-        .iter()
-        .map(|p| parse_predictor(p))
-        .collect::<Result<Vec<_>, _>>()?;
-    let residual_coding = args
-        .residual_coding
-        .as_deref()
-        .map(str::parse::<ResidualCoding>)
-        .transpose()?;
-    let keyframe_interval = match args.keyframe_interval.as_deref() {
-        None => EncodeOptions::default().keyframe_interval,
-        Some(t) => t.parse::<dynmesh::KeyframeInterval>()?,
+    let auto_set = match &args.auto_set {
+        Some(names) => Some(
+            names
+                .iter()
+                .map(|p| parse_predictor(p))
+                .collect::<Result<Vec<_>, _>>()?,
+        ),
+        None => None,
     };
-    let spatial_predictor = parse_predictor(&args.spatial)?;
-    if !spatial_predictor.is_spatial() {
-        return Err(format!(
-            "--spatial must be one of {}, not {}",
-            crate::input::predictor_names(Predictor::is_spatial),
-            args.spatial
-        ));
-    }
     let mut grid: Vec<(String, EncodeOptions)> = Vec::new();
     for name in &args.predictors {
         let name = name.trim();
-        let choice = if name == "auto" {
-            PredictorChoice::Auto(auto_set.clone())
-        } else {
-            PredictorChoice::Fixed(parse_predictor(name)?)
+        let choice = match (name, &auto_set) {
+            ("auto", Some(set)) => Some(PredictorChoice::Auto(set.clone())),
+            ("auto", None) => None,
+            (name, _) => Some(PredictorChoice::Fixed(parse_predictor(name)?)),
         };
         for &b in &bits {
-            grid.push((
-                name.to_string(),
-                EncodeOptions {
-                    quantisation: Quantisation::Bits(b),
-                    predictor: choice.clone(),
-                    rdo: !args.no_rdo,
-                    reference_window: args.reference_window,
-                    lookahead: !args.no_lookahead,
-                    keyframe_interval,
-                    spatial_predictor,
-                    ..EncodeOptions::default()
-                },
-            ));
+            let options =
+                crate::input::tool_options(&args.tools, Quantisation::Bits(b), choice.clone())?;
+            grid.push((name.to_string(), options));
         }
     }
     if !matches!(args.kg.as_str(), "kg" | "kg_temporal") {
@@ -305,7 +259,7 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
                 let Some((pname, options)) = grid.get(i) else {
                     break;
                 };
-                let r = measure(&seq, pname, options, residual_coding, traversal.as_ref());
+                let r = measure(&seq, pname, options, traversal.as_ref());
                 if let Ok(row) = &r {
                     eprintln!(
                         "  {:<13} {:>2} bits: {:>7.3} bpvf, kg {:.4} ({:.1} s)",
@@ -372,17 +326,12 @@ fn measure(
     seq: &Sequence,
     pname: &str,
     options: &EncodeOptions,
-    coding: Option<ResidualCoding>,
     traversal: Option<&Traversal>,
 ) -> Result<Row, String> {
     let Quantisation::Bits(bits) = options.quantisation else {
         return Err("sweep runs over bits".into());
     };
     let t = Instant::now();
-    let options = &EncodeOptions {
-        residual_coding: coding.unwrap_or(options.residual_coding),
-        ..options.clone()
-    };
     let (bytes, stats) = dynmesh::Encoder::new(options)
         .encode(seq)
         .map_err(|e| format!("{pname} at {bits} bits: {e}"))?;

@@ -165,15 +165,13 @@ struct OptionArgs<'a, 'py> {
 /// given (not None) overriding it; exactly one of bits, step, lossless (bits=12 when
 /// none is given).
 fn encode_options(a: OptionArgs<'_, '_>) -> PyResult<EncodeOptions> {
-    let base = match a.profile.trim() {
-        "default" => EncodeOptions::default(),
-        "paper" => EncodeOptions::paper(),
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "profile must be 'default' or 'paper', not '{other}'"
-            )))
-        }
-    };
+    let profile = a.profile.trim().parse::<dynmesh::Profile>().map_err(|_| {
+        PyValueError::new_err(format!(
+            "profile must be 'default' or 'paper', not '{}'",
+            a.profile
+        ))
+    })?;
+    let base = EncodeOptions::from_profile(profile);
     let given =
         usize::from(a.bits.is_some()) + usize::from(a.step.is_some()) + usize::from(a.lossless);
     if given > 1 {

@@ -113,6 +113,45 @@ impl std::str::FromStr for KeyframeInterval {
     }
 }
 
+/// A named set of encoder options ([`EncodeOptions::from_profile`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Profile {
+    /// The smallest files ([`EncodeOptions::default`]).
+    #[default]
+    Default,
+    /// The paper's own setup ([`EncodeOptions::paper`]).
+    Paper,
+}
+
+impl Profile {
+    /// Every profile.
+    pub const ALL: [Profile; 2] = [Profile::Default, Profile::Paper];
+
+    /// The name used by the CLI and the Python bindings.
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::Default => "default",
+            Profile::Paper => "paper",
+        }
+    }
+}
+
+impl std::fmt::Display for Profile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Profile {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Profile::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("unknown profile {s:?} (default or paper)"))
+    }
+}
+
 /// The frame rate key-frame intervals in seconds assume for a sequence without one.
 pub const DEFAULT_FRAME_RATE: f32 = 30.0;
 
@@ -179,6 +218,14 @@ pub struct EncodeOptions {
 }
 
 impl EncodeOptions {
+    /// The options of `profile`.
+    pub fn from_profile(profile: Profile) -> Self {
+        match profile {
+            Profile::Default => EncodeOptions::default(),
+            Profile::Paper => EncodeOptions::paper(),
+        }
+    }
+
     /// The paper's own setup (Stefanoski and Ostermann, 2006): `angle` and `mvavg`
     /// chosen per frame, `parallelogram` for key frames, the order-0 residual coding,
     /// rounding to the nearest index (every coordinate within `step / 2`), the previous
