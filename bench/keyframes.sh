@@ -16,7 +16,7 @@ for s in chicken_crossing cow_elastic_cowheavy dance_briceno horse_gallop_sumner
     name=${s%%/*}
     : >"$OUT/$name.jsonl"
     for k in none 1s 2s 5s 10s; do
-        target/release/dynmesh eval "$D/$s" --bits "$BITS" --keyframe-interval "$k" --json 2>/dev/null |
+        target/release/dynmesh eval "$D/$s" --bits "$BITS" --keyframe-interval "$k" --order full --json 2>/dev/null |
             python3 -c "import json,sys; d=json.load(sys.stdin); d['interval']='$k'; d['name']='$name'; print(json.dumps(d))" >>"$OUT/$name.jsonl"
     done
     echo "$name done"

@@ -242,7 +242,10 @@ pub fn convert(args: &InputArgs, output: &Path, format: &FormatArgs) -> Result<(
 
 /// `dynmesh encode`.
 pub fn encode(args: &InputArgs, output: &Path, codec: &CodecArgs) -> Result<(), String> {
-    let options = encode_options(codec)?;
+    let mut options = encode_options(codec)?;
+    if let Some(order) = input::input_order(args, &codec.tools) {
+        options.order = order;
+    }
     let seq = input::load(args)?;
     let (bytes, stats) = crate::ratecontrol::encode(&seq, &options, codec)?;
     std::fs::write(output, &bytes).map_err(|e| format!("{}: {e}", output.display()))?;
@@ -257,7 +260,11 @@ pub fn encode(args: &InputArgs, output: &Path, codec: &CodecArgs) -> Result<(), 
     );
     if !stats.vertex_map.is_empty() {
         eprintln!(
-            "--reorder: the vertex order and face order of the decoded file differ from the input's"
+            "--order none: the vertex order and face order of the decoded file differ from the input's"
+        );
+    } else if options.order == dynmesh::Order::Vertices {
+        eprintln!(
+            "the vertex order is kept, the faces come in the codec's order (--order full keeps theirs too)"
         );
     }
     Ok(())
@@ -298,7 +305,10 @@ pub fn decode(
 
 /// `dynmesh eval`.
 pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), String> {
-    let options = encode_options(codec)?;
+    let mut options = encode_options(codec)?;
+    if let Some(order) = input::input_order(args, &codec.tools) {
+        options.order = order;
+    }
     let seq = input::load(args)?;
     let t = Instant::now();
     let (bytes, stats) = crate::ratecontrol::encode(&seq, &options, codec)?;
@@ -307,7 +317,7 @@ pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), St
     let decoded =
         dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(|e| format!("decode: {e}"))?;
     let decode_seconds = t.elapsed().as_secs_f64();
-    // with --reorder the decoded vertices are renumbered: compare with the input renumbered
+    // with --order none the decoded vertices are renumbered: compare with the input renumbered
     let seq = if stats.vertex_map.is_empty() {
         seq
     } else {

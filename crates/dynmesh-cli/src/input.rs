@@ -195,6 +195,31 @@ pub fn encode_options(c: &CodecArgs) -> Result<EncodeOptions, String> {
     tool_options(&c.tools, quantisation, predictor)
 }
 
+/// The order `encode` and `eval` keep when `--order` is not given: the vertex order
+/// only for point caches (PC2, MDD: applied to the user's own mesh, they need only the
+/// vertices in order) and glTF (whose primitives hold the faces), 48-75% of the
+/// connectivity saved on the shared sequences (`docs/results/order.md`); everything
+/// for the other inputs (frame files, single meshes, `.dmc`), whose faces are part of
+/// what a user gets back.
+pub fn input_order(input: &InputArgs, tools: &ToolArgs) -> Option<dynmesh::Order> {
+    if tools.order.is_some() || tools.reorder {
+        return None;
+    }
+    if is_gltf_path(&input.input) {
+        return Some(dynmesh::Order::Vertices);
+    }
+    let opts = ReadOptions {
+        mesh: input.mesh.clone(),
+        ..ReadOptions::default()
+    };
+    match dynmesh_io::detect_input(&input.input, &opts) {
+        Ok(dynmesh_io::InputKind::Pc2 { .. } | dynmesh_io::InputKind::Mdd { .. }) => {
+            Some(dynmesh::Order::Vertices)
+        }
+        _ => None,
+    }
+}
+
 /// The options of the `tools` flags (`encode`, `eval`, `sweep`) with this quantisation
 /// and predictor choice (`None`: the profile's).
 pub fn tool_options(
@@ -228,7 +253,11 @@ pub fn tool_options(
         quantisation,
         predictor: predictor.unwrap_or(base.predictor),
         spatial_predictor,
-        reorder: t.reorder,
+        order: match (&t.order, t.reorder) {
+            (Some(name), _) => name.parse::<dynmesh::Order>()?,
+            (None, true) => dynmesh::Order::Free,
+            (None, false) => base.order,
+        },
         residual_coding,
         threads: t.threads,
         rdo: base.rdo && !t.no_rdo,

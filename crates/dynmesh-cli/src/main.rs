@@ -179,10 +179,15 @@ pub struct ToolArgs {
     /// (the paper's) or average.
     #[arg(long)]
     pub spatial: Option<String>,
-    /// Let the codec choose the vertex and face order (fewer bytes): the decoded file's
-    /// vertices are renumbered and its faces reordered; not for data that relies on
-    /// vertex indices.
+    /// How much of the input's order the stream restores: full (the default: vertex
+    /// order, face order and each face's first corner), vertices (the vertex order
+    /// only: the faces come in the codec's order; enough for a point cache applied to
+    /// your own mesh) or none (the codec's own order: the decoded vertices are
+    /// renumbered; not for data that relies on vertex indices).
     #[arg(long)]
+    pub order: Option<String>,
+    /// The same as --order none.
+    #[arg(long, conflicts_with = "order")]
     pub reorder: bool,
     /// Residual coding: rans-temporal (the default: context-modelled rANS with temporal
     /// and neighbour shares) or v1 (the paper's order-0 models).

@@ -502,3 +502,67 @@ fn decode_a_range_of_frames() {
         );
     }
 }
+
+/// A point cache keeps its vertex order by default (`--order vertices`): decoded
+/// losslessly, the PC2 is the input's bit for bit and the faces are the input's, in
+/// another order; `--order full` keeps the faces' order too.
+#[test]
+fn point_caches_keep_their_vertex_order_by_default() {
+    let dir = temp_dir("order");
+    let fixtures = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../testdata/fixtures");
+    let pc2 = fixtures.join("quad_and_triangle.pc2");
+    // each face's vertex indices (an OBJ may write v/vt/vn)
+    let faces = |obj: &PathBuf| {
+        let text = std::fs::read_to_string(obj).unwrap();
+        text.lines()
+            .filter(|l| l.starts_with("f "))
+            .map(|l| {
+                l.split_whitespace()
+                    .skip(1)
+                    .map(|t| t.split('/').next().unwrap().parse::<u32>().unwrap())
+                    .collect::<Vec<u32>>()
+            })
+            .collect::<Vec<_>>()
+    };
+    let input_faces = faces(&fixtures.join("quad_and_triangle.obj"));
+    for (order, same_face_order) in [(None, false), (Some("full"), true)] {
+        let dmc = dir.join("c.dmc");
+        let mut cmd = dynmesh();
+        cmd.arg("encode")
+            .arg(&pc2)
+            .arg("-o")
+            .arg(&dmc)
+            .arg("--lossless");
+        if let Some(o) = order {
+            cmd.args(["--order", o]);
+        }
+        cmd.assert().success();
+        let out = dir.join("back.pc2");
+        dynmesh()
+            .arg("decode")
+            .arg(&dmc)
+            .arg("-o")
+            .arg(&out)
+            .assert()
+            .success();
+        let (a, b) = (std::fs::read(&pc2).unwrap(), std::fs::read(&out).unwrap());
+        // the header's sample times may be written differently: compare the frames
+        assert_eq!(a[32..], b[32..], "{order:?}: positions");
+        let mut got = faces(&dir.join("back.obj"));
+        let mut want = input_faces.clone();
+        if same_face_order {
+            assert_eq!(got, want);
+        } else {
+            // the same faces as sets of corners
+            let norm = |f: &mut Vec<Vec<u32>>| {
+                for c in f.iter_mut() {
+                    c.sort();
+                }
+                f.sort();
+            };
+            norm(&mut got);
+            norm(&mut want);
+            assert_eq!(got, want);
+        }
+    }
+}

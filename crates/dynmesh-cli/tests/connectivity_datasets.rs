@@ -51,10 +51,14 @@ fn simple_bytes(c: &Connectivity) -> usize {
 
 fn measure(name: &'static str, seq: &Sequence) -> Row {
     let one = first_frame(seq);
-    let conn = |reorder| {
+    let conn = |reorder: bool| {
         let options = EncodeOptions {
             quantisation: Quantisation::Bits(12),
-            reorder,
+            order: if reorder {
+                dynmesh::Order::Free
+            } else {
+                dynmesh::Order::Full
+            },
             ..EncodeOptions::default()
         };
         let (bytes, stats) = Encoder::new(&options).encode(&one).unwrap();

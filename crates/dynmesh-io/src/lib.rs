@@ -64,7 +64,9 @@ pub mod ply;
 mod scan;
 mod text;
 
-pub use detect::{read_mesh, read_sequence, write_sequence, InputKind, OutputFormat, ReadOptions};
+pub use detect::{
+    detect_input, read_mesh, read_sequence, write_sequence, InputKind, OutputFormat, ReadOptions,
+};
 pub use dynmesh::{Connectivity, Sequence, SequenceError, Timing};
 pub use error::{ErrorKind, IoError, Location};
 pub use frames_dir::{natural_cmp, FrameFormat};

@@ -58,7 +58,7 @@ pub mod traversal;
 pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder, Poll, StreamDecoder};
 pub use encoder::{
     encode, reorder_vertices, ConnectivityCoding, EncodeOptions, EncodeStats, Encoder,
-    KeyframeInterval, PredictorChoice, Profile, Quantisation,
+    KeyframeInterval, Order, PredictorChoice, Profile, Quantisation,
 };
 pub use error::{DecodeError, EncodeError};
 pub use format::header::{Coding, Header, ResidualCoding};

@@ -7,15 +7,16 @@ mod common;
 use common::{awkward_meshes, Rng};
 use dynmesh::{
     decode, reorder_vertices, Connectivity, ConnectivityCoding, DecodeOptions, EncodeOptions,
-    Encoder, Quantisation, Sequence,
+    Encoder, Order, Quantisation, Sequence,
 };
 
 fn check(name: &str, vertices: usize, faces: Connectivity, rest: Vec<f32>) {
     let seq = Sequence::new(vertices, faces, rest).unwrap();
-    for reorder in [false, true] {
+    for order in Order::ALL {
+        let reorder = order == Order::Free;
         let options = EncodeOptions {
             quantisation: Quantisation::Lossless,
-            reorder,
+            order,
             ..EncodeOptions::default()
         };
         let (bytes, stats) = Encoder::new(&options).encode(&seq).unwrap();
@@ -44,6 +45,22 @@ fn check(name: &str, vertices: usize, faces: Connectivity, rest: Vec<f32>) {
             a.sort();
             b.sort();
             assert_eq!(a, b, "{name} reorder faces");
+        } else if order == Order::Vertices {
+            // the same vertices in the same order; the same faces in another order, each
+            // from another corner
+            assert_eq!(back.positions(), seq.positions(), "{name} vertices");
+            let sorted = |c: &Connectivity| {
+                let mut f: Vec<Vec<u32>> =
+                    c.faces().map(|f| canonical(f.iter().copied())).collect();
+                f.sort();
+                f
+            };
+            assert_eq!(
+                sorted(back.connectivity()),
+                sorted(seq.connectivity()),
+                "{name} vertices faces"
+            );
+            assert!(stats.vertex_map.is_empty());
         } else {
             assert_eq!(back.connectivity(), seq.connectivity(), "{name}");
             assert_eq!(back.positions(), seq.positions(), "{name}");
@@ -225,7 +242,7 @@ fn corrupt_compressed_payloads_never_panic() {
         mesh.vertices as u32,
     );
     {
-        let enc = conn_coder::write(&mesh.faces, mesh.vertices, false).unwrap();
+        let enc = conn_coder::write(&mesh.faces, mesh.vertices, Order::Full).unwrap();
         let read = |b: &[u8]| conn_coder::read(b, 0, f, c, v);
         assert_eq!(read(&enc.payload).unwrap(), mesh.faces);
         let mut rng = Rng::new(11);

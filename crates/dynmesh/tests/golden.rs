@@ -455,7 +455,9 @@ fn cases() -> Vec<Case> {
         case("paper_polygons.dmc", "default_polygons.dmc's input, EncodeOptions::paper()", polygons_input(), EncodeOptions::paper(), &[Parallelogram]),
         // lossless, reorder
         case("lossless_octa.dmc", "octahedron, 3 frames, Lossless, timing start 24 step 0.5", octa_input(), EncodeOptions { quantisation: Quantisation::Lossless, ..d() }, &[]),
-        case("reorder_components.dmc", "default_components.dmc's input, the default encoder with reorder", components_input(), EncodeOptions { reorder: true, ..d() }, &[]),
+        case("reorder_components.dmc", "default_components.dmc's input, the default encoder with reorder", components_input(), EncodeOptions { order: dynmesh::Order::Free, ..d() }, &[]),
+        case("order_vertices_components.dmc", "default_components.dmc's input, the default encoder with Order::Vertices (the vertex map only)", components_input(), EncodeOptions { order: dynmesh::Order::Vertices, ..d() }, &[]),
+        case("order_vertices_polygons.dmc", "default_polygons.dmc's input, the default encoder with Order::Vertices", polygons_input(), EncodeOptions { order: dynmesh::Order::Vertices, ..d() }, &[]),
         // each fixed predictor
         case("fixed_parallelogram_fin.dmc", "default_fin.dmc's input, Fixed(Parallelogram), Bits(8)", fin_input(), fixed(Quantisation::Bits(8), Parallelogram), &[Parallelogram]),
         case("fixed_average_components.dmc", "default_components.dmc's input, Fixed(Average), Step(0.0005)", components_input(), fixed(Quantisation::Step(0.0005), Average), &[Average]),
@@ -872,7 +874,7 @@ fn golden_streams_match_their_generated_inputs() {
         let back = decode(&bytes, &DecodeOptions::default()).unwrap();
         // with reorder the decoded vertices are renumbered: compare with the input
         // renumbered the way the encoder reports
-        let input = if case.options.reorder {
+        let input = if case.options.order == dynmesh::Order::Free {
             let (_, stats) = dynmesh::Encoder::new(&case.options)
                 .encode(&case.seq)
                 .unwrap();
@@ -881,7 +883,28 @@ fn golden_streams_match_their_generated_inputs() {
         } else {
             case.seq.clone()
         };
-        assert_eq!(back.connectivity(), input.connectivity(), "{}", e.name);
+        if case.options.order == dynmesh::Order::Vertices {
+            // the same faces, in the coder's order and each from its first slot
+            let sorted = |c: &Connectivity| {
+                let mut f: Vec<Vec<u32>> = c
+                    .faces()
+                    .map(|f| {
+                        let r = (0..f.len()).min_by_key(|&i| f[i]).unwrap_or(0);
+                        f[r..].iter().chain(&f[..r]).copied().collect()
+                    })
+                    .collect();
+                f.sort();
+                f
+            };
+            assert_eq!(
+                sorted(back.connectivity()),
+                sorted(input.connectivity()),
+                "{}",
+                e.name
+            );
+        } else {
+            assert_eq!(back.connectivity(), input.connectivity(), "{}", e.name);
+        }
         assert_eq!(back.frame_count(), input.frame_count(), "{}", e.name);
         assert_eq!(back.timing(), case.seq.timing(), "{}", e.name);
         assert_eq!(back.frame_rate(), case.seq.frame_rate(), "{}", e.name);

@@ -826,7 +826,7 @@ fn roundtrip_with_reorder_on_awkward_meshes() {
         let seq = animate(&mesh, Motion::Wobble, 3, 9);
         let opts = EncodeOptions {
             quantisation: Quantisation::Bits(12),
-            reorder: true,
+            order: dynmesh::Order::Free,
             ..EncodeOptions::default()
         };
         let (bytes, stats) = Encoder::new(&opts).encode(&seq).unwrap();

@@ -42,6 +42,53 @@ const FLAG_POLYGONS: u64 = 1;
 /// would hold is 0 (vertices in order of first slot, faces in decoding order, no
 /// rotation).
 const FLAG_CANONICAL: u64 = 2;
+/// Payload flag: the order section holds the vertex map only; the faces are in
+/// decoding order and start at their first slot (not with [`FLAG_CANONICAL`]).
+const FLAG_VERTEX_ORDER: u64 = 4;
+
+/// What the order section restores of the input's order.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Order {
+    /// The input's vertex order, face order and each face's first corner.
+    #[default]
+    Full,
+    /// The input's vertex order; the faces in the coder's order, each from the corner
+    /// the coder starts it at (what a point cache applied to the user's own mesh needs).
+    Vertices,
+    /// The coder's own vertex and face order: the order section is left out and the
+    /// decoded vertices are renumbered.
+    Free,
+}
+
+impl Order {
+    /// Every level.
+    pub const ALL: [Order; 3] = [Order::Full, Order::Vertices, Order::Free];
+
+    /// The name used by the CLI and the Python bindings: `full`, `vertices`, `none`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Order::Full => "full",
+            Order::Vertices => "vertices",
+            Order::Free => "none",
+        }
+    }
+}
+
+impl std::fmt::Display for Order {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Order {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Order::ALL
+            .into_iter()
+            .find(|o| o.name() == s)
+            .ok_or_else(|| format!("unknown order {s:?} (full, vertices or none)"))
+    }
+}
 
 /// What the connectivity coder spent where.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -61,10 +108,10 @@ pub struct ConnStats {
 pub struct Encoded {
     /// The `CONN` payload.
     pub payload: Vec<u8>,
-    /// The connectivity it decodes to (the input's when `reorder` is false).
+    /// The connectivity it decodes to (the input's with [`Order::Full`]).
     pub connectivity: Connectivity,
-    /// For every input vertex, its index in the decoded sequence (identity when
-    /// `reorder` is false).
+    /// For every input vertex, its index in the decoded sequence (identity but with
+    /// [`Order::Free`]).
     pub new_index: Vec<u32>,
     /// Accounting.
     pub stats: ConnStats,
@@ -673,7 +720,7 @@ pub fn read(
 ) -> Result<Connectivity, DecodeError> {
     let mut r = ByteReader::new(payload, offset, "CONN");
     let flags = r.varint()?;
-    let known = FLAG_POLYGONS | FLAG_CANONICAL;
+    let known = FLAG_POLYGONS | FLAG_CANONICAL | FLAG_VERTEX_ORDER;
     if flags & !known != 0 {
         return Err(fmt_err(format!("unknown CONN flags {flags}"), offset));
     }
@@ -771,6 +818,11 @@ pub fn read(
     if canonical && !b.is_empty() {
         return Err(bad_b("canonical order with an order section".into()));
     }
+    // the faces in decoding order, each from its first slot
+    let faces_canonical = canonical || flags & FLAG_VERTEX_ORDER != 0;
+    if canonical && flags & FLAG_VERTEX_ORDER != 0 {
+        return Err(bad_b("both canonical flags set".into()));
+    }
     let mut dec = RangeDecoder::new(b);
     let mut o = OrderModels::new();
     let mut map = vec![0u32; machine.dummy.len()];
@@ -800,7 +852,7 @@ pub fn read(
         let p = prev
             .checked_add(1)
             .and_then(|p| {
-                p.checked_add(if canonical {
+                p.checked_add(if faces_canonical {
                     0
                 } else {
                     unzigzag(o.position.get(&mut dec))
@@ -819,7 +871,7 @@ pub fn read(
     let mut cycle_at = vec![NONE; face_count as usize];
     for ((ci, cycle), &p) in cycles.faces().enumerate().zip(&positions) {
         let n = cycle.len();
-        let rot = if canonical {
+        let rot = if faces_canonical {
             0
         } else if n == 3 {
             let v = [0, 1, 2].map(|i| map[cycle[i] as usize]);
@@ -1272,7 +1324,9 @@ impl EncMachine<'_> {
 /// Encodes `c` (over `vertex_count` vertices). `None` when the coder cannot represent
 /// it (the caller then uses the simple coding); never for connectivities whose
 /// manifold part it can close, which is all of them in practice.
-pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Option<Encoded> {
+pub fn write(c: &Connectivity, vertex_count: usize, order: Order) -> Option<Encoded> {
+    let reorder = order == Order::Free;
+    let faces_canonical = order != Order::Full;
     let face_count = u32::try_from(c.face_count()).ok()?;
     let corner_count = u32::try_from(c.corner_count()).ok()?;
     let vcount = u32::try_from(vertex_count).ok()?;
@@ -1401,20 +1455,20 @@ pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Option<Enc
         prev = i;
     }
     // positions: the input's, or manifold faces first in decoding order
-    let positions: Vec<i64> = if reorder {
+    let positions: Vec<i64> = if faces_canonical {
         (0..cycles.face_count() as i64).collect()
     } else {
         group_face.iter().map(|&f| i64::from(f)).collect()
     };
     let mut prev: i64 = -1;
-    for &p in &positions {
+    for &p in positions.iter().filter(|_| !faces_canonical) {
         canonical &= p == prev + 1;
         o.position.put(&mut enc, zigzag(p - (prev + 1)));
         prev = p;
     }
     for (cycle, &f) in cycles.faces().zip(&group_face) {
         let n = cycle.len();
-        let rot = if reorder {
+        let rot = if faces_canonical {
             0
         } else {
             let face = c.face(f as usize);
@@ -1422,6 +1476,9 @@ pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Option<Enc
             (0..n).find(|&r| cl.vertex[em.slot_wedge[cycle[r] as usize] as usize] == first)?
         };
         canonical &= rot == 0;
+        if faces_canonical {
+            continue;
+        }
         if n == 3 {
             let v = [0, 1, 2]
                 .map(|i| new_index[cl.vertex[em.slot_wedge[cycle[i] as usize] as usize] as usize]);
@@ -1436,6 +1493,8 @@ pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Option<Enc
     let mut flags = if polygons { FLAG_POLYGONS } else { 0 };
     if canonical {
         flags |= FLAG_CANONICAL;
+    } else if faces_canonical {
+        flags |= FLAG_VERTEX_ORDER;
     }
     w.varint(flags);
     w.varint(dummy.len() as u64);
@@ -1448,7 +1507,7 @@ pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Option<Enc
 
     // the decoder must give exactly the intended connectivity
     let back = read(&payload, 0, face_count, corner_count, vcount).ok()?;
-    let expect = if reorder {
+    let expect = if faces_canonical {
         let mut e = Connectivity::with_capacity(c.face_count(), c.corner_count());
         let mut order: Vec<usize> = group_face.iter().map(|&f| f as usize).collect();
         order.extend((0..c.face_count()).filter(|&f| !manifold[f]));

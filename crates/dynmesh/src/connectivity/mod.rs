@@ -26,11 +26,13 @@ pub struct Coded {
     pub compressed: Option<compressed::Encoded>,
 }
 
-/// Codes `c` (over `vertex_count` vertices): compressed, with the input order restored
-/// or (`reorder`) in the coder's own order, or the simple listing where the compressed
-/// coder cannot represent the faces.
-pub fn write(c: &Connectivity, vertex_count: usize, reorder: bool) -> Coded {
-    match compressed::write(c, vertex_count, reorder) {
+pub use compressed::Order;
+
+/// Codes `c` (over `vertex_count` vertices): compressed, restoring as much of the
+/// input's order as `order` asks, or the simple listing (which keeps everything) where
+/// the compressed coder cannot represent the faces.
+pub fn write(c: &Connectivity, vertex_count: usize, order: Order) -> Coded {
+    match compressed::write(c, vertex_count, order) {
         Some(e) => Coded {
             coding: ConnectivityCoding::Degree,
             payload: e.payload.clone(),

@@ -10,6 +10,7 @@ mod frame_encoder;
 mod references;
 
 use crate::connectivity;
+pub use crate::connectivity::Order;
 use crate::error::EncodeError;
 use crate::format::chunk::{self, write_chunk};
 use crate::format::frame_group::FrameWriter;
@@ -177,11 +178,14 @@ pub struct EncodeOptions {
     /// Spatial predictor of key frames: `MultiParallelogram` (the default),
     /// `Parallelogram` (the paper's) or `Average`.
     pub spatial_predictor: Predictor,
-    /// Let the codec choose the vertex and face order (and each face's first corner)
-    /// instead of restoring the input's. The decoded sequence then has its vertices
-    /// permuted: decoded vertex `EncodeStats::vertex_map[v]` is input vertex `v`
-    /// (compare with [`reorder_vertices`] of the input).
-    pub reorder: bool,
+    /// How much of the input's order the stream restores: [`Order::Full`] (the
+    /// default: vertex order, face order and each face's first corner, exactly),
+    /// [`Order::Vertices`] (the vertex order; the faces come in the coder's order, each
+    /// from the corner the coder starts it at: enough for a point cache applied to the
+    /// user's own mesh) or [`Order::Free`] (the coder's own order: the decoded vertices
+    /// are renumbered, decoded vertex `EncodeStats::vertex_map[v]` being input vertex
+    /// `v`; compare with [`reorder_vertices`] of the input).
+    pub order: Order,
     /// How residuals are entropy coded: `RansTemporal` (the default) or `V1` (the
     /// paper's order-0 models).
     pub residual_coding: ResidualCoding,
@@ -253,7 +257,7 @@ impl Default for EncodeOptions {
                 Predictor::MvrotFast,
             ]),
             spatial_predictor: Predictor::MultiParallelogram,
-            reorder: false,
+            order: Order::Full,
             residual_coding: ResidualCoding::RansTemporal,
             threads: 0,
             rdo: true,
@@ -282,7 +286,7 @@ pub struct EncodeStats {
     pub connectivity: ConnectivityCoding,
     /// Faces the compressed coder stored in its fallback list (not manifold).
     pub connectivity_fallback_faces: usize,
-    /// With `reorder`: for every input vertex, its index in the decoded sequence
+    /// With [`Order::Free`]: for every input vertex, its index in the decoded sequence
     /// (empty when the input order is kept).
     pub vertex_map: Vec<u32>,
     /// Bytes of all `FGRP` chunks.
@@ -370,8 +374,9 @@ fn encode_stages(
         reference_window: 1,
         ..EncodeStats::default()
     };
-    // the connectivity stage (with `reorder`, the sequence renumbered to match)
-    let conn = code_connectivity(seq, options.reorder, &mut stats)?;
+    // the connectivity stage (the sequence as it decodes: faces in the coder's order
+    // unless the full order is kept, vertices renumbered with `Order::Free`)
+    let conn = code_connectivity(seq, options.order, &mut stats)?;
     let seq = conn.reordered.as_ref().unwrap_or(seq);
     // the segments
     let interval = options.keyframe_interval.frames(seq.frame_rate());
@@ -520,7 +525,7 @@ impl Setup {
     }
 }
 
-/// The coded connectivity, and the sequence renumbered to its order (with `reorder`).
+/// The coded connectivity, and the sequence in its order (unless the order is kept).
 struct CodedConnectivity {
     coding: ConnectivityCoding,
     payload: Vec<u8>,
@@ -528,22 +533,24 @@ struct CodedConnectivity {
 }
 
 /// The connectivity stage ([`connectivity::write`]), with the sequence renumbered to
-/// the coder's order where `reorder` asks for it.
+/// the coder's order where `order` lets it choose.
 fn code_connectivity(
     seq: &Sequence,
-    reorder: bool,
+    order: Order,
     stats: &mut EncodeStats,
 ) -> Result<CodedConnectivity, EncodeError> {
-    let coded = connectivity::write(seq.connectivity(), seq.vertex_count(), reorder);
+    let coded = connectivity::write(seq.connectivity(), seq.vertex_count(), order);
     stats.connectivity = coded.coding;
     let mut reordered = None;
     if let Some(c) = coded.compressed {
         stats.bytes_connectivity_order = c.stats.order_bytes;
         stats.connectivity_fallback_faces = c.stats.fallback_faces;
-        if reorder {
+        if order != Order::Full {
             let r = reorder_vertices(seq, &c.new_index, c.connectivity)
-                .map_err(|e| EncodeError::InvalidOption(format!("reorder: {e}")))?;
-            stats.vertex_map = c.new_index;
+                .map_err(|e| EncodeError::InvalidOption(format!("order: {e}")))?;
+            if order == Order::Free {
+                stats.vertex_map = c.new_index;
+            }
             reordered = Some(r);
         }
     }
@@ -859,7 +866,7 @@ fn assemble(
 
 /// The sequence with vertex `v` moved to index `new_index[v]` (a permutation of the
 /// vertices) and the faces replaced by `faces` (already in the new numbering): what a
-/// stream encoded with `reorder` decodes to, up to quantisation.
+/// stream encoded with [`Order::Free`] decodes to, up to quantisation.
 pub fn reorder_vertices(
     seq: &Sequence,
     new_index: &[u32],
