@@ -11,10 +11,12 @@ command -v cargo >/dev/null || { echo "cargo not found: install Rust (stable 1.9
 stage "cargo fmt --check"
 cargo fmt --all --check
 stage "cargo clippy"
-cargo clippy --workspace --all-targets --locked -- -D warnings
+cargo clippy --workspace --all-targets --locked --features dynmesh/internals -- -D warnings
+# the library as users build it: without the internals feature
+cargo clippy -p dynmesh --locked -- -D warnings
 stage "cargo test (debug)"
-cargo test --workspace --locked
+cargo test --workspace --locked --features dynmesh/internals
 stage "cargo test (release, with the dataset tests)"
-cargo test --workspace --release --locked
+cargo test --workspace --release --locked --features dynmesh/internals
 stage "Python package (scripts/test-python.sh)"
 bash scripts/test-python.sh

@@ -21,7 +21,7 @@
 //! Sizes count what a container would need: the 16-bit rANS words, the three final
 //! states, the raw bits rounded up to bytes and four bytes of lengths per frame.
 
-use dynmesh::format::bytes::{unzigzag, zigzag};
+use dynmesh::internals::{unzigzag, zigzag};
 use dynmesh::{Sequence, Traversal};
 
 const PROB_BITS: u32 = 12;

@@ -3,9 +3,11 @@
 //! An animated mesh is a [`Sequence`]: one fixed [`Connectivity`] and F frames of V
 //! positions. The codec follows Stefanoski and Ostermann (2006): the connectivity is
 //! stored once; each frame's vertices are visited in a breadth-first region-growing
-//! order ([`traversal`]), predicted from already decoded vertices of this frame and the
-//! previous one ([`predict`]), quantised in a closed loop ([`quant`]) and entropy coded
-//! ([`entropy`]). The container is specified in `spec/README.md`.
+//! order ([`traversal`]), predicted from already decoded vertices of this frame and
+//! earlier ones ([`Predictor`]), quantised in a closed loop and entropy coded. Key
+//! frames start segments that decode on their own ([`Decoder::seek`], and [`decode`]
+//! on several threads). The format, 1.0 ([`FORMAT_VERSION`]), is specified in
+//! `spec/README.md`; `docs/STRUCTURE.md` maps each stage to its module.
 //!
 //! ```
 //! use dynmesh::{decode, encode, Connectivity, DecodeOptions, EncodeOptions, Quantisation, Sequence};
@@ -39,21 +41,34 @@
 )]
 #![deny(missing_docs)]
 
-pub mod connectivity;
+// the pipeline's stages (docs/STRUCTURE.md puts them in the order a stream is written)
+pub(crate) mod connectivity;
+mod frame;
+pub(crate) mod predict;
+pub(crate) mod quantise;
+mod residual;
+pub mod traversal;
+// (a library of primitives: the tests and the internals feature use more of it than the
+// codec does)
+#[allow(dead_code, unused_imports)]
+pub(crate) mod entropy;
+pub(crate) mod format;
+// the public API
 pub mod decoder;
 pub mod encoder;
-pub mod entropy;
 pub mod error;
-pub mod format;
-mod frame;
 pub mod limits;
 pub mod metrics;
-pub mod predict;
-pub mod quantise;
-mod residual;
 pub mod sequence;
 pub mod topology;
-pub mod traversal;
+
+/// Internals for the benchmark and the tests (the `internals` feature): not a stable
+/// API, and not needed to encode or decode.
+#[cfg(feature = "internals")]
+pub mod internals {
+    pub use crate::connectivity::{compressed, simple};
+    pub use crate::format::bytes::{unzigzag, zigzag};
+}
 
 pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder, Poll, StreamDecoder};
 pub use encoder::{
@@ -61,11 +76,11 @@ pub use encoder::{
     KeyframeInterval, Order, PredictorChoice, Profile, Quantisation,
 };
 pub use error::{DecodeError, EncodeError};
-pub use format::header::{Coding, Header, ResidualCoding};
-pub use format::FORMAT_VERSION;
+pub use format::header::{Coding, Header, ResidualCoding, MAX_REFERENCE_WINDOW};
+pub use format::{is_dynmesh, version_name, FORMAT_VERSION, SIGNATURE};
 pub use limits::Limits;
 pub use metrics::{bpvf, distortion, Distortion};
-pub use predict::Predictor;
+pub use predict::{Predictor, MAX_ROTATION_SUPPORT};
 pub use sequence::{Connectivity, Sequence, SequenceError, Timing};
 pub use topology::TopologyReport;
 pub use traversal::Traversal;

@@ -234,7 +234,7 @@ fn the_paper_setup_uses_the_compressed_coding_too() {
 
 #[test]
 fn corrupt_compressed_payloads_never_panic() {
-    use dynmesh::connectivity::compressed as conn_coder;
+    use dynmesh::internals::compressed as conn_coder;
     let mesh = common::kitchen_sink(&mut Rng::new(3));
     let (f, c, v) = (
         mesh.faces.face_count() as u32,

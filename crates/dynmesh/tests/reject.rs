@@ -266,7 +266,7 @@ fn simple(bytes: &[u8]) -> Vec<u8> {
         .clone();
     let (prefix, mut chunks) = split_raw(bytes);
     chunks[HEAD].payload[H_CONN] = 0;
-    chunks[CONN].payload = dynmesh::connectivity::simple::write(&faces);
+    chunks[CONN].payload = dynmesh::internals::simple::write(&faces);
     let out = join(&prefix, &chunks);
     assert_eq!(
         decode(&out, &DecodeOptions::default()).unwrap(),

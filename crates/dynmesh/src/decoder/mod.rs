@@ -2,7 +2,7 @@
 //! [`StreamDecoder`], the one-shot [`decode`] (segments on several threads), and
 //! [`inspect`].
 //!
-//! Both decoders run the same [`Parser`]: it takes the unconsumed front of the input,
+//! Both decoders run the same parser: it takes the unconsumed front of the input,
 //! consumes one unit (signature and version, or one whole chunk) and reports what it
 //! found, so feeding the bytes whole or in any split gives the same frames and the same
 //! errors.

@@ -1,8 +1,8 @@
 //! The encoder: options, the one-shot [`encode`], and what it reports.
 //!
 //! The stages, in the order a stream is written: quantisation and predictor set
-//! ([`Setup`]), the connectivity (`CONN`), the segments (each a key frame and the
-//! frames up to the next one, coded independently by a [`FrameEncoder`], on several
+//! (`Setup`), the connectivity (`CONN`), the segments (each a key frame and the
+//! frames up to the next one, coded independently by a `FrameEncoder`, on several
 //! threads when there are several segments), then the container: `HEAD`, `CONN`, the
 //! frame groups, the seek index and `DEND`.
 

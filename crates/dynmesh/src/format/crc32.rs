@@ -50,6 +50,7 @@ impl Crc32 {
 }
 
 /// The CRC-32 of `bytes`.
+#[cfg(test)]
 pub fn crc32(bytes: &[u8]) -> u32 {
     let mut c = Crc32::default();
     c.update(bytes);

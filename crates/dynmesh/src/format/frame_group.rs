@@ -101,8 +101,6 @@ pub struct GroupCursor {
     pos: usize,
     /// Frames left in the group.
     left: u64,
-    /// The group's first frame.
-    first: u64,
 }
 
 impl GroupCursor {
@@ -148,7 +146,6 @@ impl GroupCursor {
             chunk_bytes,
             pos: r.offset() - offset,
             left: count,
-            first: found,
         })
     }
 
@@ -198,11 +195,6 @@ impl GroupCursor {
     /// True when every frame of the group has been read.
     pub fn done(&self) -> bool {
         self.left == 0
-    }
-
-    /// The group's first frame, as the group states it.
-    pub fn first_frame(&self) -> u64 {
-        self.first
     }
 }
 

@@ -14,7 +14,8 @@ pub(crate) mod rdo;
 pub const MAX_RESIDUAL: i64 = (1 << 30) - 1;
 
 /// Quantises a residual: `floor(d / step + 0.5)`, or `None` beyond [`MAX_RESIDUAL`]
-/// (and for non-finite input).
+/// (and for non-finite input). (The frame loop quantises in steps, `quantise_steps`.)
+#[cfg(test)]
 #[inline]
 pub fn quantise(d: f64, step: f64) -> Option<i32> {
     quantise_steps(d / step)
