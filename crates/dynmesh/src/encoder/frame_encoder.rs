@@ -2,13 +2,11 @@
 //! (one per candidate predictor and reference) that are quantised, estimated and
 //! entropy coded, the smallest kept; candidates that keep losing rest for a while.
 
-use crate::entropy::RansEncoder;
 use crate::format::header::ResidualCoding;
 use crate::frame::{self, Carry, FrameParams, FrameState, QuantiseError};
 use crate::predict::Predictor;
 use crate::quantise::rdo::{RateTable, RdoQuantiser};
-use crate::residual::order0::{self, Histograms};
-use crate::residual::rans::{RansCoder, ShiftBuffers};
+use crate::residual::{EncodeBuffers, ResidualState};
 use crate::traversal::Traversal;
 
 /// Codes frames one after the other, keeping the reconstruction and model state.
@@ -20,15 +18,13 @@ pub(super) struct FrameEncoder<'t> {
     spatial: Predictor,
     candidates: Vec<Predictor>,
     state: FrameState,
-    hist: Histograms,
     /// one set of trial buffers per candidate
     scratch: Vec<Scratch>,
     /// threads for a frame's trials (1: all on the calling thread)
     pub(super) threads: usize,
     pub(super) counts: Vec<(Predictor, usize)>,
-    coding: ResidualCoding,
-    /// The rANS coder's state (with [`ResidualCoding::RansTemporal`] only).
-    rans: Option<RansCoder>,
+    /// The residual coding's state.
+    residual: ResidualState,
     /// The rate-distortion multiplier (0: off).
     pub(super) rdo_lambda: f64,
     entropy_bits: f64,
@@ -73,12 +69,10 @@ impl<'t> FrameEncoder<'t> {
             spatial,
             candidates,
             state: FrameState::new(n).with_window(window),
-            hist: [[0; 8]; 3],
             scratch: Vec::new(),
             threads: 1,
             counts: Predictor::ALL.iter().map(|&p| (p, 0)).collect(),
-            coding,
-            rans: (coding == ResidualCoding::RansTemporal).then(|| RansCoder::new(n)),
+            residual: ResidualState::new(coding, n),
             rdo_lambda: 0.0,
             entropy_bits: 0.0,
             raw_bits: 0,
@@ -167,10 +161,7 @@ impl<'t> FrameEncoder<'t> {
         }
         // (the optimisation needs the rANS coding's models: the paper's coding rounds
         // to the nearest index)
-        let rate = match &self.rans {
-            Some(r) if self.rdo_lambda > 0.0 => Some((r.rate_table(), r.prev_magnitudes())),
-            _ => None,
-        };
+        let rate = self.residual.rate_table().filter(|_| self.rdo_lambda > 0.0);
         let shared = TrialInputs {
             rate: rate.as_ref().map(|(t, p)| (t, *p, self.rdo_lambda)),
             traversal: self.traversal,
@@ -181,9 +172,7 @@ impl<'t> FrameEncoder<'t> {
             prev2: prev2.map(|q| (q, &self.state.carry_prev2)),
             carried: &self.state.carry_prev,
             long,
-            coding: self.coding,
-            hist: &self.hist,
-            rans: self.rans.as_ref(),
+            residual: &self.residual,
             temporal_off: self.temporal_off > 0,
         };
         let parallel = self.threads > 1
@@ -295,35 +284,27 @@ impl<'t> FrameEncoder<'t> {
         if t.temporal && self.temporal_trusted > 0 {
             self.temporal_trusted -= 1;
         } else if t.temporal {
-            let start = self
-                .rans
-                .clone()
-                .unwrap_or_else(|| RansCoder::new(self.traversal.order().len()));
-            let (plain, _, coder) = code_temporal(start, self.traversal, sc, true);
-            let saved = plain.len() as f64 - t.payload.len() as f64;
-            if saved >= TEMPORAL_TRUST * plain.len() as f64 {
+            let plain = self
+                .residual
+                .encode(self.traversal, &sc.residuals, &mut sc.buffers, false);
+            let saved = plain.payload.len() as f64 - t.payload.len() as f64;
+            if saved >= TEMPORAL_TRUST * plain.payload.len() as f64 {
                 self.temporal_trusted = TEMPORAL_TRUSTED_FRAMES;
             } else if saved < 0.0 {
                 self.temporal_off = TEMPORAL_TRUSTED_FRAMES;
             }
-            if plain.len() <= t.payload.len() {
-                (t.payload, t.rans) = (plain, Some(coder));
+            if plain.payload.len() <= t.payload.len() {
+                (t.payload, t.state) = (plain.payload, plain.state);
             }
         }
         std::mem::swap(&mut self.state.cur, &mut sc.cur);
         std::mem::swap(&mut self.state.carry_cur, &mut sc.carry);
-        // (None: the frame leaves that state as it was)
-        if t.rans.is_some() {
-            self.rans = t.rans;
+        let fixed = self.residual.fixed_bytes();
+        let (p, payload, raw_bits) = (t.predictor, t.payload, t.raw_bits);
+        self.residual = t.state;
+        if let ResidualState::Order0(hist) = &self.residual {
+            self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();
         }
-        let fixed = if self.coding == ResidualCoding::V1 {
-            3
-        } else {
-            0
-        };
-        let (p, payload, hist, raw_bits) = (t.predictor, t.payload, t.hist, t.raw_bits);
-        self.hist = hist;
-        self.entropy_bits += hist.iter().map(|h| order0_bits(h)).sum::<f64>();
         self.raw_bits += raw_bits;
         self.residual_bits += (payload.len() as u64 - fixed) * 8;
         if let Some(r) = self
@@ -370,17 +351,10 @@ struct Scratch {
     cur: Vec<f64>,
     carry: Carry,
     residuals: Vec<i32>,
-    /// the rANS encoder's operation buffers, kept from frame to frame (allocating them
-    /// anew in every trial made two threads barely faster than one: each frame's new
-    /// worker thread grew and trimmed its malloc arena)
-    rans_ops: RansEncoder,
+    /// the residual coding's buffers
+    buffers: EncodeBuffers,
     /// the magnitudes chosen so far by the rate-distortion optimisation
     rdo_mag: Vec<u16>,
-    /// the neighbour share's buffers, with the values coded for the residuals (each
-    /// less its shift)
-    shift: ShiftBuffers,
-    /// the residuals less their temporal shifts
-    temporal: Vec<i32>,
 }
 
 /// A trial: a predictor and the distance of its reference (1: the previous frame).
@@ -399,9 +373,8 @@ struct TrialInputs<'a> {
     carried: &'a Carry,
     /// The older reference some trials predict from.
     long: Option<&'a [f64]>,
-    coding: ResidualCoding,
-    hist: &'a Histograms,
-    rans: Option<&'a RansCoder>,
+    /// The residual coding's state at the frame's start.
+    residual: &'a ResidualState,
     /// Code without temporal share.
     temporal_off: bool,
     /// Rate-distortion optimisation: the coder's rate table, its previous-frame
@@ -409,14 +382,13 @@ struct TrialInputs<'a> {
     rate: Option<(&'a RateTable, &'a [u16], f64)>,
 }
 
-/// A coded trial: the payload and the coder state it leaves (`None`: unchanged).
+/// A coded trial: the payload and the residual coding's state it leaves.
 #[derive(Clone)]
 struct Trial {
     predictor: Predictor,
     payload: Vec<u8>,
-    hist: Histograms,
+    state: ResidualState,
     raw_bits: u64,
-    rans: Option<RansCoder>,
     /// The payload uses a temporal share (chosen by an estimate).
     temporal: bool,
 }
@@ -470,63 +442,19 @@ fn quantise_trial(
 }
 
 /// A trial's second half: entropy codes the residuals [`quantise_trial`] left in `sc`.
+/// (The estimate can misjudge small residuals: the winning trial's temporal share is
+/// checked against its coding without one, [`FrameEncoder::encode_frame`].)
 fn code_trial(t: &TrialInputs<'_>, (p, _): Choice, sc: &mut Scratch) -> Trial {
-    let mut trial = Trial {
+    let coded = t
+        .residual
+        .encode(t.traversal, &sc.residuals, &mut sc.buffers, !t.temporal_off);
+    Trial {
         predictor: p,
-        payload: Vec::new(),
-        hist: *t.hist,
-        raw_bits: 0,
-        rans: None,
-        temporal: false,
-    };
-    match t.coding {
-        ResidualCoding::V1 => {
-            let (payload, hist, coded) = order0::encode(&sc.residuals, t.hist);
-            trial.payload = payload;
-            trial.hist = hist;
-            trial.raw_bits = coded.raw_bits;
-        }
-        ResidualCoding::RansTemporal => {
-            let coder = t
-                .rans
-                .cloned()
-                .unwrap_or_else(|| RansCoder::new(t.traversal.order().len()));
-            // the estimate can misjudge small residuals: the winning trial is checked
-            // against its coding without temporal share ([`FrameEncoder::encode_frame`])
-            let (payload, share, coder) = code_temporal(coder, t.traversal, sc, t.temporal_off);
-            trial.temporal = share > 0;
-            trial.payload = payload;
-            trial.rans = Some(coder);
-        }
+        payload: coded.payload,
+        state: coded.state,
+        raw_bits: coded.raw_bits,
+        temporal: coded.temporal,
     }
-    trial
-}
-
-/// The rANS coding's payload for the residuals in `sc` (coding order): the temporal
-/// share (0 with `plain`, else the one [`RansCoder::temporal_frame`] estimates best),
-/// the values it leaves coded with a neighbour share ([`code_neighbour_shifted`]), the
-/// two shares in the first byte. Returns it with the temporal share and the coder as it
-/// stands after the frame.
-fn code_temporal(
-    coder: RansCoder,
-    traversal: &Traversal,
-    sc: &mut Scratch,
-    plain: bool,
-) -> (Vec<u8>, u8, RansCoder) {
-    let (share, values) = if plain {
-        (0, &sc.residuals)
-    } else {
-        let share = coder.temporal_frame(&sc.residuals, &mut sc.temporal);
-        (share, &sc.temporal)
-    };
-    let (mut payload, mut coder) =
-        code_neighbour_shifted(coder, traversal, values, &mut sc.shift, &mut sc.rans_ops);
-    coder.remember_residuals(&sc.residuals);
-    // the neighbour share's byte becomes the shares byte
-    if let Some(b) = payload.first_mut() {
-        *b = crate::residual::rans::join_shares(share, *b);
-    }
-    (payload, share, coder)
 }
 
 /// Where the winning trial's temporal share saved at least this
@@ -541,34 +469,6 @@ const TEMPORAL_TRUST: f64 = 0.03;
 
 /// How many frames a check's verdict holds ([`TEMPORAL_TRUST`]).
 const TEMPORAL_TRUSTED_FRAMES: u32 = 7;
-
-/// The neighbour-shifted payload for `values` (coding order): the neighbour share the
-/// coder's estimate chooses, then the rANS data of the values less their shifts; where
-/// the estimate promises little, the frame is coded without shift as well and the
-/// smaller kept (the estimate can be wrong by a few percent). Returns the coder as it
-/// stands after the kept coding.
-fn code_neighbour_shifted(
-    mut coder: RansCoder,
-    traversal: &Traversal,
-    values: &[i32],
-    shift: &mut ShiftBuffers,
-    ops: &mut RansEncoder,
-) -> (Vec<u8>, RansCoder) {
-    let (mut share, estimate, unshifted) = coder.shift_frame(traversal, values, shift);
-    let plain = (share > 0 && estimate > 0.97 * unshifted).then(|| coder.clone());
-    let coded = if share > 0 { &shift.coded } else { values };
-    let mut bytes = coder.encode_reusing(traversal, coded, ops);
-    if let Some(mut plain) = plain {
-        let unshifted = plain.encode_reusing(traversal, values, ops);
-        if unshifted.len() <= bytes.len() {
-            (share, bytes, coder) = (0, unshifted, plain);
-        }
-    }
-    let mut payload = Vec::with_capacity(bytes.len() + 1);
-    payload.push(share);
-    payload.extend_from_slice(&bytes);
-    (payload, coder)
-}
 
 /// How far above the smallest estimate a trial's estimate may be and the trial still
 /// be entropy coded (the estimates use the models of the frame's start). Measured at
