@@ -18,5 +18,10 @@ stage "cargo test (debug)"
 cargo test --workspace --locked --features dynmesh/internals
 stage "cargo test (release, with the dataset tests)"
 cargo test --workspace --release --locked --features dynmesh/internals
+stage "WebAssembly decoder (wasm32-unknown-unknown, node --test js/test/)"
+command -v node >/dev/null || { echo "node not found: install Node.js 20 or later" >&2; exit 1; }
+rustup target list --installed | grep -qx wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
+cargo build -p dynmesh-wasm --target wasm32-unknown-unknown --profile wasm --locked
+node --test js/test/
 stage "Python package (scripts/test-python.sh)"
 bash scripts/test-python.sh
