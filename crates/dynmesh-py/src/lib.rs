@@ -159,6 +159,7 @@ struct OptionArgs<'a, 'py> {
     lookahead: Option<bool>,
     keyframe_interval: Option<&'a Bound<'py, PyAny>>,
     index: bool,
+    order: &'a str,
 }
 
 /// The encoder options the keyword arguments ask for: the profile's, each option
@@ -241,6 +242,12 @@ fn encode_options(a: OptionArgs<'_, '_>) -> PyResult<EncodeOptions> {
         lookahead: a.lookahead.unwrap_or(base.lookahead),
         keyframe_interval,
         index: a.index,
+        order: a.order.trim().parse::<dynmesh::Order>().map_err(|_| {
+            PyValueError::new_err(format!(
+                "order must be 'full', 'vertices' or 'none', not '{}'",
+                a.order
+            ))
+        })?,
         ..base
     })
 }
@@ -339,12 +346,17 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     before it; ``False`` leaves it out (seeking then skips from chunk to chunk).
 /// frame_rate: the playback rate in frames per second, stored in the stream
 ///     (``Decoder.frame_rate``); None leaves it unknown.
+/// order: how much of the input's order the stream restores: "full" (the default:
+///     vertex order, face order, each face's first corner), "vertices" (the vertex
+///     order; the faces come in the codec's order: enough for a point cache applied to
+///     the user's own mesh, 48-75% of the connectivity saved) or "none" (the codec's
+///     own order; the decoded vertices are renumbered).
 ///
 /// Raises ValueError for invalid input (shape, out-of-range index, NaN) or options,
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None, order="full"))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -364,6 +376,7 @@ fn encode<'py>(
     keyframe_interval: Option<Bound<'py, PyAny>>,
     index: bool,
     frame_rate: Option<f64>,
+    order: &str,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let options = encode_options(OptionArgs {
         bits,
@@ -379,6 +392,7 @@ fn encode<'py>(
         lookahead,
         keyframe_interval: keyframe_interval.as_ref(),
         index,
+        order,
     })?;
     let seq = sequence_with_rate(py, positions, faces, frame_rate)?;
     let bytes = py
@@ -694,7 +708,18 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
     let t = Instant::now();
     let decoded = dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(decode_error)?;
     let decode_seconds = t.elapsed().as_secs_f64();
-    let distortion = dynmesh::distortion(seq, &decoded)
+    // with order="none" the decoded vertices are renumbered: compare with the input
+    // renumbered the same way
+    let renumbered;
+    let input = if stats.vertex_map.is_empty() {
+        seq
+    } else {
+        renumbered =
+            dynmesh::reorder_vertices(seq, &stats.vertex_map, decoded.connectivity().clone())
+                .map_err(|e| internal(e.to_string()))?;
+        &renumbered
+    };
+    let distortion = dynmesh::distortion(input, &decoded)
         .ok_or_else(|| internal("decoded sequence has other counts".into()))?;
     Ok(Evaluation {
         stats,
@@ -719,7 +744,7 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 /// fixed predictor, more with auto).
 /// Arguments and errors as for ``encode``.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None, order="full"))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -739,6 +764,7 @@ fn evaluate<'py>(
     keyframe_interval: Option<Bound<'py, PyAny>>,
     index: bool,
     frame_rate: Option<f64>,
+    order: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let options = encode_options(OptionArgs {
         bits,
@@ -754,6 +780,7 @@ fn evaluate<'py>(
         lookahead,
         keyframe_interval: keyframe_interval.as_ref(),
         index,
+        order,
     })?;
     let seq = sequence_with_rate(py, positions, faces, frame_rate)?;
     let ev = py

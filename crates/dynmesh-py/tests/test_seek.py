@@ -262,3 +262,35 @@ def test_sweep_passes_the_profile_and_options():
     expected = dynmesh.evaluate(positions, faces, bits=9, profile="paper", keyframe_interval=3)
     assert r["bytes"] == expected["bytes"] and r["key_frames"] == 2
     assert r["predictor"] == "auto" and r["bits"] == 9
+
+
+def test_order_levels():
+    """order="vertices" keeps the vertex order (the same positions, losslessly) and the
+    faces as a set; "none" renumbers; a bad name is a ValueError."""
+    n = 9
+    faces = np.array(
+        [[y * n + x, y * n + x + 1, (y + 1) * n + x + 1] for y in range(n - 1) for x in range(n - 1)]
+        + [[y * n + x, (y + 1) * n + x + 1, (y + 1) * n + x] for y in range(n - 1) for x in range(n - 1)],
+        dtype=np.uint32,
+    )[::-1].copy()
+    t = np.arange(3, dtype=np.float32)[:, None]
+    xy = np.array([[x, y] for y in range(n) for x in range(n)], dtype=np.float32)
+    pos = np.stack([np.broadcast_to(xy[:, 0], (3, n * n)), np.broadcast_to(xy[:, 1], (3, n * n)), np.sin(xy[:, 0] + t)], axis=-1).astype(np.float32)
+    sizes = {}
+    for order in ["full", "vertices", "none"]:
+        data = dynmesh.encode(pos, faces, lossless=True, order=order)
+        sizes[order] = len(data)
+        back, back_faces = dynmesh.decode(data)
+        if order != "none":
+            assert np.array_equal(back, pos)
+        if order == "full":
+            assert np.array_equal(back_faces, faces)
+        else:
+            as_set = lambda f: sorted(tuple(sorted(r)) for r in np.asarray(f).tolist())
+            if order == "vertices":
+                assert as_set(back_faces) == as_set(faces)
+    assert sizes["vertices"] < sizes["full"]
+    ev = dynmesh.evaluate(pos, faces, bits=10, order="none")
+    assert ev["kg"] < 1.0
+    with pytest.raises(ValueError):
+        dynmesh.encode(pos, faces, order="reorder")

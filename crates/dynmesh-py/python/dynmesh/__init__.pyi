@@ -66,6 +66,7 @@ def encode(
     keyframe_interval: Optional[KeyframeIntervalArg] = None,
     index: bool = True,
     frame_rate: Optional[float] = None,
+    order: str = "full",
 ) -> bytes:
     """Compresses an animated mesh into a dynmesh stream (format 1.0).
 
@@ -159,6 +160,7 @@ def evaluate(
     keyframe_interval: Optional[KeyframeIntervalArg] = None,
     index: bool = True,
     frame_rate: Optional[float] = None,
+    order: str = "full",
 ) -> dict[str, Any]:
     """Encodes and decodes in memory; the metrics of ``dynmesh eval --json`` as a dict.
 
