@@ -206,7 +206,7 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
         );
         let set: Vec<&str> = h.predictor_set.iter().map(|p| p.name()).collect();
         m.insert("predictor_set".into(), json!(set));
-        // long-term references (version 5): how many earlier frames a decoder keeps
+        // long-term references: how many earlier frames a decoder keeps
         m.insert("reference_window".into(), json!(h.reference_window));
         // how many FGRP chunks carry the frames
         m.insert("frame_groups".into(), json!(size_count(&chunks, "FGRP")));

@@ -11,7 +11,7 @@ use crate::sequence::SequenceError;
 pub enum DecodeError {
     /// The stream does not start with the dynmesh signature.
     NotDynmesh,
-    /// The stream's bitstream version is not one this decoder reads.
+    /// The stream's format version is not one this decoder reads.
     UnsupportedVersion {
         /// The version in the stream.
         found: u16,

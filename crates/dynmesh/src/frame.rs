@@ -53,7 +53,7 @@ impl Carry {
 }
 
 /// Reconstructed positions of the previous and the current frame, in `f64`, what each
-/// frame carries to the next, and (with long-term references, bitstream version 5) the
+/// frame carries to the next, and (with long-term references) the
 /// frames before the previous one that a frame may predict from.
 #[derive(Clone, Debug)]
 pub(crate) struct FrameState {

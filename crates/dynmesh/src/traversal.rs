@@ -214,7 +214,7 @@ impl Traversal {
             .map(|(i, (&v, r))| (v, self.coded_neighbours(i), r))
     }
 
-    /// The rotation support of the i-th coded vertex (spec section 5.2): its coded
+    /// The rotation support of the i-th coded vertex (spec section 5.1): its coded
     /// neighbours in [`Traversal::coded_neighbours`] order, then, while there are fewer
     /// than [`MAX_ROTATION_SUPPORT`], the other vertices coded before it that share an
     /// edge with one of its coded neighbours, the latest coded first; at most
@@ -226,7 +226,7 @@ impl Traversal {
         &r.list[r.starts[i] as usize..r.starts[i + 1] as usize]
     }
 
-    /// The parallelograms of the i-th coded vertex (spec section 5.3), for
+    /// The parallelograms of the i-th coded vertex (spec section 5.2), for
     /// `multi-parallelogram`: empty unless its stencil is a gate; otherwise, for every
     /// triangle `(v, x, y)` around it (in the traversal's order of the triangles, `x`
     /// and `y` the corners after `v`'s) whose `x` and `y` were coded before it, and
@@ -648,7 +648,7 @@ mod tests {
         assert_eq!(last, vec![7, 8, 11, 12]);
     }
 
-    /// The rotation support as spec section 5.2 defines it, by brute force.
+    /// The rotation support as spec section 5.1 defines it, by brute force.
     fn support_by_definition(t: &Traversal, i: usize) -> Vec<u32> {
         let n = t.order().len();
         let mut pos = vec![0usize; n];

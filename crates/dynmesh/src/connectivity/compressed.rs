@@ -267,7 +267,7 @@ const V2_CONTEXTS: usize = 2 * 2 * 8 * 10;
 /// Fine contexts per coarse context.
 const V2_FINE: usize = 8 * 3 * 3;
 
-/// The coarse and fine symbol contexts of `conn_coding = 2` (spec 4.2.7).
+/// The coarse and fine symbol contexts (spec 4.2.3).
 fn v2_contexts(prev: usize, g: Gate) -> (usize, usize) {
     let not_c = usize::from(prev != SYM_C);
     let three = usize::from(g.len == 0);
@@ -325,7 +325,7 @@ impl Mix {
         }
     }
 
-    /// The model of fine context `f` within coarse context `k` (spec 4.2.7): the
+    /// The model of fine context `f` within coarse context `k` (spec 4.2.3): the
     /// coarse distribution `(8 c_k[s] + 1) / sum` in units of 1/4096 (rounded down),
     /// weighted as 16 observations, plus the fine counts.
     fn model(&self, f: usize, k: usize) -> AdaptiveModel {
@@ -346,7 +346,7 @@ impl Mix {
 }
 
 /// The rotation model of a triangle face whose corners (before rotation) have vertex
-/// indices `v`: the first position of the smallest index (spec 4.2.6).
+/// indices `v`: the first position of the smallest index (spec 4.2.7).
 fn rotation_context(v: [u32; 3]) -> usize {
     (0..3).fold(0, |b, i| if v[i] < v[b] { i } else { b })
 }
@@ -556,7 +556,7 @@ struct Machine {
     dummy: Vec<bool>,
 }
 
-/// Runs the loop machine for `components` components (spec 4.2.3).
+/// Runs the loop machine for `components` components (spec 4.2.4).
 fn decode_machine(
     dec: &mut RangeDecoder<'_>,
     m: &mut Models,

@@ -1,6 +1,7 @@
-//! The simple `CONN` coding (`conn_coding = 0`, spec section 4.1): faces stored losslessly and simply. For each face,
-//! `varint(size - 3)`; then every corner in face order as `varint(zigzag(index -
-//! previous index))`, the previous index starting at 0.
+//! The simple `CONN` coding (`conn_coding = 0`, spec section 4.1), the fallback for face
+//! lists the compressed coder cannot represent: for each face `varint(size - 3)`; then
+//! every corner in face order as `varint(zigzag(index - previous index))`, the previous
+//! index starting at 0.
 
 use crate::error::DecodeError;
 use crate::format::bytes::{unzigzag, zigzag, ByteReader, ByteWriter};

@@ -359,7 +359,7 @@ impl Parser {
                     what: if data.len() < SIGNATURE.len() {
                         "the signature"
                     } else {
-                        "the bitstream version"
+                        "the format version"
                     },
                     offset: self.offset + data.len(),
                 });
@@ -541,7 +541,7 @@ fn check_limit(what: &'static str, value: u64, limit: u64) -> Result<(), DecodeE
 }
 
 /// Decodes a stream held in memory, frame by frame, holding two frames of state
-/// (`O(V)`; with long-term references, bitstream version 5, the header's
+/// (`O(V)`; with long-term references the header's
 /// `reference_window` frames, capped by [`Limits::max_reference_bytes`]).
 ///
 /// [`Decoder::new`] reads everything up to the first frame; a stream cut short later
@@ -626,7 +626,7 @@ impl<'a> Decoder<'a> {
 
     /// How many frames back the last decoded frame predicted from: 1 for the previous
     /// frame (and for frame 0, which predicts spatially), more with a long-term
-    /// reference (bitstream version 5); `None` before the first frame and for lossless
+    /// reference; `None` before the first frame and for lossless
     /// streams.
     pub fn last_reference(&self) -> Option<usize> {
         self.parser.frames.as_ref().and_then(|f| f.last_reference)

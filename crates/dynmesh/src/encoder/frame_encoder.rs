@@ -322,7 +322,7 @@ impl<'t> FrameEncoder<'t> {
         self.frame += 1;
         let mut out = Vec::with_capacity(payload.len() + 2);
         if distance > 1 {
-            // (version 5) bit 7: a reference byte follows, distance - 2; the distance is
+            // bit 7: a reference byte follows, distance - 2; the distance is
             // at most the window, so at most 256
             out.push(p.id() | 0x80);
             out.push(u8::try_from(distance - 2).unwrap_or(u8::MAX));

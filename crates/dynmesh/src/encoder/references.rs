@@ -1,4 +1,4 @@
-//! Long-term references (bitstream version 5), the encoder's plan: before coding, find
+//! Long-term references, the encoder's plan: before coding, find
 //! the frames that an earlier frame than the previous one predicts better, so that the
 //! encoder tries that frame as well (the trial with the fewest bytes still decides).
 //!

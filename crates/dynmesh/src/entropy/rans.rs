@@ -1,5 +1,5 @@
 //! rANS (range asymmetric numeral systems) with count-driven frequency tables, for
-//! `residual_coding` 2 (spec `spec/residuals-rans.md`).
+//! `residual_coding` 1 (spec `spec/residuals.md` section 2).
 //!
 //! A stream carries [`LANES`] coder states, 32 bits each, and one shared sequence of
 //! 16-bit words. The coder supports interleaved lanes (every operation names its lane;

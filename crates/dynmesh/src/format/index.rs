@@ -1,4 +1,4 @@
-//! The seek index (`SIDX`, spec `spec/README.md` section 7.6): where each segment's
+//! The seek index (`SIDX`, spec `spec/README.md` section 8): where each segment's
 //! first frame group starts, so that a reader with random access can go to any key
 //! frame without reading the frames before it.
 //!

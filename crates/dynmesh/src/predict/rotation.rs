@@ -1,5 +1,5 @@
 //! Rotation-compensated motion-vector averaging (`mvrot-fast`, predictor id 9; spec
-//! `spec/README.md` section 6.3, the supports section 5.2).
+//! `spec/README.md` section 6.3, the supports section 5.1).
 //!
 //! `mvavg` carries a vertex's offset from its coded neighbours' mean unchanged from the
 //! reference frame into this one, which is right for a translating neighbourhood and
@@ -54,8 +54,8 @@ fn apply(q: [f64; 4], d: [f64; 3]) -> [f64; 3] {
     [row(0), row(1), row(2)]
 }
 
-/// The terms one vertex adds to a `mvrot-fast` fit (predictor id 9, bitstream version
-/// 8; spec `spec/README.md` section 6.3): with `a` its position in the previous frame
+/// The terms one vertex adds to a `mvrot-fast` fit (predictor id 9; spec
+/// `spec/README.md` section 6.3): with `a` its position in the reference frame
 /// and `b` in this one, both less their frame's origin, `[a, b, a[r] * b[s] row by row, |a|², |b|²]`.
 /// Each vertex's are computed once a frame, when it is reconstructed, and a fit adds
 /// up its support's instead of re-centring every point.

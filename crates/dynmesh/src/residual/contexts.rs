@@ -60,7 +60,7 @@ pub(crate) fn magnitude_sums(mag: &[u16], neighbours: &[u32]) -> [u32; 3] {
     s
 }
 
-/// The activity of axis `k` (spec `spec/prediction-v2.md` section 3): `sum` is the
+/// The activity of axis `k` (spec `spec/residuals.md` section 2): `sum` is the
 /// axis-`k` magnitude sum over the `n` coded neighbours, `before` the vertex's axis
 /// `k - 1` magnitude in this frame, `p` its axis-`k` magnitude in the previous frame.
 ///

@@ -1,16 +1,15 @@
-//! Table-driven residual coding (`residual_coding` 2, bitstream version 3, spec
-//! `spec/residuals-rans.md`).
+//! Table-driven residual coding (`residual_coding` 1, spec
+//! `spec/residuals.md` section 2).
 //!
-//! The symbols and contexts are those of the context-adaptive coding (`residuals_ctx`,
-//! spec `spec/prediction-v2.md` section 3): a magnitude token `0..ESC` or the escape
+//! The symbols and contexts ([`super::contexts`], spec `spec/residuals.md` section 2): a magnitude token `0..ESC` or the escape
 //! `ESC` followed by an Exp-Golomb bucket and its raw bits, then a raw sign bit; the
 //! token model is chosen by the mean magnitude of the coded neighbours (with the
 //! previous axis of the same vertex) and the vertex's previous-frame magnitude. They
 //! are coded with rANS over tables rebuilt from adaptive counts every 32 symbols
-//! ([`RansModel`]) instead of an adaptive range coder.
+//! ([`RansModel`]).
 //!
-//! Residual coding 3 codes each residual less a share of its coded neighbours' mean
-//! residual ([`neighbour_shift`]); residual coding 4 first takes off a share of the same
+//! Each residual is coded less a share of its coded neighbours' mean
+//! residual ([`neighbour_shift`]), after a share of the same
 //! coding position's residual in the previous frame ([`temporal_shift`]).
 
 use crate::entropy::{
@@ -46,20 +45,20 @@ pub(crate) struct RansCoder {
     prev_mag: Vec<u16>,
     /// The same for the current frame (valid for vertices coded so far).
     cur_mag: Vec<u16>,
-    /// Residual coding 3: the current frame's residuals by vertex and axis (valid for
+    /// The neighbour share: the current frame's residuals by vertex and axis (valid for
     /// vertices coded so far); empty until a frame uses a share.
     cur_res: Vec<i32>,
-    /// Residual coding 4: the previous frame's residuals in coding order (x y z per
+    /// The temporal share: the previous frame's residuals in coding order (x y z per
     /// vertex); empty (all 0) until a frame has been coded with it.
     prev_res: Vec<i32>,
-    /// Encoder side, residual coding 3: the mean residual magnitude of the last frame
+    /// Encoder side, the neighbour share: the mean residual magnitude of the last frame
     /// whose share was chosen ([`RansCoder::shift_frame`]); infinite before the first.
     last_magnitude: f64,
     tokens: Vec<RansModel<16>>,
     buckets: Vec<RansModel<32>>,
 }
 
-/// Residual coding 3: the largest share (in eighths) of the coded neighbours' mean
+/// The neighbour share: the largest share (in eighths) of the coded neighbours' mean
 /// residual that a frame may subtract from each residual.
 pub(crate) const MAX_SHARE: u8 = 8;
 
@@ -76,11 +75,11 @@ fn shares_byte<'a>(
     }
 }
 
-/// Residual coding 4: the largest temporal share (in sixteenths) of the previous
+/// The temporal share: the largest temporal share (in sixteenths) of the previous
 /// frame's residual that a frame may subtract from each residual.
 pub(crate) const MAX_TEMPORAL_SHARE: u8 = 16;
 
-/// Residual coding 4's shares byte: `9 * temporal + neighbour` for a temporal share
+/// The shares byte: `9 * temporal + neighbour` for a temporal share
 /// `0..=MAX_TEMPORAL_SHARE` and a neighbour share `0..=MAX_SHARE`.
 #[inline]
 pub(crate) fn join_shares(temporal: u8, neighbour: u8) -> u8 {
@@ -103,7 +102,7 @@ pub(crate) fn temporal_shift(share: u8, p: i32) -> i64 {
     (i64::from(share) * i64::from(p) + 8) >> 4
 }
 
-/// `round(share / 8 * sum / n)` (halves up): what residual coding 3 subtracts from a
+/// `round(share / 8 * sum / n)` (halves up): what the neighbour share subtracts from a
 /// residual whose `n` coded neighbours' residuals add up to `sum`; 0 without
 /// neighbours or share.
 #[inline]
@@ -168,11 +167,11 @@ fn decode_escape(dec: &mut RansDecoder<'_>, bucket: &mut RansModel<32>) -> Optio
     (m <= MAX_RESIDUAL as u32).then_some(m)
 }
 
-/// Residual coding 3, encoder side: a residual (coding order), the sum of its coded
+/// The neighbour share, encoder side: a residual (coding order), the sum of its coded
 /// neighbours' residuals on its axis and their count.
 type Term = (i64, i64, usize);
 
-/// Residual coding 3, encoder side: [`RansCoder::shift_frame`]'s buffers, kept from
+/// The neighbour share, encoder side: [`RansCoder::shift_frame`]'s buffers, kept from
 /// frame to frame. `coded` receives the values to code.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct ShiftBuffers {
@@ -209,7 +208,7 @@ impl ValueBits {
     }
 }
 
-/// Residual coding 3: the coded values for `share` from [`RansCoder::shift_frame`]'s
+/// The neighbour share: the coded values for `share` from [`RansCoder::shift_frame`]'s
 /// terms (each residual less its shift) into `out`; false if one leaves the range.
 fn shifted_values(terms: &[Term], share: u8, out: &mut Vec<i32>) -> bool {
     out.clear();
@@ -224,7 +223,7 @@ fn shifted_values(terms: &[Term], share: u8, out: &mut Vec<i32>) -> bool {
     true
 }
 
-/// Residual coding 3, encoder side: what [`RansCoder::shift_terms`] adds up over a
+/// The neighbour share, encoder side: what [`RansCoder::shift_terms`] adds up over a
 /// frame's terms, in coding order (`mean` = a term's neighbour sum over their count).
 /// A term without neighbours or with a zero sum adds (+-)0 to the fits' sums, which
 /// changes neither (they start at +0, and a sum of non-zero terms is never -0).
@@ -242,7 +241,7 @@ struct ShiftSums {
     magnitude: f64,
 }
 
-/// Residual coding 3, encoder side: the estimated costs of the shares
+/// The neighbour share, encoder side: the estimated costs of the shares
 /// [`RansCoder::shift_frame`] has tried, by share (`None`: not tried; `Some(None)`: a
 /// value leaves the coder's range).
 struct ShareCosts([Option<Option<f64>>; MAX_SHARE as usize + 1]);
@@ -379,7 +378,7 @@ impl RansCoder {
     }
 
     /// [`RansCoder::encode`] with the operation buffers of `enc` (left empty, capacity
-    /// kept): frame after frame, nothing large is allocated. Residual coding 3 codes its
+    /// kept): frame after frame, nothing large is allocated. The neighbour share codes its
     /// shifted values ([`RansCoder::shift_frame`]) with this too.
     pub fn encode_reusing(
         &mut self,
@@ -416,7 +415,7 @@ impl RansCoder {
         enc.finish_reusing()
     }
 
-    /// Residual coding 3, encoder side: the share (in eighths, `0..=MAX_SHARE`) of the
+    /// The neighbour share, encoder side: the share (in eighths, `0..=MAX_SHARE`) of the
     /// coded neighbours' mean residual to subtract from this frame's residuals (coding
     /// order) and, when it is not 0, the values to code in `coded` (each residual less
     /// its shift). The share with the smallest estimated cost (`log2(1 + |c|)` plus a
@@ -527,7 +526,7 @@ impl RansCoder {
         s
     }
 
-    /// Residual coding 4, encoder side: the temporal share (in sixteenths,
+    /// The temporal share, encoder side: the temporal share (in sixteenths,
     /// `0..=MAX_TEMPORAL_SHARE`) of the previous frame's residuals to subtract from this
     /// frame's (coding order), with the values left in `out` (each residual less its
     /// [`temporal_shift`]; the residuals themselves for share 0). Of 0, the
@@ -589,14 +588,14 @@ impl RansCoder {
         candidates[best]
     }
 
-    /// Residual coding 4: keeps this frame's residuals (coding order) for the next
+    /// The temporal share: keeps this frame's residuals (coding order) for the next
     /// frame's temporal shifts.
     pub fn remember_residuals(&mut self, residuals: &[i32]) {
         self.prev_res.clear();
         self.prev_res.extend_from_slice(residuals);
     }
 
-    /// Codes `residuals` with residual coding 3 and the given `share` (the share byte
+    /// Codes `residuals` with the given neighbour `share` (the share byte
     /// not included); `None` if a shifted value leaves the coder's range.
     #[cfg(test)]
     pub fn encode_shifted(
@@ -660,7 +659,7 @@ impl RansCoder {
         self.decode_with_share(traversal, share, rest, offset + 1, out)
     }
 
-    /// Residual coding 3 after its share byte: decodes the rANS data `data` (at
+    /// The coding after its neighbour share byte: decodes the rANS data `data` (at
     /// `offset`) into `out`, adding back the neighbour shifts of `share`. (Inlined into
     /// both codings: called through a function, the chicken decoded 5% slower.)
     #[inline(always)]
@@ -680,7 +679,7 @@ impl RansCoder {
         self.decode_frame::<true>(traversal, data, offset, out, share)
     }
 
-    /// Residual coding 4: decodes one frame's payload (the shares byte, then the rANS
+    /// The temporal share: decodes one frame's payload (the shares byte, then the rANS
     /// data) into `out` (coding order), adding back each residual's neighbour shift,
     /// then its temporal shift, and keeps the residuals for the next frame.
     pub fn decode_temporal(
@@ -1017,7 +1016,7 @@ pub(crate) mod tests {
         }
     }
 
-    /// Residual coding 4 as the encoder codes a frame: the temporal share, the
+    /// The coding as the encoder codes a frame: the temporal share, the
     /// neighbour share chosen for what it leaves, the shares byte and the rANS data.
     fn encode_temporal(
         enc: &mut RansCoder,
