@@ -155,5 +155,36 @@ export async function load(wasmBytes) {
     }
   }
 
-  return { StreamDecoder, SeekDecoder, decode, exports: x };
+  /**
+   * Decodes a fetch `Response` (or any object with a readable `body`) as it arrives:
+   * calls `onFrame(frame, index)` for every frame as soon as it is complete and resolves
+   * to `{ info, faces, frameCount }` at the end of the stream.
+   */
+  async function decodeResponse(response, onFrame) {
+    if (!response.body) throw new DynmeshError('the response has no body');
+    const d = new StreamDecoder();
+    let n = 0;
+    const drain = () => {
+      for (let f = d.poll(); f; f = d.poll()) onFrame(f, n++);
+    };
+    try {
+      const reader = response.body.getReader();
+      for (;;) {
+        const { done, value } = await reader.read();
+        if (done) break;
+        d.push(value);
+        drain();
+      }
+      d.finish();
+      for (let f = d.poll(); f !== undefined; f = d.poll()) {
+        if (f === null) throw new DynmeshError('the stream ended early');
+        onFrame(f, n++);
+      }
+      return { info: d.info(), faces: d.faces(), frameCount: n };
+    } finally {
+      d.free();
+    }
+  }
+
+  return { StreamDecoder, SeekDecoder, decode, decodeResponse, exports: x };
 }

@@ -95,3 +95,31 @@ test('bad streams are errors with the native message', () => {
   // not a stream at all
   assert.throws(() => dm.decode(new Uint8Array([1, 2, 3])), DynmeshError);
 });
+
+test('a fetch Response decodes as its bytes arrive', async () => {
+  for (const entry of manifest.slice(0, 6)) {
+    const bytes = readFileSync(join(golden, entry.name));
+    // a body that arrives in pieces of 5 bytes
+    let at = 0;
+    const body = new ReadableStream({
+      pull(controller) {
+        if (at >= bytes.length) return controller.close();
+        controller.enqueue(bytes.subarray(at, at + 5));
+        at += 5;
+      },
+    });
+    const frames = [];
+    const { info, faces, frameCount } = await dm.decodeResponse(new Response(body), (f, i) => {
+      assert.equal(i, frames.length);
+      frames.push(f);
+    });
+    assert.equal(frameCount, info.frameCount);
+    assert.equal(hashOf(info, faces, frames), entry.hash, entry.name);
+  }
+  // a body cut short fails with the decoder's message
+  const bytes = readFileSync(join(golden, manifest[0].name));
+  await assert.rejects(
+    dm.decodeResponse(new Response(bytes.subarray(0, bytes.length - 3)), () => {}),
+    (e) => e instanceof DynmeshError && /truncated/.test(e.message),
+  );
+});
