@@ -433,16 +433,17 @@ fn a_closed_stdout_ends_quietly() {
         .assert()
         .success();
     for args in [vec!["info"], vec!["info", "--json"]] {
-        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("dynmesh"))
+        // a pipe whose reader is gone before the program starts: its first write fails
+        // with a broken pipe, every time
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = std::process::Command::new(assert_cmd::cargo::cargo_bin("dynmesh"))
             .args(&args)
             .arg(&dmc)
-            .stdout(std::process::Stdio::piped())
+            .stdout(writer)
             .stderr(std::process::Stdio::piped())
-            .spawn()
+            .output()
             .unwrap();
-        // the reader goes away before (or while) the program writes
-        drop(child.stdout.take());
-        let out = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "{args:?}: {:?} {err}", out.status);
         assert!(!err.contains("internal error"), "{args:?}: {err}");

@@ -9,13 +9,16 @@ use crate::predict::Predictor;
 use crate::residual::ResidualState;
 use crate::sequence::Connectivity;
 use crate::traversal::Traversal;
+use std::sync::Arc;
 
 /// The state after `HEAD` and `CONN`: everything frames need.
 #[derive(Clone, Debug)]
 pub(super) struct FrameDecoder {
     pub(super) header: Header,
     pub(super) connectivity: Connectivity,
-    pub(super) traversal: Option<Traversal>,
+    /// Shared by the copies that decode segments on other threads (with the supports
+    /// and parallelograms it builds on first use).
+    pub(super) traversal: Option<Arc<Traversal>>,
     pub(super) state: FrameState,
     /// The residual coding's state (reset at every key frame).
     pub(super) residual: ResidualState,

@@ -29,6 +29,7 @@ use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
 use frames::{fresh_state, FrameDecoder, FramePayload};
 use parallel::{decode_pipelined, decode_segments, sequential, PIPELINE_MIN_VERTEX_FRAMES};
+use std::sync::Arc;
 
 /// Decoder settings.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -419,7 +420,7 @@ impl Parser {
                 let v = header.vertex_count as usize;
                 let traversal = match header.coding {
                     Coding::Raw => None,
-                    Coding::Predictive => Some(Traversal::new(&connectivity, v)),
+                    Coding::Predictive => Some(Arc::new(Traversal::new(&connectivity, v))),
                 };
                 let residual = ResidualState::new(
                     header.residual_coding,

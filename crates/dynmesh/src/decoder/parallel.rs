@@ -5,6 +5,7 @@ use super::frames::{fresh_state, DecodedResiduals};
 use super::Decoder;
 use crate::error::DecodeError;
 use crate::frame::FrameState;
+use std::sync::Arc;
 
 /// Decodes every frame front to back into `positions`, and the end of the stream.
 pub(super) fn sequential(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), DecodeError> {
@@ -135,7 +136,7 @@ pub(super) fn decode_pipelined(
             match &fd.traversal {
                 Some(t) => (
                     fd.header.clone(),
-                    t.clone(),
+                    Arc::clone(t),
                     std::mem::replace(&mut fd.state, FrameState::new(0)),
                 ),
                 None => return Err(DecodeError::Usage("not a predictive stream".into())),
@@ -198,4 +199,53 @@ pub(super) fn decode_pipelined(
         }
         result
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{encode, Connectivity, DecodeOptions, EncodeOptions, KeyframeInterval, Sequence};
+
+    /// The parallel path itself (not [`super::super::decode`], which falls back to front
+    /// to back on any error): it succeeds on streams with and without the seek index,
+    /// and gives the front-to-back frames bit for bit.
+    #[test]
+    fn segments_decode_on_threads_with_and_without_the_index() {
+        let n = 6u32;
+        let tris: Vec<[u32; 3]> = (0..n - 1)
+            .flat_map(|y| (0..n - 1).map(move |x| (x, y)))
+            .flat_map(|(x, y)| {
+                let v = y * n + x;
+                [[v, v + 1, v + n + 1], [v, v + n + 1, v + n]]
+            })
+            .collect();
+        let frames: Vec<Vec<f32>> = (0..23)
+            .map(|t| {
+                (0..n * n)
+                    .flat_map(|v| {
+                        let (x, y) = ((v % n) as f32, (v / n) as f32);
+                        [x, y, (x * 0.7 + t as f32 * 0.3).sin()]
+                    })
+                    .collect()
+            })
+            .collect();
+        let seq = Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap();
+        for index in [true, false] {
+            let options = EncodeOptions {
+                keyframe_interval: KeyframeInterval::Frames(5),
+                index,
+                ..EncodeOptions::default()
+            };
+            let bytes = encode(&seq, &options).unwrap();
+            let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+            assert_eq!(dec.index().is_some(), index);
+            let len = dec.frame_len() * frames.len();
+            let (mut front, mut threaded) = (vec![0.0f32; len], vec![0.0f32; len]);
+            sequential(&mut dec.clone(), &mut front).unwrap();
+            for threads in [2, 3, 5] {
+                decode_segments(&dec, &mut threaded, threads).unwrap();
+                assert!(front.iter().zip(&threaded).all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
+        }
+    }
 }

@@ -594,7 +594,11 @@ fn raw_segments(
                 .map(|f| {
                     done += 1;
                     progress(done);
-                    f.iter().flat_map(|c| c.to_le_bytes()).collect()
+                    let mut payload = Vec::with_capacity(f.len() * 4);
+                    for c in *f {
+                        payload.extend_from_slice(&c.to_le_bytes());
+                    }
+                    payload
                 })
                 .collect(),
         })
