@@ -569,6 +569,9 @@ pub struct Decoder<'a> {
     /// what [`Decoder::connectivity`] would return if the parser had none (it always
     /// has one after [`Decoder::new`]; this keeps the accessor free of panics)
     no_faces: Connectivity,
+    /// Where each segment starts, found once (from the seek index, or by skipping from
+    /// chunk to chunk through the whole stream) for every later seek.
+    segments: std::sync::OnceLock<Vec<u64>>,
 }
 
 impl<'a> Decoder<'a> {
@@ -591,6 +594,7 @@ impl<'a> Decoder<'a> {
             parser,
             header,
             no_faces: Connectivity::new(),
+            segments: std::sync::OnceLock::new(),
         })
     }
 
@@ -681,9 +685,10 @@ impl<'a> Decoder<'a> {
             0 => 0,
             k => (key / k) as usize,
         };
-        if let Some(&o) = self.index().and_then(|i| i.get(segment).copied()).as_ref() {
+        if let Some(&o) = self.segment_offsets().and_then(|s| s.get(segment)) {
             return Ok(o as usize);
         }
+        // (a stream cut short: its segments up to the one sought)
         self.scan_segments(Some(segment))?
             .get(segment)
             .map(|&o| o as usize)
@@ -691,6 +696,19 @@ impl<'a> Decoder<'a> {
                 what: "the frames before the key frame sought",
                 offset: self.data.len(),
             })
+    }
+
+    /// Every segment's start, from the seek index or a scan of the whole stream (`None`
+    /// where neither gives them all, as in a stream cut short); found once.
+    fn segment_offsets(&self) -> Option<&[u64]> {
+        if let Some(s) = self.segments.get() {
+            return Some(s);
+        }
+        let found = self
+            .index()
+            .or_else(|| self.scan_segments(None).ok())
+            .filter(|s| s.len() == self.header.segment_count() as usize)?;
+        Some(self.segments.get_or_init(|| found))
     }
 
     /// The seek index, when the stream ends with one that points at frame groups (its

@@ -38,9 +38,8 @@ pub(super) fn decode_segments(
     let h = dec.header();
     let (n, k) = (dec.frame_len(), h.keyframe_interval as usize);
     let segments = h.segment_count() as usize;
-    let offsets = match dec.index() {
-        Some(o) => o,
-        None => dec.scan_segments(None)?,
+    let Some(offsets) = dec.segment_offsets() else {
+        return Err(DecodeError::Usage("segments went missing".into()));
     };
     if offsets.len() != segments || k == 0 {
         return Err(DecodeError::Usage("segments went missing".into()));
@@ -54,7 +53,7 @@ pub(super) fn decode_segments(
     let ends: Vec<Result<Vec<(usize, usize)>, DecodeError>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
             .map(|_| {
-                let (offsets, slots, next) = (&offsets, &slots, &next);
+                let (slots, next) = (&slots, &next);
                 s.spawn(move || -> Result<Vec<(usize, usize)>, DecodeError> {
                     let mut done = Vec::new();
                     loop {
@@ -244,7 +243,10 @@ mod tests {
             sequential(&mut dec.clone(), &mut front).unwrap();
             for threads in [2, 3, 5] {
                 decode_segments(&dec, &mut threaded, threads).unwrap();
-                assert!(front.iter().zip(&threaded).all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert!(front
+                    .iter()
+                    .zip(&threaded)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
             }
         }
     }
