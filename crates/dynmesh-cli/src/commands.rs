@@ -115,7 +115,16 @@ fn gltf_summary(file: &dynmesh_io::gltf::GltfFile) -> Result<Value, String> {
         .iter()
         .map(|(n, j)| json!({"name": n, "joints": j}))
         .collect();
-    Ok(json!({"clips": clips, "meshes": meshes, "skins": skins}))
+    let streams: Vec<Value> = s
+        .streams
+        .iter()
+        .map(|t| {
+            json!({"mesh": t.mesh, "primitive": t.primitive, "bufferView": t.buffer_view,
+                   "bytes": t.bytes, "vertexMap": t.vertex_map, "frameCount": t.frame_count,
+                   "frameRate": t.frame_rate})
+        })
+        .collect();
+    Ok(json!({"clips": clips, "meshes": meshes, "skins": skins, "streams": streams}))
 }
 
 fn print_gltf(g: &Value, baked: &Value) {
@@ -148,6 +157,19 @@ fn print_gltf(g: &Value, baked: &Value) {
             "  glTF skin {i}: {} joints {}",
             s["joints"],
             name(&s["name"])
+        );
+    }
+    for t in g["streams"].as_array().into_iter().flatten() {
+        outln!(
+            "  {} {}:{}: {} bytes in bufferView {}, {} frames at {} fps, vertexMap accessor {}",
+            dynmesh_io::gltf::compressed::EXTENSION,
+            t["mesh"],
+            t["primitive"],
+            t["bytes"],
+            t["bufferView"],
+            t["frameCount"],
+            t["frameRate"],
+            t["vertexMap"]
         );
     }
     outln!(
@@ -243,6 +265,9 @@ pub fn convert(args: &InputArgs, output: &Path, format: &FormatArgs) -> Result<(
 /// `dynmesh encode`.
 pub fn encode(args: &InputArgs, output: &Path, codec: &CodecArgs) -> Result<(), String> {
     let mut options = encode_options(codec)?;
+    if dynmesh_io::gltf::is_gltf_path(output) {
+        return encode_gltf(args, output, codec, &options);
+    }
     if let Some(order) = input::input_order(args, &codec.tools) {
         options.order = order;
     }
@@ -270,6 +295,50 @@ pub fn encode(args: &InputArgs, output: &Path, codec: &CodecArgs) -> Result<(), 
     Ok(())
 }
 
+/// `dynmesh encode ... -o out.glb`: a compressed glTF, one stream per primitive
+/// under `DYNMESH_vertex_animation`, the rest of a glTF source kept.
+fn encode_gltf(
+    args: &InputArgs,
+    output: &Path,
+    codec: &CodecArgs,
+    options: &dynmesh::EncodeOptions,
+) -> Result<(), String> {
+    use dynmesh_io::gltf::{compressed, BakedClip};
+    let (seq, clip) = input::load_full(args)?;
+    let clip = clip.unwrap_or_else(|| BakedClip::from_sequence(&seq, &args.input));
+    let streams =
+        compressed::primitive_streams(&clip, &clip.sequence, output).map_err(|e| e.to_string())?;
+    let opts = compressed::stream_options(options, &clip.sequence);
+    let mut encoded = Vec::with_capacity(streams.len());
+    let mut step = 0.0f64;
+    for s in &streams {
+        let (bytes, stats) = crate::ratecontrol::encode(&s.sequence, &opts, codec)?;
+        step = step.max(stats.step);
+        encoded.push(bytes);
+    }
+    let binary = output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    let bytes = compressed::compressed_gltf_bytes(&clip, &streams, &encoded, binary, output)
+        .map_err(|e| e.to_string())?;
+    std::fs::write(output, &bytes).map_err(|e| format!("{}: {e}", output.display()))?;
+    let stream_bytes: usize = encoded.iter().map(Vec::len).sum();
+    eprintln!(
+        "wrote {}: {} bytes, of which {} in {} {} stream{} ({:.3} bpvf over {} vertices, {} frames), step {}",
+        output.display(),
+        bytes.len(),
+        stream_bytes,
+        streams.len(),
+        compressed::EXTENSION,
+        if streams.len() == 1 { "" } else { "s" },
+        dynmesh::bpvf(stream_bytes, seq.vertex_count(), seq.frame_count()),
+        seq.vertex_count(),
+        seq.frame_count(),
+        step
+    );
+    Ok(())
+}
+
 fn raw_bytes(seq: &Sequence) -> usize {
     seq.vertex_count() * seq.frame_count() * 12
 }
@@ -282,6 +351,9 @@ pub fn decode(
     frames: Option<&str>,
     threads: usize,
 ) -> Result<(), String> {
+    if dynmesh_io::gltf::is_gltf_path(input) {
+        return decode_gltf(input, output, format, frames);
+    }
     let bytes = read_file(input)?;
     let seq = match frames {
         None => {
@@ -294,6 +366,49 @@ pub fn decode(
         Some(range) => input::decode_range(&bytes, input, range)?,
     };
     input::write_output(&seq, output, format)?;
+    eprintln!(
+        "wrote {} ({} frames of {} vertices)",
+        output.display(),
+        seq.frame_count(),
+        seq.vertex_count()
+    );
+    Ok(())
+}
+
+/// `dynmesh decode in.glb`: the streams of a compressed glTF, decoded with their
+/// primitives' faces; glTF output keeps the source's attributes (as morph targets).
+fn decode_gltf(
+    input: &Path,
+    output: &Path,
+    format: &FormatArgs,
+    frames: Option<&str>,
+) -> Result<(), String> {
+    let file = dynmesh_io::gltf::GltfFile::open(input).map_err(|e| e.to_string())?;
+    let Some(clip) =
+        dynmesh_io::gltf::compressed::read_compressed(&file).map_err(|e| e.to_string())?
+    else {
+        return Err(format!(
+            "{}: no primitive carries {} (a plain glTF: use `dynmesh convert`)",
+            input.display(),
+            dynmesh_io::gltf::compressed::EXTENSION
+        ));
+    };
+    let mut seq = clip.sequence.clone();
+    if let Some(range) = frames {
+        let r = input::parse_range(range, seq.frame_count())?;
+        let n = seq.vertex_count() * 3;
+        let positions = seq.positions()[r.start * n..r.end * n].to_vec();
+        seq = Sequence::new(seq.vertex_count(), seq.connectivity().clone(), positions)
+            .map_err(|e| format!("{}: {e}", input.display()))?
+            .with_frame_rate(seq.frame_rate());
+        // the glTF output's times start at the range's first frame
+        let mut c = clip.clone();
+        c.times = clip.times[r].to_vec();
+        c.sequence = seq.clone();
+        input::write_output_with(&seq, Some(&c), output, format)?;
+    } else {
+        input::write_output_with(&seq, Some(&clip), output, format)?;
+    }
     eprintln!(
         "wrote {} ({} frames of {} vertices)",
         output.display(),

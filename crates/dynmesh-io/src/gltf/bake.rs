@@ -449,6 +449,44 @@ fn select_mesh(file: &GltfFile, sel: &str) -> Result<(usize, Option<usize>), IoE
     ))
 }
 
+/// The attributes of `prim` kept for output (`TEXCOORD_n`, `COLOR_n`, sorted by
+/// semantic), each checked to have `nv` elements; `what` names them in errors.
+pub(crate) fn kept_attributes(
+    file: &GltfFile,
+    prim: &gltf::Primitive,
+    nv: usize,
+    what: &dyn Fn(&str) -> String,
+) -> Result<Vec<VertexAttribute>, IoError> {
+    let mut attributes = Vec::new();
+    for (sem, acc) in prim.attributes() {
+        let name = match sem {
+            Semantic::TexCoords(i) => format!("TEXCOORD_{i}"),
+            Semantic::Colors(i) => format!("COLOR_{i}"),
+            _ => continue,
+        };
+        let data = file.read_f64(&acc, &what(&name))?;
+        let c = components(acc.dimensions());
+        if data.len() != nv * c {
+            return Err(file.err(
+                ErrorKind::BadHeader,
+                format!(
+                    "accessor {} ({}): {} elements, but POSITION has {nv}",
+                    acc.index(),
+                    what(&name),
+                    data.len() / c
+                ),
+            ));
+        }
+        attributes.push(VertexAttribute {
+            semantic: name,
+            components: c,
+            data: data.iter().map(|&x| x as f32).collect(),
+        });
+    }
+    attributes.sort_by(|a, b| a.semantic.cmp(&b.semantic));
+    Ok(attributes)
+}
+
 /// Nodes of the default scene (or scene 0, or every root node) in depth-first order.
 fn scene_nodes(file: &GltfFile, parent: &[Option<usize>]) -> Vec<usize> {
     let doc = &file.document;
@@ -731,33 +769,7 @@ pub(crate) fn bake_positions(file: &GltfFile, opts: &BakeOptions) -> Result<Bake
                 influences = Some((starts, flat));
             }
             // attributes kept for output
-            let mut attributes = Vec::new();
-            for (sem, acc) in prim.attributes() {
-                let name = match sem {
-                    Semantic::TexCoords(i) => format!("TEXCOORD_{i}"),
-                    Semantic::Colors(i) => format!("COLOR_{i}"),
-                    _ => continue,
-                };
-                let data = file.read_f64(&acc, &what(&name))?;
-                let c = components(acc.dimensions());
-                if data.len() != nv * c {
-                    return Err(file.err(
-                        ErrorKind::BadHeader,
-                        format!(
-                            "accessor {} ({}): {} elements, but POSITION has {nv}",
-                            acc.index(),
-                            what(&name),
-                            data.len() / c
-                        ),
-                    ));
-                }
-                attributes.push(VertexAttribute {
-                    semantic: name,
-                    components: c,
-                    data: data.iter().map(|&x| x as f32).collect(),
-                });
-            }
-            attributes.sort_by(|a, b| a.semantic.cmp(&b.semantic));
+            let attributes = kept_attributes(file, &prim, nv, &what)?;
             let first = vertex_count as u32;
             baked_prims.push(BakedPrimitive {
                 node: n,

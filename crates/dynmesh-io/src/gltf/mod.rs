@@ -35,6 +35,7 @@
 //! Errors name the file and, for data errors, the accessor and what it is used for.
 
 pub mod bake;
+pub mod compressed;
 pub mod load;
 pub mod weld;
 pub mod write;
@@ -47,7 +48,7 @@ pub use bake::{BakeOptions, BakedPrimitive, VertexAttribute};
 pub use load::GltfFile;
 pub use write::{gltf_bytes, write_gltf, SourceMaterials};
 
-use crate::error::IoError;
+use crate::error::{ErrorKind, IoError};
 
 /// One baked clip: the welded sequence and what output needs to split it again.
 #[derive(Clone, Debug, PartialEq)]
@@ -77,6 +78,40 @@ impl BakedClip {
         self.split_map.len()
     }
 
+    /// A clip of a sequence from elsewhere (a point cache, frames, a `.dmc`): one
+    /// primitive of its faces (triangulated), no attributes or materials, at its frame
+    /// rate (30 frames per second when it has none).
+    pub fn from_sequence(seq: &Sequence, source: &Path) -> BakedClip {
+        let rate = seq
+            .frame_rate()
+            .filter(|r| r.is_finite() && *r > 0.0)
+            .unwrap_or(30.0);
+        let n = seq.vertex_count() as u32;
+        BakedClip {
+            source: source.to_path_buf(),
+            clip_index: 0,
+            clip_name: String::new(),
+            times: (0..seq.frame_count())
+                .map(|f| f as f64 / f64::from(rate))
+                .collect(),
+            sequence: seq.clone().with_frame_rate(Some(rate)),
+            split_map: (0..n).collect(),
+            primitives: vec![BakedPrimitive {
+                node: 0,
+                mesh: 0,
+                mesh_name: None,
+                primitive: 0,
+                first_vertex: 0,
+                vertex_count: n,
+                triangles: seq.connectivity().triangles(),
+                material: None,
+                attributes: Vec::new(),
+                morph_targets: 0,
+            }],
+            materials: None,
+        }
+    }
+
     /// The positions of the original (unwelded) vertices of every frame of `seq` (a
     /// sequence over the welded vertices, e.g. [`BakedClip::sequence`] or its decoding).
     pub fn split_positions(&self, seq: &Sequence) -> Vec<f32> {
@@ -97,16 +132,29 @@ fn frame_rate(times: &[f64]) -> Option<f32> {
     even.then(|| (1.0 / step) as f32)
 }
 
-/// Bakes one clip of a loaded file (see the module docs).
+/// Bakes one clip of a loaded file (see the module docs). A compressed glTF (a
+/// primitive with `DYNMESH_vertex_animation`) is decoded instead
+/// ([`compressed::read_compressed`]); it holds one clip, so `opts` must not choose a
+/// clip, mesh or rate.
 pub fn bake(file: &GltfFile, opts: &BakeOptions) -> Result<BakedClip, IoError> {
+    if let Some(clip) = compressed::read_compressed(file)? {
+        if opts.clip.is_some() || opts.mesh.is_some() || opts.fps.is_some() || opts.at_keys {
+            return Err(file.err(
+                ErrorKind::Unsupported,
+                "a compressed glTF (DYNMESH_vertex_animation) holds one decoded clip: --clip, --mesh, --fps and --at-keys do not apply",
+            ));
+        }
+        return Ok(clip);
+    }
     let b = bake::bake_positions(file, opts)?;
     let w = weld::weld(&b.positions, b.vertex_count);
     let positions = weld::welded_positions(&b.positions, b.vertex_count, &w);
+    // each triangle over the welded vertices, leaving out those welding made
+    // degenerate (the rule of DYNMESH_vertex_animation's faces)
     let tris: Vec<[u32; 3]> = b
         .primitives
         .iter()
-        .flat_map(|p| p.triangles.iter())
-        .map(|t| t.map(|i| w.split_map[i as usize]))
+        .flat_map(|p| compressed::stream_faces(&p.triangles, &w.split_map))
         .collect();
     let seq = Sequence::new(
         w.representatives.len(),
@@ -151,6 +199,8 @@ pub struct Summary {
     pub meshes: Vec<MeshInfo>,
     /// Per skin: name and joint count.
     pub skins: Vec<(Option<String>, usize)>,
+    /// The primitives carrying a `DYNMESH_vertex_animation` stream.
+    pub streams: Vec<compressed::StreamInfo>,
 }
 
 /// See [`Summary`].
@@ -238,5 +288,6 @@ pub fn summary(file: &GltfFile) -> Result<Summary, IoError> {
         clips,
         meshes,
         skins,
+        streams: compressed::streams(file)?,
     })
 }

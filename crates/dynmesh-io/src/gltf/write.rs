@@ -233,26 +233,7 @@ pub fn gltf_bytes(
             .iter()
             .flat_map(|&v| base[v as usize * 3..v as usize * 3 + 3].iter().copied())
             .collect();
-        let mut attrs = serde_json::Map::new();
-        attrs.insert(
-            "POSITION".into(),
-            json!(b.floats(&pos0, "VEC3", 3, true, Some(ARRAY_BUFFER))),
-        );
-        for a in p.attributes {
-            let t = ["", "SCALAR", "VEC2", "VEC3", "VEC4"][a.components.min(4)];
-            attrs.insert(
-                a.semantic.clone(),
-                json!(b.floats(&a.data, t, a.components, false, Some(ARRAY_BUFFER))),
-            );
-        }
-        let flat: Vec<u32> = p.triangles.iter().flatten().copied().collect();
-        let mut pj = json!({"attributes": Value::Object(attrs), "mode": 4});
-        if !flat.is_empty() {
-            pj["indices"] = json!(b.indices(&flat));
-        }
-        if let (Some(m), Some(_)) = (p.material, materials) {
-            pj["material"] = json!(m);
-        }
+        let mut pj = b.primitive(&pos0, p.attributes, &p.triangles, p.material, materials);
         let mut targets = Vec::new();
         for fr in 1..f {
             let cur = seq.frame(fr);
@@ -273,15 +254,7 @@ pub fn gltf_bytes(
     }
     let nt = f.saturating_sub(1);
     let mut mesh = json!({"name": "dynmesh", "primitives": prim_json});
-    let mut root = json!({
-        "asset": {"version": "2.0", "generator": concat!("dynmesh ", env!("CARGO_PKG_VERSION"))},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0, "name": "dynmesh"}],
-    });
-    if let Some(c) = materials.and_then(|m| m.copyright.as_ref()) {
-        root["asset"]["copyright"] = json!(c);
-    }
+    let mut animations = None;
     if nt > 0 {
         mesh["weights"] = json!(vec![0.0f32; nt]);
         let names: Vec<String> = (1..f).map(|i| format!("frame {i}")).collect();
@@ -293,68 +266,198 @@ pub fn gltf_bytes(
             w[fr * nt + fr - 1] = 1.0;
         }
         let output = b.floats(&w, "SCALAR", 1, false, None);
-        root["animations"] = json!([{
+        animations = Some(json!([{
             "name": clip.map_or("dynmesh", |c| c.clip_name.as_str()),
             "samplers": [{"input": input, "output": output, "interpolation": "STEP"}],
             "channels": [{"sampler": 0, "target": {"node": 0, "path": "weights"}}],
-        }]);
+        }]));
     }
-    root["meshes"] = json!([mesh]);
-    if let Some(m) = materials {
-        for (k, v) in &m.json {
-            root[k.as_str()] = v.clone();
+    b.finish(mesh, animations, materials, &[], binary, path)
+}
+
+/// One primitive of a compressed glTF (see [`super::compressed`]).
+pub(crate) struct StreamPrimitive<'a> {
+    /// The primitive baked (attributes, triangles, material).
+    pub primitive: &'a super::BakedPrimitive,
+    /// `POSITION`: the stream's decoded frame 0 per primitive vertex.
+    pub position: Vec<f32>,
+    /// Primitive vertex → stream vertex.
+    pub vertex_map: &'a [u32],
+    /// The encoded stream.
+    pub stream: &'a [u8],
+    /// Its frame count.
+    pub frame_count: usize,
+}
+
+/// The bytes of a glTF whose primitives carry their streams under
+/// `DYNMESH_vertex_animation` (no morph targets, no animation).
+pub(crate) fn stream_gltf_bytes(
+    clip: &BakedClip,
+    prims: &[StreamPrimitive<'_>],
+    frame_rate: f32,
+    binary: bool,
+    path: &Path,
+) -> Result<Vec<u8>, IoError> {
+    let materials = clip.materials.as_ref();
+    let mut b = Builder::default();
+    let mut prim_json = Vec::new();
+    for s in prims {
+        let p = s.primitive;
+        let triangles: Vec<[u32; 3]> = p
+            .triangles
+            .iter()
+            .map(|t| t.map(|i| i - p.first_vertex))
+            .collect();
+        let mut pj = b.primitive(
+            &s.position,
+            &p.attributes,
+            &triangles,
+            p.material,
+            materials,
+        );
+        let view = b.view(s.stream, None);
+        let bytes: Vec<u8> = s.vertex_map.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let map_view = b.view(&bytes, None);
+        b.accessors.push(json!({
+            "bufferView": map_view, "componentType": 5125, "count": s.vertex_map.len(), "type": "SCALAR",
+        }));
+        let map = b.accessors.len() - 1;
+        pj["extensions"] = json!({ super::compressed::EXTENSION: {
+            "bufferView": view,
+            "vertexMap": map,
+            "frameCount": s.frame_count,
+            "frameRate": frame_rate,
+        }});
+        prim_json.push(pj);
+    }
+    let mesh = json!({"name": "dynmesh", "primitives": prim_json});
+    b.finish(
+        mesh,
+        None,
+        materials,
+        &[super::compressed::EXTENSION],
+        binary,
+        path,
+    )
+}
+
+impl Builder {
+    /// A primitive's JSON: `POSITION` from `position`, the kept attributes, indices
+    /// (`triangles` over its own vertices) and material.
+    fn primitive(
+        &mut self,
+        position: &[f32],
+        attributes: &[super::VertexAttribute],
+        triangles: &[[u32; 3]],
+        material: Option<usize>,
+        materials: Option<&SourceMaterials>,
+    ) -> Value {
+        let mut attrs = serde_json::Map::new();
+        attrs.insert(
+            "POSITION".into(),
+            json!(self.floats(position, "VEC3", 3, true, Some(ARRAY_BUFFER))),
+        );
+        for a in attributes {
+            let t = ["", "SCALAR", "VEC2", "VEC3", "VEC4"][a.components.min(4)];
+            attrs.insert(
+                a.semantic.clone(),
+                json!(self.floats(&a.data, t, a.components, false, Some(ARRAY_BUFFER))),
+            );
         }
-        if let Some(Value::Array(images)) = root.get_mut("images") {
-            for (i, img) in images.iter_mut().enumerate() {
-                if let Some(Some(data)) = m.image_data.get(i) {
-                    let view = b.view(data, None);
-                    img["bufferView"] = json!(view);
+        let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
+        let mut pj = json!({"attributes": Value::Object(attrs), "mode": 4});
+        if !flat.is_empty() {
+            pj["indices"] = json!(self.indices(&flat));
+        }
+        if let (Some(m), Some(_)) = (material, materials) {
+            pj["material"] = json!(m);
+        }
+        pj
+    }
+
+    /// The file: one node holding `mesh`, the animations, the source's materials and
+    /// extensions (with `extra_used` in `extensionsUsed`), as GLB or `.gltf`.
+    fn finish(
+        mut self,
+        mesh: Value,
+        animations: Option<Value>,
+        materials: Option<&SourceMaterials>,
+        extra_used: &[&str],
+        binary: bool,
+        path: &Path,
+    ) -> Result<Vec<u8>, IoError> {
+        let mut root = json!({
+            "asset": {"version": "2.0", "generator": concat!("dynmesh ", env!("CARGO_PKG_VERSION"))},
+            "scene": 0,
+            "scenes": [{"nodes": [0]}],
+            "nodes": [{"mesh": 0, "name": "dynmesh"}],
+        });
+        if let Some(c) = materials.and_then(|m| m.copyright.as_ref()) {
+            root["asset"]["copyright"] = json!(c);
+        }
+        if let Some(a) = animations {
+            root["animations"] = a;
+        }
+        root["meshes"] = json!([mesh]);
+        let mut used: Vec<String> = extra_used.iter().map(|s| s.to_string()).collect();
+        if let Some(m) = materials {
+            for (k, v) in &m.json {
+                root[k.as_str()] = v.clone();
+            }
+            if let Some(Value::Array(images)) = root.get_mut("images") {
+                for (i, img) in images.iter_mut().enumerate() {
+                    if let Some(Some(data)) = m.image_data.get(i) {
+                        let view = self.view(data, None);
+                        img["bufferView"] = json!(view);
+                    }
                 }
             }
+            used.extend(m.extensions_used.iter().cloned());
+            if !m.extensions_required.is_empty() {
+                root["extensionsRequired"] = json!(m.extensions_required);
+            }
         }
-        if !m.extensions_used.is_empty() {
-            root["extensionsUsed"] = json!(m.extensions_used);
+        if !used.is_empty() {
+            root["extensionsUsed"] = json!(used);
         }
-        if !m.extensions_required.is_empty() {
-            root["extensionsRequired"] = json!(m.extensions_required);
+        let mut bin = self.bin;
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
         }
+        let mut buffer = json!({"byteLength": bin.len()});
+        if !binary {
+            buffer["uri"] = json!(format!(
+                "data:application/octet-stream;base64,{}",
+                base64_encode(&bin)
+            ));
+        }
+        root["buffers"] = json!([buffer]);
+        root["bufferViews"] = json!(self.views);
+        root["accessors"] = json!(self.accessors);
+        let text = serde_json::to_vec(&root)
+            .map_err(|e| IoError::new(ErrorKind::Io, path, e.to_string()))?;
+        if !binary {
+            return Ok(text);
+        }
+        let mut js = text;
+        while !js.len().is_multiple_of(4) {
+            js.push(b' ');
+        }
+        let total = 12 + 8 + js.len() + 8 + bin.len();
+        let total32 = u32::try_from(total)
+            .map_err(|_| IoError::new(ErrorKind::BadHeader, path, format!("{total} bytes do not fit a GLB (4 GiB at most); write .gltf frames or lower the frame rate")))?;
+        let mut out = Vec::with_capacity(total);
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&total32.to_le_bytes());
+        out.extend_from_slice(&(js.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&js);
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+        Ok(out)
     }
-    while !b.bin.len().is_multiple_of(4) {
-        b.bin.push(0);
-    }
-    let mut buffer = json!({"byteLength": b.bin.len()});
-    if !binary {
-        buffer["uri"] = json!(format!(
-            "data:application/octet-stream;base64,{}",
-            base64_encode(&b.bin)
-        ));
-    }
-    root["buffers"] = json!([buffer]);
-    root["bufferViews"] = json!(b.views);
-    root["accessors"] = json!(b.accessors);
-    let text =
-        serde_json::to_vec(&root).map_err(|e| IoError::new(ErrorKind::Io, path, e.to_string()))?;
-    if !binary {
-        return Ok(text);
-    }
-    let mut js = text;
-    while !js.len().is_multiple_of(4) {
-        js.push(b' ');
-    }
-    let total = 12 + 8 + js.len() + 8 + b.bin.len();
-    let total32 = u32::try_from(total)
-        .map_err(|_| IoError::new(ErrorKind::BadHeader, path, format!("{total} bytes do not fit a GLB (4 GiB at most); write .gltf frames or lower the frame rate")))?;
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&total32.to_le_bytes());
-    out.extend_from_slice(&(js.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&js);
-    out.extend_from_slice(&(b.bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&b.bin);
-    Ok(out)
 }
 
 /// Writes `seq` as glTF to `path` (GLB for `.glb`, else JSON with an embedded buffer);
