@@ -22,6 +22,14 @@ export interface Faces {
   corners: Uint32Array;
 }
 
+/** Decoder options. */
+export interface DecodeOptions {
+  /** The container's faces (3 vertex indices per triangle) of a stream of external
+   * connectivity (format 1.1, e.g. a glTF primitive's DYNMESH_vertex_animation); a stream
+   * that holds its own faces ignores them. */
+  triangles?: Uint32Array | ArrayLike<number>;
+}
+
 export interface StreamDecoder {
   push(bytes: Uint8Array): void;
   finish(): void;
@@ -44,12 +52,16 @@ export interface SeekDecoder {
 }
 
 export interface Dynmesh {
-  StreamDecoder: { new (): StreamDecoder };
-  SeekDecoder: { new (bytes: Uint8Array): SeekDecoder };
-  decode(bytes: Uint8Array): { info: StreamInfo; faces: Faces; frames: Float32Array[] };
+  StreamDecoder: { new (options?: DecodeOptions): StreamDecoder };
+  SeekDecoder: { new (bytes: Uint8Array, options?: DecodeOptions): SeekDecoder };
+  decode(
+    bytes: Uint8Array,
+    options?: DecodeOptions,
+  ): { info: StreamInfo; faces: Faces; frames: Float32Array[] };
   decodeResponse(
     response: { body: ReadableStream<Uint8Array> | null },
     onFrame: (frame: Float32Array, index: number) => void,
+    options?: DecodeOptions,
   ): Promise<{ info: StreamInfo; faces: Faces; frameCount: number }>;
   exports: WebAssembly.Exports;
 }

@@ -1,5 +1,5 @@
 // The dynmesh decoder in WebAssembly (crates/dynmesh-wasm), wrapped for JavaScript:
-// `load(wasmBytes)` gives `{ StreamDecoder, SeekDecoder, decode }`. Errors are thrown as
+// `load(wasmBytes)` gives `{ StreamDecoder, SeekDecoder, decode, decodeResponse }`. Errors are thrown as
 // `DynmeshError` carrying the native decoder's message.
 
 export class DynmeshError extends Error {
@@ -27,6 +27,20 @@ export async function load(wasmBytes) {
       return f(p, n);
     } finally {
       x.dm_free(p, n);
+    }
+  };
+  // the container's triangles of a stream of external connectivity (format 1.1)
+  const withTriangles = (triangles, f) => {
+    const t = triangles instanceof Uint32Array ? triangles : Uint32Array.from(triangles);
+    if (t.length % 3 !== 0) {
+      throw new DynmeshError(`triangles: ${t.length} indices is not a multiple of 3`);
+    }
+    const p = x.dm_alloc(Math.max(4, t.length * 4));
+    new Uint32Array(mem(), p, t.length).set(t);
+    try {
+      return f(p, t.length);
+    } finally {
+      x.dm_free(p, Math.max(4, t.length * 4));
     }
   };
   const scratch = (n, f) => {
@@ -66,10 +80,13 @@ export async function load(wasmBytes) {
     }
   };
 
-  /** Bytes pushed as they arrive, frames out as soon as they are complete. */
+  /** Bytes pushed as they arrive, frames out as soon as they are complete.
+   * `options.triangles`: the container's faces of a stream of external connectivity. */
   class StreamDecoder {
-    constructor() {
-      this.h = x.dm_stream_new();
+    constructor(options = {}) {
+      this.h = options.triangles
+        ? withTriangles(options.triangles, (p, n) => x.dm_stream_new_external(p, n))
+        : x.dm_stream_new();
     }
     push(bytes) {
       withBytes(bytes, (p, n) => x.dm_stream_push(this.h, p, n));
@@ -105,8 +122,11 @@ export async function load(wasmBytes) {
 
   /** A whole stream, any frame in any order. */
   class SeekDecoder {
-    constructor(bytes) {
-      this.h = withBytes(bytes, (p, n) => x.dm_decoder_new(p, n));
+    constructor(bytes, options = {}) {
+      this.h = options.triangles
+        ? withTriangles(options.triangles, (t, m) =>
+            withBytes(bytes, (p, n) => x.dm_decoder_new_external(p, n, t, m)))
+        : withBytes(bytes, (p, n) => x.dm_decoder_new(p, n));
       if (!x.dm_decoder_ok(this.h)) {
         const e = errorOf(x.dm_decoder_error, this.h);
         x.dm_decoder_drop(this.h);
@@ -137,8 +157,8 @@ export async function load(wasmBytes) {
   }
 
   /** Decodes a whole stream: `{ info, faces, frames }` (frames: Float32Array each). */
-  function decode(bytes) {
-    const d = new StreamDecoder();
+  function decode(bytes, options = {}) {
+    const d = new StreamDecoder(options);
     try {
       d.push(bytes);
       d.finish();
@@ -160,9 +180,9 @@ export async function load(wasmBytes) {
    * calls `onFrame(frame, index)` for every frame as soon as it is complete and resolves
    * to `{ info, faces, frameCount }` at the end of the stream.
    */
-  async function decodeResponse(response, onFrame) {
+  async function decodeResponse(response, onFrame, options = {}) {
     if (!response.body) throw new DynmeshError('the response has no body');
-    const d = new StreamDecoder();
+    const d = new StreamDecoder(options);
     let n = 0;
     const drain = () => {
       for (let f = d.poll(); f; f = d.poll()) onFrame(f, n++);

@@ -265,6 +265,7 @@ pub fn tool_options(
         lookahead: base.lookahead && !t.no_lookahead,
         keyframe_interval,
         index: base.index && !t.no_index,
+        external_connectivity: base.external_connectivity,
     })
 }
 

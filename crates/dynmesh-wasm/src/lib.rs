@@ -82,11 +82,55 @@ pub struct Stream {
 /// A stream decoder with no bytes yet.
 #[no_mangle]
 pub extern "C" fn dm_stream_new() -> *mut Stream {
+    stream(StreamDecoder::new(&DecodeOptions::default()))
+}
+
+fn stream(dec: StreamDecoder) -> *mut Stream {
     Box::into_raw(Box::new(Stream {
-        dec: StreamDecoder::new(&DecodeOptions::default()),
+        dec,
         frame: Vec::new(),
         error: String::new(),
     }))
+}
+
+/// The triangles of `len` indices at `ptr` (three per triangle), or `None` when `len`
+/// is not a multiple of 3.
+///
+/// # Safety
+/// `ptr..ptr + len` readable (`u32`s).
+unsafe fn triangles(ptr: *const u32, len: usize) -> Option<Connectivity> {
+    if !len.is_multiple_of(3) {
+        return None;
+    }
+    let corners: &[u32] = if ptr.is_null() || len == 0 {
+        &[]
+    } else {
+        std::slice::from_raw_parts(ptr, len)
+    };
+    let mut c = Connectivity::with_capacity(len / 3, len);
+    for t in corners.chunks_exact(3) {
+        c.push_face(t);
+    }
+    Some(c)
+}
+
+/// A stream decoder for a stream of external connectivity (format 1.1): its faces are
+/// the `tri_len / 3` triangles at `tri_ptr`. Null when `tri_len` is not a multiple of 3.
+///
+/// # Safety
+/// `tri_ptr..tri_ptr + tri_len` readable (`u32`s).
+#[no_mangle]
+pub unsafe extern "C" fn dm_stream_new_external(
+    tri_ptr: *const u32,
+    tri_len: usize,
+) -> *mut Stream {
+    match triangles(tri_ptr, tri_len) {
+        Some(c) => stream(StreamDecoder::with_connectivity(
+            &DecodeOptions::default(),
+            c,
+        )),
+        None => std::ptr::null_mut(),
+    }
 }
 
 /// Appends `len` bytes at `ptr`.
@@ -232,6 +276,28 @@ impl Drop for Seekable {
 /// `ptr..ptr + len` readable.
 #[no_mangle]
 pub unsafe extern "C" fn dm_decoder_new(ptr: *const u8, len: usize) -> *mut Seekable {
+    seekable(ptr, len, None)
+}
+
+/// [`dm_decoder_new`] for a stream of external connectivity (format 1.1): its faces are
+/// the `tri_len / 3` triangles at `tri_ptr`. Null when `tri_len` is not a multiple of 3.
+///
+/// # Safety
+/// `ptr..ptr + len` readable; `tri_ptr..tri_ptr + tri_len` readable (`u32`s).
+#[no_mangle]
+pub unsafe extern "C" fn dm_decoder_new_external(
+    ptr: *const u8,
+    len: usize,
+    tri_ptr: *const u32,
+    tri_len: usize,
+) -> *mut Seekable {
+    match triangles(tri_ptr, tri_len) {
+        Some(c) => seekable(ptr, len, Some(c)),
+        None => std::ptr::null_mut(),
+    }
+}
+
+unsafe fn seekable(ptr: *const u8, len: usize, faces: Option<Connectivity>) -> *mut Seekable {
     let copy: Box<[u8]> = if ptr.is_null() {
         Box::new([])
     } else {
@@ -240,7 +306,12 @@ pub unsafe extern "C" fn dm_decoder_new(ptr: *const u8, len: usize) -> *mut Seek
     let bytes = Box::into_raw(copy);
     // SAFETY: `bytes` lives until `Seekable` drops, after the decoder (see `Drop`)
     let view: &'static [u8] = &*bytes;
-    let (dec, error) = match Decoder::new(view, &DecodeOptions::default()) {
+    let o = DecodeOptions::default();
+    let opened = match faces {
+        Some(c) => Decoder::with_connectivity(view, &o, c),
+        None => Decoder::new(view, &o),
+    };
+    let (dec, error) = match opened {
         Ok(d) => (Some(d), String::new()),
         Err(e) => (None, e.to_string()),
     };

@@ -66,13 +66,13 @@ impl fmt::Display for DecodeError {
                     write!(
                         f,
                         "bitstream version {name} (a pre-1.0 stream) is not supported; \
-                         this decoder reads format {max_name}"
+                         this decoder reads formats 1.0 to {max_name}"
                     )
                 } else {
                     write!(
                         f,
                         "format version {name} is not supported; this decoder reads \
-                         format {max_name}"
+                         formats 1.0 to {max_name}"
                     )
                 }
             }

@@ -70,7 +70,10 @@ pub mod internals {
     pub use crate::format::bytes::{unzigzag, zigzag};
 }
 
-pub use decoder::{decode, inspect, ChunkInfo, DecodeOptions, Decoder, Poll, StreamDecoder};
+pub use decoder::{
+    decode, decode_with_connectivity, inspect, ChunkInfo, DecodeOptions, Decoder, Poll,
+    StreamDecoder,
+};
 pub use encoder::{
     encode, reorder_vertices, ConnectivityCoding, EncodeOptions, EncodeStats, Encoder,
     KeyframeInterval, Order, PredictorChoice, Profile, Quantisation,

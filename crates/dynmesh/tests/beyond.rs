@@ -132,8 +132,8 @@ fn other_versions_are_refused() {
     let mesh = &awkward_meshes()[0];
     let seq = animate(mesh, Motion::Wobble, 3, 2);
     let bytes = encode(&seq, &EncodeOptions::default()).unwrap();
-    // pre-1.0 (major 0), a later major, a later minor
-    for version in [[1u8, 0], [11, 0], [0, 2], [1, 1]] {
+    // pre-1.0 (major 0), a later major, a later minor (1.2)
+    for version in [[1u8, 0], [11, 0], [0, 2], [2, 1]] {
         let mut b = bytes.clone();
         b[8..10].copy_from_slice(&version);
         assert!(

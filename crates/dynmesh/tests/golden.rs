@@ -1041,7 +1041,7 @@ fn golden_files_are_version_1_0() {
         let bytes = read_golden(&e.name);
         assert_eq!(&bytes[8..10], &[0x00, 0x01], "{}", e.name);
         let (version, _) = dynmesh::inspect(&bytes).unwrap();
-        assert_eq!(version, dynmesh::FORMAT_VERSION, "{}", e.name);
+        assert_eq!(version, 0x0100, "{}", e.name);
     }
 }
 

@@ -487,14 +487,14 @@ fn decode_rejects_unsupported_versions() {
     let good = small_stream();
     assert_eq!(&good[8..10], &[0x00, 0x01]);
     // the pre-1.0 versions (0.1 to 0.11 and beyond), a later minor, other majors
-    for v in [0u16, 1, 5, 11, 12, 0x0101, 0x01ff, 0x0200, 0x0201, u16::MAX] {
+    for v in [0u16, 1, 5, 11, 12, 0x0102, 0x01ff, 0x0200, 0x0201, u16::MAX] {
         let mut b = good.clone();
         b[8..10].copy_from_slice(&v.to_le_bytes());
         assert_eq!(
             try_decode(&b, "version").unwrap_err(),
             DecodeError::UnsupportedVersion {
                 found: v,
-                max: 0x0100
+                max: 0x0101
             },
             "version {v}"
         );
@@ -609,9 +609,14 @@ fn decode_never_returns_different_data_after_any_single_bit_flip() {
                 b[byte] ^= 1 << bit;
                 let what = format!("flip byte {byte} bit {bit}");
                 check_flip(&good, &original, &b, &what);
-                // the version field has no checksum, but no other version is 1.0:
-                // every flip must be refused
-                assert!(try_decode(&b, &what).is_err(), "{what}: accepted");
+                // the version field has no checksum: a 1.0 stream that says 1.1 is a
+                // valid 1.1 stream (check_flip saw the same data); every other flip
+                // must be refused
+                let says_1_1 = u16::from_le_bytes([b[8], b[9]]) == 0x0101;
+                assert!(
+                    says_1_1 || try_decode(&b, &what).is_err(),
+                    "{what}: accepted"
+                );
             }
         }
     }

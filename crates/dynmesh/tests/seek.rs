@@ -614,7 +614,7 @@ fn a_pre_1_0_stream_is_refused_naming_both_versions() {
             err,
             DecodeError::UnsupportedVersion {
                 found: 11,
-                max: 0x0100
+                max: 0x0101
             }
         );
         let text = err.to_string();
@@ -628,9 +628,12 @@ fn a_pre_1_0_stream_is_refused_naming_both_versions() {
         .to_string();
     assert!(text.contains("0.11") && text.contains("1.0"), "{text}");
     // and a later minor names both too
-    bytes[8..10].copy_from_slice(&[0x01, 0x01]);
+    bytes[8..10].copy_from_slice(&[0x02, 0x01]);
     let text = decode(&bytes, &DecodeOptions::default())
         .unwrap_err()
         .to_string();
-    assert!(text.contains("1.1") && text.contains("1.0"), "{text}");
+    assert!(
+        text.contains("1.2") && text.contains("1.0 to 1.1"),
+        "{text}"
+    );
 }

@@ -100,11 +100,14 @@ struct Parser {
     index_at: Option<u64>,
     /// Stream offset of the first byte after `CONN`.
     frames_at: usize,
+    /// The container's faces, for a stream of external connectivity (until `CONN`).
+    external: Option<Connectivity>,
 }
 
 impl Parser {
-    fn new(options: &DecodeOptions) -> Self {
+    fn new(options: &DecodeOptions, external: Option<Connectivity>) -> Self {
         Parser {
+            external,
             stage: Stage::Preamble,
             offset: 0,
             limits: options.limits,
@@ -148,6 +151,7 @@ impl Parser {
                     + match h.connectivity {
                         ConnectivityCoding::Simple => 0,
                         ConnectivityCoding::Degree => 64,
+                        ConnectivityCoding::External => 4,
                     }
             }
             (Stage::Frames, Some(h)) => match h.coding {
@@ -385,6 +389,17 @@ impl Parser {
         match self.stage {
             Stage::Head => {
                 let header = Header::read(c.payload, c.payload_offset())?;
+                if header.version() > self.version {
+                    return Err(DecodeError::Format {
+                        what: format!(
+                            "conn_coding {} needs format {}, the stream says {}",
+                            header.connectivity as u8,
+                            crate::format::version_name(header.version()),
+                            crate::format::version_name(self.version)
+                        ),
+                        offset: c.payload_offset() + 18,
+                    });
+                }
                 let limits = self.limits;
                 check_limit(
                     "vertex_count",
@@ -416,7 +431,9 @@ impl Parser {
                 };
                 let (p, o) = (c.payload, c.payload_offset());
                 let (f, k, n) = (header.face_count, header.corner_count, header.vertex_count);
-                let connectivity = connectivity::read(header.connectivity, p, o, (f, k, n))?;
+                let external = self.external.take();
+                let connectivity =
+                    connectivity::read(header.connectivity, p, o, (f, k, n), external)?;
                 let v = header.vertex_count as usize;
                 let traversal = match header.coding {
                     Coding::Raw => None,
@@ -578,7 +595,27 @@ impl<'a> Decoder<'a> {
     /// Reads the signature, version, `HEAD` and `CONN` chunks and prepares to decode
     /// frames.
     pub fn new(bytes: &'a [u8], options: &DecodeOptions) -> Result<Self, DecodeError> {
-        let mut parser = Parser::new(options);
+        Self::open(bytes, options, None)
+    }
+
+    /// [`Decoder::new`] for a stream whose faces its container holds (external
+    /// connectivity, spec section 4.3): `faces` are the container's, which must be the
+    /// faces the stream was encoded with (the stream's checksum tells). A stream that
+    /// holds its own faces ignores them.
+    pub fn with_connectivity(
+        bytes: &'a [u8],
+        options: &DecodeOptions,
+        faces: Connectivity,
+    ) -> Result<Self, DecodeError> {
+        Self::open(bytes, options, Some(faces))
+    }
+
+    fn open(
+        bytes: &'a [u8],
+        options: &DecodeOptions,
+        external: Option<Connectivity>,
+    ) -> Result<Self, DecodeError> {
+        let mut parser = Parser::new(options, external);
         let mut pos = 0;
         while !parser.ready() {
             let (_, used) = parser.step(&bytes[pos..], true, None)?;
@@ -879,12 +916,22 @@ pub struct StreamDecoder {
 impl StreamDecoder {
     /// A decoder waiting for its first bytes.
     pub fn new(options: &DecodeOptions) -> Self {
+        Self::open(options, None)
+    }
+
+    /// [`StreamDecoder::new`] for a stream whose faces its container holds (see
+    /// [`Decoder::with_connectivity`]).
+    pub fn with_connectivity(options: &DecodeOptions, faces: Connectivity) -> Self {
+        Self::open(options, Some(faces))
+    }
+
+    fn open(options: &DecodeOptions, external: Option<Connectivity>) -> Self {
         StreamDecoder {
             buf: Vec::new(),
             start: 0,
             at_end: false,
             frame: Vec::new(),
-            parser: Parser::new(options),
+            parser: Parser::new(options, external),
             failed: None,
         }
     }
@@ -967,7 +1014,28 @@ impl StreamDecoder {
 /// Decodes a whole stream into a [`Sequence`]. The output size is checked against
 /// `options.limits.max_output_bytes`, and against what the bytes can hold, first.
 pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeError> {
-    let mut dec = Decoder::new(bytes, options)?;
+    decode_stream(Decoder::new(bytes, options)?, bytes, options)
+}
+
+/// [`decode`] for a stream whose faces its container holds (external connectivity,
+/// spec section 4.3): `faces` must be those the stream was encoded with.
+pub fn decode_with_connectivity(
+    bytes: &[u8],
+    options: &DecodeOptions,
+    faces: Connectivity,
+) -> Result<Sequence, DecodeError> {
+    decode_stream(
+        Decoder::with_connectivity(bytes, options, faces)?,
+        bytes,
+        options,
+    )
+}
+
+fn decode_stream(
+    mut dec: Decoder<'_>,
+    bytes: &[u8],
+    options: &DecodeOptions,
+) -> Result<Sequence, DecodeError> {
     let h = dec.header().clone();
     let total = u64::from(h.vertex_count) * u64::from(h.frame_count) * 12;
     check_limit("decoded bytes", total, options.limits.max_output_bytes)?;

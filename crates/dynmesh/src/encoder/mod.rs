@@ -16,7 +16,7 @@ use crate::format::chunk::{self, write_chunk};
 use crate::format::frame_group::FrameWriter;
 pub use crate::format::header::ConnectivityCoding;
 use crate::format::header::{Coding, Header, ResidualCoding, MAX_REFERENCE_WINDOW};
-use crate::format::{index, FORMAT_VERSION, SIGNATURE};
+use crate::format::{index, SIGNATURE};
 use crate::frame::QuantiseError;
 use crate::predict::Predictor;
 use crate::quantise as quant;
@@ -219,6 +219,12 @@ pub struct EncodeOptions {
     /// one segment, so that a reader with random access finds every key frame without
     /// reading the frames before it.
     pub index: bool,
+    /// Leave the faces out of the stream (default: off): for a container that keeps
+    /// them, such as a glTF primitive (spec section 4.3). The stream (format 1.1) then
+    /// holds a checksum of the faces instead, the vertices keep the input's order
+    /// (`order` does not apply), and decoding needs the same faces
+    /// ([`crate::Decoder::with_connectivity`], [`crate::decode_with_connectivity`]).
+    pub external_connectivity: bool,
 }
 
 impl EncodeOptions {
@@ -265,6 +271,7 @@ impl Default for EncodeOptions {
             lookahead: true,
             keyframe_interval: DEFAULT_KEYFRAME_INTERVAL,
             index: true,
+            external_connectivity: false,
         }
     }
 }
@@ -376,7 +383,17 @@ fn encode_stages(
     };
     // the connectivity stage (the sequence as it decodes: faces in the coder's order
     // unless the full order is kept, vertices renumbered with `Order::Free`)
-    let conn = code_connectivity(seq, options.order, &mut stats)?;
+    let conn = if options.external_connectivity {
+        let coded = connectivity::write_external(seq.connectivity());
+        stats.connectivity = coded.coding;
+        CodedConnectivity {
+            coding: coded.coding,
+            payload: coded.payload,
+            reordered: None,
+        }
+    } else {
+        code_connectivity(seq, options.order, &mut stats)?
+    };
     let seq = conn.reordered.as_ref().unwrap_or(seq);
     // the segments
     let interval = options.keyframe_interval.frames(seq.frame_rate());
@@ -839,7 +856,7 @@ fn assemble(
 ) -> Vec<u8> {
     let mut out = Vec::new();
     out.extend_from_slice(&SIGNATURE);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&header.version().to_le_bytes());
     write_chunk(&mut out, chunk::HEAD, &header.write());
     stats.bytes_header = out.len() + chunk::OVERHEAD;
     let conn_start = out.len();

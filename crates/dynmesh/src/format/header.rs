@@ -25,6 +25,9 @@ pub enum ConnectivityCoding {
     /// section 4.2).
     #[default]
     Degree = 1,
+    /// No faces in the stream: its container holds them (format 1.1, spec section
+    /// 4.3), and the decoder is given them. The vertices keep the input's order.
+    External = 2,
 }
 
 /// How a predictive frame's residuals are entropy coded (`HEAD` byte 19; spec
@@ -125,6 +128,15 @@ fn predictor_bits(set: &[Predictor]) -> u16 {
 }
 
 impl Header {
+    /// The smallest format version that holds this header's codings: 1.1 for external
+    /// connectivity, else 1.0.
+    pub fn version(&self) -> u16 {
+        match self.connectivity {
+            ConnectivityCoding::External => super::VERSION_1_1,
+            _ => super::VERSION_1_0,
+        }
+    }
+
     /// Serialises to the `HEAD` payload.
     pub fn write(&self) -> Vec<u8> {
         let mut w = ByteWriter::default();
@@ -224,6 +236,7 @@ impl Header {
         let connectivity = match r.u8()? {
             0 => ConnectivityCoding::Simple,
             1 => ConnectivityCoding::Degree,
+            2 => ConnectivityCoding::External,
             c => return Err(bad(format!("unknown conn_coding {c}"), 18)),
         };
         let residual_coding = match r.u8()? {

@@ -18,12 +18,19 @@ pub mod index;
 /// the signature detects transfers that mangle line endings or strip the high bit.
 pub const SIGNATURE: [u8; 8] = [0x89, b'D', b'M', b'C', 0x0d, 0x0a, 0x1a, 0x0a];
 
-/// The format version this library writes, and the newest it reads: `major * 256 +
-/// minor`, after the signature as a little-endian `u16` (format 1.0: bytes `00 01`).
+/// The newest format version this library reads: `major * 256 + minor`, after the
+/// signature as a little-endian `u16` (format 1.0: bytes `00 01`; 1.1: `01 01`). An
+/// encoder writes the smallest version a stream needs ([`header::Header::version`]).
 /// The pre-1.0 bitstream versions 1 to 11 read as 0.1 to 0.11 and are refused. The
 /// format version is independent of the crate version; spec section 8 says how later
 /// additions are versioned.
-pub const FORMAT_VERSION: u16 = 0x0100;
+pub const FORMAT_VERSION: u16 = 0x0101;
+
+/// Format 1.0: what every stream is unless it uses a 1.1 addition.
+pub const VERSION_1_0: u16 = 0x0100;
+
+/// Format 1.1: adds external connectivity (`conn_coding = 2`, spec section 4.3).
+pub const VERSION_1_1: u16 = 0x0101;
 
 /// A format version as `major.minor`.
 pub fn version_name(version: u16) -> String {
