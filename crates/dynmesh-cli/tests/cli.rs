@@ -567,3 +567,119 @@ fn point_caches_keep_their_vertex_order_by_default() {
         }
     }
 }
+
+#[test]
+fn compressed_gltf_encode_info_decode_eval() {
+    let dir = temp_dir("compressed-gltf");
+    let fox = common::fox();
+    let glb = dir.join("fox.glb");
+    let out = dynmesh()
+        .arg("encode")
+        .arg(&fox)
+        .arg("-o")
+        .arg(&glb)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("DYNMESH_vertex_animation stream"), "{err}");
+    let info = |p: &std::path::Path| {
+        json_of(
+            &dynmesh()
+                .arg("info")
+                .arg(p)
+                .arg("--json")
+                .output()
+                .unwrap()
+                .stdout,
+        )
+    };
+    let v = info(&glb);
+    assert_eq!(
+        (v["vertices"].as_u64(), v["frames"].as_u64()),
+        (Some(290), Some(83))
+    );
+    let s = &v["gltf"]["streams"][0];
+    assert_eq!(
+        (s["frameCount"].as_u64(), s["frameRate"].as_f64()),
+        (Some(83), Some(24.0))
+    );
+    assert!(s["bytes"].as_u64().unwrap() > 1000);
+    assert_eq!(v["baked"]["unwelded_vertices"], 1728);
+    // decode to a point cache (the welded vertices) and to a morph-target glTF
+    let pc2 = dir.join("fox.pc2");
+    dynmesh()
+        .arg("decode")
+        .arg(&glb)
+        .arg("-o")
+        .arg(&pc2)
+        .assert()
+        .success();
+    let v = info(&pc2);
+    assert_eq!(
+        (v["vertices"].as_u64(), v["frames"].as_u64()),
+        (Some(290), Some(83))
+    );
+    let morph = dir.join("morph.glb");
+    dynmesh()
+        .arg("decode")
+        .arg(&glb)
+        .arg("-o")
+        .arg(&morph)
+        .assert()
+        .success();
+    let v = info(&morph);
+    assert_eq!(v["gltf"]["meshes"][0]["primitives"][0]["morph_targets"], 82);
+    assert!(std::fs::metadata(&morph).unwrap().len() > 10 * std::fs::metadata(&glb).unwrap().len());
+    // a range of frames
+    let part = dir.join("part.pc2");
+    dynmesh()
+        .arg("decode")
+        .arg(&glb)
+        .args(["-o"])
+        .arg(&part)
+        .args(["--frames", "10..20"])
+        .assert()
+        .success();
+    assert_eq!(info(&part)["frames"], 10);
+    // eval reads the decoded clip; .gltf output, and a point cache as the source
+    let r = json_of(
+        &dynmesh()
+            .arg("eval")
+            .arg(&glb)
+            .arg("--json")
+            .output()
+            .unwrap()
+            .stdout,
+    );
+    assert_eq!(r["frames"], 83);
+    let gltf = dir.join("fox.gltf");
+    dynmesh()
+        .arg("encode")
+        .arg(&pc2)
+        .arg("-o")
+        .arg(&gltf)
+        .args(["--bits", "10"])
+        .assert()
+        .success();
+    let v = info(&gltf);
+    assert_eq!(
+        (v["vertices"].as_u64(), v["frames"].as_u64()),
+        (Some(290), Some(83))
+    );
+    // a plain glTF is not a compressed one
+    let out = dynmesh()
+        .arg("decode")
+        .arg(&morph)
+        .arg("-o")
+        .arg(dir.join("x.pc2"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.contains("morph.glb") && err.contains("dynmesh convert"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

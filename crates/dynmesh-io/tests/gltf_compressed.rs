@@ -27,11 +27,11 @@ fn bits(b: u32) -> EncodeOptions {
 /// A GLB of `json` and `bin`.
 fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
     let mut js = serde_json::to_vec(json).unwrap();
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let mut bin = bin.to_vec();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let mut out = b"glTF".to_vec();
@@ -55,7 +55,7 @@ fn tiny_gltf() -> Vec<u8> {
     let mut views = Vec::new();
     let mut accessors = Vec::new();
     let mut add = |data: Vec<u8>, acc: Value| {
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": data.len()}));
@@ -283,6 +283,15 @@ fn check_compressed(bytes: &[u8], clip: &BakedClip, bound: f64) -> BakedClip {
         let tris: Vec<[u32; 3]> = idx.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
         let faces = dynmesh::Connectivity::from_triangles(&compressed::stream_faces(&tris, &map));
         let seq = compressed::decode_stream(stream, &faces, &Default::default()).unwrap();
+        // format 1.1 with external connectivity: the faces are not stored again
+        assert_eq!(dynmesh::inspect(stream).unwrap().0, 0x0101);
+        let dec = dynmesh::Decoder::with_connectivity(stream, &Default::default(), faces.clone())
+            .unwrap();
+        assert_eq!(
+            dec.header().connectivity,
+            dynmesh::ConnectivityCoding::External
+        );
+        assert!(dynmesh::decode(stream, &Default::default()).is_err());
         assert_eq!(seq.vertex_count(), n);
         assert_eq!(
             seq.frame_count() as u64,
@@ -474,6 +483,9 @@ fn the_fox_compressed_is_a_tenth_of_its_morph_targets() {
     }
 }
 
+/// An edit of a file's JSON.
+type Edit = dyn FnOnce(&mut Value);
+
 fn ext(v: &mut Value) -> &mut Value {
     &mut v["meshes"][0]["primitives"][0]["extensions"][compressed::EXTENSION]
 }
@@ -495,7 +507,7 @@ fn edited(edit: impl FnOnce(&mut Value)) -> Result<BakedClip, String> {
 #[test]
 fn malformed_extensions_give_clear_errors() {
     assert!(edited(|_| {}).is_ok());
-    let cases: Vec<(Box<dyn FnOnce(&mut Value)>, &str)> = vec![
+    let cases: Vec<(Box<Edit>, &str)> = vec![
         (
             Box::new(|v| ext(v)["bufferView"] = json!(999)),
             "'bufferView' refers to bufferView 999",

@@ -48,8 +48,8 @@ pub fn stream_faces(triangles: &[[u32; 3]], vertex_map: &[u32]) -> Vec<[u32; 3]>
         .collect()
 }
 
-/// The encoder options of the streams of `clip`: `base` with what the extension
-/// needs (the vertices keep the primitive's order: the vertex map indexes them).
+/// The encoder options of the streams of `clip`: `base` with external connectivity
+/// (the primitive holds the faces and the vertex order: the stream stores neither).
 /// A precision in bits becomes the step of the whole clip's bounding box, so every
 /// primitive's stream has the same step (as the bake's one sequence would).
 pub fn stream_options(base: &EncodeOptions, clip: &Sequence) -> EncodeOptions {
@@ -66,7 +66,7 @@ pub fn stream_options(base: &EncodeOptions, clip: &Sequence) -> EncodeOptions {
         q => q,
     };
     EncodeOptions {
-        order: dynmesh::Order::Vertices,
+        external_connectivity: true,
         quantisation,
         ..base.clone()
     }
@@ -79,7 +79,8 @@ pub fn decode_stream(
     faces: &Connectivity,
     options: &DecodeOptions,
 ) -> Result<Sequence, String> {
-    let seq = dynmesh::decode(bytes, options).map_err(|e| e.to_string())?;
+    let seq = dynmesh::decode_with_connectivity(bytes, options, faces.clone())
+        .map_err(|e| e.to_string())?;
     check_faces(seq.connectivity(), faces)?;
     Ok(seq)
 }
@@ -87,7 +88,8 @@ pub fn decode_stream(
 /// Decodes the first frame only (what `POSITION` holds).
 fn decode_first_frame(bytes: &[u8], faces: &Connectivity) -> Result<Vec<f32>, String> {
     let mut dec =
-        dynmesh::Decoder::new(bytes, &DecodeOptions::default()).map_err(|e| e.to_string())?;
+        dynmesh::Decoder::with_connectivity(bytes, &DecodeOptions::default(), faces.clone())
+            .map_err(|e| e.to_string())?;
     check_faces(dec.connectivity(), faces)?;
     let mut frame = vec![0.0f32; dec.frame_len()];
     if !dec.next_frame_into(&mut frame).map_err(|e| e.to_string())? {
@@ -96,8 +98,9 @@ fn decode_first_frame(bytes: &[u8], faces: &Connectivity) -> Result<Vec<f32>, St
     Ok(frame)
 }
 
-/// A stream that stores its faces must hold the primitive's (in any face order and
-/// from any first corner, as `Order::Vertices` codes them).
+/// The decoder checks external faces against the stream's checksum; a stream that
+/// stores its own faces (which the extension does not ask for) must hold the
+/// primitive's, in any order and from any first corner.
 fn check_faces(stored: &Connectivity, expected: &Connectivity) -> Result<(), String> {
     let canon = |c: &Connectivity| {
         let mut t: Vec<[u32; 3]> = c
@@ -111,7 +114,7 @@ fn check_faces(stored: &Connectivity, expected: &Connectivity) -> Result<(), Str
         t.sort_unstable();
         t
     };
-    if stored.face_count() != expected.face_count() || canon(stored) != canon(expected) {
+    if stored != expected && canon(stored) != canon(expected) {
         return Err(format!(
             "the stream's {} faces are not the {} triangles of the primitive mapped through vertexMap",
             stored.face_count(),
