@@ -49,19 +49,20 @@ enum Command {
         #[command(flatten)]
         format: FormatArgs,
     },
-    /// Compress an input into a .dmc stream.
+    /// Compress an input into a .dmc stream, or into a compressed glTF (.glb, .gltf).
     Encode {
         #[command(flatten)]
         input: InputArgs,
-        /// The .dmc file to write.
+        /// The .dmc file to write, or a .glb/.gltf: the glTF with each primitive's frames
+        /// as a stream (extension DYNMESH_vertex_animation) instead of morph targets.
         #[arg(short, long)]
         output: PathBuf,
         #[command(flatten)]
         codec: CodecArgs,
     },
-    /// Decompress a .dmc stream into frames.
+    /// Decompress a .dmc stream, or the streams of a compressed glTF, into frames.
     Decode {
-        /// The .dmc file.
+        /// The .dmc file, or a compressed .glb/.gltf.
         input: PathBuf,
         /// Where to write: a .pc2, .mdd, .glb or .gltf file (geometry only), or a directory for frames.
         #[arg(short, long)]

@@ -32,6 +32,11 @@
 //! clip (a PC2, a frame directory or a `.dmc`, which carries no UVs) only positions and
 //! triangulated faces are written, at 30 frames per second.
 //!
+//! # Compressed glTF: [`compressed`]
+//! Instead of morph targets, each primitive can carry its frames as a dynmesh stream under
+//! the extension `DYNMESH_vertex_animation` ([`compressed::compress_clip`]); [`bake`]
+//! decodes such a file instead of baking it.
+//!
 //! Errors name the file and, for data errors, the accessor and what it is used for.
 
 pub mod bake;
