@@ -40,7 +40,7 @@ f, src, morph, comp = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.a
 c, s = json.load(open(sys.argv[5])), json.load(open(sys.argv[6]))
 name = f.split("/")[-1] if f.startswith("assets") else f.split("/")[-3] + "/" + f.split("/")[-1]
 streams = sum(t["bytes"] for t in c["gltf"]["streams"])
-print(f"| {name} | {s['gltf']['clips'][int(sys.argv[7])]['name']} | {c['frames']} | {c['baked']['unwelded_vertices']} / {c['vertices']} "
+print(f"| {name} | {s['gltf']['clips'][int(sys.argv[7])]['name'] or sys.argv[7]} | {c['frames']} | {c['baked']['unwelded_vertices']} / {c['vertices']} "
       f"| {src:,} | {morph:,} | {comp:,} | {streams:,} | {comp / morph:.3f} | {comp / src:.3f} |")
 EOF
     done

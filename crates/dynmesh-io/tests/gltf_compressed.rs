@@ -549,6 +549,15 @@ fn malformed_extensions_give_clear_errors() {
             }),
             "SCALAR UNSIGNED_INT",
         ),
+        // vertexMap read from the stream's bytes: huge stream vertex numbers
+        (
+            Box::new(|v| {
+                let m = ext(v)["vertexMap"].as_u64().unwrap() as usize;
+                let b = ext(v)["bufferView"].clone();
+                v["accessors"][m]["bufferView"] = b;
+            }),
+            "but 9 vertices name at most 9 stream vertices",
+        ),
         // other faces: the triangles read without indices (0 1 2, 3 4 5, 6 7 8)
         (
             Box::new(|v| {
@@ -673,16 +682,26 @@ fn every_shared_gltf_clip_compresses() {
             .unwrap_or_else(|e| panic!("{e}"));
             let (bytes, bound) = compress(&clip, 12);
             let back = check_compressed(&bytes, &clip, bound);
-            let morph =
-                gltf::gltf_bytes(&back.sequence, Some(&back), true, Path::new("m.glb")).unwrap();
-            assert!(bytes.len() < morph.len(), "{rel} clip {c}");
+            // (the morph-target file of BrainStem's clip is 452 MB: not built)
+            let n = clip.unwelded_vertex_count() * clip.sequence.frame_count();
+            let morph = (n <= 4_000_000).then(|| {
+                gltf::gltf_bytes(&back.sequence, Some(&back), true, Path::new("m.glb"))
+                    .unwrap()
+                    .len()
+            });
+            if let Some(m) = morph {
+                assert!(
+                    bytes.len() < m,
+                    "{rel} clip {c}: {} against {m}",
+                    bytes.len()
+                );
+            }
             eprintln!(
-                "{rel} clip {c} '{}': {} primitives, {} frames, compressed {} bytes, morph targets {}",
+                "{rel} clip {c} '{}': {} primitives, {} frames, compressed {} bytes, morph targets {morph:?}",
                 clip.clip_name,
                 clip.primitives.len(),
                 clip.sequence.frame_count(),
                 bytes.len(),
-                morph.len()
             );
         }
     }

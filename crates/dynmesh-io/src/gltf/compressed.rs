@@ -437,6 +437,15 @@ pub fn read_compressed(file: &GltfFile) -> Result<Option<BakedClip>, IoError> {
             .map(|&v| v as usize + 1)
             .max()
             .unwrap_or(0);
+        if stream_vertices > nv {
+            return Err(bad(
+                ErrorKind::IndexOutOfRange,
+                format!(
+                    "vertexMap names stream vertex {}, but {nv} vertices name at most {nv} stream vertices",
+                    stream_vertices - 1
+                ),
+            ));
+        }
         let mut used = vec![false; stream_vertices];
         vertex_map.iter().for_each(|&v| used[v as usize] = true);
         if let Some(v) = used.iter().position(|&u| !u) {
