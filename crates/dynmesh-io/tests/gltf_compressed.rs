@@ -706,3 +706,29 @@ fn every_shared_gltf_clip_compresses() {
         }
     }
 }
+
+/// `testdata/gltf/interp_compressed.gltf` was written by `dynmesh encode
+/// testdata/gltf/interp.gltf -o interp_compressed.gltf --bits 10` (two meshes, two
+/// streams): it keeps decoding to interp.gltf's frames within the stream's step.
+#[test]
+fn a_committed_compressed_file_still_decodes() {
+    let dir = root().join("testdata/gltf");
+    let clip = gltf::read_gltf_clip(&dir.join("interp.gltf"), &BakeOptions::default()).unwrap();
+    let file = GltfFile::open(&dir.join("interp_compressed.gltf")).unwrap();
+    let s = gltf::summary(&file).unwrap();
+    assert_eq!(s.streams.len(), 2);
+    assert!(s.clips.is_empty());
+    let back = gltf::bake(&file, &BakeOptions::default()).unwrap();
+    let a = clip.split_positions(&clip.sequence);
+    let b = back.split_positions(&back.sequence);
+    assert_eq!(a.len(), b.len());
+    let (lo, hi) = clip.sequence.bounding_box();
+    let diag = (0..3)
+        .map(|k| f64::from(hi[k] - lo[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let step = diag / 1024.0;
+    for (x, y) in a.iter().zip(&b) {
+        assert!(f64::from((x - y).abs()) <= step * 1.0001, "{x} against {y}");
+    }
+}
