@@ -568,6 +568,15 @@ fn malformed_extensions_give_clear_errors() {
             }),
             "faces",
         ),
+        // as many faces, other ones: the indices read one later (18 of them)
+        (
+            Box::new(|v| {
+                let i = v["meshes"][0]["primitives"][0]["indices"].as_u64().unwrap() as usize;
+                v["accessors"][i]["byteOffset"] = json!(2);
+                v["accessors"][i]["count"] = json!(18);
+            }),
+            "checksum",
+        ),
         // the other primitive's stream
         (
             Box::new(|v| {

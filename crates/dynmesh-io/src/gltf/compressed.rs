@@ -20,7 +20,7 @@
 //! primitive of a clip moves with it; one that does not costs a few bytes per frame).
 //! Its vertices are the welded vertices the primitive uses, numbered in order of first
 //! use, so a one-primitive source codes exactly [`super::BakedClip::sequence`].
-//! Reading ([`read_compressed`], called by [`super::bake`]): every primitive with the
+//! Reading ([`read_compressed`], called by [`super::bake()`]): every primitive with the
 //! extension is decoded with its faces; the decoded clip's sequence is the streams'
 //! vertices one after the other, its split map the vertex maps.
 

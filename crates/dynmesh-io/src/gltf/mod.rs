@@ -34,7 +34,7 @@
 //!
 //! # Compressed glTF: [`compressed`]
 //! Instead of morph targets, each primitive can carry its frames as a dynmesh stream under
-//! the extension `DYNMESH_vertex_animation` ([`compressed::compress_clip`]); [`bake`]
+//! the extension `DYNMESH_vertex_animation` ([`compressed::compress_clip`]); [`bake()`]
 //! decodes such a file instead of baking it.
 //!
 //! Errors name the file and, for data errors, the accessor and what it is used for.
