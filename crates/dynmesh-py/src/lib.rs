@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use dynmesh::{
     Coding, DecodeOptions, EncodeOptions, KeyframeInterval, Predictor, PredictorChoice,
-    Quantisation, ResidualCoding, Sequence, TopologyReport,
+    Quantisation, ResidualCoding, Sequence, Timing, TopologyReport,
 };
 use dynmesh_io::{OutputFormat, ReadOptions};
 use numpy::{PyArray2, PyArray3, PyArrayMethods};
@@ -351,12 +351,15 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     order; the faces come in the codec's order: enough for a point cache applied to
 ///     the user's own mesh, 48-75% of the connectivity saved) or "none" (the codec's
 ///     own order; the decoded vertices are renumbered).
+/// timing: ``(start, step)``, the time of frame 0 and the time between frames in
+///     frames of the host application (as PC2 caches carry it; ``Decoder.timing``
+///     gives it back); None stores none.
 ///
 /// Raises ValueError for invalid input (shape, out-of-range index, NaN) or options,
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None, order="full"))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None, order="full", timing=None))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -377,6 +380,7 @@ fn encode<'py>(
     index: bool,
     frame_rate: Option<f64>,
     order: &str,
+    timing: Option<(f64, f64)>,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let options = encode_options(OptionArgs {
         bits,
@@ -394,7 +398,22 @@ fn encode<'py>(
         index,
         order,
     })?;
-    let seq = sequence_with_rate(py, positions, faces, frame_rate)?;
+    let timing = match timing {
+        None => None,
+        Some((start, step)) => {
+            let ok = |x: f64| x.is_finite() && (x as f32).is_finite();
+            if !(ok(start) && ok(step) && step > 0.0) {
+                return Err(PyValueError::new_err(format!(
+                    "timing must be (start, step) with both finite and step positive, not ({start}, {step})"
+                )));
+            }
+            Some(Timing {
+                start: start as f32,
+                step: step as f32,
+            })
+        }
+    };
+    let seq = sequence_with_rate(py, positions, faces, frame_rate)?.with_timing(timing);
     let bytes = py
         .detach(|| guard(|| dynmesh::encode(&seq, &options)))
         .map_err(internal)?

@@ -67,6 +67,7 @@ def encode(
     index: bool = True,
     frame_rate: Optional[float] = None,
     order: str = "full",
+    timing: Optional[tuple[float, float]] = None,
 ) -> bytes:
     """Compresses an animated mesh into a dynmesh stream (format 1.0).
 
@@ -82,7 +83,9 @@ def encode(
     ``keyframe_interval``: None (``DEFAULT_KEYFRAME_INTERVAL``), "none", a number
     of frames or "Ns" seconds at ``frame_rate`` (``DEFAULT_FRAME_RATE`` when None);
     each key frame starts a segment that ``Decoder.seek`` jumps to. ``index=False``
-    leaves out the seek index (written only when there are several key frames). ``frame_rate`` (frames per second) is stored in the stream. Raises
+    leaves out the seek index (written only when there are several key frames). ``frame_rate`` (frames per second) is stored in the stream, and so is
+    ``timing`` = (start, step), frame 0's time and the time between frames in frames
+    of the host application (``Decoder.timing``). Raises
     ValueError, TypeError or EncodeError.
     """
 
