@@ -25,3 +25,5 @@ cargo build -p dynmesh-wasm --target wasm32-unknown-unknown --profile wasm --loc
 node --test js/test/
 stage "Python package (scripts/test-python.sh)"
 bash scripts/test-python.sh
+stage "Blender add-on (scripts/test-blender.sh: installs Debian's blender when missing)"
+bash scripts/test-blender.sh
