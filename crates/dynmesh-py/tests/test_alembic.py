@@ -118,6 +118,14 @@ def test_reads_pyalembic_files_point_for_point(tmp_path):
     assert one.positions.shape == (1, 7, 3) and one.frame_rate is None
 
 
+def test_repeated_samples(tmp_path):
+    # Alembic stores a sample equal to the one before once: at the start, in the middle, at the end
+    positions, faces = tiny(8)
+    for order in ([0, 0, 2, 3, 3, 3], [0, 1, 1, 3, 3, 5, 6, 6], [0, 0, 0, 0], [4, 1, 2, 3]):
+        write_abc(tmp_path / "r.abc", positions[order], faces)
+        np.testing.assert_array_equal(read_alembic(tmp_path / "r.abc").positions, positions[order])
+
+
 def test_acyclic_times_must_be_even(tmp_path):
     positions, faces = tiny(4)
     write_abc(tmp_path / "even.abc", positions, faces, acyclic_times=[1.0, 1.5, 2.0, 2.5])

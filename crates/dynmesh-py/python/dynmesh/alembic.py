@@ -287,11 +287,12 @@ class _Archive:
             self.o.fail(f"{what} has {prop.samples} samples, not {index + 1}")
         if prop.first_changed > prop.last_changed + 1 or prop.last_changed >= prop.samples:
             self.o.fail(f"{what}: changed samples {prop.first_changed}..{prop.last_changed} of {prop.samples}")
-        stored = index
-        if index > prop.last_changed:
-            stored = prop.last_changed
-        elif index < prop.first_changed:
+        # samples before the first change are sample 0, after the last change the last
+        # stored one; the stored samples start at the first change
+        if index < prop.first_changed or prop.last_changed == 0:
             stored = 0
+        else:
+            stored = min(index, prop.last_changed) - prop.first_changed + 1
         kids = self.o.children(prop.group)
         if 2 * stored >= len(kids):
             self.o.fail(f"{what}: sample {stored} is not stored ({len(kids) // 2} samples are)")
