@@ -70,8 +70,10 @@ def test_dynmesh_files_open_in_usd_core_with_their_time_samples(tmp_path, grid):
     positions, faces = grid
     for suffix in (".usda", ".usdc", ".usdz"):
         path = tmp_path / f"out{suffix}"
-        write_usd(path, positions, faces, frame_rate=25.0, start=3.0, step=2.0, prim_path="/Anim/Cloth")
+        up = "Z" if suffix == ".usdz" else "Y"
+        write_usd(path, positions, faces, frame_rate=25.0, start=3.0, step=2.0, prim_path="/Anim/Cloth", up_axis=up)
         stage = Usd.Stage.Open(str(path))
+        assert UsdGeom.GetStageUpAxis(stage) == up
         assert stage.GetTimeCodesPerSecond() == 50.0
         assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (3.0, 3.0 + 2.0 * (len(positions) - 1))
         assert stage.GetDefaultPrim().GetPath() == Sdf.Path("/Anim")

@@ -2,7 +2,7 @@
 
     python -m dynmesh encode cache.usdc -o cache.dmc [--mesh /World/Body] [--bits 12]
     python -m dynmesh encode cache.abc -o cache.dmc
-    python -m dynmesh decode cache.dmc -o back.usdc [--prim /Mesh]
+    python -m dynmesh decode cache.dmc -o back.usdc [--prim /Mesh] [--up-axis Z]
     python -m dynmesh meshes cache.usdc
 
 Exit status 0 on success, 1 when a file cannot be read or written (the message names it),
@@ -39,6 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("input")
     d.add_argument("-o", "--output", required=True)
     d.add_argument("--prim", default="/Mesh", help="the mesh's prim path in a USD output (default /Mesh)")
+    d.add_argument("--up-axis", choices=["Y", "Z"], default="Y", help="a USD output's up axis (default Y; Z for Blender's scenes)")
     m = sub.add_parser("meshes", help="list the meshes of a USD or Alembic file and their sample counts")
     m.add_argument("input")
     return p
@@ -60,7 +61,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             rate = f", {anim.frame_rate:g} fps" if anim.frame_rate else ""
             print(f"{anim.source}: {f} frames of {v} vertices{rate} -> {args.output}: {len(data)} bytes ({raw / len(data):.1f}x smaller)")
         elif args.command == "decode":
-            anim = decode_file(args.input, args.output, args.prim)
+            anim = decode_file(args.input, args.output, args.prim, args.up_axis)
             f, v = anim.positions.shape[:2]
             print(f"{args.input}: {f} frames of {v} vertices -> {args.output}")
         else:

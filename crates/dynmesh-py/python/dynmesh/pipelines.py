@@ -65,14 +65,17 @@ def load(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> Animatio
     return Animation(positions, faces, rate, timing, path)
 
 
-def save(path: "os.PathLike[str] | str", anim: Animation, prim_path: str = "/Mesh") -> None:
-    """Writes an animation: USD (with its timing) by suffix, else as :func:`dynmesh.write` does."""
+def save(path: "os.PathLike[str] | str", anim: Animation, prim_path: str = "/Mesh", up_axis: str = "Y") -> None:
+    """Writes an animation: USD (with its timing; ``prim_path`` and ``up_axis`` as
+    :func:`dynmesh.usd.write_usd` takes them) by suffix, else as :func:`dynmesh.write` does."""
     path = os.fspath(path)
     if _suffix(path) in USD_SUFFIXES:
         from .usd import write_usd
 
         start, step = anim.timing if anim.timing else (0.0, 1.0)
-        write_usd(path, anim.positions, anim.faces, frame_rate=anim.frame_rate, start=start, step=step, prim_path=prim_path)
+        write_usd(
+            path, anim.positions, anim.faces, frame_rate=anim.frame_rate, start=start, step=step, prim_path=prim_path, up_axis=up_axis
+        )
     else:
         _native.write(path, anim.positions, anim.faces)
 
@@ -90,7 +93,7 @@ def encode_file(src: "os.PathLike[str] | str", dst: "os.PathLike[str] | str", me
     return anim, data
 
 
-def decode_file(src: "os.PathLike[str] | str", dst: "os.PathLike[str] | str", prim_path: str = "/Mesh") -> Animation:
+def decode_file(src: "os.PathLike[str] | str", dst: "os.PathLike[str] | str", prim_path: str = "/Mesh", up_axis: str = "Y") -> Animation:
     """Decodes the stream ``src`` and writes it to ``dst`` with :func:`save`."""
     src = os.fspath(src)
     try:
@@ -104,5 +107,5 @@ def decode_file(src: "os.PathLike[str] | str", dst: "os.PathLike[str] | str", pr
     except _native.DecodeError as e:
         raise _native.DecodeError(f"{src}: {e}") from e
     anim = Animation(positions, faces, d.frame_rate, d.timing, src)
-    save(dst, anim, prim_path)
+    save(dst, anim, prim_path, up_axis)
     return anim

@@ -175,13 +175,15 @@ def write_usd(
     start: float = 0.0,
     step: float = 1.0,
     prim_path: str = "/Mesh",
+    up_axis: str = "Y",
 ) -> None:
     """Writes an animated UsdGeomMesh: ``points`` and ``extent`` at time codes ``start + i * step``.
 
     ``frame_rate`` (frames per second, 24 when None) sets timeCodesPerSecond (and
     framesPerSecond) to ``frame_rate * step``; startTimeCode and endTimeCode are the
     first and last sample. The mesh is the stage's default prim's descendant at
-    ``prim_path`` with ``subdivisionScheme = "none"``. The format follows the suffix:
+    ``prim_path`` with ``subdivisionScheme = "none"``; ``up_axis`` is the stage's
+    (``"Y"`` or ``"Z"``: Blender's scenes are Z-up). The format follows the suffix:
     ``.usda`` text, ``.usdc`` and ``.usd`` binary, ``.usdz`` a package of one ``.usdc``.
     Raises :class:`UsdError`.
     """
@@ -202,6 +204,8 @@ def write_usd(
     else:
         counts = np.array([len(f) for f in faces], dtype=np.int32)
         indices = np.concatenate([np.asarray(f, dtype=np.int32) for f in faces]) if len(faces) else np.zeros(0, np.int32)
+    if up_axis not in ("Y", "Z"):
+        raise ValueError(f"up_axis must be 'Y' or 'Z', not {up_axis!r}")
     fps = 24.0 if frame_rate is None else float(frame_rate)
     tcps = fps * step
     if not Sdf.Path.IsValidPathString(prim_path) or not prim_path.startswith("/"):
@@ -213,7 +217,7 @@ def write_usd(
             stage = Usd.Stage.Open(layer)
         except Exception as e:
             raise UsdError(f"{path}: cannot create: {' '.join(str(e).split())}") from e
-        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y if up_axis == "Y" else UsdGeom.Tokens.z)
         stage.SetTimeCodesPerSecond(tcps)
         stage.SetFramesPerSecond(tcps)
         stage.SetStartTimeCode(start)
