@@ -4,7 +4,8 @@
 # into a throwaway Blender scripts folder, and runs blender/tests/test_addon.py headless.
 # Needs the package built for Blender's Python: by default the one scripts/test-python.sh
 # built into .venv (when its Python has Blender's major.minor), else a wheel built here
-# with maturin for Blender's interpreter. The test's exit code is the script's.
+# with maturin for Blender's interpreter (also with BLENDER_BUILD_WHEEL=1). The test's exit
+# code is the script's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 stage() { echo "== $* [${SECONDS}s]"; }
@@ -32,7 +33,7 @@ PKG=""
 if [ -x "$VENV/bin/python" ]; then
     VENV_PY=$("$VENV/bin/python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
     PKG=$("$VENV/bin/python" -c 'import dynmesh, os; print(os.path.dirname(dynmesh.__file__))' 2>/dev/null || true)
-    [ "$VENV_PY" = "$BLENDER_PY" ] || PKG=""
+    [ "$VENV_PY" = "$BLENDER_PY" ] && [ "${BLENDER_BUILD_WHEEL:-0}" != 1 ] || PKG=""
 fi
 if [ -n "$PKG" ]; then
     stage "the dynmesh package of .venv ($PKG)"

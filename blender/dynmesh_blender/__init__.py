@@ -92,7 +92,6 @@ def _on_frame_change(scene, depsgraph=None):
 
 def import_dmc(context, path, name=None):
     """Creates a mesh object playing the stream at ``path``; returns it."""
-    dynmesh = _dynmesh()
     path = os.path.abspath(path)
     decoder = _decoder(path)
     first = decoder[0]
@@ -118,7 +117,6 @@ def import_dmc(context, path, name=None):
         scene.render.fps = max(1, int(round(fps)))
         scene.render.fps_base = scene.render.fps / fps
     apply_frame(obj, scene.frame_current)
-    del dynmesh
     return obj
 
 

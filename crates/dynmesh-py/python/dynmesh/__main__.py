@@ -57,9 +57,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 options["lossless"] = True
             anim, data = encode_file(args.input, args.output, args.mesh, **options)
             f, v = anim.positions.shape[:2]
-            raw = os.path.getsize(args.input)
             rate = f", {anim.frame_rate:g} fps" if anim.frame_rate else ""
-            print(f"{anim.source}: {f} frames of {v} vertices{rate} -> {args.output}: {len(data)} bytes ({raw / len(data):.1f}x smaller)")
+            ratio = f" ({os.path.getsize(args.input) / len(data):.1f}x smaller)" if os.path.isfile(args.input) else ""
+            print(f"{anim.source}: {f} frames of {v} vertices{rate} -> {args.output}: {len(data)} bytes{ratio}")
         elif args.command == "decode":
             anim = decode_file(args.input, args.output, args.prim, args.up_axis)
             f, v = anim.positions.shape[:2]
