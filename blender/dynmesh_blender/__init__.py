@@ -72,7 +72,9 @@ def apply_frame(obj, scene_frame):
     frame = decoder[i]
     mesh = obj.data
     if len(mesh.vertices) != frame.shape[0]:
-        raise RuntimeError(f"{path}: {frame.shape[0]} vertices, the mesh of {obj.name} has {len(mesh.vertices)}")
+        raise RuntimeError(
+            f"{path}: {frame.shape[0]} vertices, the mesh of {obj.name} has {len(mesh.vertices)}"
+        )
     mesh.vertices.foreach_set("co", frame.reshape(-1))
     mesh.update()
     obj["dynmesh_shown"] = i
@@ -203,16 +205,30 @@ class EXPORT_OT_dynmesh(bpy.types.Operator, ExportHelper):
     filename_ext = ".dmc"
     filter_glob: StringProperty(default="*.dmc", options={"HIDDEN"})
 
-    bits: IntProperty(name="Bits", default=12, min=1, max=24, description="step = bounding-box diagonal / 2^bits")
-    step: FloatProperty(name="Step", default=0.0, min=0.0, description="quantisation step (0: use Bits)")
+    bits: IntProperty(
+        name="Bits", default=12, min=1, max=24, description="step = bounding-box diagonal / 2^bits"
+    )
+    step: FloatProperty(
+        name="Step", default=0.0, min=0.0, description="quantisation step (0: use Bits)"
+    )
     lossless: BoolProperty(name="Lossless", default=False, description="store raw float32")
-    profile: EnumProperty(name="Profile", items=[("default", "Default", "smallest"), ("paper", "Paper", "the paper's setup")])
-    keyframe_interval: StringProperty(name="Key frames", default="", description="'none', N frames or Ns seconds (empty: 5s)")
+    profile: EnumProperty(
+        name="Profile",
+        items=[("default", "Default", "smallest"), ("paper", "Paper", "the paper's setup")],
+    )
+    keyframe_interval: StringProperty(
+        name="Key frames", default="", description="'none', N frames or Ns seconds (empty: 5s)"
+    )
     order: EnumProperty(
         name="Order",
-        items=[("full", "Full", "keep vertex and face order"), ("vertices", "Vertices", "keep the vertex order only")],
+        items=[
+            ("full", "Full", "keep vertex and face order"),
+            ("vertices", "Vertices", "keep the vertex order only"),
+        ],
     )
-    world_space: BoolProperty(name="World space", default=True, description="apply the object's transform")
+    world_space: BoolProperty(
+        name="World space", default=True, description="apply the object's transform"
+    )
     use_scene_range: BoolProperty(name="Scene frame range", default=True)
     frame_start: IntProperty(name="Start", default=1)
     frame_end: IntProperty(name="End", default=250)

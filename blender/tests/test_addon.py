@@ -38,12 +38,21 @@ def build_scene():
     # a tube along z: 12 vertices a ring, 9 rings from z = 0 to z = 4, quads
     ring, rings = 12, 9
     verts = [
-        (math.cos(2 * math.pi * k / ring) * 0.5, math.sin(2 * math.pi * k / ring) * 0.5, 4.0 * r / (rings - 1))
+        (
+            math.cos(2 * math.pi * k / ring) * 0.5,
+            math.sin(2 * math.pi * k / ring) * 0.5,
+            4.0 * r / (rings - 1),
+        )
         for r in range(rings)
         for k in range(ring)
     ]
     faces = [
-        (r * ring + k, r * ring + (k + 1) % ring, (r + 1) * ring + (k + 1) % ring, (r + 1) * ring + k)
+        (
+            r * ring + k,
+            r * ring + (k + 1) % ring,
+            (r + 1) * ring + (k + 1) % ring,
+            (r + 1) * ring + k,
+        )
         for r in range(rings - 1)
         for k in range(ring)
     ]
@@ -154,7 +163,9 @@ def main():
             obj.data.vertices.foreach_get("co", co)
             err = np.abs(co.reshape(-1, 3) - expected[f]).max()
             assert err <= bound, f"frame {f}: the imported mesh is {err} away (bound {bound})"
-        assert len(obj.data.polygons) == len(tube.evaluated_get(bpy.context.evaluated_depsgraph_get()).data.polygons)
+        assert len(obj.data.polygons) == len(
+            tube.evaluated_get(bpy.context.evaluated_depsgraph_get()).data.polygons
+        )
 
     def broken_file_is_refused():
         bad = os.path.join(OUT, "broken.dmc")

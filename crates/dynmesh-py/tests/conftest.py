@@ -69,3 +69,17 @@ def dataset(name):
             pytest.fail(message + " (CI=true: data sets are required)")
         pytest.skip(message)
     return path
+
+
+def require(module, why):
+    """Imports an optional test dependency, or skips the module (a failure under CI=true,
+    where scripts/test-python.sh has installed it)."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        message = f"{module} is not installed ({why}): {e}"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message + " (CI=true: scripts/test-python.sh installs it)", pytrace=False)
+        pytest.skip(message, allow_module_level=True)

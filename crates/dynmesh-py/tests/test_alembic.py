@@ -12,7 +12,7 @@ import dynmesh
 from dynmesh import pipelines
 from dynmesh.alembic import AlembicError, list_meshes, read_alembic
 
-from conftest import dataset
+from conftest import dataset, require
 
 
 def shared_cache():
@@ -27,11 +27,17 @@ def test_shared_cache_matches_the_datasets_conversions():
     assert all(len(f) == 4 for f in m.faces)
     assert m.frame_rate == pytest.approx(24.0) and m.times[0] == pytest.approx(1 / 24)
     # the folder's PC2: every frame, point for point
-    pc2, _ = dynmesh.read(folder / "dembones_bone_alembic.pc2", folder / "dembones_bone_alembic.obj")
+    pc2, _ = dynmesh.read(
+        folder / "dembones_bone_alembic.pc2", folder / "dembones_bone_alembic.obj"
+    )
     np.testing.assert_array_equal(m.positions, pc2)
     # its OBJ: the faces (reversed from Alembic's clockwise order) fan-triangulated
     tris = [(int(f[0]), int(f[i]), int(f[i + 1])) for f in m.faces for i in range(1, len(f) - 1)]
-    obj = [tuple(int(x) - 1 for x in line.split()[1:]) for line in open(folder / "dembones_bone_alembic.obj") if line.startswith("f ")]
+    obj = [
+        tuple(int(x) - 1 for x in line.split()[1:])
+        for line in open(folder / "dembones_bone_alembic.obj")
+        if line.startswith("f ")
+    ]
     assert tris == obj
     assert list_meshes(folder / "original" / "Bone_Anim.abc") == [("/Bone/BoneShape", 400)]
 
@@ -39,7 +45,11 @@ def test_shared_cache_matches_the_datasets_conversions():
 def test_shared_cache_to_dmc_and_back_with_one_command_each(tmp_path):
     src = shared_cache() / "original" / "Bone_Anim.abc"
     dmc, back = tmp_path / "bone.dmc", tmp_path / "bone.usda"
-    r = subprocess.run([sys.executable, "-m", "dynmesh", "encode", str(src), "-o", str(dmc)], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "dynmesh", "encode", str(src), "-o", str(dmc)],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert "/Bone/BoneShape: 400 frames of 754 vertices, 24 fps" in r.stdout
     d = dynmesh.Decoder(dmc.read_bytes())
@@ -48,19 +58,23 @@ def test_shared_cache_to_dmc_and_back_with_one_command_each(tmp_path):
     m = read_alembic(src)
     assert [list(f) for f in faces] == [list(f) for f in m.faces]
     assert np.abs(positions - m.positions).max() <= d.step * 1.001
-    pytest.importorskip("pxr")
-    r = subprocess.run([sys.executable, "-m", "dynmesh", "decode", str(dmc), "-o", str(back)], capture_output=True, text=True)
+    require("pxr", "usd-core, for the USD output")
+    r = subprocess.run(
+        [sys.executable, "-m", "dynmesh", "decode", str(dmc), "-o", str(back)],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     anim = pipelines.load(back)
     assert anim.timing == (1.0, 1.0) and anim.frame_rate == pytest.approx(24.0)
     np.testing.assert_array_equal(anim.positions, positions)
 
 
-abc = pytest.importorskip("alembic3d", reason="alembic3d (PyAlembic) is not installed (scripts/test-python.sh installs it)")
 
 
 def write_abc(path, frames, faces, *, tpc=1 / 30, start=0.5, name="body", acyclic_times=None):
     """A PolyMesh under an Xform, written by PyAlembic (the Alembic library's own writer)."""
+    require("alembic3d", "PyAlembic, the writer of the small test files")
     import imath
     from alembic3d.Abc import OArchive
     from alembic3d.AbcCoreAbstract import TimeSampling, TimeSamplingType, TimeVector
@@ -72,7 +86,9 @@ def write_abc(path, frames, faces, *, tpc=1 / 30, start=0.5, name="body", acycli
     else:
         times = TimeVector()
         times.extend(acyclic_times)
-        acyclic = TimeSamplingType(TimeSamplingType.AcyclicNumSamples(), TimeSamplingType.AcyclicTimePerCycle())
+        acyclic = TimeSamplingType(
+            TimeSamplingType.AcyclicNumSamples(), TimeSamplingType.AcyclicTimePerCycle()
+        )
         ts = TimeSampling(acyclic, times)
     index = archive.addTimeSampling(ts)
     OPolyMesh(archive.getTop(), "static")  # a PolyMesh without samples comes first
@@ -131,7 +147,9 @@ def test_acyclic_times_must_be_even(tmp_path):
     write_abc(tmp_path / "even.abc", positions, faces, acyclic_times=[1.0, 1.5, 2.0, 2.5])
     assert read_alembic(tmp_path / "even.abc").frame_rate == pytest.approx(2.0)
     write_abc(tmp_path / "uneven.abc", positions, faces, acyclic_times=[1.0, 1.5, 2.0, 4.0])
-    with pytest.raises(AlembicError, match=r"uneven.abc: /rig/body/P: the samples are not evenly spaced"):
+    with pytest.raises(
+        AlembicError, match=r"uneven.abc: /rig/body/P: the samples are not evenly spaced"
+    ):
         read_alembic(tmp_path / "uneven.abc")
 
 
@@ -151,11 +169,25 @@ def test_errors_name_the_file_and_the_fault(tmp_path):
         bad.write_bytes(content)
         with pytest.raises(AlembicError, match=f"bad{i}.abc: .*{re.escape(message)}"):
             read_alembic(bad)
-    with pytest.raises(AlembicError, match="t.abc: no PolyMesh /nope; the PolyMeshes are /static, /rig/body"):
+    with pytest.raises(
+        AlembicError, match="t.abc: no PolyMesh /nope; the PolyMeshes are /static, /rig/body"
+    ):
         read_alembic(path, "/nope")
     with pytest.raises(AlembicError, match="missing.abc: cannot read"):
         read_alembic(tmp_path / "missing.abc")
-    r = subprocess.run([sys.executable, "-m", "dynmesh", "encode", str(tmp_path / "bad0.abc"), "-o", str(tmp_path / "x.dmc")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dynmesh",
+            "encode",
+            str(tmp_path / "bad0.abc"),
+            "-o",
+            str(tmp_path / "x.dmc"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 1 and "bad0.abc: not an Alembic (Ogawa) file" in r.stderr
 
 

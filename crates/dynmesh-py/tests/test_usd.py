@@ -11,13 +11,15 @@ import dynmesh
 from dynmesh import pipelines
 from dynmesh.usd import UsdError, list_meshes, read_usd, write_usd
 
-from conftest import dataset, wave_grid
+from conftest import dataset, require, wave_grid
 
-pxr = pytest.importorskip("pxr", reason="usd-core is not installed (scripts/test-python.sh installs it)")
+pxr = require("pxr", "usd-core, Pixar's USD")
 from pxr import Sdf, Usd, UsdGeom, Vt  # noqa: E402
 
 
-def usd_core_cache(path, positions, faces, *, start=1.0, step=1.0, tcps=24.0, prim="/World/Body", left=False):
+def usd_core_cache(
+    path, positions, faces, *, start=1.0, step=1.0, tcps=24.0, prim="/World/Body", left=False
+):
     """A cache written the way DCC exporters write one, with usd-core itself."""
     stage = Usd.Stage.CreateNew(str(path))
     stage.SetTimeCodesPerSecond(tcps)
@@ -36,7 +38,10 @@ def usd_core_cache(path, positions, faces, *, start=1.0, step=1.0, tcps=24.0, pr
         mesh.CreateOrientationAttr(UsdGeom.Tokens.leftHanded)
     points = mesh.CreatePointsAttr()
     for i, frame in enumerate(positions):
-        points.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(frame, dtype=np.float32)), start + step * i)
+        points.Set(
+            Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(frame, dtype=np.float32)),
+            start + step * i,
+        )
     stage.GetRootLayer().Save()
     return path
 
@@ -44,7 +49,9 @@ def usd_core_cache(path, positions, faces, *, start=1.0, step=1.0, tcps=24.0, pr
 @pytest.mark.parametrize("suffix", [".usda", ".usdc"])
 def test_reads_usd_core_files_point_for_point(tmp_path, grid, suffix):
     positions, faces = grid
-    path = usd_core_cache(tmp_path / f"cache{suffix}", positions, faces, start=5.0, step=0.5, tcps=48.0)
+    path = usd_core_cache(
+        tmp_path / f"cache{suffix}", positions, faces, start=5.0, step=0.5, tcps=48.0
+    )
     m = read_usd(path)
     assert m.path == "/World/Body"
     np.testing.assert_array_equal(m.positions, positions)
@@ -71,11 +78,23 @@ def test_dynmesh_files_open_in_usd_core_with_their_time_samples(tmp_path, grid):
     for suffix in (".usda", ".usdc", ".usdz"):
         path = tmp_path / f"out{suffix}"
         up = "Z" if suffix == ".usdz" else "Y"
-        write_usd(path, positions, faces, frame_rate=25.0, start=3.0, step=2.0, prim_path="/Anim/Cloth", up_axis=up)
+        write_usd(
+            path,
+            positions,
+            faces,
+            frame_rate=25.0,
+            start=3.0,
+            step=2.0,
+            prim_path="/Anim/Cloth",
+            up_axis=up,
+        )
         stage = Usd.Stage.Open(str(path))
         assert UsdGeom.GetStageUpAxis(stage) == up
         assert stage.GetTimeCodesPerSecond() == 50.0
-        assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (3.0, 3.0 + 2.0 * (len(positions) - 1))
+        assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (
+            3.0,
+            3.0 + 2.0 * (len(positions) - 1),
+        )
         assert stage.GetDefaultPrim().GetPath() == Sdf.Path("/Anim")
         mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Anim/Cloth"))
         times = mesh.GetPointsAttr().GetTimeSamples()
@@ -88,14 +107,18 @@ def test_dynmesh_files_open_in_usd_core_with_their_time_samples(tmp_path, grid):
             ext = np.asarray(mesh.GetExtentAttr().Get(t))
             np.testing.assert_array_equal(ext, [positions[i].min(0), positions[i].max(0)])
         if suffix != ".usdz":
-            assert open(path, "rb").read(8).startswith(b"#usda" if suffix == ".usda" else b"PXR-USDC")
+            assert (
+                open(path, "rb").read(8).startswith(b"#usda" if suffix == ".usda" else b"PXR-USDC")
+            )
 
 
 def test_usd_to_dmc_and_back_with_one_command_each(tmp_path):
     positions, faces = wave_grid(n=10, frames=12)
     src = usd_core_cache(tmp_path / "cache.usdc", positions, faces, start=101.0, tcps=30.0)
     dmc, back = tmp_path / "cache.dmc", tmp_path / "back.usdc"
-    run = lambda *a: subprocess.run([sys.executable, "-m", "dynmesh", *a], capture_output=True, text=True)
+    run = lambda *a: subprocess.run(
+        [sys.executable, "-m", "dynmesh", *a], capture_output=True, text=True
+    )
     r = run("encode", str(src), "-o", str(dmc), "--bits", "14")
     assert r.returncode == 0, r.stderr
     assert "12 frames of 100 vertices, 30 fps" in r.stdout
@@ -122,13 +145,15 @@ def test_bad_usd_files_name_the_file_and_the_fault(tmp_path, grid):
     with pytest.raises(UsdError, match="garbage.usdc: not a readable USD file"):
         read_usd(garbage)
     text = tmp_path / "bad.usda"
-    text.write_text("#usda 1.0\ndef Mesh \"M\" { point3f[] points.timeSamples = { 1: [(0, 0" )
+    text.write_text('#usda 1.0\ndef Mesh "M" { point3f[] points.timeSamples = { 1: [(0, 0')
     with pytest.raises(UsdError, match="bad.usda: not a readable USD file"):
         read_usd(text)
     with pytest.raises(UsdError, match="missing.usd: no such file"):
         read_usd(tmp_path / "missing.usd")
     path = usd_core_cache(tmp_path / "c.usda", positions, faces)
-    with pytest.raises(UsdError, match=r"c.usda: no mesh at /Nope \(the meshes: /World/Static, /World/Body\)"):
+    with pytest.raises(
+        UsdError, match=r"c.usda: no mesh at /Nope \(the meshes: /World/Static, /World/Body\)"
+    ):
         read_usd(path, "/Nope")
     static = tmp_path / "static.usda"
     stage = Usd.Stage.CreateNew(str(static))
@@ -138,16 +163,24 @@ def test_bad_usd_files_name_the_file_and_the_fault(tmp_path, grid):
         read_usd(static)
     # indices past the points, and a vertex count that changes
     stage = Usd.Stage.Open(str(path))
-    UsdGeom.Mesh(stage.GetPrimAtPath("/World/Body")).GetFaceVertexIndicesAttr().Set([0, 1, 999] * len(faces))
+    UsdGeom.Mesh(stage.GetPrimAtPath("/World/Body")).GetFaceVertexIndicesAttr().Set(
+        [0, 1, 999] * len(faces)
+    )
     stage.GetRootLayer().Save()
     with pytest.raises(UsdError, match="/World/Body: faceVertexIndices refers to a point outside"):
         read_usd(path)
     stage = Usd.Stage.Open(str(path))
-    UsdGeom.Mesh(stage.GetPrimAtPath("/World/Body")).GetPointsAttr().Set(Vt.Vec3fArray([(0, 0, 0)] * 5), 3.0)
+    UsdGeom.Mesh(stage.GetPrimAtPath("/World/Body")).GetPointsAttr().Set(
+        Vt.Vec3fArray([(0, 0, 0)] * 5), 3.0
+    )
     stage.GetRootLayer().Save()
     with pytest.raises(UsdError, match="5 points at time 3.0"):
         read_usd(path)
-    r = subprocess.run([sys.executable, "-m", "dynmesh", "encode", str(garbage), "-o", str(tmp_path / "x.dmc")], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "dynmesh", "encode", str(garbage), "-o", str(tmp_path / "x.dmc")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 1 and "garbage.usdc: not a readable USD file" in r.stderr
 
 

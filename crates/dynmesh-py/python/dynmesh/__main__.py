@@ -21,12 +21,18 @@ from .pipelines import decode_file, encode_file
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m dynmesh", description="USD and Alembic caches to dynmesh streams (.dmc) and back.")
+    p = argparse.ArgumentParser(
+        prog="python -m dynmesh",
+        description="USD and Alembic caches to dynmesh streams (.dmc) and back.",
+    )
     sub = p.add_subparsers(dest="command", required=True)
     e = sub.add_parser("encode", help="compress a USD, Alembic or other input to .dmc")
     e.add_argument("input")
     e.add_argument("-o", "--output", required=True)
-    e.add_argument("--mesh", help="the mesh: a USD prim path or an Alembic object (default: the first animated one)")
+    e.add_argument(
+        "--mesh",
+        help="the mesh: a USD prim path or an Alembic object (default: the first animated one)",
+    )
     q = e.add_mutually_exclusive_group()
     q.add_argument("--bits", type=int, help="step = bounding-box diagonal / 2^BITS (default 12)")
     q.add_argument("--step", type=float, help="the quantisation step")
@@ -35,12 +41,24 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--keyframe-interval", help="'none', N frames or Ns seconds (default 5s)")
     e.add_argument("--order", choices=["full", "vertices", "none"], default="full")
     e.add_argument("--frame-rate", type=float, help="frames per second (default: the source's)")
-    d = sub.add_parser("decode", help="decompress .dmc to USD (.usd/.usda/.usdc/.usdz) or any output of dynmesh.write")
+    d = sub.add_parser(
+        "decode",
+        help="decompress .dmc to USD (.usd/.usda/.usdc/.usdz) or any output of dynmesh.write",
+    )
     d.add_argument("input")
     d.add_argument("-o", "--output", required=True)
-    d.add_argument("--prim", default="/Mesh", help="the mesh's prim path in a USD output (default /Mesh)")
-    d.add_argument("--up-axis", choices=["Y", "Z"], default="Y", help="a USD output's up axis (default Y; Z for Blender's scenes)")
-    m = sub.add_parser("meshes", help="list the meshes of a USD or Alembic file and their sample counts")
+    d.add_argument(
+        "--prim", default="/Mesh", help="the mesh's prim path in a USD output (default /Mesh)"
+    )
+    d.add_argument(
+        "--up-axis",
+        choices=["Y", "Z"],
+        default="Y",
+        help="a USD output's up axis (default Y; Z for Blender's scenes)",
+    )
+    m = sub.add_parser(
+        "meshes", help="list the meshes of a USD or Alembic file and their sample counts"
+    )
     m.add_argument("input")
     return p
 
@@ -58,8 +76,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             anim, data = encode_file(args.input, args.output, args.mesh, **options)
             f, v = anim.positions.shape[:2]
             rate = f", {anim.frame_rate:g} fps" if anim.frame_rate else ""
-            ratio = f" ({os.path.getsize(args.input) / len(data):.1f}x smaller)" if os.path.isfile(args.input) else ""
-            print(f"{anim.source}: {f} frames of {v} vertices{rate} -> {args.output}: {len(data)} bytes{ratio}")
+            ratio = (
+                f" ({os.path.getsize(args.input) / len(data):.1f}x smaller)"
+                if os.path.isfile(args.input)
+                else ""
+            )
+            print(
+                f"{anim.source}: {f} frames of {v} vertices{rate} -> {args.output}: {len(data)} bytes{ratio}"
+            )
         elif args.command == "decode":
             anim = decode_file(args.input, args.output, args.prim, args.up_axis)
             f, v = anim.positions.shape[:2]

@@ -25,8 +25,18 @@ __all__ = ["AlembicError", "AlembicMesh", "list_meshes", "read_alembic"]
 _DATA_BIT = 1 << 63
 # POD types of Alembic (Util/PlainOldDataType.h): id -> (struct code, size)
 _PODS = {
-    0: ("?", 1), 1: ("B", 1), 2: ("b", 1), 3: ("H", 2), 4: ("h", 2), 5: ("I", 4),
-    6: ("i", 4), 7: ("Q", 8), 8: ("q", 8), 9: ("e", 2), 10: ("f", 4), 11: ("d", 8),
+    0: ("?", 1),
+    1: ("B", 1),
+    2: ("b", 1),
+    3: ("H", 2),
+    4: ("h", 2),
+    5: ("I", 4),
+    6: ("i", 4),
+    7: ("Q", 8),
+    8: ("q", 8),
+    9: ("e", 2),
+    10: ("f", 4),
+    11: ("d", 8),
 }
 _POLYMESH = "AbcGeom_PolyMesh_v1"
 _MAX_DEPTH = 256
@@ -76,7 +86,9 @@ class _Ogawa:
         self.data = data
         if len(data) < 16 or data[:5] != b"Ogawa":
             if data[:8] == b"\x89HDF\r\n\x1a\n":
-                self.fail("an HDF5 Alembic file; only Ogawa Alembic files are read (re-export it with Ogawa)")
+                self.fail(
+                    "an HDF5 Alembic file; only Ogawa Alembic files are read (re-export it with Ogawa)"
+                )
             self.fail("not an Alembic (Ogawa) file: it does not start with 'Ogawa'")
         if data[5] != 0xFF:
             self.fail("the Ogawa file was not finished by its writer (its frozen flag is not set)")
@@ -119,7 +131,9 @@ class _Ogawa:
             return b""
         size = self.u64(pos)
         if size > len(self.data) - pos - 8:
-            self.fail(f"{what}: the data block at offset {pos} claims {size} bytes, past the end of the file")
+            self.fail(
+                f"{what}: the data block at offset {pos} claims {size} bytes, past the end of the file"
+            )
         return self.data[pos + 8 : pos + 8 + size]
 
     def data_child(self, group: int, i: int, what: str) -> bytes:
@@ -162,10 +176,14 @@ class _Archive:
         root = self.o.root
         kids = self.o.children(root)
         if len(kids) < 6:
-            self.o.fail(f"the archive's root group has {len(kids)} children, an Alembic archive has 6")
+            self.o.fail(
+                f"the archive's root group has {len(kids)} children, an Alembic archive has 6"
+            )
         self.top = self.o.group_child(root, 2, "the top object")
         self.metadata = self._indexed_metadata(self.o.data_child(root, 5, "the indexed metadata"))
-        self.time_samplings = self._time_samplings(self.o.data_child(root, 4, "the time samplings"))
+        self.time_samplings = self._time_samplings(
+            self.o.data_child(root, 4, "the time samplings")
+        )
 
     def _indexed_metadata(self, buf: bytes) -> list:
         out = [""]
@@ -193,7 +211,9 @@ class _Archive:
         if ts_index == 0 and not self.time_samplings:
             return float(sample)
         if ts_index >= len(self.time_samplings):
-            self.o.fail(f"time sampling {ts_index} does not exist ({len(self.time_samplings)} in the file)")
+            self.o.fail(
+                f"time sampling {ts_index} does not exist ({len(self.time_samplings)} in the file)"
+            )
         tpc, times = self.time_samplings[ts_index]
         n = len(times)
         if tpc >= 1e300 or n > 1 and tpc <= 0:  # acyclic: the times are listed
@@ -210,15 +230,21 @@ class _Archive:
         if depth > _MAX_DEPTH:
             self.o.fail("objects nested deeper than 256 levels")
         if group in seen:
-            self.o.fail(f"the object {name} is its own descendant, or shares its group with another object")
+            self.o.fail(
+                f"the object {name} is its own descendant, or shares its group with another object"
+            )
         seen.add(group)
         kids = self.o.children(group)
         if len(kids) < 1:
             return
-        headers = self._object_headers(self.o.block(kids[-1], f"the child headers of {name or '/'}"))
+        headers = self._object_headers(
+            self.o.block(kids[-1], f"the child headers of {name or '/'}")
+        )
         child_groups = kids[1:-1]
         if len(headers) != len(child_groups):
-            self.o.fail(f"{name or '/'} lists {len(headers)} children but holds {len(child_groups)}")
+            self.o.fail(
+                f"{name or '/'} lists {len(headers)} children but holds {len(child_groups)}"
+            )
         for (child, meta), ref in zip(headers, child_groups):
             if ref & _DATA_BIT:
                 self.o.fail(f"the object {name}/{child} is a data block, not a group")
@@ -248,7 +274,11 @@ class _Archive:
         kids = self.o.children(group)
         if not kids:
             return {}
-        r = _Reader(self.o, self.o.block(kids[-1], f"the property headers of {what}"), f"the property headers of {what}")
+        r = _Reader(
+            self.o,
+            self.o.block(kids[-1], f"the property headers of {what}"),
+            f"the property headers of {what}",
+        )
         out = {}
         i = 0
         while not r.done():
@@ -286,7 +316,9 @@ class _Archive:
         if index >= prop.samples:
             self.o.fail(f"{what} has {prop.samples} samples, not {index + 1}")
         if prop.first_changed > prop.last_changed + 1 or prop.last_changed >= prop.samples:
-            self.o.fail(f"{what}: changed samples {prop.first_changed}..{prop.last_changed} of {prop.samples}")
+            self.o.fail(
+                f"{what}: changed samples {prop.first_changed}..{prop.last_changed} of {prop.samples}"
+            )
         # samples before the first change are sample 0, after the last change the last
         # stored one; the stored samples start at the first change
         if index < prop.first_changed or prop.last_changed == 0:
@@ -304,7 +336,9 @@ class _Archive:
         body = raw[16:]  # a 16-byte hash of the sample comes first
         item = _PODS[prop.pod][1] * max(prop.extent, 1)
         if len(body) % item:
-            self.o.fail(f"{what}, sample {stored}: {len(body)} bytes, not a whole number of {item}-byte values")
+            self.o.fail(
+                f"{what}, sample {stored}: {len(body)} bytes, not a whole number of {item}-byte values"
+            )
         return body, len(body) // item
 
 
@@ -352,7 +386,9 @@ def read_alembic(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> 
         want = "/" + mesh.strip("/")
         found = [m for m in meshes if m[0] == want]
         if not found:
-            archive.o.fail(f"no PolyMesh {want}; the PolyMeshes are {', '.join(m[0] for m in meshes)}")
+            archive.o.fail(
+                f"no PolyMesh {want}; the PolyMeshes are {', '.join(m[0] for m in meshes)}"
+            )
         name, group = found[0]
         geom = _geom(archive, name, group)
     else:
@@ -384,30 +420,40 @@ def read_alembic(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> 
         if q.last_changed > 0:
             for i in range(1, q.samples):
                 if not np.array_equal(ints(q, i), ints(q, 0)):
-                    archive.o.fail(f"{name}: the faces change at sample {i}; dynmesh needs fixed connectivity")
+                    archive.o.fail(
+                        f"{name}: the faces change at sample {i}; dynmesh needs fixed connectivity"
+                    )
     if counts.size == 0:
         archive.o.fail(f"{name} has no faces")
     if (counts < 3).any():
         archive.o.fail(f"{name}: a face with {int(counts.min())} corners (faces need 3 or more)")
     if int(counts.sum()) != indices.size:
-        archive.o.fail(f"{name}: .faceCounts add up to {int(counts.sum())} corners, .faceIndices has {indices.size}")
+        archive.o.fail(
+            f"{name}: .faceCounts add up to {int(counts.sum())} corners, .faceIndices has {indices.size}"
+        )
 
     dtype = "<f4" if p.pod == 10 else "<f8"
     _, points = archive.array_sample(p, 0, f"{name}/P")
     if p.samples * points * 12 > _MAX_OUTPUT:
-        archive.o.fail(f"{name}/P claims {p.samples} samples of {points} points, over {_MAX_OUTPUT >> 30} GiB decoded")
+        archive.o.fail(
+            f"{name}/P claims {p.samples} samples of {points} points, over {_MAX_OUTPUT >> 30} GiB decoded"
+        )
     frames = []
     for i in range(p.samples):
         raw, n = archive.array_sample(p, i, f"{name}/P")
         if frames and n != frames[0].shape[0]:
-            archive.o.fail(f"{name}/P: sample {i} has {n} points, sample 0 has {frames[0].shape[0]}")
+            archive.o.fail(
+                f"{name}/P: sample {i} has {n} points, sample 0 has {frames[0].shape[0]}"
+            )
         frames.append(np.frombuffer(raw, dtype=dtype, count=3 * n).reshape(n, 3))
     positions = np.ascontiguousarray(np.stack(frames).astype(np.float32))
     v = positions.shape[1]
     if v == 0:
         archive.o.fail(f"{name}/P has no points")
     if indices.min() < 0 or indices.max() >= v:
-        archive.o.fail(f"{name}: a face index {int(indices.max() if indices.max() >= v else indices.min())} outside the {v} points")
+        archive.o.fail(
+            f"{name}: a face index {int(indices.max() if indices.max() >= v else indices.min())} outside the {v} points"
+        )
     if not np.isfinite(positions).all():
         archive.o.fail(f"{name}/P holds a NaN or infinite coordinate")
     # Alembic's faces are clockwise: reversed here, counter-clockwise as dynmesh keeps them
@@ -420,6 +466,8 @@ def read_alembic(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> 
         steps = np.diff(np.asarray(times))
         step = float(steps.mean())
         if step <= 0 or np.abs(steps - step).max() > 1e-6 * max(step, 1e-9) + 1e-9:
-            archive.o.fail(f"{name}/P: the samples are not evenly spaced in time ({steps.min()} to {steps.max()} s apart)")
+            archive.o.fail(
+                f"{name}/P: the samples are not evenly spaced in time ({steps.min()} to {steps.max()} s apart)"
+            )
         rate = 1.0 / step
     return AlembicMesh(name, positions, faces, times, rate)

@@ -65,7 +65,9 @@ def load(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> Animatio
     return Animation(positions, faces, rate, timing, path)
 
 
-def save(path: "os.PathLike[str] | str", anim: Animation, prim_path: str = "/Mesh", up_axis: str = "Y") -> None:
+def save(
+    path: "os.PathLike[str] | str", anim: Animation, prim_path: str = "/Mesh", up_axis: str = "Y"
+) -> None:
     """Writes an animation: USD (with its timing; ``prim_path`` and ``up_axis`` as
     :func:`dynmesh.usd.write_usd` takes them) by suffix, else as :func:`dynmesh.write` does."""
     path = os.fspath(path)
@@ -74,13 +76,25 @@ def save(path: "os.PathLike[str] | str", anim: Animation, prim_path: str = "/Mes
 
         start, step = anim.timing if anim.timing else (0.0, 1.0)
         write_usd(
-            path, anim.positions, anim.faces, frame_rate=anim.frame_rate, start=start, step=step, prim_path=prim_path, up_axis=up_axis
+            path,
+            anim.positions,
+            anim.faces,
+            frame_rate=anim.frame_rate,
+            start=start,
+            step=step,
+            prim_path=prim_path,
+            up_axis=up_axis,
         )
     else:
         _native.write(path, anim.positions, anim.faces)
 
 
-def encode_file(src: "os.PathLike[str] | str", dst: "os.PathLike[str] | str", mesh: Optional[str] = None, **options: Any) -> tuple:
+def encode_file(
+    src: "os.PathLike[str] | str",
+    dst: "os.PathLike[str] | str",
+    mesh: Optional[str] = None,
+    **options: Any,
+) -> tuple:
     """Reads ``src`` with :func:`load`, encodes it with ``options`` (those of
     :func:`dynmesh.encode`; the source's frame rate and timing unless given) and writes
     the stream to ``dst``. Returns ``(animation, stream bytes)``."""
@@ -93,7 +107,12 @@ def encode_file(src: "os.PathLike[str] | str", dst: "os.PathLike[str] | str", me
     return anim, data
 
 
-def decode_file(src: "os.PathLike[str] | str", dst: "os.PathLike[str] | str", prim_path: str = "/Mesh", up_axis: str = "Y") -> Animation:
+def decode_file(
+    src: "os.PathLike[str] | str",
+    dst: "os.PathLike[str] | str",
+    prim_path: str = "/Mesh",
+    up_axis: str = "Y",
+) -> Animation:
     """Decodes the stream ``src`` and writes it to ``dst`` with :func:`save`."""
     src = os.fspath(src)
     try:

@@ -44,7 +44,9 @@ def _pxr(path: str):
     try:
         from pxr import Sdf, Usd, UsdGeom, UsdUtils, Vt  # noqa: F401
     except ImportError as e:
-        raise UsdError(f"{path}: reading and writing USD needs usd-core: pip install 'dynmesh[usd]' ({e})") from e
+        raise UsdError(
+            f"{path}: reading and writing USD needs usd-core: pip install 'dynmesh[usd]' ({e})"
+        ) from e
     import pxr
 
     return pxr
@@ -72,7 +74,10 @@ def list_meshes(path: "os.PathLike[str] | str") -> list:
     """The paths of the meshes of a USD file, with the number of time samples of their points."""
     path = os.fspath(path)
     pxr, stage = _open(path)
-    return [(str(p.GetPath()), pxr.UsdGeom.Mesh(p).GetPointsAttr().GetNumTimeSamples()) for p in _meshes(pxr, stage)]
+    return [
+        (str(p.GetPath()), pxr.UsdGeom.Mesh(p).GetPointsAttr().GetNumTimeSamples())
+        for p in _meshes(pxr, stage)
+    ]
 
 
 def read_usd(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> UsdMesh:
@@ -102,7 +107,9 @@ def read_usd(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> UsdM
         animated = [p for p in meshes if UsdGeom.Mesh(p).GetPointsAttr().GetNumTimeSamples() >= 2]
         if not animated:
             names = ", ".join(str(p.GetPath()) for p in meshes) or "none"
-            raise UsdError(f"{path}: no mesh with time-sampled points (the meshes: {names}); name one with --mesh")
+            raise UsdError(
+                f"{path}: no mesh with time-sampled points (the meshes: {names}); name one with --mesh"
+            )
         prim = animated[0]
     where = f"{path}: {prim.GetPath()}"
     geom = UsdGeom.Mesh(prim)
@@ -118,7 +125,9 @@ def read_usd(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> UsdM
         out = np.asarray(value, dtype=np.int64).reshape(-1)
         for t in a.GetTimeSamples():
             if not np.array_equal(np.asarray(a.Get(t), dtype=np.int64).reshape(-1), out):
-                raise UsdError(f"{where}: {what} changes at time {t}; dynmesh needs fixed connectivity")
+                raise UsdError(
+                    f"{where}: {what} changes at time {t}; dynmesh needs fixed connectivity"
+                )
         return out
 
     counts = ints(geom.GetFaceVertexCountsAttr(), "faceVertexCounts")
@@ -130,16 +139,22 @@ def read_usd(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> UsdM
             raise UsdError(f"{where} has no points" + ("" if t == t0 else f" at time {t}"))
         frame = np.asarray(value, dtype=np.float32).reshape(-1, 3)
         if frames and frame.shape != frames[0].shape:
-            raise UsdError(f"{where}: {frame.shape[0]} points at time {t}, {frames[0].shape[0]} at time {t0}")
+            raise UsdError(
+                f"{where}: {frame.shape[0]} points at time {t}, {frames[0].shape[0]} at time {t0}"
+            )
         frames.append(frame)
     positions = np.ascontiguousarray(np.stack(frames))
     v = positions.shape[1]
     if v == 0 or counts.size == 0:
         raise UsdError(f"{where} has no points or no faces")
     if (counts < 3).any():
-        raise UsdError(f"{where}: a face with {int(counts.min())} corners in faceVertexCounts (faces need 3 or more)")
+        raise UsdError(
+            f"{where}: a face with {int(counts.min())} corners in faceVertexCounts (faces need 3 or more)"
+        )
     if int(counts.sum()) != indices.size:
-        raise UsdError(f"{where}: faceVertexCounts add up to {int(counts.sum())}, faceVertexIndices has {indices.size}")
+        raise UsdError(
+            f"{where}: faceVertexCounts add up to {int(counts.sum())}, faceVertexIndices has {indices.size}"
+        )
     if indices.min() < 0 or indices.max() >= v:
         raise UsdError(f"{where}: faceVertexIndices refers to a point outside the {v} points")
     if not np.isfinite(positions).all():
@@ -150,7 +165,9 @@ def read_usd(path: "os.PathLike[str] | str", mesh: Optional[str] = None) -> UsdM
     faces = [corners[e - c : e] for c, e in zip(counts.tolist(), ends.tolist())]
     faces = [f[::-1].copy() if left else f.copy() for f in faces]
     codes = [float(t) for t in times] if times else [0.0]
-    return UsdMesh(str(prim.GetPath()), positions, faces, codes, float(stage.GetTimeCodesPerSecond()))
+    return UsdMesh(
+        str(prim.GetPath()), positions, faces, codes, float(stage.GetTimeCodesPerSecond())
+    )
 
 
 def uniform_timing(path: str, codes: Sequence[float], tcps: float) -> tuple:
@@ -162,7 +179,9 @@ def uniform_timing(path: str, codes: Sequence[float], tcps: float) -> tuple:
     steps = np.diff(np.asarray(codes, dtype=np.float64))
     step = float(steps.mean())
     if step <= 0 or float(np.abs(steps - step).max()) > 1e-6 * step:
-        raise UsdError(f"{path}: the time samples are not evenly spaced ({steps.min()} to {steps.max()} time codes apart)")
+        raise UsdError(
+            f"{path}: the time samples are not evenly spaced ({steps.min()} to {steps.max()} time codes apart)"
+        )
     return (tcps / step, (float(codes[0]), step))
 
 
@@ -203,7 +222,11 @@ def write_usd(
         indices = faces.astype(np.int32).reshape(-1)
     else:
         counts = np.array([len(f) for f in faces], dtype=np.int32)
-        indices = np.concatenate([np.asarray(f, dtype=np.int32) for f in faces]) if len(faces) else np.zeros(0, np.int32)
+        indices = (
+            np.concatenate([np.asarray(f, dtype=np.int32) for f in faces])
+            if len(faces)
+            else np.zeros(0, np.int32)
+        )
     if up_axis not in ("Y", "Z"):
         raise ValueError(f"up_axis must be 'Y' or 'Z', not {up_axis!r}")
     fps = 24.0 if frame_rate is None else float(frame_rate)
@@ -213,7 +236,9 @@ def write_usd(
     with tempfile.TemporaryDirectory() as tmp:
         target = os.path.join(tmp, "mesh.usdc") if suffix == ".usdz" else path
         try:
-            layer = Sdf.Layer.CreateNew(target, args={"format": "usda"} if suffix == ".usda" else {"format": "usdc"})
+            layer = Sdf.Layer.CreateNew(
+                target, args={"format": "usda"} if suffix == ".usda" else {"format": "usdc"}
+            )
             stage = Usd.Stage.Open(layer)
         except Exception as e:
             raise UsdError(f"{path}: cannot create: {' '.join(str(e).split())}") from e
@@ -233,7 +258,11 @@ def write_usd(
         for i, frame in enumerate(positions):
             t = Usd.TimeCode(start + step * i)
             points.Set(Vt.Vec3fArray.FromNumpy(frame), t)
-            box = np.stack([frame.min(axis=0), frame.max(axis=0)]) if frame.size else np.zeros((2, 3), np.float32)
+            box = (
+                np.stack([frame.min(axis=0), frame.max(axis=0)])
+                if frame.size
+                else np.zeros((2, 3), np.float32)
+            )
             extent.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(box)), t)
         try:
             layer.Save()
