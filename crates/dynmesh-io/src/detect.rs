@@ -15,7 +15,9 @@
 //!   to keep what is needed to write glTF with the source's UVs and materials).
 //!
 //! Anything else (for example the `.dmc` container, which the command-line tool reads
-//! itself) is [`ErrorKind::UnknownFormat`], so a caller can branch on it.
+//! itself) is [`ErrorKind::UnknownFormat`], so a caller can branch on it; for Alembic
+//! (`.abc`) and USD (`.usd*`) caches its message points to the Python package, which
+//! reads them (docs/pipelines.md).
 //!
 //! # Outputs
 //! [`OutputFormat::from_path`] guesses from the path: `.pc2` and `.mdd` are point
@@ -138,6 +140,15 @@ pub fn detect_input(path: &Path, opts: &ReadOptions) -> Result<InputKind, IoErro
         Ok(k)
     } else if let Some(f) = FrameFormat::from_path(path) {
         Ok(InputKind::SingleFile(f))
+    } else if matches!(
+        ext_lower(path).as_deref(),
+        Some("abc" | "usd" | "usda" | "usdc" | "usdz")
+    ) {
+        Err(IoError::new(
+            ErrorKind::UnknownFormat,
+            path,
+            "Alembic and USD caches are read by the Python package: python -m dynmesh encode FILE -o OUT.dmc (docs/pipelines.md)",
+        ))
     } else {
         Err(IoError::new(
             ErrorKind::UnknownFormat,
@@ -356,6 +367,11 @@ mod tests {
 
         let e = read_sequence(&d.join("x.dmc"), &ReadOptions::default()).unwrap_err();
         assert_eq!(e.kind(), ErrorKind::UnknownFormat);
+        for cache in ["x.abc", "x.USDC", "x.usdz"] {
+            let e = read_sequence(&d.join(cache), &ReadOptions::default()).unwrap_err();
+            assert_eq!(e.kind(), ErrorKind::UnknownFormat);
+            assert!(e.to_string().contains("python -m dynmesh encode"), "{e}");
+        }
         let e = read_sequence(&d.join("missing.obj"), &ReadOptions::default()).unwrap_err();
         assert_eq!(e.kind(), ErrorKind::Io);
 
