@@ -24,6 +24,10 @@ Functions: :func:`encode`, :func:`decode`, :class:`Decoder` (streaming),
 :func:`read`, :func:`write`, :func:`topology`. Errors: :class:`DynmeshError` and its
 subclasses :class:`DecodeError`, :class:`EncodeError`, :class:`FormatError`; bad
 arguments raise ``ValueError`` or ``TypeError``.
+
+Caches of other tools (docs/pipelines.md): :mod:`dynmesh.usd` (USD through usd-core,
+``dynmesh[usd]``), :mod:`dynmesh.alembic` (Ogawa Alembic, pure Python),
+:mod:`dynmesh.pipelines` (any of them to ``.dmc`` and back) and ``python -m dynmesh``.
 """
 
 from __future__ import annotations
