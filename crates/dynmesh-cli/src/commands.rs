@@ -218,8 +218,14 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
         json!(match h.coding {
             Coding::Raw => "raw",
             Coding::Predictive => "predictive",
+            Coding::Grid => "grid",
         }),
     );
+    if h.coding == Coding::Grid {
+        m.insert("step".into(), json!(h.step));
+        m.insert("reference_window".into(), json!(h.reference_window));
+        m.insert("frame_groups".into(), json!(size_count(&chunks, "FGRP")));
+    }
     if h.coding == Coding::Predictive {
         m.insert("step".into(), json!(h.step));
         m.insert(

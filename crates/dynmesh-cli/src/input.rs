@@ -266,6 +266,7 @@ pub fn tool_options(
         keyframe_interval,
         index: base.index && !t.no_index,
         external_connectivity: base.external_connectivity,
+        frame_coding: base.frame_coding,
     })
 }
 

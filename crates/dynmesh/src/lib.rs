@@ -44,6 +44,7 @@
 // the pipeline's stages (docs/STRUCTURE.md puts them in the order a stream is written)
 pub(crate) mod connectivity;
 mod frame;
+pub(crate) mod grid;
 pub(crate) mod predict;
 pub(crate) mod quantise;
 mod residual;
@@ -75,7 +76,7 @@ pub use decoder::{
     StreamDecoder,
 };
 pub use encoder::{
-    encode, reorder_vertices, ConnectivityCoding, EncodeOptions, EncodeStats, Encoder,
+    encode, reorder_vertices, ConnectivityCoding, EncodeOptions, EncodeStats, Encoder, FrameCoding,
     KeyframeInterval, Order, PredictorChoice, Profile, Quantisation,
 };
 pub use error::{DecodeError, EncodeError};

@@ -5,6 +5,7 @@
 use crate::error::DecodeError;
 use crate::format::header::{Coding, Header};
 use crate::frame::{self, FrameParams, FrameState};
+use crate::grid::{SegmentState, Stencil};
 use crate::predict::Predictor;
 use crate::residual::ResidualState;
 use crate::sequence::Connectivity;
@@ -33,6 +34,16 @@ pub(super) struct FrameDecoder {
     /// residuals in `pending` (the pipelined [`decode`] reconstructs them elsewhere).
     pub(super) defer_reconstruction: bool,
     pub(super) pending: Option<DecodedResiduals>,
+    /// The grid coding's stencil and segment state (grid streams only).
+    pub(super) grid: Option<GridDecoder>,
+}
+
+/// What a grid stream's frames need (spec `spec/grid.md`).
+#[derive(Clone, Debug)]
+pub(super) struct GridDecoder {
+    /// Shared by the copies that decode segments on other threads.
+    pub(super) stencil: Arc<Stencil>,
+    pub(super) segment: SegmentState,
 }
 
 /// One frame's payload and the stream offset of its first byte.
@@ -75,6 +86,9 @@ impl FrameDecoder {
         }
         self.last_predictor = None;
         self.last_reference = None;
+        if let Some(g) = &mut self.grid {
+            g.segment = SegmentState::new(usize::from(self.header.reference_window));
+        }
     }
 
     pub(super) fn decode_frame(
@@ -92,8 +106,26 @@ impl FrameDecoder {
         match self.header.coding {
             Coding::Raw => self.decode_raw(fram, out)?,
             Coding::Predictive => self.decode_predictive(fram, out)?,
+            Coding::Grid => self.decode_grid(fram, out)?,
         }
         self.frames_decoded += 1;
+        Ok(())
+    }
+
+    fn decode_grid(&mut self, fram: FramePayload<'_>, out: &mut [f32]) -> Result<(), DecodeError> {
+        let Some(g) = &mut self.grid else {
+            return Err(DecodeError::Usage("not a grid stream".into()));
+        };
+        let grid = (self.header.origin, self.header.step);
+        let back = crate::grid::decode_frame(
+            &g.stencil,
+            &mut g.segment,
+            fram.bytes,
+            fram.offset,
+            grid,
+            out,
+        )?;
+        self.last_reference = Some(back.max(1));
         Ok(())
     }
 

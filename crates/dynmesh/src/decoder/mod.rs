@@ -22,12 +22,13 @@ use crate::format::chunk::{self, read_chunk, Chunk};
 use crate::format::frame_group::{self, GroupCursor};
 use crate::format::header::{Coding, ConnectivityCoding, Header, ResidualCoding};
 use crate::format::{index, FORMAT_VERSION, SIGNATURE};
+use crate::grid::{SegmentState, Stencil};
 use crate::limits::Limits;
 use crate::predict::Predictor;
 use crate::residual::ResidualState;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
-use frames::{fresh_state, FrameDecoder, FramePayload};
+use frames::{fresh_state, FrameDecoder, FramePayload, GridDecoder};
 use parallel::{decode_pipelined, decode_segments, sequential, PIPELINE_MIN_VERTEX_FRAMES};
 use std::sync::Arc;
 
@@ -159,6 +160,11 @@ impl Parser {
                 // per residual: a 16-bit symbol, a sign, and a Rice code of at most
                 // 24 + 32 + 24 bits, so 97 bits; rounded up to 13 bytes
                 Coding::Predictive => 5 + 39 * u64::from(h.vertex_count) + 16,
+                // mode, distance, three tables, states and word count; per residual at
+                // most one rANS word and 4 bytes of raw bits
+                Coding::Grid => {
+                    1 + 10 + 3 * (1 + 48 * 2) + 12 + 10 + 18 * u64::from(h.vertex_count)
+                }
             },
             _ => 0,
         }
@@ -435,9 +441,13 @@ impl Parser {
                 let connectivity =
                     connectivity::read(header.connectivity, p, o, (f, k, n), external)?;
                 let v = header.vertex_count as usize;
-                let traversal = match header.coding {
-                    Coding::Raw => None,
-                    Coding::Predictive => Some(Arc::new(Traversal::new(&connectivity, v))),
+                let (traversal, grid) = match header.coding {
+                    Coding::Raw => (None, None),
+                    Coding::Predictive => (Some(Arc::new(Traversal::new(&connectivity, v))), None),
+                    Coding::Grid => {
+                        let t = Traversal::new(&connectivity, v);
+                        (None, Some(Arc::new(Stencil::new(&t))))
+                    }
                 };
                 let residual = ResidualState::new(
                     header.residual_coding,
@@ -445,6 +455,10 @@ impl Parser {
                 );
                 self.frames = Some(FrameDecoder {
                     state: fresh_state(&header, traversal.is_some()),
+                    grid: grid.map(|stencil| GridDecoder {
+                        segment: SegmentState::new(usize::from(header.reference_window)),
+                        stencil,
+                    }),
                     header,
                     connectivity,
                     traversal,
@@ -1042,6 +1056,8 @@ fn decode_stream(
     // the frames must fit the bytes left, or the output is not allocated
     let min_frame = match h.coding {
         Coding::Raw => 12 * u64::from(h.vertex_count),
+        // mode, three states, a word count
+        Coding::Grid => 14,
         Coding::Predictive => match h.residual_coding {
             ResidualCoding::V1 => MIN_V1_FRAME,
             ResidualCoding::RansTemporal => 2 + crate::entropy::STATE_BYTES as u64,

@@ -122,17 +122,20 @@ pub enum Profile {
     Default,
     /// The paper's own setup ([`EncodeOptions::paper`]).
     Paper,
+    /// Decoding first ([`EncodeOptions::fast`]): the grid coding (format 1.1).
+    Fast,
 }
 
 impl Profile {
     /// Every profile.
-    pub const ALL: [Profile; 2] = [Profile::Default, Profile::Paper];
+    pub const ALL: [Profile; 3] = [Profile::Default, Profile::Paper, Profile::Fast];
 
     /// The name used by the CLI and the Python bindings.
     pub fn name(self) -> &'static str {
         match self {
             Profile::Default => "default",
             Profile::Paper => "paper",
+            Profile::Fast => "fast",
         }
     }
 }
@@ -149,7 +152,7 @@ impl std::str::FromStr for Profile {
         Profile::ALL
             .into_iter()
             .find(|p| p.name() == s)
-            .ok_or_else(|| format!("unknown profile {s:?} (default or paper)"))
+            .ok_or_else(|| format!("unknown profile {s:?} (default, paper or fast)"))
     }
 }
 
@@ -225,6 +228,23 @@ pub struct EncodeOptions {
     /// (`order` does not apply), and decoding needs the same faces
     /// ([`crate::Decoder::with_connectivity`], [`crate::decode_with_connectivity`]).
     pub external_connectivity: bool,
+    /// How frames are coded: [`FrameCoding::Predictive`] (the default and the paper's)
+    /// or [`FrameCoding::Grid`] (the fast profile's; the predictor, spatial predictor,
+    /// residual coding, `rdo` and `lookahead` options do not apply to it).
+    pub frame_coding: FrameCoding,
+}
+
+/// How an encoder codes frames.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FrameCoding {
+    /// Closed-loop prediction with the predictors and residual codings of format 1.0.
+    #[default]
+    Predictive,
+    /// The grid coding (format 1.1, `spec/grid.md`): positions quantised once to the
+    /// grid, then integer prediction from the coded neighbours' motion and static
+    /// per-frame tables through three rANS lanes. Decodes several times faster, in
+    /// larger files; every coordinate within half a step.
+    Grid,
 }
 
 impl EncodeOptions {
@@ -233,6 +253,17 @@ impl EncodeOptions {
         match profile {
             Profile::Default => EncodeOptions::default(),
             Profile::Paper => EncodeOptions::paper(),
+            Profile::Fast => EncodeOptions::fast(),
+        }
+    }
+
+    /// The fast profile: the grid coding ([`FrameCoding::Grid`]) at the default's 12
+    /// bits, key frames and index; frames may predict from up to 32 frames back (fewer
+    /// where keeping them would cost a decoder more than 64 MiB).
+    pub fn fast() -> Self {
+        EncodeOptions {
+            frame_coding: FrameCoding::Grid,
+            ..EncodeOptions::default()
         }
     }
 
@@ -272,6 +303,7 @@ impl Default for EncodeOptions {
             keyframe_interval: DEFAULT_KEYFRAME_INTERVAL,
             index: true,
             external_connectivity: false,
+            frame_coding: FrameCoding::Predictive,
         }
     }
 }
@@ -405,6 +437,7 @@ fn encode_stages(
         Coding::Predictive => {
             predictive_segments(seq, &setup, options, &segments, &mut stats, progress)?
         }
+        Coding::Grid => grid_segments(seq, &setup, options, &segments, &mut stats, progress)?,
     };
     // the container
     let header = Header {
@@ -479,13 +512,17 @@ impl Setup {
             })
             .sum::<f64>()
             .sqrt();
+        let predictive = match options.frame_coding {
+            FrameCoding::Predictive => Coding::Predictive,
+            FrameCoding::Grid => Coding::Grid,
+        };
         let (coding, step) = match options.quantisation {
             Quantisation::Lossless => (Coding::Raw, 0.0),
             Quantisation::Step(s) => {
                 if !(s.is_finite() && s > 0.0) {
                     return Err(EncodeError::InvalidStep(s));
                 }
-                (Coding::Predictive, s)
+                (predictive, s)
             }
             Quantisation::Bits(b) => {
                 if !(1..=30).contains(&b) {
@@ -496,9 +533,21 @@ impl Setup {
                 // a sequence that does not move or has one point: any positive step is
                 // exact
                 let d = if diagonal > 0.0 { diagonal } else { 1.0 };
-                (Coding::Predictive, quant::step_for_bits(d, b))
+                (predictive, quant::step_for_bits(d, b))
             }
         };
+        if coding == Coding::Grid {
+            let widest = (0..3)
+                .map(|k| f64::from(bbox_max[k]) - f64::from(bbox_min[k]))
+                .fold(0.0, f64::max);
+            if widest / step > crate::grid::MAX_STEPS {
+                return Err(EncodeError::InvalidOption(format!(
+                    "the fast profile's grid coding spans at most 2^26 steps; this sequence \
+                     spans {:.0} at step {step} (use 26 bits or fewer)",
+                    widest / step
+                )));
+            }
+        }
         let (spatial, candidates) = match &options.predictor {
             PredictorChoice::Fixed(p) if p.is_spatial() => (*p, vec![*p]),
             PredictorChoice::Fixed(p) => (options.spatial_predictor, vec![*p]),
@@ -533,7 +582,7 @@ impl Setup {
             spatial,
             candidates,
             predictor_set,
-            residual_coding: if coding == Coding::Raw {
+            residual_coding: if coding != Coding::Predictive {
                 ResidualCoding::V1
             } else {
                 options.residual_coding
@@ -670,7 +719,96 @@ fn predictive_segments(
             tick,
         )
     };
-    let results: Vec<Result<(CodedSegment, SegmentReport), EncodeError>> = if segment_threads == 1 {
+    let results = on_threads(segments, segment_threads, &code, progress);
+    let mut coded = Vec::with_capacity(results.len());
+    let mut counts: Vec<(Predictor, usize)> = Predictor::ALL.iter().map(|&p| (p, 0)).collect();
+    let mut entropy_bits = 0.0;
+    stats.reference_window = 1;
+    for result in results {
+        let (segment, report) = result?;
+        stats.residual_bits += report.residual_bits;
+        entropy_bits += report.entropy_bits;
+        stats.long_term_frames += report.long_term_frames;
+        stats.quantised_trials += report.quantised_trials;
+        stats.reference_window = stats.reference_window.max(report.farthest_reference);
+        for (c, r) in counts.iter_mut().zip(&report.counts) {
+            c.1 += r.1;
+        }
+        coded.push(segment);
+    }
+    stats.residual_entropy_bits = entropy_bits;
+    stats.predictor_counts = counts.into_iter().filter(|c| c.1 > 0).collect();
+    Ok(coded)
+}
+
+/// The grid frames' kept window: `reference_window`, or with 0 up to 32 frames, fewer
+/// where keeping them would cost a decoder more than 64 MiB (12 bytes a vertex).
+fn grid_window(options: &EncodeOptions, vertices: usize) -> usize {
+    match options.reference_window {
+        0 => (64 << 20) / (12 * vertices.max(1)),
+        w => w,
+    }
+    .clamp(1, 32.max(options.reference_window))
+}
+
+/// The segments of a grid stream, each coded afresh (on up to `threads` threads).
+fn grid_segments(
+    seq: &Sequence,
+    setup: &Setup,
+    options: &EncodeOptions,
+    segments: &[Range<usize>],
+    stats: &mut EncodeStats,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Vec<CodedSegment>, EncodeError> {
+    let stencil =
+        crate::grid::Stencil::new(&Traversal::new(seq.connectivity(), seq.vertex_count()));
+    let threads = match options.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    };
+    let window = grid_window(options, seq.vertex_count());
+    stats.error_bound = setup.step / 2.0;
+    let frames: Vec<&[f32]> = seq.frames().collect();
+    let code = |r: &Range<usize>, tick: &mut dyn FnMut()| {
+        let mut state = crate::grid::SegmentState::new(window);
+        let mut q = Vec::new();
+        let mut payloads = Vec::with_capacity(r.len());
+        let mut farthest = 1;
+        for (k, frame) in frames[r.clone()].iter().enumerate() {
+            crate::grid::to_steps(&stencil, frame, setup.origin, setup.step, &mut q);
+            let (payload, distance) = crate::grid::encode_frame(&stencil, &mut state, &q, k == 0);
+            farthest = farthest.max(distance);
+            payloads.push(payload);
+            tick();
+        }
+        Ok((CodedSegment { payloads }, farthest))
+    };
+    let segment_threads = threads.min(segments.len()).max(1);
+    let results = on_threads(segments, segment_threads, &code, progress);
+    let mut coded = Vec::with_capacity(results.len());
+    stats.reference_window = 1;
+    for result in results {
+        let (segment, farthest) = result?;
+        stats.reference_window = stats.reference_window.max(farthest);
+        coded.push(segment);
+    }
+    Ok(coded)
+}
+
+/// Codes one segment, calling its argument after every frame.
+type SegmentCoder<'a, T> =
+    dyn Fn(&Range<usize>, &mut dyn FnMut()) -> Result<T, EncodeError> + Sync + 'a;
+
+/// Codes `segments` with `code` on up to `threads` threads (workers take the next
+/// segment in turn), the results in segment order; `progress` (on this thread) after
+/// every frame.
+fn on_threads<T: Send>(
+    segments: &[Range<usize>],
+    segment_threads: usize,
+    code: &SegmentCoder<'_, T>,
+    progress: &mut dyn FnMut(usize),
+) -> Vec<Result<T, EncodeError>> {
+    if segment_threads == 1 {
         let mut done = 0;
         segments
             .iter()
@@ -686,7 +824,7 @@ fn predictive_segments(
         // that `progress` runs on this thread
         let next = std::sync::atomic::AtomicUsize::new(0);
         let (tx, rx) = std::sync::mpsc::channel::<()>();
-        let mut slots: Vec<Option<Result<(CodedSegment, SegmentReport), EncodeError>>> =
+        let mut slots: Vec<Option<Result<T, EncodeError>>> =
             (0..segments.len()).map(|_| None).collect();
         std::thread::scope(|s| {
             let handles: Vec<_> = (0..segment_threads)
@@ -733,26 +871,7 @@ fn predictive_segments(
                 })
             })
             .collect()
-    };
-    let mut coded = Vec::with_capacity(results.len());
-    let mut counts: Vec<(Predictor, usize)> = Predictor::ALL.iter().map(|&p| (p, 0)).collect();
-    let mut entropy_bits = 0.0;
-    stats.reference_window = 1;
-    for result in results {
-        let (segment, report) = result?;
-        stats.residual_bits += report.residual_bits;
-        entropy_bits += report.entropy_bits;
-        stats.long_term_frames += report.long_term_frames;
-        stats.quantised_trials += report.quantised_trials;
-        stats.reference_window = stats.reference_window.max(report.farthest_reference);
-        for (c, r) in counts.iter_mut().zip(&report.counts) {
-            c.1 += r.1;
-        }
-        coded.push(segment);
     }
-    stats.residual_entropy_bits = entropy_bits;
-    stats.predictor_counts = counts.into_iter().filter(|c| c.1 > 0).collect();
-    Ok(coded)
 }
 
 /// Codes one segment (`frames`, the first of which is frame `first` of the sequence)

@@ -13,6 +13,9 @@ pub enum Coding {
     Raw = 0,
     /// Predictive: quantised prediction residuals, entropy coded.
     Predictive = 1,
+    /// The grid coding of the fast profile (format 1.1, `spec/grid.md`): positions on
+    /// a fixed grid, coded losslessly with integer prediction.
+    Grid = 2,
 }
 
 /// How the `CONN` chunk is coded (`HEAD` byte 18).
@@ -127,13 +130,32 @@ fn predictor_bits(set: &[Predictor]) -> u16 {
     set.iter().fold(0, |bits, p| bits | 1 << p.id())
 }
 
+/// The checks of the reference window, step and origin shared by the predictive and
+/// grid codings: what is wrong and its offset in `HEAD`.
+fn check_grid(step: f64, origin: [f32; 3], reference_window: u16) -> Result<(), (String, usize)> {
+    if !(1..=MAX_REFERENCE_WINDOW).contains(&reference_window) {
+        return Err((
+            format!("reference_window {reference_window} is not 1 to {MAX_REFERENCE_WINDOW}"),
+            24,
+        ));
+    }
+    if !(step.is_finite() && step > 0.0) {
+        return Err((format!("step {step} is not positive and finite"), 44));
+    }
+    if !origin.iter().all(|c| c.is_finite()) {
+        return Err(("origin is not finite".into(), 52));
+    }
+    Ok(())
+}
+
 impl Header {
     /// The smallest format version that holds this header's codings: 1.1 for external
     /// connectivity, else 1.0.
     pub fn version(&self) -> u16 {
-        match self.connectivity {
-            ConnectivityCoding::External => super::VERSION_1_1,
-            _ => super::VERSION_1_0,
+        if self.connectivity == ConnectivityCoding::External || self.coding == Coding::Grid {
+            super::VERSION_1_1
+        } else {
+            super::VERSION_1_0
         }
     }
 
@@ -168,7 +190,11 @@ impl Header {
         } else {
             0
         });
-        w.u16(if predictive { self.reference_window } else { 1 });
+        w.u16(if self.coding == Coding::Raw {
+            1
+        } else {
+            self.reference_window
+        });
         w.u16(0);
         w.u32(self.keyframe_interval);
         let t = self.timing.unwrap_or(Timing {
@@ -227,6 +253,7 @@ impl Header {
         let coding = match r.u8()? {
             0 => Coding::Raw,
             1 => Coding::Predictive,
+            2 => Coding::Grid,
             c => return Err(bad(format!("unknown coding {c}"), 16)),
         };
         let flags = r.u8()?;
@@ -284,6 +311,13 @@ impl Header {
                 }
                 (Predictor::Parallelogram, Vec::new())
             }
+            Coding::Grid => {
+                if spatial_id != 0 || set_bits != 0 {
+                    return Err(bad("grid coding with predictors set".into(), 20));
+                }
+                check_grid(step, origin, reference_window).map_err(|(w, at)| bad(w, at))?;
+                (Predictor::Parallelogram, Vec::new())
+            }
             Coding::Predictive => {
                 let sp = Predictor::from_id(spatial_id)
                     .filter(|p| p.is_spatial())
@@ -300,20 +334,7 @@ impl Header {
                         22,
                     ));
                 }
-                if !(1..=MAX_REFERENCE_WINDOW).contains(&reference_window) {
-                    return Err(bad(
-                        format!(
-                            "reference_window {reference_window} is not 1 to {MAX_REFERENCE_WINDOW}"
-                        ),
-                        24,
-                    ));
-                }
-                if !(step.is_finite() && step > 0.0) {
-                    return Err(bad(format!("step {step} is not positive and finite"), 44));
-                }
-                if !origin.iter().all(|c| c.is_finite()) {
-                    return Err(bad("origin is not finite".into(), 52));
-                }
+                check_grid(step, origin, reference_window).map_err(|(w, at)| bad(w, at))?;
                 (sp, set)
             }
         };

@@ -1,0 +1,664 @@
+//! The grid coding (`HEAD` `coding = 2`, format 1.1, spec `spec/grid.md`): the fast
+//! profile's decode-first frames.
+//!
+//! Every position is quantised once, on its own, to the grid `origin + q * step`
+//! (within `step / 2`); the frames code the integer grid positions `q` losslessly, so
+//! reconstruction is integer arithmetic, the same on every platform. In the order of
+//! the traversal (spec section 5) each vertex is predicted from its coded neighbours:
+//! in a temporal frame, its position in a reference frame plus its neighbours' mean
+//! motion since then ([`predict_temporal`]); in a spatial frame, its neighbours' mean.
+//! The residuals' tokens go through three interleaved rANS lanes with one static table
+//! per axis and frame ([`tables`], [`lanes`]), derived from the previous frame's token
+//! counts or sent in the frame.
+
+pub mod lanes;
+pub mod tables;
+
+use std::collections::VecDeque;
+
+use crate::error::DecodeError;
+use crate::format::bytes::{ByteReader, ByteWriter};
+use crate::traversal::Traversal;
+use lanes::{BitReader, BitWriter, Lanes};
+use tables::{tokenise, Counts, Table, DIRECT, TOKENS};
+
+/// Positions are kept in units of `step / 2^FRACTION_BITS` (spec 2): predictions keep
+/// a sixteenth of a step, residuals are whole steps.
+pub const FRACTION_BITS: u32 = 4;
+
+/// The largest grid positions the grid coding allows: `2^26` steps from the origin,
+/// so that positions in sixteenths fit an `i32` with room to spare.
+pub const MAX_STEPS: f64 = (1u64 << 26) as f64;
+
+/// Mode byte bits 0-1, the predictor: spatial.
+const MODE_SPATIAL: u8 = 0;
+/// Temporal: from the frame `distance` back (a varint follows).
+const MODE_TEMPORAL: u8 = 1;
+/// Second order: from the extrapolation of the previous two frames.
+const MODE_SECOND_ORDER: u8 = 2;
+/// Mode byte bit 2: the frame sends its three tables.
+const MODE_TABLES: u8 = 4;
+
+/// A grid position (x y z), in sixteenths of a step.
+pub type P = [i32; 3];
+
+/// Each coding position's coded neighbours (as coding positions) and `65536 / k`.
+#[derive(Clone, Debug)]
+pub struct Stencil {
+    /// The vertex of each coding position.
+    pub order: Vec<u32>,
+    starts: Vec<u32>,
+    neighbours: Vec<u32>,
+    /// `round(65536 / k)` for `k` coded neighbours, 0 for none (spec 3.1).
+    inverse: Vec<u32>,
+}
+
+impl Stencil {
+    pub fn new(t: &Traversal) -> Stencil {
+        let order = t.order().to_vec();
+        let mut position = vec![0u32; order.len()];
+        for (i, &v) in order.iter().enumerate() {
+            position[v as usize] = i as u32;
+        }
+        let mut starts = Vec::with_capacity(order.len() + 1);
+        starts.push(0);
+        let mut neighbours = Vec::new();
+        let mut inverse = Vec::with_capacity(order.len());
+        for i in 0..order.len() {
+            let coded = t.coded_neighbours(i);
+            neighbours.extend(coded.iter().map(|&n| position[n as usize]));
+            starts.push(neighbours.len() as u32);
+            let k = coded.len() as u32;
+            inverse.push((65536 + k / 2).checked_div(k).unwrap_or(0));
+        }
+        Stencil {
+            order,
+            starts,
+            neighbours,
+            inverse,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.order.len()
+    }
+
+    #[inline(always)]
+    fn of(&self, i: usize) -> (&[u32], i64) {
+        let ns = &self.neighbours[self.starts[i] as usize..self.starts[i + 1] as usize];
+        (ns, i64::from(self.inverse[i]))
+    }
+
+    /// `i`'s coded neighbours' sum of `v` (wrapping), and `65536 / k`.
+    #[inline(always)]
+    fn sum(&self, i: usize, v: &[P]) -> (P, i64) {
+        let (ns, inv) = self.of(i);
+        let mut d = [0i32; 3];
+        for &n in ns {
+            // (every neighbour precedes `i`: `Stencil::new` builds them so)
+            let m = v[n as usize];
+            d[0] = d[0].wrapping_add(m[0]);
+            d[1] = d[1].wrapping_add(m[1]);
+            d[2] = d[2].wrapping_add(m[2]);
+        }
+        (d, inv)
+    }
+}
+
+/// `(d * inverse + 2^15) >> 16`: the mean of `k` values summing to `d` (spec 3.1).
+#[inline(always)]
+fn mean(d: i32, inverse: i64) -> i32 {
+    ((i64::from(d) * inverse + (1 << 15)) >> 16) as i32
+}
+
+#[inline(always)]
+fn unzigzag(z: u32) -> i32 {
+    ((z >> 1) as i32) ^ -((z & 1) as i32)
+}
+
+#[inline(always)]
+fn zigzag(r: i32) -> u32 {
+    ((r << 1) ^ (r >> 31)) as u32
+}
+
+#[inline(always)]
+fn add(a: P, b: P) -> P {
+    [
+        a[0].wrapping_add(b[0]),
+        a[1].wrapping_add(b[1]),
+        a[2].wrapping_add(b[2]),
+    ]
+}
+
+#[inline(always)]
+fn sub(a: P, b: P) -> P {
+    [
+        a[0].wrapping_sub(b[0]),
+        a[1].wrapping_sub(b[1]),
+        a[2].wrapping_sub(b[2]),
+    ]
+}
+
+/// The prediction of position `i` in a temporal frame (spec 3.2): its position in the
+/// base frame plus the mean of its coded neighbours' `motion` (their position minus
+/// their base position); without coded neighbours, plus the motion of the position
+/// coded before it (none for the first).
+#[inline(always)]
+fn predict_temporal(s: &Stencil, i: usize, base: &[P], motion: &[P]) -> P {
+    let (d, inv) = s.sum(i, motion);
+    if inv == 0 {
+        return if i == 0 {
+            base[0]
+        } else {
+            add(base[i], motion[i - 1])
+        };
+    }
+    add(base[i], [mean(d[0], inv), mean(d[1], inv), mean(d[2], inv)])
+}
+
+/// The prediction of position `i` in a spatial frame (spec 3.3): the mean of its coded
+/// neighbours, or without any the position coded before it (0 for the first).
+#[inline(always)]
+fn predict_spatial(s: &Stencil, i: usize, cur: &[P]) -> P {
+    let (d, inv) = s.sum(i, cur);
+    if inv == 0 {
+        return if i == 0 { [0; 3] } else { cur[i - 1] };
+    }
+    [mean(d[0], inv), mean(d[1], inv), mean(d[2], inv)]
+}
+
+/// What a segment's frames carry from one to the next, the same in encoder and
+/// decoder: the kept frames (coding order, newest first) and the previous frame's
+/// token counts.
+#[derive(Clone, Debug)]
+pub struct SegmentState {
+    window: usize,
+    kept: VecDeque<Vec<P>>,
+    counts: Option<Box<Counts>>,
+    spare: Vec<Vec<P>>,
+    /// The motion of the frame being coded, and the second-order base: kept so that
+    /// frames do not allocate.
+    motion: Vec<P>,
+    scratch: Vec<P>,
+}
+
+impl SegmentState {
+    /// A segment's start: nothing kept; frames may predict from up to `window` back.
+    pub fn new(window: usize) -> Self {
+        SegmentState {
+            window: window.max(1),
+            kept: VecDeque::new(),
+            counts: None,
+            spare: Vec::new(),
+            motion: Vec::new(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Frames a temporal frame may name (1 is the previous one).
+    pub fn references(&self) -> usize {
+        self.kept.len()
+    }
+
+    fn reference(&self, distance: usize) -> &[P] {
+        &self.kept[distance - 1]
+    }
+
+    /// A buffer of `len` positions (recycled; its contents are stale).
+    fn buffer(&mut self, len: usize) -> Vec<P> {
+        let mut b = self.spare.pop().unwrap_or_default();
+        b.resize(len, [0; 3]);
+        b
+    }
+
+    fn keep(&mut self, frame: Vec<P>, counts: Box<Counts>) {
+        self.kept.push_front(frame);
+        if self.kept.len() > self.window {
+            if let Some(old) = self.kept.pop_back() {
+                self.spare.push(old);
+            }
+        }
+        self.counts = Some(counts);
+    }
+
+    /// The base frame of `mode` (spec 3.2): the reference frame, or the previous two
+    /// frames' extrapolation `2 r1 - r2` written to `scratch` (none for spatial).
+    fn base<'a>(&'a self, mode: u8, distance: usize, scratch: &'a mut Vec<P>) -> &'a [P] {
+        if mode == MODE_SPATIAL {
+            &[]
+        } else if mode == MODE_SECOND_ORDER {
+            let (r1, r2) = (self.reference(1), self.reference(2));
+            scratch.clear();
+            scratch.extend(r1.iter().zip(r2).map(|(&a, &b)| sub(add(a, a), b)));
+            scratch
+        } else {
+            self.reference(distance)
+        }
+    }
+
+    /// The newest frame (coding order).
+    #[cfg(test)]
+    pub fn latest(&self) -> Option<&[P]> {
+        self.kept.front().map(Vec::as_slice)
+    }
+}
+
+/// The tables a frame derives from the previous frame's counts.
+fn derived_tables(counts: &Counts) -> [Table; 3] {
+    [
+        Table::derived(&counts[0]),
+        Table::derived(&counts[1]),
+        Table::derived(&counts[2]),
+    ]
+}
+
+fn fitted_tables(counts: &Counts) -> [Table; 3] {
+    [
+        Table::fitted(&counts[0]),
+        Table::fitted(&counts[1]),
+        Table::fitted(&counts[2]),
+    ]
+}
+
+// ---------------------------------------------------------------------------------
+// decoding
+
+/// Decodes one grid frame payload into `out` (the frame in the input's vertex order):
+/// `origin + q * step / 16` per coordinate. Returns how many frames back it predicted
+/// from (0 for a spatial frame).
+pub fn decode_frame(
+    s: &Stencil,
+    state: &mut SegmentState,
+    payload: &[u8],
+    offset: usize,
+    (origin, step): ([f32; 3], f64),
+    out: &mut [f32],
+) -> Result<usize, DecodeError> {
+    let n = s.len();
+    let mut r = ByteReader::new(payload, offset, "a grid frame");
+    let mode_at = r.offset();
+    let mode_byte = r.u8()?;
+    let bad = |what: String, at: usize| DecodeError::Format { what, offset: at };
+    let mode = mode_byte & 3;
+    if mode_byte & !(3 | MODE_TABLES) != 0 || mode == 3 {
+        return Err(bad(
+            format!("unknown grid frame mode 0x{mode_byte:02x}"),
+            mode_at,
+        ));
+    }
+    let kept = state.references();
+    let distance = match mode {
+        MODE_TEMPORAL => {
+            let at = r.offset();
+            let d = r.varint()?;
+            if d == 0 || d > kept as u64 {
+                return Err(bad(
+                    format!(
+                        "a grid frame predicts from {d} frames back; {kept} kept in this segment"
+                    ),
+                    at,
+                ));
+            }
+            d as usize
+        }
+        MODE_SECOND_ORDER if kept < 2 => {
+            return Err(bad(
+                format!("a second-order grid frame needs two frames; {kept} kept in this segment"),
+                mode_at,
+            ))
+        }
+        // (it reads two frames back)
+        MODE_SECOND_ORDER => 2,
+        _ => 0,
+    };
+    let tables = if mode_byte & MODE_TABLES != 0 {
+        [
+            Table::read(&mut r)?,
+            Table::read(&mut r)?,
+            Table::read(&mut r)?,
+        ]
+    } else {
+        match &state.counts {
+            Some(c) => derived_tables(c),
+            None => {
+                return Err(bad(
+                    "the first frame of a segment must send its tables".into(),
+                    mode_at,
+                ))
+            }
+        }
+    };
+    let states = [r.u32()?, r.u32()?, r.u32()?];
+    let word_count = r.varint()?;
+    let words_at = r.offset();
+    if word_count > (r.remaining() / 2) as u64 {
+        return Err(DecodeError::Truncated {
+            what: "a grid frame's rANS words",
+            offset: words_at,
+        });
+    }
+    let words: Vec<u16> = r
+        .take(word_count as usize * 2)?
+        .chunks_exact(2)
+        .map(|w| u16::from_le_bytes([w[0], w[1]]))
+        .collect();
+    let raw_at = r.offset();
+    let mut raw = BitReader::new(r.rest());
+    let mut lanes = Lanes::new(states, &words);
+    // counts indexed by any u8, so that the hot loop needs no bounds check
+    let mut counts = [[0u32; 256]; 3];
+    let mut cur = state.buffer(n);
+    let mut scratch = std::mem::take(&mut state.scratch);
+    let mut motion = std::mem::take(&mut state.motion);
+    motion.resize(n, [0; 3]);
+    let truncated = DecodeError::Truncated {
+        what: "a grid frame's raw bits",
+        offset: raw_at,
+    };
+    {
+        let base = state.base(mode, distance, &mut scratch);
+        for i in 0..n {
+            let t = [
+                lanes.token(0, &tables[0]),
+                lanes.token(1, &tables[1]),
+                lanes.token(2, &tables[2]),
+            ];
+            counts[0][usize::from(t[0])] += 1;
+            counts[1][usize::from(t[1])] += 1;
+            counts[2][usize::from(t[2])] += 1;
+            let mut z = t.map(u32::from);
+            if (z[0] | z[1] | z[2]) >= DIRECT {
+                for z in &mut z {
+                    if *z >= DIRECT {
+                        *z = raw.escape(*z).ok_or_else(|| truncated.clone())?;
+                    }
+                }
+            }
+            let d = z.map(|z| unzigzag(z) << FRACTION_BITS);
+            if mode == MODE_SPATIAL {
+                cur[i] = add(predict_spatial(s, i, &cur), d);
+            } else {
+                let p = predict_temporal(s, i, base, &motion);
+                cur[i] = add(p, d);
+                motion[i] = sub(cur[i], base[i]);
+            }
+        }
+    }
+    lanes.finish(words_at)?;
+    raw.finish(raw_at)?;
+    let o = origin.map(f64::from);
+    let step = step / f64::from(1u32 << FRACTION_BITS);
+    for (q, &v) in cur.iter().zip(&s.order) {
+        let x = &mut out[v as usize * 3..v as usize * 3 + 3];
+        for a in 0..3 {
+            x[a] = (o[a] + f64::from(q[a]) * step) as f32;
+        }
+    }
+    let mut c: Box<Counts> = Box::new([[0; TOKENS]; 3]);
+    for a in 0..3 {
+        c[a].copy_from_slice(&counts[a][..TOKENS]);
+    }
+    state.scratch = scratch;
+    state.motion = motion;
+    state.keep(cur, c);
+    Ok(if mode == MODE_SPATIAL { 0 } else { distance })
+}
+
+// ---------------------------------------------------------------------------------
+// encoding
+
+/// Codes frame `x` (positions in steps from the origin, coding order) closed loop in
+/// `mode` from `base`: each residual is the whole number of steps nearest the input
+/// minus the prediction; `recon` gets the positions the decoder reconstructs. Returns
+/// the zigzag residuals' token counts.
+fn code_closed_loop(
+    s: &Stencil,
+    x: &[[f64; 3]],
+    base: Option<&[P]>,
+    recon: &mut [P],
+    motion: &mut [P],
+    out: &mut Vec<u32>,
+) -> Counts {
+    out.clear();
+    let mut counts = [[0u32; TOKENS]; 3];
+    let scale = 1.0 / f64::from(1u32 << FRACTION_BITS);
+    for i in 0..s.len() {
+        let p = match base {
+            Some(b) => predict_temporal(s, i, b, motion),
+            None => predict_spatial(s, i, recon),
+        };
+        let mut q = [0; 3];
+        for a in 0..3 {
+            let r = (x[i][a] - f64::from(p[a]) * scale + 0.5).floor();
+            let r = r.clamp(-MAX_STEPS * 4.0, MAX_STEPS * 4.0) as i32;
+            q[a] = p[a].wrapping_add(r << FRACTION_BITS);
+            let z = zigzag(r);
+            counts[a][tokenise(z).0 as usize] += 1;
+            out.push(z);
+        }
+        recon[i] = q;
+        if let Some(b) = base {
+            motion[i] = sub(q, b[i]);
+        }
+    }
+    counts
+}
+
+/// Bits to code `counts` with the tables the frame would use: those derived from the
+/// previous frame's counts, or its own sent (whichever is smaller), plus raw bits.
+/// Also: whether it sends its own, and their bytes.
+fn estimate(counts: &Counts, derived: Option<&[Table; 3]>) -> (f64, Option<Vec<u8>>) {
+    let fitted = fitted_tables(counts);
+    let mut table_bytes = ByteWriter::default();
+    for t in &fitted {
+        t.write(&mut table_bytes);
+    }
+    let mut raw = 0.0;
+    for c in counts {
+        for (t, &k) in c.iter().enumerate().skip(DIRECT as usize) {
+            raw += f64::from(k) * (t - DIRECT as usize) as f64;
+        }
+    }
+    let own: f64 = (0..3).map(|a| fitted[a].cost(&counts[a])).sum::<f64>()
+        + 8.0 * (table_bytes.bytes.len() as f64);
+    let inherited = derived.map_or(f64::INFINITY, |d| {
+        (0..3).map(|a| d[a].cost(&counts[a])).sum::<f64>()
+    });
+    if own < inherited {
+        (own + raw, Some(table_bytes.bytes))
+    } else {
+        (inherited + raw, None)
+    }
+}
+
+/// A quick guess of a mode's bits (smaller is better): the open-loop residuals of a
+/// sample of the positions (every fourth, predicted from the input itself), each
+/// costing about twice its magnitude's bit length.
+fn guess(s: &Stencil, x: &[[f64; 3]], base: Option<&[P]>) -> f64 {
+    let scale = 1.0 / f64::from(1u32 << FRACTION_BITS);
+    let mut bits = 0.0;
+    for i in (0..s.len()).step_by(4) {
+        let (ns, inv) = s.of(i);
+        let k = ns.len() as f64;
+        for a in 0..3 {
+            let p = match base {
+                Some(b) => {
+                    let m: f64 = ns
+                        .iter()
+                        .map(|&n| x[n as usize][a] - f64::from(b[n as usize][a]) * scale)
+                        .sum();
+                    let seed = match i {
+                        0 => 0.0,
+                        _ => x[i - 1][a] - f64::from(b[i - 1][a]) * scale,
+                    };
+                    f64::from(b[i][a]) * scale + if inv == 0 { seed } else { m / k }
+                }
+                None if inv == 0 => {
+                    if i == 0 {
+                        0.0
+                    } else {
+                        x[i - 1][a]
+                    }
+                }
+                None => ns.iter().map(|&n| x[n as usize][a]).sum::<f64>() / k,
+            };
+            bits += 2.0 * (1.0 + (x[i][a] - p).abs()).log2();
+        }
+    }
+    bits
+}
+
+/// Encodes frame `x` (positions in steps from the origin, coding order; see
+/// [`to_steps`]): its payload, and how many frames back it predicts from (0:
+/// spatial). `key`: the first frame of a segment (always spatial).
+pub fn encode_frame(
+    s: &Stencil,
+    state: &mut SegmentState,
+    x: &[[f64; 3]],
+    key: bool,
+) -> (Vec<u8>, usize) {
+    let n = s.len();
+    let kept = state.references();
+    // the candidates: (mode, distance)
+    let mut candidates = vec![(MODE_SPATIAL, 0usize)];
+    if !key && kept > 0 {
+        candidates.push((MODE_TEMPORAL, 1));
+        if kept >= 2 {
+            candidates.push((MODE_SECOND_ORDER, 2));
+        }
+        candidates.extend(nearest_older(state, x).map(|d| (MODE_TEMPORAL, d)));
+    }
+    let mut scratch = std::mem::take(&mut state.scratch);
+    let (mode, distance) = if candidates.len() == 1 {
+        candidates[0]
+    } else {
+        let mut best = (f64::INFINITY, candidates[0]);
+        for &(m, d) in &candidates {
+            let base = (m != MODE_SPATIAL).then(|| state.base(m, d, &mut scratch));
+            let g = guess(s, x, base);
+            if g < best.0 {
+                best = (g, (m, d));
+            }
+        }
+        best.1
+    };
+    let derived = state.counts.as_ref().map(|c| derived_tables(c));
+    let mut z = Vec::with_capacity(n * 3);
+    let mut recon = state.buffer(n);
+    let mut motion = std::mem::take(&mut state.motion);
+    motion.resize(n, [0; 3]);
+    let counts = {
+        let base = (mode != MODE_SPATIAL).then(|| state.base(mode, distance, &mut scratch));
+        code_closed_loop(s, x, base, &mut recon, &mut motion, &mut z)
+    };
+    let (_, send) = estimate(&counts, derived.as_ref());
+    let tables = match (&send, derived) {
+        (None, Some(d)) => d,
+        _ => fitted_tables(&counts),
+    };
+    let mut tokens = Vec::with_capacity(z.len());
+    let mut raw = BitWriter::default();
+    for &v in &z {
+        let (t, bits, value) = tokenise(v);
+        tokens.push(t as u8);
+        raw.put(value, bits);
+    }
+    let (states, words) = lanes::encode(&tokens, &tables);
+    let mut w = ByteWriter::default();
+    w.u8(mode | if send.is_some() { MODE_TABLES } else { 0 });
+    if mode == MODE_TEMPORAL {
+        w.varint(distance as u64);
+    }
+    if let Some(t) = &send {
+        w.bytes.extend_from_slice(t);
+    }
+    for st in states {
+        w.u32(st);
+    }
+    w.varint(words.len() as u64);
+    for word in &words {
+        w.u16(*word);
+    }
+    w.bytes.extend_from_slice(&raw.finish());
+    state.scratch = scratch;
+    state.motion = motion;
+    state.keep(recon, Box::new(counts));
+    (w.bytes, if mode == MODE_SPATIAL { 0 } else { distance })
+}
+
+/// The older frame worth a trial: the kept frame (2 back or more) nearest `x` on a
+/// sample of the vertices, if nearer than the previous one.
+fn nearest_older(state: &SegmentState, x: &[[f64; 3]]) -> Option<usize> {
+    let scale = 1.0 / f64::from(1u32 << FRACTION_BITS);
+    let distance = |f: &[P]| -> f64 {
+        (0..x.len())
+            .step_by(7)
+            .map(|j| {
+                (0..3)
+                    .map(|a| (x[j][a] - f64::from(f[j][a]) * scale).abs())
+                    .sum::<f64>()
+            })
+            .sum()
+    };
+    let previous = distance(state.reference(1));
+    (2..=state.references())
+        .map(|d| (distance(state.reference(d)), d))
+        .filter(|&(e, _)| e < previous)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, d)| d)
+}
+
+/// `frame` (the input's vertex order) in coding order, in steps from the origin.
+pub fn to_steps(s: &Stencil, frame: &[f32], origin: [f32; 3], step: f64, out: &mut Vec<[f64; 3]>) {
+    out.clear();
+    for &v in &s.order {
+        let p = &frame[v as usize * 3..v as usize * 3 + 3];
+        out.push([0, 1, 2].map(|a| (f64::from(p[a]) - f64::from(origin[a])) / step));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sequence::Connectivity;
+
+    #[test]
+    fn frames_round_trip_exactly() {
+        let mut tris = Vec::new();
+        for i in 0..10u32 {
+            tris.push([2 * i, 2 * i + 1, 2 * i + 3]);
+            tris.push([2 * i, 2 * i + 3, 2 * i + 2]);
+        }
+        let c = Connectivity::from_triangles(&tris);
+        let t = Traversal::new(&c, 22);
+        let s = Stencil::new(&t);
+        let (mut enc, mut dec) = (SegmentState::new(3), SegmentState::new(3));
+        let step = 0.01;
+        let mut x = Vec::new();
+        for f in 0..12 {
+            let frame: Vec<f32> = (0..22)
+                .flat_map(|v| {
+                    let u = (v / 2) as f32 + (f as f32 * 0.3 + v as f32).sin();
+                    let far = if v == 21 { 1e4 * f as f32 } else { 0.0 };
+                    [u, (v % 2) as f32 + f as f32 * 0.1, far + (f % 3) as f32]
+                })
+                .collect();
+            to_steps(&s, &frame, [-2.0; 3], step, &mut x);
+            let (payload, _) = encode_frame(&s, &mut enc, &x, f == 0);
+            let mut out = vec![0.0f32; 66];
+            let before = dec.clone();
+            decode_frame(&s, &mut dec, &payload, 0, ([-2.0; 3], step), &mut out).unwrap();
+            assert_eq!(dec.latest(), enc.latest(), "frame {f}");
+            for (a, b) in out.iter().zip(&frame) {
+                let tol = step / 2.0 + f64::from(b.abs()) * 1e-6;
+                assert!(f64::from((a - b).abs()) <= tol, "frame {f}: {a} vs {b}");
+            }
+            // every cut is an error, never a panic
+            for cut in 0..payload.len() {
+                let mut st = before.clone();
+                let r = decode_frame(&s, &mut st, &payload[..cut], 0, ([-2.0; 3], step), &mut out);
+                assert!(r.is_err(), "frame {f} cut at {cut}");
+            }
+        }
+    }
+}
