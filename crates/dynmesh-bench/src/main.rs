@@ -9,7 +9,8 @@
 //! Sections (`--only NAME`, repeatable):
 //! - `decode`: in-memory decoding of the chicken (and the other per-frame shared
 //!   sequences with `--all`) with the default and the paper's settings, side by side
-//!   with meshoptimizer + zstd on the same quantisation grid and with a speed-first
+//!   with meshoptimizer + zstd on the same quantisation grid (ship-grade, as gltfpack
+//!   codes meshes, and the earlier int32-delta configuration; `peer.rs`) and with a speed-first
 //!   sketch of a predictive decoder (`speed_first.rs`: what decoding at 50 M
 //!   vertex-frames/s would leave of the compression); medians of `--reps` runs.
 //! - `encode`: encoding with one fixed predictor and with `auto`, and with `mvavg` and
@@ -298,8 +299,15 @@ const DECODE_SEQUENCES: [&str; 6] = [
 
 fn decode_section(args: &Args) -> Result<(), String> {
     println!("\n## decode (M vertex-frames/s; bytes of the frames, connectivity excluded)\n");
-    println!("| sequence | V × F | dynmesh default | dynmesh paper setting | meshopt+zstd | default / meshopt | default, `decode()` on 2 threads | speed-first sketch | default bpvf | paper setting bpvf | meshopt bpvf | sketch bpvf |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "meshopt+zstd ship-grade: vertex-cache and fetch order, 16-bit positions in 8 bytes, \
+         16-bit frame deltas, vertex codec v1, zstd -19 (index buffer decoded too); \
+         16-bit output: the same without the conversion to `f32` (what a \
+         `KHR_mesh_quantization` renderer uploads); int32 deltas: the earlier peer. All on \
+         the default's grid; the others output `f32` frames.\n"
+    );
+    println!("| sequence | V × F | dynmesh default | meshopt+zstd ship-grade | default / ship-grade | ship-grade, 16-bit output | meshopt+zstd (int32 deltas) | dynmesh paper setting | default, `decode()` on 2 threads | speed-first sketch | default bpvf | ship-grade bpvf | int32 deltas bpvf | paper setting bpvf | sketch bpvf |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let names: &[&str] = if args.all {
         &DECODE_SEQUENCES
     } else {
@@ -315,11 +323,13 @@ fn decode_section(args: &Args) -> Result<(), String> {
             .encode(&seq)
             .map_err(|e| e.to_string())?;
         let (lo, _) = seq.bounding_box();
+        let ship = peer::MeshoptShip::encode(&seq, lo.map(f64::from), stats.step)
+            .map_err(|e| format!("{name}: {e}"))?;
         let peer = peer::MeshoptZstd::encode(&seq, lo.map(f64::from), stats.step)?;
         let sketch = speed_first::SpeedFirst::encode(&seq, stats.step);
         let mut out = Vec::new();
         // interleave the codecs run by run, so that machine load hits them alike
-        let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+        let mut times: [Vec<f64>; 7] = Default::default();
         let pipelined = DecodeOptions {
             threads: 2,
             ..DecodeOptions::default()
@@ -329,7 +339,16 @@ fn decode_section(args: &Args) -> Result<(), String> {
                 black_box(decode_all(&default_bytes).ok());
             }));
             times[1].push(median_secs(1, || {
-                black_box(decode_all(&paper_bytes).ok());
+                black_box(ship.decode(&mut out, |i, f| {
+                    black_box((i, f));
+                }))
+                .ok();
+            }));
+            times[6].push(median_secs(1, || {
+                black_box(ship.decode_quantised(|i, f| {
+                    black_box((i, f));
+                }))
+                .ok();
             }));
             times[2].push(median_secs(1, || {
                 black_box(peer.decode(&mut out, |f| {
@@ -338,9 +357,12 @@ fn decode_section(args: &Args) -> Result<(), String> {
                 .ok();
             }));
             times[3].push(median_secs(1, || {
-                black_box(dynmesh::decode(&default_bytes, &pipelined).ok());
+                black_box(decode_all(&paper_bytes).ok());
             }));
             times[4].push(median_secs(1, || {
+                black_box(dynmesh::decode(&default_bytes, &pipelined).ok());
+            }));
+            times[5].push(median_secs(1, || {
                 sketch.decode(&mut out, |f| {
                     black_box(f);
                 });
@@ -350,21 +372,24 @@ fn decode_section(args: &Args) -> Result<(), String> {
             t.sort_by(f64::total_cmp);
             t[t.len() / 2]
         };
-        let [d, p, m, t2, sk] = times.each_mut().map(med);
+        let [d, s, m, p, t2, sk, sq] = times.each_mut().map(med);
         let bpvf = |bytes: usize| bytes as f64 * 8.0 / vf;
         println!(
-            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {name} | {} × {} | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
             seq.vertex_count(),
             seq.frame_count(),
             mvf(vf, d),
-            mvf(vf, p),
+            mvf(vf, s),
+            s / d,
+            mvf(vf, sq),
             mvf(vf, m),
-            m / d,
+            mvf(vf, p),
             mvf(vf, t2),
             mvf(vf, sk),
             bpvf(stats.bytes_frames),
-            bpvf(paper_stats.bytes_frames),
+            bpvf(ship.len()),
             bpvf(peer.len()),
+            bpvf(paper_stats.bytes_frames),
             bpvf(sketch.len()),
         );
     }
