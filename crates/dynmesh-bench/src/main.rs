@@ -8,11 +8,10 @@
 //!
 //! Sections (`--only NAME`, repeatable):
 //! - `decode`: in-memory decoding of the chicken (and the other per-frame shared
-//!   sequences with `--all`) with the default and the paper's settings, side by side
+//!   sequences with `--all`) with the default, fast and paper profiles, side by side
 //!   with meshoptimizer + zstd on the same quantisation grid (ship-grade, as gltfpack
-//!   codes meshes, and the earlier int32-delta configuration; `peer.rs`) and with a speed-first
-//!   sketch of a predictive decoder (`speed_first.rs`: what decoding at 50 M
-//!   vertex-frames/s would leave of the compression); medians of `--reps` runs.
+//!   codes meshes, and the earlier int32-delta configuration; `peer.rs`); medians of
+//!   `--reps` runs.
 //! - `encode`: encoding with one fixed predictor and with `auto`, and with `mvavg` and
 //!   the encoder's searches off (the fastest settings).
 //! - `scaling`: decode and encode throughput of synthetic grids from 1 thousand to 1
@@ -26,7 +25,6 @@
 
 mod memory;
 mod peer;
-mod speed_first;
 mod synthetic;
 
 use std::hint::black_box;
@@ -306,8 +304,8 @@ fn decode_section(args: &Args) -> Result<(), String> {
          `KHR_mesh_quantization` renderer uploads); int32 deltas: the earlier peer. All on \
          the default's grid; the others output `f32` frames.\n"
     );
-    println!("| sequence | V × F | dynmesh default | meshopt+zstd ship-grade | default / ship-grade | ship-grade, 16-bit output | meshopt+zstd (int32 deltas) | dynmesh paper setting | default, `decode()` on 2 threads | speed-first sketch | default bpvf | ship-grade bpvf | int32 deltas bpvf | paper setting bpvf | sketch bpvf |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| sequence | V × F | dynmesh default | dynmesh fast | meshopt+zstd ship-grade | default / ship-grade | fast / ship-grade | ship-grade, 16-bit output | meshopt+zstd (int32 deltas) | dynmesh paper setting | default, `decode()` on 2 threads | default bpvf | fast bpvf | ship-grade bpvf | int32 deltas bpvf | paper setting bpvf |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let names: &[&str] = if args.all {
         &DECODE_SEQUENCES
     } else {
@@ -326,7 +324,9 @@ fn decode_section(args: &Args) -> Result<(), String> {
         let ship = peer::MeshoptShip::encode(&seq, lo.map(f64::from), stats.step)
             .map_err(|e| format!("{name}: {e}"))?;
         let peer = peer::MeshoptZstd::encode(&seq, lo.map(f64::from), stats.step)?;
-        let sketch = speed_first::SpeedFirst::encode(&seq, stats.step);
+        let (fast_bytes, fast_stats) = Encoder::new(&EncodeOptions::fast())
+            .encode(&seq)
+            .map_err(|e| e.to_string())?;
         let mut out = Vec::new();
         // interleave the codecs run by run, so that machine load hits them alike
         let mut times: [Vec<f64>; 7] = Default::default();
@@ -363,34 +363,33 @@ fn decode_section(args: &Args) -> Result<(), String> {
                 black_box(dynmesh::decode(&default_bytes, &pipelined).ok());
             }));
             times[5].push(median_secs(1, || {
-                sketch.decode(&mut out, |f| {
-                    black_box(f);
-                });
+                black_box(decode_all(&fast_bytes).ok());
             }));
         }
         let med = |t: &mut Vec<f64>| {
             t.sort_by(f64::total_cmp);
             t[t.len() / 2]
         };
-        let [d, s, m, p, t2, sk, sq] = times.each_mut().map(med);
+        let [d, s, m, p, t2, f, sq] = times.each_mut().map(med);
         let bpvf = |bytes: usize| bytes as f64 * 8.0 / vf;
         println!(
-            "| {name} | {} × {} | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
             seq.vertex_count(),
             seq.frame_count(),
             mvf(vf, d),
+            mvf(vf, f),
             mvf(vf, s),
             s / d,
+            s / f,
             mvf(vf, sq),
             mvf(vf, m),
             mvf(vf, p),
             mvf(vf, t2),
-            mvf(vf, sk),
             bpvf(stats.bytes_frames),
+            bpvf(fast_stats.bytes_frames),
             bpvf(ship.len()),
             bpvf(peer.len()),
             bpvf(paper_stats.bytes_frames),
-            bpvf(sketch.len()),
         );
     }
     Ok(())

@@ -31,58 +31,73 @@ pub fn encode(tokens: &[u8], tables: &[Table; 3]) -> ([u32; 3], Vec<u16>) {
     (states, words)
 }
 
-/// The three lanes being decoded.
-pub struct Lanes<'a> {
-    pub states: [u32; 3],
-    words: &'a [u16],
-    next: usize,
+/// Every word read and every lane back at [`RANS_L`]: the frame was coded as read.
+pub fn check_end(
+    states: [u32; 3],
+    used: usize,
+    words: usize,
+    offset: usize,
+) -> Result<(), DecodeError> {
+    if used != words || states != [RANS_L; 3] {
+        return Err(DecodeError::Format {
+            what: format!(
+                "a grid frame's rANS lanes end in state {states:?} after {used} of {words} \
+                 words; [{RANS_L}; 3] after all of them expected"
+            ),
+            offset,
+        });
+    }
+    Ok(())
 }
 
-impl<'a> Lanes<'a> {
-    pub fn new(states: [u32; 3], words: &'a [u16]) -> Self {
-        Lanes {
-            states,
-            words,
-            next: 0,
+/// Decodes the residuals of `out.len()` positions (tokens x y z per position, lane and
+/// table by axis), each as `r << fraction_bits`, and counts every lane's tokens; the
+/// escapes' raw bits come from `raw`. Returns the lanes' final states and the words
+/// read, or `None` where the raw bits ran out.
+pub fn decode_residuals(
+    tables: &[Table; 3],
+    states: [u32; 3],
+    words: &[u16],
+    raw: &mut BitReader<'_>,
+    fraction_bits: u32,
+    out: &mut [[i32; 3]],
+    counts: &mut [[u32; 256]; 3],
+) -> Option<([u32; 3], usize)> {
+    let [mut x0, mut x1, mut x2] = states;
+    let mut next = 0usize;
+    let (t0, t1, t2) = (&tables[0], &tables[1], &tables[2]);
+    // one rANS step: the token, the state updated and renormalised without a branch
+    macro_rules! step {
+        ($x:ident, $t:ident) => {{
+            let slot = $x & (SCALE - 1);
+            let token = $t.token[slot as usize];
+            let e = $t.interval[usize::from(token)];
+            let y = (e >> 16) * ($x >> PROB_BITS) + slot - (e & 0xffff);
+            let need = y < RANS_L;
+            let w = u32::from(words.get(next).copied().unwrap_or(0));
+            $x = if need { y << 16 | w } else { y };
+            next += usize::from(need);
+            token
+        }};
+    }
+    for o in out.iter_mut() {
+        let a = step!(x0, t0);
+        let b = step!(x1, t1);
+        let c = step!(x2, t2);
+        counts[0][usize::from(a)] += 1;
+        counts[1][usize::from(b)] += 1;
+        counts[2][usize::from(c)] += 1;
+        let mut z = [u32::from(a), u32::from(b), u32::from(c)];
+        if (z[0] | z[1] | z[2]) >= DIRECT {
+            for z in &mut z {
+                if *z >= DIRECT {
+                    *z = raw.escape(*z)?;
+                }
+            }
         }
+        *o = z.map(|z| (((z >> 1) as i32) ^ -((z & 1) as i32)) << fraction_bits);
     }
-
-    /// The next token of `lane` (coded with `table`).
-    #[inline(always)]
-    pub fn token(&mut self, lane: usize, table: &Table) -> u8 {
-        let x = self.states[lane];
-        let slot = x & (SCALE - 1);
-        let token = table.token[slot as usize];
-        let e = table.interval[usize::from(token)];
-        let y = (e >> 16) * (x >> PROB_BITS) + slot - (e & 0xffff);
-        // renormalise without a branch: a word is read (0 past the end) and kept only
-        // when the state fell below RANS_L
-        let need = (y < RANS_L) as usize;
-        let w = match self.words.get(self.next) {
-            Some(&w) => w,
-            None => 0,
-        };
-        self.states[lane] = if need == 1 { y << 16 | u32::from(w) } else { y };
-        self.next += need;
-        token
-    }
-
-    /// Every word read and every lane back at [`RANS_L`]: the frame was coded as read.
-    pub fn finish(&self, offset: usize) -> Result<(), DecodeError> {
-        if self.next != self.words.len() || self.states != [RANS_L; 3] {
-            return Err(DecodeError::Format {
-                what: format!(
-                    "a grid frame's rANS lanes end in state {:?} after {} of {} words; \
-                     [{RANS_L}; 3] after all of them expected",
-                    self.states,
-                    self.next,
-                    self.words.len()
-                ),
-                offset,
-            });
-        }
-        Ok(())
-    }
+    Some(([x0, x1, x2], next))
 }
 
 /// Raw bits, least significant first, packed into bytes.
@@ -195,18 +210,19 @@ mod tests {
         ];
         let (states, words) = encode(&tokens, &tables);
         let raw = raw.finish();
-        let mut lanes = Lanes::new(states, &words);
         let mut bits = BitReader::new(&raw);
+        let mut out = vec![[0i32; 3]; values.len() / 3];
+        let mut c = [[0u32; 256]; 3];
+        let (ends, used) =
+            decode_residuals(&tables, states, &words, &mut bits, 0, &mut out, &mut c).unwrap();
         for (j, &z) in values.iter().enumerate() {
-            let t = u32::from(lanes.token(j % 3, &tables[j % 3]));
-            let back = if t < DIRECT {
-                t
-            } else {
-                bits.escape(t).unwrap()
-            };
-            assert_eq!(back, z, "value {j}");
+            let r = out[j / 3][j % 3];
+            assert_eq!(((r << 1) ^ (r >> 31)) as u32, z, "value {j}");
         }
-        lanes.finish(0).unwrap();
+        for a in 0..3 {
+            assert_eq!(&c[a][..TOKENS], &counts[a][..], "lane {a}");
+        }
+        check_end(ends, used, words.len(), 0).unwrap();
         bits.finish(0).unwrap();
     }
 }

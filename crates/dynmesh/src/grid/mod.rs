@@ -19,7 +19,7 @@ use std::collections::VecDeque;
 use crate::error::DecodeError;
 use crate::format::bytes::{ByteReader, ByteWriter};
 use crate::traversal::Traversal;
-use lanes::{BitReader, BitWriter, Lanes};
+use lanes::{BitReader, BitWriter};
 use tables::{tokenise, Counts, Table, DIRECT, TOKENS};
 
 /// Positions are kept in units of `step / 2^FRACTION_BITS` (spec 2): predictions keep
@@ -112,11 +112,6 @@ fn mean(d: i32, inverse: i64) -> i32 {
 }
 
 #[inline(always)]
-fn unzigzag(z: u32) -> i32 {
-    ((z >> 1) as i32) ^ -((z & 1) as i32)
-}
-
-#[inline(always)]
 fn zigzag(r: i32) -> u32 {
     ((r << 1) ^ (r >> 31)) as u32
 }
@@ -180,6 +175,8 @@ pub struct SegmentState {
     /// frames do not allocate.
     motion: Vec<P>,
     scratch: Vec<P>,
+    /// The decoder's tables, rebuilt in place frame after frame.
+    tables: Option<Box<[Table; 3]>>,
 }
 
 impl SegmentState {
@@ -192,6 +189,7 @@ impl SegmentState {
             spare: Vec::new(),
             motion: Vec::new(),
             scratch: Vec::new(),
+            tables: None,
         }
     }
 
@@ -311,15 +309,15 @@ pub fn decode_frame(
         MODE_SECOND_ORDER => 2,
         _ => 0,
     };
-    let tables = if mode_byte & MODE_TABLES != 0 {
+    let freq = if mode_byte & MODE_TABLES != 0 {
         [
-            Table::read(&mut r)?,
-            Table::read(&mut r)?,
-            Table::read(&mut r)?,
+            Table::read_freq(&mut r)?,
+            Table::read_freq(&mut r)?,
+            Table::read_freq(&mut r)?,
         ]
     } else {
         match &state.counts {
-            Some(c) => derived_tables(c),
+            Some(c) => [0, 1, 2].map(|a| Table::derived_freq(&c[a])),
             None => {
                 return Err(bad(
                     "the first frame of a segment must send its tables".into(),
@@ -328,6 +326,14 @@ pub fn decode_frame(
             }
         }
     };
+    // (rebuilt in place: a frame allocates no table)
+    let mut tables = state
+        .tables
+        .take()
+        .unwrap_or_else(|| Box::new([Table::empty(), Table::empty(), Table::empty()]));
+    for (t, f) in tables.iter_mut().zip(freq) {
+        t.set(f);
+    }
     let states = [r.u32()?, r.u32()?, r.u32()?];
     let word_count = r.varint()?;
     let words_at = r.offset();
@@ -344,48 +350,42 @@ pub fn decode_frame(
         .collect();
     let raw_at = r.offset();
     let mut raw = BitReader::new(r.rest());
-    let mut lanes = Lanes::new(states, &words);
     // counts indexed by any u8, so that the hot loop needs no bounds check
     let mut counts = [[0u32; 256]; 3];
     let mut cur = state.buffer(n);
     let mut scratch = std::mem::take(&mut state.scratch);
     let mut motion = std::mem::take(&mut state.motion);
     motion.resize(n, [0; 3]);
-    let truncated = DecodeError::Truncated {
+    // the entropy stage: every residual into `cur`, then reconstruction in place
+    let (ends, used) = lanes::decode_residuals(
+        &tables,
+        states,
+        &words,
+        &mut raw,
+        FRACTION_BITS,
+        &mut cur,
+        &mut counts,
+    )
+    .ok_or(DecodeError::Truncated {
         what: "a grid frame's raw bits",
         offset: raw_at,
-    };
+    })?;
+    lanes::check_end(ends, used, words.len(), words_at)?;
+    raw.finish(raw_at)?;
     {
         let base = state.base(mode, distance, &mut scratch);
-        for i in 0..n {
-            let t = [
-                lanes.token(0, &tables[0]),
-                lanes.token(1, &tables[1]),
-                lanes.token(2, &tables[2]),
-            ];
-            counts[0][usize::from(t[0])] += 1;
-            counts[1][usize::from(t[1])] += 1;
-            counts[2][usize::from(t[2])] += 1;
-            let mut z = t.map(u32::from);
-            if (z[0] | z[1] | z[2]) >= DIRECT {
-                for z in &mut z {
-                    if *z >= DIRECT {
-                        *z = raw.escape(*z).ok_or_else(|| truncated.clone())?;
-                    }
-                }
+        if mode == MODE_SPATIAL {
+            for i in 0..n {
+                cur[i] = add(predict_spatial(s, i, &cur), cur[i]);
             }
-            let d = z.map(|z| unzigzag(z) << FRACTION_BITS);
-            if mode == MODE_SPATIAL {
-                cur[i] = add(predict_spatial(s, i, &cur), d);
-            } else {
-                let p = predict_temporal(s, i, base, &motion);
-                cur[i] = add(p, d);
-                motion[i] = sub(cur[i], base[i]);
+        } else {
+            for i in 0..n {
+                let q = add(predict_temporal(s, i, base, &motion), cur[i]);
+                cur[i] = q;
+                motion[i] = sub(q, base[i]);
             }
         }
     }
-    lanes.finish(words_at)?;
-    raw.finish(raw_at)?;
     let o = origin.map(f64::from);
     let step = step / f64::from(1u32 << FRACTION_BITS);
     for (q, &v) in cur.iter().zip(&s.order) {
@@ -400,6 +400,7 @@ pub fn decode_frame(
     }
     state.scratch = scratch;
     state.motion = motion;
+    state.tables = Some(tables);
     state.keep(cur, c);
     Ok(if mode == MODE_SPATIAL { 0 } else { distance })
 }

@@ -42,19 +42,32 @@ pub struct Table {
 impl Table {
     /// The table of frequencies `freq` (summing to [`SCALE`]).
     fn from_freq(freq: [u32; TOKENS]) -> Table {
-        let mut interval = Box::new([0u32; 256]);
-        let mut token = Box::new([0u8; SCALE as usize]);
+        let mut t = Table {
+            freq,
+            interval: Box::new([0u32; 256]),
+            token: Box::new([0u8; SCALE as usize]),
+        };
+        t.set(freq);
+        t
+    }
+
+    /// Makes this the table of `freq` (summing to [`SCALE`]) in place: every slot is
+    /// rewritten, so nothing needs clearing first.
+    pub fn set(&mut self, freq: [u32; TOKENS]) {
+        self.freq = freq;
         let mut cum = 0u32;
         for (s, &f) in freq.iter().enumerate() {
-            interval[s] = f << 16 | cum;
-            token[cum as usize..(cum + f) as usize].fill(s as u8);
+            self.interval[s] = f << 16 | cum;
+            self.token[cum as usize..(cum + f) as usize].fill(s as u8);
             cum += f;
         }
-        Table {
-            freq,
-            interval,
-            token,
-        }
+    }
+
+    /// A table to [`Table::set`] later.
+    pub fn empty() -> Table {
+        let mut freq = [0u32; TOKENS];
+        freq[0] = SCALE;
+        Table::from_freq(freq)
     }
 
     /// The table a frame derives from the previous frame's `counts` (spec 4.1): every
@@ -62,6 +75,11 @@ impl Table {
     /// 1` over the tokens, and the most frequent token (the first of equals) takes
     /// what is left.
     pub fn derived(counts: &[u32; TOKENS]) -> Table {
+        Table::from_freq(Table::derived_freq(counts))
+    }
+
+    /// The frequencies of [`Table::derived`].
+    pub fn derived_freq(counts: &[u32; TOKENS]) -> [u32; TOKENS] {
         let total: u64 = counts.iter().map(|&c| u64::from(c) + 1).sum();
         let spare = u64::from(SCALE) - TOKENS as u64;
         let mut freq = [0u32; TOKENS];
@@ -70,7 +88,7 @@ impl Table {
         }
         let most = first_max(counts);
         freq[most] += SCALE - freq.iter().sum::<u32>();
-        Table::from_freq(freq)
+        freq
     }
 
     /// The encoder's own table for `counts` (sent in the frame): every counted token
@@ -120,7 +138,13 @@ impl Table {
     }
 
     /// Reads a table [`Table::write`] wrote.
+    #[cfg(test)]
     pub fn read(r: &mut ByteReader<'_>) -> Result<Table, DecodeError> {
+        Table::read_freq(r).map(Table::from_freq)
+    }
+
+    /// The frequencies of a table [`Table::write`] wrote.
+    pub fn read_freq(r: &mut ByteReader<'_>) -> Result<[u32; TOKENS], DecodeError> {
         let at = r.offset();
         let n = r.varint()?;
         if n == 0 || n > TOKENS as u64 {
@@ -142,7 +166,7 @@ impl Table {
                 offset: at,
             });
         }
-        Ok(Table::from_freq(freq))
+        Ok(freq)
     }
 }
 
