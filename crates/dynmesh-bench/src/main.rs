@@ -20,6 +20,9 @@
 //! - `memory`: peak resident memory of the streaming decoder fed from a file, in a child
 //!   process, on the chicken and on the largest shared sequence.
 //!
+//! `--cpu-time` times the decode table's one-thread columns on the thread's CPU clock
+//! (Unix), which other work on a shared machine disturbs far less than the wall clock.
+//!
 //! `dynmesh-bench --decode FILE.dmc` decodes one file nine times and prints the median.
 //!
 //! Throughput is in vertex-frames per second (vertices × frames / seconds), one thread.
@@ -40,6 +43,8 @@ use dynmesh::{
 struct Args {
     data: PathBuf,
     reps: usize,
+    /// One-thread timings of the decode table on the thread's CPU clock.
+    cpu_time: bool,
     only: Vec<String>,
     all: bool,
     max_vertices: usize,
@@ -51,6 +56,7 @@ fn parse_args() -> Result<Args, String> {
     let mut a = Args {
         data: PathBuf::from("../shared/datasets"),
         reps: 7,
+        cpu_time: false,
         only: Vec::new(),
         all: false,
         max_vertices: 1 << 20,
@@ -76,6 +82,7 @@ fn parse_args() -> Result<Args, String> {
                 a.only.push(s);
             }
             "--all" => a.all = true,
+            "--cpu-time" => a.cpu_time = true,
             "--max-vertices" => {
                 a.max_vertices = value("--max-vertices")?
                     .parse()
@@ -112,7 +119,7 @@ fn parse_args() -> Result<Args, String> {
             }
             "-h" | "--help" => {
                 println!(
-                    "dynmesh-bench [--data DIR] [--reps N] [--only {}]... [--all] [--max-vertices N]",
+                    "dynmesh-bench [--data DIR] [--reps N] [--only {}]... [--all] [--cpu-time] [--max-vertices N]",
                     SECTIONS.join("|")
                 );
                 std::process::exit(0);
@@ -254,6 +261,31 @@ pub fn median_secs(reps: usize, mut f: impl FnMut()) -> f64 {
     t[t.len() / 2]
 }
 
+/// Seconds of one call of `f`: on the calling thread's CPU clock when `cpu` (time the
+/// thread spent running, not waiting for a core other work holds; Unix only, wall
+/// clock elsewhere), else on the wall clock.
+fn secs(cpu: bool, f: impl FnOnce()) -> f64 {
+    #[cfg(unix)]
+    if cpu {
+        let clock = || {
+            let mut ts = libc::timespec {
+                tv_sec: 0,
+                tv_nsec: 0,
+            };
+            // SAFETY: `ts` is a valid timespec to write; the clock id is a constant.
+            unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+            ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+        };
+        let s = clock();
+        f();
+        return clock() - s;
+    }
+    let _ = cpu;
+    let s = Instant::now();
+    f();
+    s.elapsed().as_secs_f64()
+}
+
 /// Reads a shared sequence: `DIR/NAME` (a PC2 with its mesh, a glTF file or a frame
 /// directory), or its frames in `DIR/NAME/original/`.
 pub fn load(data: &Path, name: &str) -> Result<Sequence, String> {
@@ -298,7 +330,14 @@ const DECODE_SEQUENCES: [&str; 6] = [
 ];
 
 fn decode_section(args: &Args) -> Result<(), String> {
-    println!("\n## decode (M vertex-frames/s; bytes of the frames, connectivity excluded)\n");
+    println!(
+        "\n## decode (M vertex-frames/s{}; bytes of the frames, connectivity excluded)\n",
+        if args.cpu_time {
+            ", one thread's CPU time except the 2-thread column"
+        } else {
+            ""
+        }
+    );
     println!(
         "meshopt+zstd ship-grade: vertex-cache and fetch order, 16-bit positions in 8 bytes, \
          16-bit frame deltas, vertex codec v1, zstd -19 (index buffer decoded too); \
@@ -335,34 +374,35 @@ fn decode_section(args: &Args) -> Result<(), String> {
             ..DecodeOptions::default()
         };
         for _ in 0..args.reps {
-            times[0].push(median_secs(1, || {
+            times[0].push(secs(args.cpu_time, || {
                 black_box(decode_all(&default_bytes).ok());
             }));
-            times[1].push(median_secs(1, || {
+            times[1].push(secs(args.cpu_time, || {
                 black_box(ship.decode(&mut out, |i, f| {
                     black_box((i, f));
                 }))
                 .ok();
             }));
-            times[6].push(median_secs(1, || {
+            times[6].push(secs(args.cpu_time, || {
                 black_box(ship.decode_quantised(|i, f| {
                     black_box((i, f));
                 }))
                 .ok();
             }));
-            times[2].push(median_secs(1, || {
+            times[2].push(secs(args.cpu_time, || {
                 black_box(peer.decode(&mut out, |f| {
                     black_box(f);
                 }))
                 .ok();
             }));
-            times[3].push(median_secs(1, || {
+            times[3].push(secs(args.cpu_time, || {
                 black_box(decode_all(&paper_bytes).ok());
             }));
+            // two threads: on the wall clock whatever the option
             times[4].push(median_secs(1, || {
                 black_box(dynmesh::decode(&default_bytes, &pipelined).ok());
             }));
-            times[5].push(median_secs(1, || {
+            times[5].push(secs(args.cpu_time, || {
                 sketch.decode(&mut out, |f| {
                     black_box(f);
                 });
