@@ -3,7 +3,9 @@
 
 Run through `bash bench/peers.sh` (it makes the virtual environment `.venv-bench/`,
 installs `bench/requirements.txt` from PyPI and builds dynmesh in release). Not part of
-the test suite.
+the test suite. `--render-only` writes the report again from the .json beside it,
+measuring nothing. The report's decode-speed section comes from `dynmesh-bench --only
+decode --all` and is kept as it stands when the report is written again.
 
 Codecs (all measured on the decoded positions, in numpy, with the same KG error):
 - dynmesh: the release CLI, `encode --bits B` (the default: frame 0 by multi-parallelogram, then
@@ -12,10 +14,18 @@ Codecs (all measured on the decoded positions, in numpy, with the same KG error)
 - draco: DracoPy, every frame a static mesh (compression level 7, draco_encoder's
   default), positions quantised over the whole sequence's bounding cube (the same grid
   for every frame); connectivity counted once (see CONNECTIVITY below).
-- meshopt+zstd: positions on dynmesh's grid (step = bbox diagonal / 2^B, origin = bbox
-  min) as int32, frame deltas (frame f - frame f-1, frame 0 as is), each frame through
-  meshoptimizer's vertex codec, the concatenation through zstd -19; the index buffer
-  through meshopt's index codec + zstd -19, once.
+- meshopt+zstd (ship-grade, what gltfpack does): triangles in meshopt's vertex-cache order
+  (optimizeVertexCache), then vertices in its fetch order (optimizeVertexFetchRemap; the
+  vertices no triangle uses follow, so that every vertex is coded), applied to every
+  frame and to the index buffer; positions on dynmesh's grid (step = bbox diagonal /
+  2^B, origin = bbox min) as 16-bit integers in a stride of 8 bytes (x, y, z, 0, as
+  KHR_mesh_quantization stores them), frame deltas (frame f - frame f-1, frame 0 as is)
+  wrapped to 16 bits, each frame through meshoptimizer's vertex codec version 1 (level
+  2, the default), the concatenation through zstd -19; the index buffer through meshopt's
+  index codec + zstd -19, once. Only grids of at most 16 bits.
+- meshopt+zstd (int32 deltas), the earlier peer: the same grid and frame deltas as int32
+  (12 bytes a vertex) in the input's vertex order, vertex codec version 0 (this
+  package's default); the input's index buffer through the index codec + zstd -19, once.
 - zstd-19 / xz-9: the same int32 frame deltas, frame-major, xyz interleaved, through
   zstd level 19 and xz preset 9; the int32 triangle list through the same, once.
 
@@ -41,6 +51,7 @@ import lzma
 import math
 import os
 import platform
+import re
 import statistics
 import struct
 import subprocess
@@ -250,31 +261,90 @@ def draco_connectivity_bytes(seq, tris):
 ZSTD_LEVEL = 19
 
 
-def meshopt_encode(seq, tris, bits):
-    d, lo, step = to_deltas(seq, bits)
+def meshopt_frames(frames, vertex_size, version):
+    """Each frame through meshopt's vertex codec, the concatenation through zstd."""
+    mo.encode_vertex_version(version)
     parts = []
-    for f in d:
-        b = mo.encode_vertex_buffer(np.ascontiguousarray(f), f.shape[0], 12)
+    for f in frames:
+        b = mo.encode_vertex_buffer(np.ascontiguousarray(f), f.shape[0], vertex_size)
         parts.append(struct.pack("<I", len(b)) + b)
-    z = zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(b"".join(parts))
-    return z, (lo, step, d.shape)
+    return zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(b"".join(parts))
 
 
-def meshopt_decode(z, meta):
-    lo, step, shape = meta
+def meshopt_unframes(z, frames, v, vertex_size, dtype):
     raw = zstandard.ZstdDecompressor().decompress(z)
-    frames, v, _ = shape
-    d = np.empty(shape, dtype=np.int32)
+    n_comp = vertex_size // np.dtype(dtype).itemsize
+    d = np.empty((frames, v, n_comp), dtype=dtype)
     off = 0
     for f in range(frames):
         (n,) = struct.unpack_from("<I", raw, off)
         off += 4
         # decode as the default float32 and reinterpret: decode_vertex_buffer(...,
-        # dtype=np.int32) corrupts the heap in meshoptimizer 0.2.30a0
-        out = mo.decode_vertex_buffer(v, 12, raw[off : off + n])
-        d[f] = np.ascontiguousarray(out).view(np.int32).reshape(v, 3)
+        # dtype=...) allocates one element a vertex, not vertex_size bytes, and so
+        # corrupts the heap (meshoptimizer 0.2.30a0)
+        out = mo.decode_vertex_buffer(v, vertex_size, raw[off : off + n])
+        d[f] = np.ascontiguousarray(out).view(dtype).reshape(v, n_comp)
         off += n
-    return from_deltas(d, lo, step)
+    return d
+
+
+def meshopt_encode(seq, tris, bits):
+    d, lo, step = to_deltas(seq, bits)
+    return meshopt_frames(d, 12, 0), (lo, step, d.shape)
+
+
+def meshopt_decode(z, meta):
+    lo, step, shape = meta
+    frames, v, _ = shape
+    return from_deltas(meshopt_unframes(z, frames, v, 12, np.int32), lo, step)
+
+
+def ship_order(tris, v):
+    """meshopt's vertex-cache order of the triangles, then its vertex-fetch order:
+    (remap with remap[old] = new, the index buffer renumbered)."""
+    idx = np.ascontiguousarray(tris.ravel(), dtype=np.uint32)
+    opt = np.empty_like(idx)
+    mo.optimize_vertex_cache(opt, idx, idx.size, v)
+    remap = np.full(v, 0xFFFFFFFF, dtype=np.uint32)
+    used = mo.optimize_vertex_fetch_remap(remap, opt, opt.size, v)
+    unused = remap == 0xFFFFFFFF
+    remap[unused] = np.arange(used, used + int(unused.sum()), dtype=np.uint32)
+    return remap.astype(np.int64), remap[opt].astype(np.uint32)
+
+
+def rotated_to_min(indices):
+    """The triangles, each rotated to start at its smallest index (meshopt's index codec
+    keeps the triangles' order and winding, not their first corner)."""
+    t = indices.reshape(-1, 3)
+    first = t.argmin(axis=1)
+    rows = np.arange(len(t))[:, None]
+    return t[rows, (first[:, None] + np.arange(3)) % 3]
+
+
+def meshopt_ship_encode(seq, tris, bits):
+    frames, v, _ = seq.shape
+    lo, step = grid(seq, bits)
+    q = np.floor((seq.astype(np.float64) - lo) / step + 0.5).astype(np.int64)
+    if q.min() < 0 or q.max() > 0xFFFF:
+        raise ValueError(f"{bits} bits: grid coordinates outside 16 bits")
+    remap, indices = ship_order(tris, v)
+    p = np.zeros((frames, v, 4), dtype=np.uint16)
+    p[:, remap, :3] = q
+    d = p.copy()
+    d[1:] -= p[:-1]  # wraps modulo 2^16
+    ib = mo.encode_index_buffer(indices, indices.size, v)
+    zi = zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(ib)
+    return meshopt_frames(d, 8, 1), zi, (lo, step, frames, v, remap, indices.size)
+
+
+def meshopt_ship_decode(z, zi, meta):
+    """The frames in the input's vertex order (un-permuted for the error measure) and
+    the decoded index buffer."""
+    lo, step, frames, v, remap, n_idx = meta
+    ib = zstandard.ZstdDecompressor().decompress(zi)
+    indices = mo.decode_index_buffer(n_idx, 4, ib)
+    p = np.cumsum(meshopt_unframes(z, frames, v, 8, np.uint16), axis=0, dtype=np.uint16)
+    return (lo + p[:, remap, :3] * step).astype(np.float32), indices
 
 
 def meshopt_connectivity_bytes(tris, v):
@@ -383,8 +453,14 @@ def bench_sequence(name, rel, args, tmp):
         total = sum(len(x) for x in bufs) - (frames - 1) * c_draco
         add("draco", b, total, c_draco, dec, {"unmatched": bad})
     for b in window:
+        if b <= 16:
+            z, zi, meta = meshopt_ship_encode(seq, tris, b)
+            dec, indices = meshopt_ship_decode(z, zi, meta)
+            if not np.array_equal(rotated_to_min(indices), rotated_to_min(ship_order(tris, v)[1])):
+                raise RuntimeError(f"{name}: meshopt's index codec did not round-trip")
+            add(SHIP, b, len(z) + len(zi), len(zi), dec)
         z, meta = meshopt_encode(seq, tris, b)
-        add("meshopt+zstd", b, len(z) + c_meshopt, c_meshopt, meshopt_decode(z, meta))
+        add(INT32, b, len(z) + c_meshopt, c_meshopt, meshopt_decode(z, meta))
         for which, c in (("zstd", c_zstd), ("xz", c_xz)):
             z, meta = generic_encode(seq, b, which)
             add(f"{which}-{'19' if which == 'zstd' else '9'}", b, len(z) + c, c, generic_decode(z, meta, which))
@@ -397,9 +473,12 @@ def bench_sequence(name, rel, args, tmp):
     bufs, e = timed(lambda: draco_encode(seq, tris, REF_BITS), runs)
     _, d = timed(lambda: draco_decode(bufs), runs)
     tput["draco"] = (vf / e, vf / d)
+    (z, zi, meta), e = timed(lambda: meshopt_ship_encode(seq, tris, REF_BITS), runs)
+    _, d = timed(lambda: meshopt_ship_decode(z, zi, meta), runs)
+    tput[SHIP] = (vf / e, vf / d)
     (z, meta), e = timed(lambda: meshopt_encode(seq, tris, REF_BITS), runs)
     _, d = timed(lambda: meshopt_decode(z, meta), runs)
-    tput["meshopt+zstd"] = (vf / e, vf / d)
+    tput[INT32] = (vf / e, vf / d)
     for which, label in (("zstd", "zstd-19"), ("xz", "xz-9")):
         (z, meta), e = timed(lambda: generic_encode(seq, REF_BITS, which), runs)
         _, d = timed(lambda: generic_decode(z, meta, which), runs)
@@ -409,14 +488,42 @@ def bench_sequence(name, rel, args, tmp):
 
 # ---- report ---------------------------------------------------------------------------
 
-CODECS = ["dynmesh", "draco", "meshopt+zstd", "zstd-19", "xz-9"]
+SHIP = "meshopt+zstd"
+INT32 = "meshopt+zstd (int32 deltas)"
+CODECS = ["dynmesh", "draco", SHIP, INT32, "zstd-19", "xz-9"]
 
 
 def fmt(x, p=2):
     return "n/a" if x is None else f"{x:.{p}f}"
 
 
-def report(results, args, seconds):
+def interpolated(res, key):
+    """codec -> its bpvf (`key`) at each target KG, None where not bracketed."""
+    table = {}
+    for c in CODECS:
+        pts = [(r["kg"], r[key]) for r in res["rows"] if r["codec"] == c]
+        table[c] = [interpolate(pts, t) for t in TARGETS]
+    return table
+
+
+# The decode-speed section of the report comes from `dynmesh-bench --only decode` (Rust),
+# not from this script: it is kept, as it stands between these markers, when the report
+# is written again.
+DECODE_BEGIN = "<!-- decode speed: from dynmesh-bench, kept by bench/peers.py -->"
+DECODE_END = "<!-- end of decode speed -->"
+
+
+def kept_decode_section(out):
+    text = out.read_text() if out.exists() else ""
+    if DECODE_BEGIN in text and DECODE_END in text:
+        return text[text.index(DECODE_BEGIN) : text.index(DECODE_END) + len(DECODE_END)] + "\n"
+    return (
+        f"{DECODE_BEGIN}\n(Decode speed against ship-grade meshopt+zstd: run "
+        f"`cargo run --release -p dynmesh-bench -- --only decode --all` and put its table here.)\n{DECODE_END}\n"
+    )
+
+
+def report(results, args, seconds, decode_section):
     lines = []
     cpu = "unknown"
     try:
@@ -426,6 +533,22 @@ def report(results, args, seconds):
     except OSError:
         pass
     lines.append("# dynmesh against the codecs users pick today\n")
+    lines.append("## What holds now\n")
+    lines.append(
+        "dynmesh's size over ship-grade meshopt+zstd's at equal KG (total bpvf, connectivity "
+        "included; below 1: dynmesh is smaller; n/a: 16-bit positions do not reach that KG):\n"
+    )
+    lines.append("| sequence | " + " | ".join(f"KG {t}" for t in TARGETS) + " |")
+    lines.append("|" + "---|" * (1 + len(TARGETS)))
+    for res in results:
+        table = interpolated(res, "bpvf")
+        cells = [
+            None if d is None or m is None else d / m for d, m in zip(table["dynmesh"], table[SHIP])
+        ]
+        lines.append(f"| {res['name']} | " + " | ".join(fmt(x) for x in cells) + " |")
+    lines.append("")
+    lines.append(decode_section)
+    lines.append("\n## How it was measured\n")
     lines.append(
         f"Machine: {os.cpu_count()} cores ({cpu}), shared with other work while this ran; "
         f"Python {platform.python_version()}, DracoPy {pkg_version('DracoPy')}, "
@@ -440,7 +563,11 @@ def report(results, args, seconds):
         "bracket it; n/a when no measured pair brackets it. Connectivity is counted once per "
         "sequence for every codec (see `bench/peers.py`, CONNECTIVITY). dynmesh is the default "
         "encoder (frame 0 by multi-parallelogram, then auto over mvavg, mvavg2 and mvrot-fast per "
-        "frame). Ratio = dynmesh / best peer "
+        "frame). meshopt+zstd is ship-grade, as gltfpack codes meshes: vertex-cache and vertex-fetch "
+        "order, 16-bit positions in a stride of 8 bytes, frame deltas wrapped to 16 bits, "
+        "meshopt's vertex codec version 1, zstd -19, the index buffer by meshopt's index codec + "
+        "zstd -19; meshopt+zstd (int32 deltas) is the earlier configuration (input order, int32 "
+        "deltas, vertex codec version 0). Ratio = dynmesh / best peer "
         "at that KG (below 1: dynmesh is smaller).\n"
     )
     for kind, key in (("total", "bpvf"), ("geometry only", "bpvf_geometry")):
@@ -450,10 +577,7 @@ def report(results, args, seconds):
         lines.append("|" + "---|" * (2 + len(TARGETS)))
         for res in results:
             best = {}
-            table = {}
-            for c in CODECS:
-                pts = [(r["kg"], r[key]) for r in res["rows"] if r["codec"] == c]
-                table[c] = [interpolate(pts, t) for t in TARGETS]
+            table = interpolated(res, key)
             for i, _ in enumerate(TARGETS):
                 peers = [table[c][i] for c in CODECS[1:] if table[c][i] is not None]
                 best[i] = min(peers) if peers else None
@@ -469,7 +593,11 @@ def report(results, args, seconds):
     lines.append(
         "dynmesh: in-memory encode / decode timed inside `dynmesh eval` (Rust, one thread). "
         "Peers: timed in this Python process around the library calls, including the grid "
-        "quantisation and frame deltas (numpy) and, for Draco, one call per frame. Draco runs "
+        "quantisation and frame deltas (numpy), the vertex reordering (ship-grade meshopt: "
+        "its encode includes the two optimisers, its decode the index buffer and the inverse "
+        "permutation) and, for Draco, one call per frame. Each codec is timed in turn, not "
+        "interleaved, so machine load hits them unevenly: for decode speed, the Rust table "
+        "above (codecs interleaved, no Python) is the one to use. Draco runs "
         "at 12 quantisation bits over the bounding cube, the others at dynmesh's 12-bit step.\n"
     )
     lines.append("| sequence | vertex-frames | " + " | ".join(f"{c} enc / dec" for c in CODECS) + " |")
@@ -505,7 +633,23 @@ def main():
     p.add_argument("--min-bits", type=int, default=6)
     p.add_argument("--max-bits", type=int, default=20)
     p.add_argument("--out", default=str(ROOT / "docs" / "results" / "peers.md"))
+    p.add_argument(
+        "--render-only",
+        action="store_true",
+        help="measure nothing: write the report again from the .json beside --out",
+    )
     args = p.parse_args()
+    out = Path(args.out)
+    if args.render_only:
+        previous = out.read_text() if out.exists() else ""
+        minutes = re.search(r"Whole run: ([0-9.]+) minutes", previous)
+        command = re.search(r"Command: `([^`]*)`", previous)
+        args.command_line = command.group(1) if command else "bash bench/peers.sh"
+        results = json.loads(out.with_suffix(".json").read_text())
+        seconds = 60 * float(minutes.group(1)) if minutes else float("nan")
+        out.write_text(report(results, args, seconds, kept_decode_section(out)))
+        log(f"wrote {out} from {out.with_suffix('.json')}")
+        return
     args.command_line = "bash bench/peers.sh" + "".join(f" {a}" for a in sys.argv[1:])
     wanted = args.sequences.split(",")
     start = time.perf_counter()
@@ -518,8 +662,7 @@ def main():
                     continue
                 results.append(bench_sequence(name, rel, args, tmp))
     seconds = time.perf_counter() - start
-    out = Path(args.out)
-    out.write_text(report(results, args, seconds))
+    out.write_text(report(results, args, seconds, kept_decode_section(out)))
     with open(out.with_suffix(".json"), "w") as f:
         json.dump(
             [{k: v for k, v in r.items()} for r in results],
