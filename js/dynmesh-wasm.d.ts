@@ -40,6 +40,8 @@ export interface SeekDecoder {
   faces(): Faces;
   seek(frame: number): void;
   decodeFrame(i: number, target?: Float32Array): Float32Array;
+  /** The frame after the last one decoded or sought; undefined at the (checked) end. */
+  next(target?: Float32Array): Float32Array | undefined;
   free(): void;
 }
 
@@ -55,4 +57,4 @@ export interface Dynmesh {
 }
 
 /** Instantiates the WebAssembly module from its bytes. */
-export function load(wasmBytes: BufferSource): Promise<Dynmesh>;
+export function load(wasmBytes: BufferSource | WebAssembly.Module): Promise<Dynmesh>;

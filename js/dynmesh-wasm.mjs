@@ -13,9 +13,10 @@ const FRAME = 1;
 const NEED_DATA = 0;
 const END = 2;
 
-/** Instantiates the module from its bytes (a BufferSource). */
+/** Instantiates the module from its bytes (a BufferSource) or a compiled WebAssembly.Module. */
 export async function load(wasmBytes) {
-  const { instance } = await WebAssembly.instantiate(wasmBytes, {});
+  const made = await WebAssembly.instantiate(wasmBytes, {});
+  const instance = made instanceof WebAssembly.Instance ? made : made.instance;
   const x = instance.exports;
   const mem = () => x.memory.buffer;
   const text = (ptr, len) => new TextDecoder().decode(new Uint8Array(mem(), ptr, len));
@@ -126,6 +127,15 @@ export async function load(wasmBytes) {
     decodeFrame(i, target = new Float32Array(this.frameLength)) {
       this.seek(i);
       if (x.dm_decoder_next(this.h, this.out) !== FRAME) throw errorOf(x.dm_decoder_error, this.h);
+      target.set(new Float32Array(mem(), this.out, this.frameLength));
+      return target;
+    }
+    /** Decodes the frame after the last one decoded (or sought) into `target`; undefined at
+     * the end of the stream, which it checks is complete. */
+    next(target = new Float32Array(this.frameLength)) {
+      const r = x.dm_decoder_next(this.h, this.out);
+      if (r === END) return undefined;
+      if (r !== FRAME) throw errorOf(x.dm_decoder_error, this.h);
       target.set(new Float32Array(mem(), this.out, this.frameLength));
       return target;
     }
