@@ -16,7 +16,9 @@ async function wasmBytes(wasm) {
   if (ArrayBuffer.isView(wasm)) return wasm.buffer.slice(wasm.byteOffset, wasm.byteOffset + wasm.byteLength);
   const url = wasm instanceof URL ? wasm : new URL(String(wasm), globalThis.location?.href);
   if (url.protocol === 'file:' && typeof process !== 'undefined') {
-    const { readFile } = await import('node:fs/promises');
+    // (a name in a variable: bundlers for the browser leave the import alone)
+    const fs = 'node:fs/promises';
+    const { readFile } = await import(fs);
     const b = await readFile(url);
     return b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength);
   }
