@@ -23,5 +23,8 @@ command -v node >/dev/null || { echo "node not found: install Node.js 20 or late
 rustup target list --installed | grep -qx wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
 cargo build -p dynmesh-wasm --target wasm32-unknown-unknown --profile wasm --locked
 node --test js/test/
+stage "Chromium (scripts/setup-browser.sh, node --test tests/browser/)"
+bash scripts/setup-browser.sh
+node --test tests/browser/
 stage "Python package (scripts/test-python.sh)"
 bash scripts/test-python.sh
