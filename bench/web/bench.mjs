@@ -1,8 +1,8 @@
 // The bench page: decodes the same frames with dynmesh's wasm decoder (js/dynmesh-wasm.mjs,
 // SeekDecoder.decodeFrame in order, as a player calls it) and with meshoptimizer's own
-// JavaScript decoder plus fzstd (shipgrade.mjs), codec after codec in every round, and
-// gives the seconds of each whole decode. Both start from the file's bytes in memory and
-// end with every frame as float32 positions.
+// JavaScript decoder plus fzstd (shipgrade.mjs), and runs fzstd alone, one after the other in
+// every round; gives the seconds of each whole decode. Both decoders start from the file's
+// bytes in memory and end with every frame as float32 positions.
 import { load } from '../../js/dynmesh-wasm.mjs';
 import { MeshoptDecoder } from './node_modules/meshoptimizer/meshopt_decoder.mjs';
 import { decompress } from './node_modules/fzstd/esm/index.mjs';
@@ -33,28 +33,30 @@ window.bench = {
     const dmcBytes = await bytesOf(dmc);
     const frameBytes = await bytesOf(frames);
     const target = new Float32Array(meta.vertexCount * 3);
-    const times = { dynmesh: [], meshopt: [] };
+    const times = { dynmesh: [], meshopt: [], zstd: [] };
     const check = {};
     const once = {
       dynmesh: () => decodeDynmesh(dmcBytes, target),
       meshopt: () => decodeShipGrade(frameBytes, meta, codecs, target, () => {}),
+      // the zstd part of meshopt's decode alone (a player would pay it once, on loading)
+      zstd: () => decompress(frameBytes, new Uint8Array(meta.rawLength)),
     };
     const start = performance.now();
     let warm = 0;
     while (warm < 3 || performance.now() - start < warmup * 1000) {
-      for (const name of ['dynmesh', 'meshopt']) once[name]();
+      for (const name of Object.keys(once)) once[name]();
       warm++;
       log.textContent = `${dmc}: warming up, ${warm}`;
       await new Promise((ok) => setTimeout(ok, 0));
     }
     for (let r = 0; r < reps; r++) {
-      for (const name of ['dynmesh', 'meshopt']) {
+      for (const name of Object.keys(once)) {
         target.fill(0);
         const t0 = performance.now();
         once[name]();
         const t = (performance.now() - t0) / 1000;
         times[name].push(t);
-        check[name] = checksum(target);
+        if (name !== 'zstd') check[name] = checksum(target);
         log.textContent = `${dmc}: round ${r + 1} of ${reps}, ${name} ${t.toFixed(3)} s`;
         await new Promise((ok) => setTimeout(ok, 0));
       }

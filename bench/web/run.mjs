@@ -192,7 +192,7 @@ try {
       if (r.lastFrame[codec] !== p.lastFrame[codec]) throw new Error(`${p.name}: ${codec}'s last frame in Chromium differs from Node's`);
     }
     userAgent = r.userAgent;
-    p.browser = { dynmesh: median(r.times.dynmesh), meshopt: median(r.times.meshopt), times: r.times, warmupRounds: r.warmupRounds };
+    p.browser = { dynmesh: median(r.times.dynmesh), meshopt: median(r.times.meshopt), zstd: median(r.times.zstd), times: r.times, warmupRounds: r.warmupRounds };
     const after = native();
     p.nativeRuns = [before, after];
     p.native = (before + after) / 2;
@@ -207,13 +207,14 @@ const bpvf = (bytes, vf) => (bytes * 8) / vf;
 const rows = prepared.map((p) => {
   const wasm = mvf(p.vf, p.browser.dynmesh);
   const mo = mvf(p.vf, p.browser.meshopt);
+  const moNoZstd = mvf(p.vf, p.browser.meshopt - p.browser.zstd);
   const moBytes = p.sizes.meshoptFrames + p.sizes.meshoptIndices;
   return {
     sequence: p.name, vertices: p.n, frames: p.frames,
     kg: p.kg, steps: p.steps,
     bytes: { dynmesh: p.sizes.dmc, dynmeshFrames: p.sizes.dmcFrames, meshopt: moBytes, meshoptFrames: p.sizes.meshoptFrames, meshoptIndices: p.sizes.meshoptIndices },
     bpvf: { dynmesh: bpvf(p.sizes.dmc, p.vf), meshopt: bpvf(moBytes, p.vf) },
-    mvfPerSecond: { dynmeshWasm: wasm, meshoptJs: mo, dynmeshNative: p.native, dynmeshNativeRuns: p.nativeRuns },
+    mvfPerSecond: { dynmeshWasm: wasm, meshoptJs: mo, meshoptJsWithoutZstd: moNoZstd, dynmeshNative: p.native, dynmeshNativeRuns: p.nativeRuns },
     wasmOverNative: wasm / p.native,
     // 30 frames a second in a quarter of one core: throughput / 120 vertices
     verticesAt30fpsQuarterCore: { dynmesh: Math.floor((wasm * 1e6) / 120), meshopt: Math.floor((mo * 1e6) / 120) },
@@ -226,10 +227,10 @@ const rows = prepared.map((p) => {
 const f = (x, d = 2) => x.toFixed(d);
 const loadAverage = loadavg().map((x) => x.toFixed(1)).join(' ');
 console.log(`\nChromium ${userAgent?.match(/Chrome\/[\d.]+/)?.[0] ?? ''}, medians of ${args.reps} whole decodes, M vertex-frames/s; load average ${loadAverage}\n`);
-console.log('| sequence | V × F | KG dynmesh / meshopt | dynmesh wasm | meshopt+zstd JS | dynmesh native | wasm / native | dynmesh bytes (bpvf) | meshopt+zstd bytes (bpvf) | largest mesh at 30 fps in ¼ core, dynmesh / meshopt |');
+console.log('| sequence | V × F | KG dynmesh / meshopt | dynmesh wasm | meshopt+zstd JS (without zstd) | dynmesh native | wasm / native | dynmesh bytes (bpvf) | meshopt+zstd bytes (bpvf) | largest mesh at 30 fps in ¼ core, dynmesh / meshopt |');
 console.log('|---|---|---|---|---|---|---|---|---|---|');
 for (const r of rows) {
-  console.log(`| ${r.sequence} | ${r.vertices} × ${r.frames} | ${f(r.kg.dynmesh, 3)} / ${f(r.kg.meshopt, 3)} | ${f(r.mvfPerSecond.dynmeshWasm)} | ${f(r.mvfPerSecond.meshoptJs)} | ${f(r.mvfPerSecond.dynmeshNative, 1)} | ${f(r.wasmOverNative)} | ${r.bytes.dynmesh} (${f(r.bpvf.dynmesh)}) | ${r.bytes.meshopt} (${f(r.bpvf.meshopt)}) | ${r.verticesAt30fpsQuarterCore.dynmesh.toLocaleString('en')} / ${r.verticesAt30fpsQuarterCore.meshopt.toLocaleString('en')} |`);
+  console.log(`| ${r.sequence} | ${r.vertices} × ${r.frames} | ${f(r.kg.dynmesh, 3)} / ${f(r.kg.meshopt, 3)} | ${f(r.mvfPerSecond.dynmeshWasm)} | ${f(r.mvfPerSecond.meshoptJs)} (${f(r.mvfPerSecond.meshoptJsWithoutZstd)}) | ${f(r.mvfPerSecond.dynmeshNative, 1)} | ${f(r.wasmOverNative)} | ${r.bytes.dynmesh} (${f(r.bpvf.dynmesh)}) | ${r.bytes.meshopt} (${f(r.bpvf.meshopt)}) | ${r.verticesAt30fpsQuarterCore.dynmesh.toLocaleString('en')} / ${r.verticesAt30fpsQuarterCore.meshopt.toLocaleString('en')} |`);
 }
 writeFileSync(args.json, `${JSON.stringify({ userAgent, reps: args.reps, warmupSeconds: args.warmup, loadAverage: loadavg(), cpu: cpus()[0]?.model, rows }, null, 2)}\n`);
 console.log(`\n${relative(process.cwd(), args.json) || args.json}`);
