@@ -37,8 +37,10 @@ export class DynmeshPlayer {
   time: number;
   /** The frame shown; -1 before the first. */
   readonly frame: number;
-  /** Milliseconds the last frame took to come from the worker. */
+  /** Milliseconds the last frame took to decode, in the worker. */
   readonly decodeTime: number;
+  /** Milliseconds from asking for the last frame to having it. */
+  readonly latency: number;
   /** Milliseconds the last frame's normals took. */
   readonly normalsTime: number;
   onFrame: ((frame: number) => void) | null;

@@ -90,8 +90,10 @@ export class DynmeshPlayer {
     this.time = 0;
     /** The frame shown (-1 before the first). */
     this.frame = -1;
-    /** Milliseconds the last frame took to arrive from the worker, and to recompute its normals. */
+    /** Milliseconds the last frame took to decode (in the worker), to arrive (asked to shown)
+     * and to recompute its normals. */
     this.decodeTime = 0;
+    this.latency = 0;
     this.normalsTime = 0;
     /** Called with (frameIndex) after each frame is shown. */
     this.onFrame = null;
@@ -179,7 +181,8 @@ export class DynmeshPlayer {
         if (this.onError) this.onError(e);
         throw e;
       }
-      this.decodeTime = now() - t0;
+      this.decodeTime = this.stream.decodeTime;
+      this.latency = now() - t0;
       this._apply();
       this.frame = i;
       if (this.onFrame) this.onFrame(i);

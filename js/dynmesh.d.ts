@@ -48,6 +48,8 @@ export class DynmeshStream {
   readonly frameLength: number;
   /** The byte length, once every byte is in and the stream's end is checked; rejects with a DynmeshError on a bad stream. */
   readonly loaded: Promise<number>;
+  /** Milliseconds the worker took to decode the last frame (seeking included). */
+  readonly decodeTime: number;
   /** Decodes frame i into target (a new array when absent); waits for its bytes while the stream arrives. Rejects with a DynmeshError. */
   decodeFrame(i: number, target?: Float32Array): Promise<Float32Array>;
   /** Sets the frame next() decodes. */

@@ -135,6 +135,8 @@ export class DynmeshStream {
     /** Floats per frame: 3 × vertexCount. */
     this.frameLength = head.info.vertexCount * 3;
     this.position = 0;
+    /** Milliseconds the worker took to decode the last frame (seeking included). */
+    this.decodeTime = 0;
     this.spare = [];
     this.closed = false;
   }
@@ -154,6 +156,7 @@ export class DynmeshStream {
     const scratch = this.spare.pop() || new ArrayBuffer(this.frameLength * 4);
     const r = await this.worker.request({ op: 'frame', stream: this.id, index: i, buffer: scratch }, [scratch]);
     const frame = new Float32Array(r.buffer);
+    this.decodeTime = r.ms;
     this.position = i + 1;
     if (!target) return frame;
     target.set(frame);

@@ -7,7 +7,7 @@
 //   { op: 'open', id, stream, triangles? }           replies { info, faces } once the header and faces are in
 //   { op: 'push', stream, bytes }                    no reply; errors reach the stream's requests
 //   { op: 'end', id, stream }                        replies once the whole stream is in and indexed
-//   { op: 'frame', id, stream, index, buffer? }      replies { buffer } (a Float32Array's buffer, transferred)
+//   { op: 'frame', id, stream, index, buffer? }      replies { buffer, ms } (a Float32Array's buffer, transferred; ms decoding)
 //   { op: 'close', stream }
 // Replies: { id, ok: true, ... } or { id, ok: false, message }. A stream that fails (corrupt,
 // truncated, out of memory) answers every later request with its error; other streams and
@@ -18,6 +18,8 @@ import { load, DynmeshError } from './dynmesh-wasm.mjs';
 
 // a request for a frame the stream does not have: fails that request, not the stream
 class NoSuchFrame extends Error {}
+
+const clock = () => (globalThis.performance ? performance.now() : Date.now());
 
 /** Serves requests arriving through `handle(message)`, replying with `reply(message, transfer)`. */
 export function createCore(reply) {
@@ -101,13 +103,14 @@ export function createCore(reply) {
     checkIndex(e, m.index);
     const n = e.head.info.vertexCount * 3;
     const out = m.buffer && m.buffer.byteLength === n * 4 ? new Float32Array(m.buffer) : new Float32Array(n);
+    const t0 = clock();
     if (e.seekable) e.seekable.decodeFrame(m.index, out);
     else {
       const f = e.frameSoFar(m.index);
       if (!f) return false;
       out.set(f);
     }
-    reply({ id: m.id, ok: true, index: m.index, buffer: out.buffer }, [out.buffer]);
+    reply({ id: m.id, ok: true, index: m.index, buffer: out.buffer, ms: clock() - t0 }, [out.buffer]);
     return true;
   };
 

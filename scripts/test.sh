@@ -22,6 +22,8 @@ stage "WebAssembly decoder (wasm32-unknown-unknown, node --test js/test/)"
 command -v node >/dev/null || { echo "node not found: install Node.js 20 or later" >&2; exit 1; }
 rustup target list --installed | grep -qx wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
 cargo build -p dynmesh-wasm --target wasm32-unknown-unknown --profile wasm --locked
+# three.js for the three.js tests (js/package-lock.json), when missing or older than the lock
+[ js/node_modules/.package-lock.json -nt js/package-lock.json ] || (cd js && npm ci --silent --no-audit --no-fund)
 node --test js/test/
 stage "Chromium (scripts/setup-browser.sh, node --test tests/browser/)"
 bash scripts/setup-browser.sh

@@ -66,8 +66,7 @@ function resize() {
   }
 }
 
-function frame(object) {
-  const box = new THREE.Box3().setFromObject(object);
+function frameBox(box) {
   const size = box.getSize(new THREE.Vector3()).length() || 1;
   const center = box.getCenter(new THREE.Vector3());
   controls.target.copy(center);
@@ -98,7 +97,7 @@ function ui(player, bytes, name) {
     page.frame = i;
     scrub.value = String(i);
     $('frame').textContent = `frame ${i + 1} / ${stream.frameCount}`;
-    $('decode').textContent = `decode ${player.decodeTime.toFixed(2)} ms/frame`;
+    $('decode').textContent = `decode ${player.decodeTime.toFixed(2)} ms/frame (worker), ${player.latency.toFixed(1)} ms to screen`;
     $('normalsTime').textContent = player.normals ? `normals ${player.normalsTime.toFixed(2)} ms/frame` : '';
   };
   player.onError = showError;
@@ -135,8 +134,19 @@ async function open(source, name = 'stream') {
     const material = new THREE.MeshStandardMaterial({ color: 0xd8a572, roughness: 0.7, side: THREE.DoubleSide, flatShading: !normals });
     const mesh = new THREE.Mesh(geometry, material);
     mesh.frustumCulled = false;
-    start(mesh, player, bytes, name);
-    stream.loaded.then((n) => ui(player, n, name), showError);
+    start(mesh, player, bytes, name, [player], false);
+    // once every byte is in: the camera takes in five frames of the clip (a walk leaves
+    // frame 0's box), and the page is ready
+    const n = await stream.loaded;
+    const box = new THREE.Box3();
+    for (const i of [0, 1, 2, 3, 4].map((k) => Math.round((k * (stream.frameCount - 1)) / 4))) {
+      const f = await stream.decodeFrame(i);
+      box.union(new THREE.Box3().setFromArray(f));
+    }
+    if (page.player !== player) return;
+    frameBox(box);
+    ui(player, n, name);
+    setState('ready');
   } catch (e) {
     showError(e);
   }
@@ -151,15 +161,15 @@ async function openGltf(u8, name) {
   start(gltf.scene, players[0], u8.length, name, players);
 }
 
-function start(object, player, bytes, name, all = [player]) {
+function start(object, player, bytes, name, all = [player], ready = true) {
   page.object = object;
   page.player = player;
   page.players = all;
   page.stream = player.stream;
   scene.add(object);
-  frame(object);
+  frameBox(new THREE.Box3().setFromObject(object));
   ui(player, bytes, name);
-  setState('ready');
+  if (ready) setState('ready');
   if (params.get('autoplay') !== '0') play(true);
 }
 
@@ -205,9 +215,11 @@ addEventListener('drop', (e) => {
   if (f) open(f, f.name);
 });
 
-const clock = new THREE.Clock();
+let last = performance.now();
 renderer.setAnimationLoop(() => {
-  const dt = clock.getDelta();
+  const t = performance.now();
+  const dt = (t - last) / 1000;
+  last = t;
   for (const q of page.players || []) q.update(dt);
   resize();
   controls.update();

@@ -1,6 +1,7 @@
 //! `dynmesh demo`: bakes the clips of the embedded glTF Fox (the Khronos sample model;
 //! see `assets/fox/LICENSE.md`), compresses each at a few precisions, decodes, prints
-//! what it costs, and writes one decoded clip as glTF. Needs no input file.
+//! what it costs, and writes one decoded clip as glTF beside the player page (one
+//! self-contained HTML file with the clip's stream inlined). Needs no input file.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -14,6 +15,55 @@ use crate::FormatArgs;
 /// The Fox of the Khronos glTF sample models: model CC0 1.0 by PixelMannen, rigging and
 /// animation CC-BY 4.0 by @tomkranis (notice in `assets/fox/LICENSE.md`).
 pub const FOX_GLB: &[u8] = include_bytes!("../../../assets/fox/Fox.glb");
+
+/// The player page, built by `scripts/build-web.sh` (wasm, worker, page and three.js
+/// inlined; `tests/web_page.rs` fails when it is older than its sources).
+pub const PLAYER_HTML: &str = include_str!("../../../web/dist/dynmesh-player.html");
+
+/// The element of [`PLAYER_HTML`] that takes a stream to open at start (base64).
+const PLAYER_DATA: &str =
+    r#"<script id="dynmesh-data" type="application/octet-stream" data-name=""></script>"#;
+
+/// The player page opening `stream` (a .dmc) at start, named `name` (HTML-escaped here).
+pub fn player_page(stream: &[u8], name: &str) -> String {
+    let name: String = name
+        .chars()
+        .map(|c| match c {
+            '&' => "&amp;".to_string(),
+            '"' => "&quot;".to_string(),
+            '<' => "&lt;".to_string(),
+            '>' => "&gt;".to_string(),
+            c => c.to_string(),
+        })
+        .collect();
+    let filled = format!(
+        r#"<script id="dynmesh-data" type="application/octet-stream" data-name="{name}">{}</script>"#,
+        base64(stream)
+    );
+    PLAYER_HTML.replacen(PLAYER_DATA, &filled, 1)
+}
+
+/// Standard base64 with padding.
+fn base64(bytes: &[u8]) -> String {
+    const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(ABC[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
 
 /// The precisions the demo compresses at (`--bits`).
 pub const DEMO_BITS: [u32; 4] = [8, 10, 12, 14];
@@ -134,14 +184,14 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
                 td
             );
             if i == 0 && bits == 12 {
-                decoded = Some(back);
+                decoded = Some((back, bytes));
             }
         }
         if i == 0 {
             keep = decoded.take().map(|b| (b, clip));
         }
     }
-    let Some((back, clip)) = keep else {
+    let Some(((back, stream), clip)) = keep else {
         return Ok(());
     };
     let path: PathBuf = match write {
@@ -156,5 +206,49 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
         back.vertex_count(),
         path.display()
     );
+    let page = path.with_extension("html");
+    if page != path {
+        let name = format!("Fox, clip {} (12 bits).dmc", clip.clip_name);
+        std::fs::write(&page, player_page(&stream, &name))
+            .map_err(|e| format!("{}: {e}", page.display()))?;
+        outln!(
+            "wrote the player page playing it ({} bytes of stream; open it in a browser) to {}",
+            stream.len(),
+            page.display()
+        );
+    }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_pads_as_the_standard_says() {
+        for (input, want) in [
+            (&b""[..], ""),
+            (b"f", "Zg=="),
+            (b"fo", "Zm8="),
+            (b"foo", "Zm9v"),
+            (b"foob", "Zm9vYg=="),
+            (b"fooba", "Zm9vYmE="),
+            (b"foobar", "Zm9vYmFy"),
+            (&[0xff, 0xfe, 0x00], "//4A"),
+        ] {
+            assert_eq!(base64(input), want);
+        }
+    }
+
+    #[test]
+    fn the_player_page_takes_the_stream_once() {
+        assert_eq!(
+            PLAYER_HTML.matches(PLAYER_DATA).count(),
+            1,
+            "the page's data element"
+        );
+        let page = player_page(b"foo", "a \"<b>\"");
+        assert!(page.contains(r#"data-name="a &quot;&lt;b&gt;&quot;">Zm9v</script>"#));
+        assert!(!page.contains(PLAYER_DATA));
+    }
 }

@@ -34,6 +34,14 @@ fn demo_runs_and_prints_a_table() {
         .stdout
         .clone();
     let text = String::from_utf8(out).unwrap();
+    // the player page beside the glTF, the Survey clip's stream inlined
+    let page = std::fs::read_to_string(dir.join("fox.html")).unwrap();
+    assert!(page.contains("<title>dynmesh player</title>"));
+    assert!(
+        page.contains(r#"data-name="Fox, clip Survey (12 bits).dmc">iURNQ"#),
+        "the inlined stream (base64 of a .dmc signature)"
+    );
+    assert!(text.contains("fox.html"), "{text}");
     for col in [
         "clip",
         "frames",
