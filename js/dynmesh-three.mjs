@@ -41,10 +41,14 @@ export function vertexNormals(positions, triangles, out, vertexMap, scratch) {
     acc[c + 2] += nz;
   }
   for (let i = 0; i < n; i += 3) {
-    const l = Math.hypot(acc[i], acc[i + 1], acc[i + 2]) || 1;
-    acc[i] /= l;
-    acc[i + 1] /= l;
-    acc[i + 2] /= l;
+    const x = acc[i];
+    const y = acc[i + 1];
+    const z = acc[i + 2];
+    const l = Math.sqrt(x * x + y * y + z * z);
+    const k = l > 0 ? 1 / l : 0;
+    acc[i] = x * k;
+    acc[i + 1] = y * k;
+    acc[i + 2] = z * k;
   }
   if (vertexMap) {
     for (let i = 0; i < vertexMap.length; i++) {
