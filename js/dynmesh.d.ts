@@ -46,6 +46,8 @@ export class DynmeshStream {
   readonly triangles: Uint32Array;
   /** Floats per frame: 3 × vertexCount. */
   readonly frameLength: number;
+  /** The stream's bytes, once loaded resolves (null before). */
+  readonly byteLength: number | null;
   /** The byte length, once every byte is in and the stream's end is checked; rejects with a DynmeshError on a bad stream. */
   readonly loaded: Promise<number>;
   /** Milliseconds the worker took to decode the last frame (seeking included). */

@@ -139,6 +139,8 @@ export class DynmeshStream {
     this.decodeTime = 0;
     this.spare = [];
     this.closed = false;
+    /** The stream's bytes, once `loaded` resolves (null before). */
+    this.byteLength = null;
   }
   /** The faces as triangles (fans of larger faces): 3 indices a triangle. */
   get triangles() {
@@ -249,7 +251,7 @@ export async function openDynmesh(source, options = {}) {
   const head = await Promise.race([opened, loaded.then(() => opened)]);
   const s = new DynmeshStream(worker, id, head);
   /** Resolves to the stream's byte length once every byte is in and indexed; rejects on a bad stream. */
-  s.loaded = loaded.then((r) => r.byteLength);
+  s.loaded = loaded.then((r) => (s.byteLength = r.byteLength));
   s.loaded.catch(() => {});
   return s;
 }

@@ -87,8 +87,13 @@ function clear() {
 function ui(player, bytes, name) {
   const stream = player.stream;
   const raw = stream.vertexCount * stream.frameCount * 12;
+  const sizes = () => {
+    const s = stream.byteLength;
+    if (s && bytes && s !== bytes) return `stream <b>${kb(s)}</b> (file ${kb(bytes)}) against ${kb(raw)} raw (${(raw / s).toFixed(1)}×)`;
+    return bytes ? `<b>${kb(bytes)}</b> against ${kb(raw)} raw (${(raw / bytes).toFixed(1)}×)` : `${kb(raw)} raw`;
+  };
   $('name').textContent = `${name}: ${stream.vertexCount} vertices, ${stream.frameCount} frames at ${player.frameRate} fps`;
-  $('sizes').innerHTML = bytes ? `<b>${kb(bytes)}</b> against ${kb(raw)} raw (${(raw / bytes).toFixed(1)}×)` : `${kb(raw)} raw`;
+  $('sizes').innerHTML = sizes();
   const scrub = $('scrub');
   scrub.max = String(stream.frameCount - 1);
   scrub.disabled = false;
@@ -153,11 +158,14 @@ async function open(source, name = 'stream') {
 }
 
 async function openGltf(u8, name) {
+  // a glTF's normals are frame 0's: recomputed per frame by default (the box clears it)
+  $('normals').checked = true;
   const loader = new GLTFLoader();
   loader.register((parser) => new DynmeshGLTFPlugin(parser, { worker, normals: $('normals').checked }));
   const gltf = await loader.parseAsync(u8.slice().buffer, '');
   const players = gltf.userData.dynmeshPlayers || [];
   if (!players.length) throw new Error(`${name} has no primitive with DYNMESH_vertex_animation (write one with dynmesh encode in.glb -o out.glb)`);
+  await Promise.all(players.map((p) => p.stream.loaded));
   start(gltf.scene, players[0], u8.length, name, players);
 }
 

@@ -3,7 +3,8 @@
 // holds the native decoder's positions bit for bit (`dynmesh decode` to PC2); a screenshot
 // matches tests/browser/reference/*.png within a tolerance; a corrupt and a truncated file show
 // an error on the page; the demo's page plays the Fox from the file system.
-// DYNMESH_UPDATE_SCREENSHOTS=1 rewrites the references and docs/img/player.png.
+// DYNMESH_UPDATE_SCREENSHOTS=1 rewrites the references and docs/img/player.png; DYNMESH_CLI=path
+// runs that dynmesh binary instead of this tree's.
 // Run: bash scripts/setup-browser.sh; node --test tests/browser/
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -33,8 +34,11 @@ let server;
 let browser;
 const streams = {};
 
+// the CLI: this tree's (cargo run --release), or $DYNMESH_CLI
 const dynmesh = (...args) =>
-  execFileSync('cargo', ['run', '--release', '--quiet', '--locked', '-p', 'dynmesh-cli', '--', ...args], { cwd: root, stdio: ['ignore', 'pipe', 'inherit'] });
+  process.env.DYNMESH_CLI
+    ? execFileSync(process.env.DYNMESH_CLI, args, { stdio: ['ignore', 'pipe', 'inherit'] })
+    : execFileSync('cargo', ['run', '--release', '--quiet', '--locked', '-p', 'dynmesh-cli', '--', ...args], { cwd: root, stdio: ['ignore', 'pipe', 'inherit'] });
 
 // the frames of a PC2 file (32-byte header, then float32 x, y, z)
 function pc2(path) {
@@ -118,6 +122,46 @@ for (const name of ['fox', 'chicken']) {
     }
   });
 }
+
+test('the page plays the compressed Fox glTF (DYNMESH_vertex_animation) and holds the native frames', { skip }, async (t) => {
+  const glb = join(dir, 'fox-compressed.glb');
+  try {
+    dynmesh('encode', inputs.fox, '-o', glb);
+  } catch {
+    return t.skip('this dynmesh writes no compressed glTF (encode -o OUT.glb)');
+  }
+  if (!readFileSync(glb).includes('DYNMESH_vertex_animation')) return t.skip('this dynmesh writes no compressed glTF');
+  dynmesh('decode', glb, '-o', join(dir, 'fox-glb.pc2'));
+  const native = pc2(join(dir, 'fox-glb.pc2'));
+  const { page, errors } = await openPage(`${server.url}?url=fox-compressed.glb&autoplay=0`);
+  try {
+    assert.equal(await page.evaluate(() => dynmeshPage.state), 'ready', await page.evaluate(() => dynmeshPage.error));
+    for (const i of [0, 40, native.frames - 1, 7]) {
+      // the stream's frame, and the primitive's positions holding it through vertexMap
+      const got = await page.evaluate(async (i) => {
+        const p = dynmeshPage.player;
+        await p.seek(i);
+        const f = await p.stream.decodeFrame(i);
+        const pos = p.geometry.attributes.position.array;
+        let mapped = true;
+        p.vertexMap.forEach((s, j) => {
+          for (let c = 0; c < 3; c++) if (pos[3 * j + c] !== f[3 * s + c]) mapped = false;
+        });
+        const bits = (a) => Array.from(new Uint32Array(a.buffer, a.byteOffset, a.length));
+        return { mapped, stream: bits(f), primitive: bits(pos) };
+      }, i);
+      assert.ok(got.mapped, `frame ${i}: the positions are not the stream's through vertexMap`);
+      const want = Array.from(native.frame(i));
+      assert.deepEqual(want.length === got.stream.length ? got.stream : got.primitive, want, `compressed Fox frame ${i}`);
+    }
+    await page.click('#play');
+    const start = await page.evaluate(() => dynmeshPage.frame);
+    await page.waitForFunction((s) => dynmeshPage.frame !== s, start, { timeout: 10000 });
+    assert.deepEqual(errors, []);
+  } finally {
+    await page.close();
+  }
+});
 
 // mean absolute difference per channel and the share of pixels off by more than 48 in some
 // channel, computed in the page from two PNGs
