@@ -30,3 +30,5 @@ bash scripts/setup-browser.sh
 node --test tests/browser/
 stage "Python package (scripts/test-python.sh)"
 bash scripts/test-python.sh
+stage "Blender add-on (scripts/test-blender.sh: installs Debian's blender when missing)"
+bash scripts/test-blender.sh
