@@ -258,6 +258,7 @@ test("the demo's page plays the Fox from the file system", { skip }, async () =>
     assert.match(await page.textContent('#name'), /Fox, clip Survey/);
     if (update) {
       await page.click('#play'); // pause
+      await page.setViewportSize({ width: 1000, height: 600 });
       await seek(page, 40);
       await painted(page);
       await page.screenshot({ path: join(root, 'docs', 'img', 'player.png') });

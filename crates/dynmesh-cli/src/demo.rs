@@ -184,14 +184,14 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
                 td
             );
             if i == 0 && bits == 12 {
-                decoded = Some((back, bytes));
+                decoded = Some(back);
             }
         }
         if i == 0 {
             keep = decoded.take().map(|b| (b, clip));
         }
     }
-    let Some(((back, stream), clip)) = keep else {
+    let Some((back, clip)) = keep else {
         return Ok(());
     };
     let path: PathBuf = match write {
@@ -208,16 +208,44 @@ pub fn run(write: Option<&Path>) -> Result<(), String> {
     );
     let page = path.with_extension("html");
     if page != path {
-        let name = format!("Fox, clip {} (12 bits).dmc", clip.clip_name);
-        std::fs::write(&page, player_page(&stream, &name))
+        let (glb, stream_bytes) = compressed_glb(&clip)?;
+        let name = format!("Fox, clip {} (12 bits).glb", clip.clip_name);
+        std::fs::write(&page, player_page(&glb, &name))
             .map_err(|e| format!("{}: {e}", page.display()))?;
         outln!(
-            "wrote the player page playing it ({} bytes of stream; open it in a browser) to {}",
-            stream.len(),
+            "wrote the player page playing it from a compressed glTF ({} bytes, {} of them the stream, the rest mostly the texture; open it in a browser) to {}",
+            glb.len(),
+            stream_bytes,
             page.display()
         );
     }
     Ok(())
+}
+
+/// The clip as a compressed glTF (`DYNMESH_vertex_animation`) at 12 bits, as `dynmesh
+/// encode Fox.glb -o out.glb` writes it, and the bytes of its streams.
+fn compressed_glb(clip: &dynmesh_io::gltf::BakedClip) -> Result<(Vec<u8>, usize), String> {
+    use dynmesh_io::gltf::compressed;
+    let path = Path::new("Fox.glb (embedded)");
+    let streams =
+        compressed::primitive_streams(clip, &clip.sequence, path).map_err(|e| e.to_string())?;
+    let base = EncodeOptions {
+        quantisation: Quantisation::Bits(12),
+        ..EncodeOptions::default()
+    };
+    let options = compressed::stream_options(&base, &clip.sequence);
+    let encoded = streams
+        .iter()
+        .map(|s| {
+            dynmesh::Encoder::new(&options)
+                .encode(&s.sequence)
+                .map(|(bytes, _)| bytes)
+                .map_err(|e| e.to_string())
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let glb = compressed::compressed_gltf_bytes(clip, &streams, &encoded, true, path)
+        .map_err(|e| e.to_string())?;
+    Ok((glb, encoded.iter().map(Vec::len).sum()))
 }
 
 #[cfg(test)]

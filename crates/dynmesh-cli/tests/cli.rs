@@ -38,8 +38,8 @@ fn demo_runs_and_prints_a_table() {
     let page = std::fs::read_to_string(dir.join("fox.html")).unwrap();
     assert!(page.contains("<title>dynmesh player</title>"));
     assert!(
-        page.contains(r#"data-name="Fox, clip Survey (12 bits).dmc">iURNQ"#),
-        "the inlined stream (base64 of a .dmc signature)"
+        page.contains(r#"data-name="Fox, clip Survey (12 bits).glb">Z2xURg"#),
+        "the inlined compressed glTF (base64 of a .glb signature)"
     );
     assert!(text.contains("fox.html"), "{text}");
     for col in [
