@@ -6,7 +6,9 @@
 // (cd js && npm ci); node --test js/test/
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { readFileSync } from 'node:fs';
+import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { execFileSync } from 'node:child_process';
+import { tmpdir } from 'node:os';
 import { fileURLToPath } from 'node:url';
 import { dirname, join } from 'node:path';
 import { BufferAttribute, BufferGeometry } from 'three';
@@ -206,4 +208,50 @@ test(`GLTFLoader plugin: ${EXTENSION} plays the primitive through its vertexMap`
   l2.register((parser) => new DynmeshGLTFPlugin(parser, options));
   await assert.rejects(l2.parseAsync(bad.glb.buffer, ''), (e) => /mesh 0 primitive 0/.test(e.message) && /frames/.test(e.message));
   player.dispose();
+});
+
+test(`GLTFLoader plugin: the committed compressed glTF (two streams of external connectivity) decodes as dynmesh decode does`, async () => {
+  const gltfPath = join(root, 'testdata', 'gltf', 'interp_compressed.gltf');
+  const dir = mkdtempSync(join(tmpdir(), 'dynmesh-js-gltf-'));
+  try {
+    const pc2 = join(dir, 'interp.pc2');
+    execFileSync('cargo', ['run', '--release', '--quiet', '--locked', '-p', 'dynmesh-cli', '--', 'decode', gltfPath, '-o', pc2], {
+      cwd: root,
+      stdio: ['ignore', 'ignore', 'inherit'],
+    });
+    const b = readFileSync(pc2);
+    const vertices = b.readInt32LE(16);
+    const frames = b.readInt32LE(28);
+    const native = new Uint32Array(b.buffer.slice(b.byteOffset + 32, b.byteOffset + 32 + vertices * frames * 12));
+    // three's FileLoader (the buffer's data: URI) reports progress with a browser class
+    globalThis.ProgressEvent ??= class extends Event {
+      constructor(type, init = {}) {
+        super(type);
+        Object.assign(this, init);
+      }
+    };
+    const loader = new GLTFLoader();
+    loader.register((parser) => new DynmeshGLTFPlugin(parser, options));
+    const gltf = await loader.parseAsync(readFileSync(gltfPath, 'utf8'), '');
+    const players = gltf.userData.dynmeshPlayers;
+    assert.equal(players.length, 2);
+    assert.equal(players.reduce((n, p) => n + p.stream.vertexCount, 0), vertices);
+    for (let f = 0; f < frames; f++) {
+      // the streams' vertices one after the other, as decode writes them
+      const got = [];
+      for (const p of players) {
+        await p.seek(f);
+        const frame = await p.stream.decodeFrame(f);
+        const pos = p.geometry.attributes.position.array;
+        p.vertexMap.forEach((s, j) => {
+          for (let c = 0; c < 3; c++) assert.equal(pos[3 * j + c], frame[3 * s + c], `frame ${f} vertex ${j}`);
+        });
+        got.push(...bits(frame));
+      }
+      assert.deepEqual(got, Array.from(native.subarray(f * vertices * 3, (f + 1) * vertices * 3)), `frame ${f}`);
+    }
+    for (const p of players) p.dispose();
+  } finally {
+    rmSync(dir, { recursive: true, force: true });
+  }
 });

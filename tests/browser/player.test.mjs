@@ -64,6 +64,8 @@ before(async () => {
   c[Math.floor(c.length / 10)] ^= 0x20;
   writeFileSync(join(dir, 'corrupt.dmc'), c);
   writeFileSync(join(dir, 'truncated.dmc'), streams.chicken.bytes.subarray(0, streams.chicken.bytes.length >> 1));
+  dynmesh('encode', inputs.fox, '-o', join(dir, 'fox-compressed.glb'));
+  dynmesh('decode', join(dir, 'fox-compressed.glb'), '-o', join(dir, 'fox-glb.pc2'));
   mkdirSync(join(dir, 'demo'));
   dynmesh('demo', '--write', join(dir, 'demo', 'fox.glb'));
   server = await serve(dir);
@@ -123,15 +125,7 @@ for (const name of ['fox', 'chicken']) {
   });
 }
 
-test('the page plays the compressed Fox glTF (DYNMESH_vertex_animation) and holds the native frames', { skip }, async (t) => {
-  const glb = join(dir, 'fox-compressed.glb');
-  try {
-    dynmesh('encode', inputs.fox, '-o', glb);
-  } catch {
-    return t.skip('this dynmesh writes no compressed glTF (encode -o OUT.glb)');
-  }
-  if (!readFileSync(glb).includes('DYNMESH_vertex_animation')) return t.skip('this dynmesh writes no compressed glTF');
-  dynmesh('decode', glb, '-o', join(dir, 'fox-glb.pc2'));
+test('the page plays the compressed Fox glTF (DYNMESH_vertex_animation) and holds the native frames', { skip }, async () => {
   const native = pc2(join(dir, 'fox-glb.pc2'));
   const { page, errors } = await openPage(`${server.url}?url=fox-compressed.glb&autoplay=0`);
   try {
@@ -195,12 +189,13 @@ const compare = (page, a, b) =>
     [a.toString('base64'), b.toString('base64')],
   );
 
-for (const [name, frame] of [
-  ['fox', 40],
-  ['chicken', 200],
+for (const [name, file, frame] of [
+  ['fox', 'fox.dmc', 40],
+  ['chicken', 'chicken.dmc', 200],
+  ['fox-glb', 'fox-compressed.glb', 40],
 ]) {
-  test(`a screenshot of the ${name} at frame ${frame} matches its reference`, { skip }, async () => {
-    const { page } = await openPage(`${server.url}?url=${name}.dmc&autoplay=0`);
+  test(`a screenshot of ${file} at frame ${frame} matches its reference`, { skip }, async () => {
+    const { page } = await openPage(`${server.url}?url=${file}&autoplay=0`);
     try {
       await seek(page, frame);
       await painted(page);
