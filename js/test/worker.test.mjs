@@ -126,3 +126,31 @@ for (const [way, opts] of ways) {
     good.close();
   });
 }
+
+// a module whose dm_stream_new traps (`unreachable`), as a bug or running out of memory would
+const trapping = Uint8Array.from([
+  0x00, 0x61, 0x73, 0x6d, 0x01, 0x00, 0x00, 0x00,
+  0x01, 0x05, 0x01, 0x60, 0x00, 0x01, 0x7f, // type: () -> i32
+  0x03, 0x02, 0x01, 0x00, // one function of that type
+  0x05, 0x03, 0x01, 0x00, 0x01, // one page of memory
+  0x07, 0x1a, 0x02, 0x06, ...new TextEncoder().encode('memory'), 0x02, 0x00,
+  0x0d, ...new TextEncoder().encode('dm_stream_new'), 0x00, 0x00,
+  0x0a, 0x05, 0x01, 0x03, 0x00, 0x00, 0x0b, // body: unreachable
+]);
+
+for (const [way, make] of [
+  ['a worker thread', () => new DynmeshWorker({ wasm: trapping, createWorker: () => new Worker(new URL('../dynmesh-node-worker.mjs', import.meta.url)) })],
+  ['this thread', () => new DynmeshWorker({ wasm: trapping, createWorker: null })],
+]) {
+  test(`${way}: a trap in the decoder rejects the request and the worker still answers`, async () => {
+    const w = make();
+    try {
+      const bytes = bytesOf(manifest[0]);
+      for (let k = 0; k < 3; k++) {
+        await assert.rejects(openDynmesh(bytes, { worker: w }), (e) => e instanceof DynmeshError && /the decoder failed/.test(e.message) && /unreachable/.test(e.message));
+      }
+    } finally {
+      w.terminate();
+    }
+  });
+}
