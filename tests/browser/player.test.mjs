@@ -222,6 +222,30 @@ for (const [name, file, frame] of [
   });
 }
 
+test('the page opens a file from its picker and one dropped on it', { skip }, async () => {
+  const p = await browser.newPage({ viewport: VIEW });
+  try {
+    await p.goto(`${server.url}?autoplay=0`);
+    await p.waitForFunction(() => dynmeshPage.state === 'empty');
+    await p.setInputFiles('#file', join(dir, 'chicken.dmc'));
+    await p.waitForFunction(() => dynmeshPage.state === 'ready', null, { timeout: 60000 });
+    assert.equal(await p.evaluate(() => dynmeshPage.stream.vertexCount), streams.chicken.native.vertices);
+    assert.match(await p.textContent('#name'), /chicken\.dmc/);
+    // a drop of the compressed Fox on the page
+    await p.evaluate(async () => {
+      const bytes = await (await fetch('fox-compressed.glb')).arrayBuffer();
+      const dt = new DataTransfer();
+      dt.items.add(new File([bytes], 'dropped-fox.glb'));
+      window.dispatchEvent(new DragEvent('dragover', { dataTransfer: dt, cancelable: true }));
+      window.dispatchEvent(new DragEvent('drop', { dataTransfer: dt, cancelable: true }));
+    });
+    await p.waitForFunction(() => dynmeshPage.state === 'ready' && /dropped-fox/.test(document.getElementById('name').textContent), null, { timeout: 60000 });
+    assert.equal(await p.evaluate(() => dynmeshPage.players.length), 1);
+  } finally {
+    await p.close();
+  }
+});
+
 test('a corrupt or truncated file shows an error on the page', { skip }, async () => {
   for (const [file, message] of [
     ['corrupt.dmc', /checksum|CRC|corrupt|invalid|bad/i],
