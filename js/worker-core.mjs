@@ -164,6 +164,8 @@ export function createCore(reply) {
       if (!e.head) throw new DynmeshError('the stream ended before its header and faces');
     }
     e.seekable = new dm.SeekDecoder(e.bytes.subarray(0, e.length), e.options);
+    // the seeking decoder holds its own copy
+    e.bytes = null;
     e.stream.free();
     e.stream = null;
     e.last = null;
