@@ -12,11 +12,12 @@
 // 3. the meshopt step whose grid gives the same KG error (bisection; the grid is lossless
 //    under meshopt, so its error is the rounding's), the ship-grade coding at that step,
 //    decoded in Node to check its KG and the vertex order;
-// 4. `dynmesh-bench --decode NAME.dmc` (native, one thread, median of 9), then in Chromium
-//    (bench/web/index.html) both decoders alternately, untimed for --warmup seconds (3; V8
-//    compiles hot wasm and JavaScript with its optimising tier only after a while), then
-//    --reps whole decodes each (9); the last frame's checksum must be the one Node got; then
-//    the native decoder again: its figure is the mean of the two medians.
+// 4. in Chromium (bench/web/index.html), both decoders (and fzstd alone) one after the other,
+//    untimed for --warmup seconds (3; V8 compiles hot wasm and JavaScript with its optimising
+//    tier only after a while), then --reps whole decodes each (9) in three blocks; the last
+//    frame's checksum must be the one Node got. Before, between and after the blocks,
+//    `dynmesh-bench --decode NAME.dmc` (native, one thread, median of 9): its figure is the
+//    median of those four runs.
 // Prints a table and writes JSON (default target/web-bench/results.json). Throughputs are
 // medians, in million vertex-frames per second.
 import { execFileSync } from 'node:child_process';
@@ -124,6 +125,7 @@ await zstdInit();
 await MeshoptEncoder.ready;
 await MeshoptDecoder.ready;
 
+const loadBefore = loadavg();
 const prepared = [];
 for (const name of args.sequences) {
   const dir = join(args.data, name);
@@ -155,6 +157,7 @@ for (const name of args.sequences) {
     for (let v = 0; v < n; v++) for (let k = 0; k < 3; k++) all[(f * n + v) * 3 + k] = t[ship.remap[v] * 3 + k];
   });
   const moKg = kg(seq.positions, (i) => all[i], spread);
+  if (Math.abs(moKg - dmKg) > 0.01 * dmKg) throw new Error(`${name}: meshopt's KG ${moKg} is not dynmesh's ${dmKg}`);
   prepared.push({
     name, n, frames: seq.frameCount, vf, dmc, framesPath, meta: ship.meta,
     sizes: { dmc: dmcBytes.length, dmcFrames: info.bytes_frames, meshoptFrames: ship.frames.length, meshoptIndices: ship.indices.length },
@@ -183,19 +186,28 @@ try {
       if (!m) throw new Error(`dynmesh-bench printed no throughput: ${line}`);
       return Number(m[1]);
     };
-    const before = native();
-    say(`${p.name}: in Chromium`);
-    const r = await page.evaluate((a) => window.bench.run(a), {
-      dmc: relative(root, p.dmc), frames: relative(root, p.framesPath), meta: p.meta, reps: args.reps, warmup: args.warmup,
-    });
-    for (const codec of ['dynmesh', 'meshopt']) {
-      if (r.lastFrame[codec] !== p.lastFrame[codec]) throw new Error(`${p.name}: ${codec}'s last frame in Chromium differs from Node's`);
+    // three blocks of browser decodes between four native runs, so that both see the
+    // machine's load alike
+    const nativeRuns = [native()];
+    const times = { dynmesh: [], meshopt: [], zstd: [] };
+    let warmupRounds = 0;
+    for (let block = 0; block < 3; block++) {
+      say(`${p.name}: in Chromium (${block + 1} of 3)`);
+      const r = await page.evaluate((a) => window.bench.run(a), {
+        dmc: relative(root, p.dmc), frames: relative(root, p.framesPath), meta: p.meta,
+        reps: Math.ceil(args.reps / 3), warmup: block === 0 ? args.warmup : 0,
+      });
+      for (const codec of ['dynmesh', 'meshopt']) {
+        if (r.lastFrame[codec] !== p.lastFrame[codec]) throw new Error(`${p.name}: ${codec}'s last frame in Chromium differs from Node's`);
+      }
+      userAgent = r.userAgent;
+      warmupRounds += r.warmupRounds;
+      for (const k of Object.keys(times)) times[k].push(...r.times[k]);
+      nativeRuns.push(native());
     }
-    userAgent = r.userAgent;
-    p.browser = { dynmesh: median(r.times.dynmesh), meshopt: median(r.times.meshopt), zstd: median(r.times.zstd), times: r.times, warmupRounds: r.warmupRounds };
-    const after = native();
-    p.nativeRuns = [before, after];
-    p.native = (before + after) / 2;
+    p.browser = { dynmesh: median(times.dynmesh), meshopt: median(times.meshopt), zstd: median(times.zstd), times, warmupRounds };
+    p.nativeRuns = nativeRuns;
+    p.native = median(nativeRuns);
   }
 } finally {
   await browser.close();
@@ -226,11 +238,11 @@ const rows = prepared.map((p) => {
 
 const f = (x, d = 2) => x.toFixed(d);
 const loadAverage = loadavg().map((x) => x.toFixed(1)).join(' ');
-console.log(`\nChromium ${userAgent?.match(/Chrome\/[\d.]+/)?.[0] ?? ''}, medians of ${args.reps} whole decodes, M vertex-frames/s; load average ${loadAverage}\n`);
+console.log(`\nChromium ${userAgent?.match(/Chrome\/[\d.]+/)?.[0] ?? ''}, medians of ${3 * Math.ceil(args.reps / 3)} whole decodes, M vertex-frames/s; load average ${loadAverage}\n`);
 console.log('| sequence | V × F | KG dynmesh / meshopt | dynmesh wasm | meshopt+zstd JS (without zstd) | dynmesh native | wasm / native | dynmesh bytes (bpvf) | meshopt+zstd bytes (bpvf) | largest mesh at 30 fps in ¼ core, dynmesh / meshopt |');
 console.log('|---|---|---|---|---|---|---|---|---|---|');
 for (const r of rows) {
   console.log(`| ${r.sequence} | ${r.vertices} × ${r.frames} | ${f(r.kg.dynmesh, 3)} / ${f(r.kg.meshopt, 3)} | ${f(r.mvfPerSecond.dynmeshWasm)} | ${f(r.mvfPerSecond.meshoptJs)} (${f(r.mvfPerSecond.meshoptJsWithoutZstd)}) | ${f(r.mvfPerSecond.dynmeshNative, 1)} | ${f(r.wasmOverNative)} | ${r.bytes.dynmesh} (${f(r.bpvf.dynmesh)}) | ${r.bytes.meshopt} (${f(r.bpvf.meshopt)}) | ${r.verticesAt30fpsQuarterCore.dynmesh.toLocaleString('en')} / ${r.verticesAt30fpsQuarterCore.meshopt.toLocaleString('en')} |`);
 }
-writeFileSync(args.json, `${JSON.stringify({ userAgent, reps: args.reps, warmupSeconds: args.warmup, loadAverage: loadavg(), cpu: cpus()[0]?.model, rows }, null, 2)}\n`);
+writeFileSync(args.json, `${JSON.stringify({ userAgent, reps: args.reps, warmupSeconds: args.warmup, loadAverage: { before: loadBefore, after: loadavg() }, cpu: cpus()[0]?.model, rows }, null, 2)}\n`);
 console.log(`\n${relative(process.cwd(), args.json) || args.json}`);
