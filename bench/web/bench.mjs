@@ -1,8 +1,8 @@
 // The bench page: decodes the same frames with dynmesh's wasm decoder (js/dynmesh-wasm.mjs,
 // SeekDecoder.decodeFrame in order, as a player calls it) and with meshoptimizer's own
-// JavaScript decoder plus fzstd (shipgrade.mjs), and runs fzstd alone, one after the other in
-// every round; gives the seconds of each whole decode. Both decoders start from the file's
-// bytes in memory and end with every frame as float32 positions.
+// JavaScript decoder plus fzstd (shipgrade.mjs), one after the other in every round; gives the
+// seconds of each whole decode, and of the zstd part of meshopt's. Both decoders start from
+// the file's bytes in memory and end with every frame as float32 positions.
 import { load } from '../../js/dynmesh-wasm.mjs';
 import { MeshoptDecoder } from './node_modules/meshoptimizer/meshopt_decoder.mjs';
 import { decompress } from './node_modules/fzstd/esm/index.mjs';
@@ -17,7 +17,18 @@ const bytesOf = async (url) => {
 };
 const dm = await load(await bytesOf('target/wasm32-unknown-unknown/wasm/dynmesh_wasm.wasm'));
 await MeshoptDecoder.ready;
-const codecs = { MeshoptDecoder, zstdDecompress: decompress };
+// the seconds of the last zstd decompression: the part of meshopt's decode a player would
+// pay once, on loading
+let zstdSeconds = 0;
+const codecs = {
+  MeshoptDecoder,
+  zstdDecompress: (bytes, out) => {
+    const t0 = performance.now();
+    const raw = decompress(bytes, out);
+    zstdSeconds = (performance.now() - t0) / 1000;
+    return raw;
+  },
+};
 
 function decodeDynmesh(bytes, target) {
   const d = new dm.SeekDecoder(bytes);
@@ -38,8 +49,6 @@ window.bench = {
     const once = {
       dynmesh: () => decodeDynmesh(dmcBytes, target),
       meshopt: () => decodeShipGrade(frameBytes, meta, codecs, target, () => {}),
-      // the zstd part of meshopt's decode alone (a player would pay it once, on loading)
-      zstd: () => decompress(frameBytes, new Uint8Array(meta.rawLength)),
     };
     const start = performance.now();
     let warm = 0;
@@ -56,7 +65,8 @@ window.bench = {
         once[name]();
         const t = (performance.now() - t0) / 1000;
         times[name].push(t);
-        if (name !== 'zstd') check[name] = checksum(target);
+        if (name === 'meshopt') times.zstd.push(zstdSeconds);
+        check[name] = checksum(target);
         log.textContent = `${dmc}: round ${r + 1} of ${reps}, ${name} ${t.toFixed(3)} s`;
         await new Promise((ok) => setTimeout(ok, 0));
       }

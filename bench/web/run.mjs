@@ -12,7 +12,7 @@
 // 3. the meshopt step whose grid gives the same KG error (bisection; the grid is lossless
 //    under meshopt, so its error is the rounding's), the ship-grade coding at that step,
 //    decoded in Node to check its KG and the vertex order;
-// 4. in Chromium (bench/web/index.html), both decoders (and fzstd alone) one after the other,
+// 4. in Chromium (bench/web/index.html), both decoders one after the other (timing zstd's part),
 //    untimed for --warmup seconds (3; V8 compiles hot wasm and JavaScript with its optimising
 //    tier only after a while), then --reps whole decodes each (9) in three blocks; the last
 //    frame's checksum must be the one Node got. Before, between and after the blocks,
@@ -205,7 +205,8 @@ try {
       for (const k of Object.keys(times)) times[k].push(...r.times[k]);
       nativeRuns.push(native());
     }
-    p.browser = { dynmesh: median(times.dynmesh), meshopt: median(times.meshopt), zstd: median(times.zstd), times, warmupRounds };
+    const withoutZstd = times.meshopt.map((t, i) => t - times.zstd[i]);
+    p.browser = { dynmesh: median(times.dynmesh), meshopt: median(times.meshopt), meshoptWithoutZstd: median(withoutZstd), times, warmupRounds };
     p.nativeRuns = nativeRuns;
     p.native = median(nativeRuns);
   }
@@ -219,7 +220,7 @@ const bpvf = (bytes, vf) => (bytes * 8) / vf;
 const rows = prepared.map((p) => {
   const wasm = mvf(p.vf, p.browser.dynmesh);
   const mo = mvf(p.vf, p.browser.meshopt);
-  const moNoZstd = mvf(p.vf, p.browser.meshopt - p.browser.zstd);
+  const moNoZstd = mvf(p.vf, p.browser.meshoptWithoutZstd);
   const moBytes = p.sizes.meshoptFrames + p.sizes.meshoptIndices;
   return {
     sequence: p.name, vertices: p.n, frames: p.frames,
