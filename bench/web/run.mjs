@@ -96,7 +96,7 @@ function kg(a, at, spread) {
 // the KG error of rounding to the grid origin + q * step (as float32, as decoded)
 const kgOnGrid = (a, origin, step, spread) => kg(a, (i) => Math.fround(origin[i % 3] + Math.round((a[i] - origin[i % 3]) / step) * step), spread);
 
-function matchStep(a, n, target, spread) {
+function matchStep(a, target, spread) {
   const origin = lowest(a);
   // uniform rounding error: KG = 100 sqrt(V F 3 step^2 / 12 / spread)
   const guess = (target / 100) * Math.sqrt((12 * spread) / a.length);
@@ -146,7 +146,7 @@ for (const name of args.sequences) {
   const info = JSON.parse(run(join(root, 'target', 'release', 'dynmesh'), ['info', dmc, '--json'])).dmc;
 
   say(`${name}: meshopt step for KG ${dmKg.toFixed(4)}, ship-grade coding`);
-  const step = matchStep(seq.positions, n, dmKg, spread);
+  const step = matchStep(seq.positions, dmKg, spread);
   const ship = encodeShipGrade(seq.positions, n, tris, step, { MeshoptEncoder, zstdCompress });
   const framesPath = join(out, `${name}.meshopt-zstd`);
   writeFileSync(framesPath, ship.frames);
