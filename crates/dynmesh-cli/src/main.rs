@@ -171,9 +171,11 @@ pub struct CodecArgs {
 /// The coding tools and their settings, shared by `encode`, `eval` and `sweep`.
 #[derive(Args, Debug)]
 pub struct ToolArgs {
-    /// Profile: default (the smallest files) or paper (Stefanoski and Ostermann's own
+    /// Profile: default (the smallest files), paper (Stefanoski and Ostermann's own
     /// setup: auto over angle and mvavg, parallelogram key frames, order-0 residual
-    /// coding, nearest-index rounding, previous frame only). The flags below override it.
+    /// coding, nearest-index rounding, previous frame only) or fast (decoding first: the
+    /// grid coding of format 1.1, about five times the default's decoding speed in
+    /// files about twice as large). The flags below override it.
     #[arg(long, default_value = "default")]
     pub profile: String,
     /// Spatial predictor of key frames: multi-parallelogram (the default), parallelogram

@@ -168,7 +168,7 @@ struct OptionArgs<'a, 'py> {
 fn encode_options(a: OptionArgs<'_, '_>) -> PyResult<EncodeOptions> {
     let profile = a.profile.trim().parse::<dynmesh::Profile>().map_err(|_| {
         PyValueError::new_err(format!(
-            "profile must be 'default' or 'paper', not '{}'",
+            "profile must be 'default', 'paper' or 'fast', not '{}'",
             a.profile
         ))
     })?;

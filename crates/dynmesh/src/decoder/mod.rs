@@ -160,10 +160,10 @@ impl Parser {
                 // per residual: a 16-bit symbol, a sign, and a Rice code of at most
                 // 24 + 32 + 24 bits, so 97 bits; rounded up to 13 bytes
                 Coding::Predictive => 5 + 39 * u64::from(h.vertex_count) + 16,
-                // mode, distance, three tables, states and word count; per residual at
-                // most one rANS word and 4 bytes of raw bits
+                // mode, distance, three tables of varints, states and word count; per
+                // residual at most one rANS word and 4 bytes of raw bits (spec/grid.md 5)
                 Coding::Grid => {
-                    1 + 10 + 3 * (1 + 48 * 2) + 12 + 10 + 18 * u64::from(h.vertex_count)
+                    1 + 10 + 3 * (10 + 48 * 10) + 12 + 10 + 18 * u64::from(h.vertex_count)
                 }
             },
             _ => 0,
@@ -396,14 +396,19 @@ impl Parser {
             Stage::Head => {
                 let header = Header::read(c.payload, c.payload_offset())?;
                 if header.version() > self.version {
+                    // the field that needs the later version
+                    let (field, value, at) = if header.coding == Coding::Grid {
+                        ("coding", header.coding as u8, 16)
+                    } else {
+                        ("conn_coding", header.connectivity as u8, 18)
+                    };
                     return Err(DecodeError::Format {
                         what: format!(
-                            "conn_coding {} needs format {}, the stream says {}",
-                            header.connectivity as u8,
+                            "{field} {value} needs format {}, the stream says {}",
                             crate::format::version_name(header.version()),
                             crate::format::version_name(self.version)
                         ),
-                        offset: c.payload_offset() + 18,
+                        offset: c.payload_offset() + at,
                     });
                 }
                 let limits = self.limits;

@@ -1,4 +1,4 @@
-//! The grid coding's entropy stage (spec `spec/grid.md` section 5): tokens through rANS
+//! The grid coding's entropy stage (spec `spec/grid.md` sections 4.4 and 4.5): tokens through rANS
 //! in three interleaved lanes (one per axis: 32-bit states, 16-bit words, 12-bit
 //! frequencies), and the escapes' raw bits in a stream of their own.
 
@@ -147,7 +147,8 @@ impl<'a> BitReader<'a> {
     }
 
     /// The zigzag residual of escape token `token` (`>= DIRECT`), its raw bits read
-    /// here, off the hot path; `None` past the end of the raw bits.
+    /// here, off the hot path; `None` past the end of the raw bits, or for a value
+    /// beyond 32 bits (spec/grid.md 4.4).
     #[cold]
     #[inline(never)]
     pub fn escape(&mut self, token: u32) -> Option<u32> {
@@ -161,7 +162,7 @@ impl<'a> BitReader<'a> {
         let value = (self.acc & ((1u64 << bits) - 1)) as u32;
         self.acc >>= bits;
         self.left -= bits;
-        Some(DIRECT - 1 + (1u32 << bits) + value)
+        (DIRECT - 1 + (1u32 << bits)).checked_add(value)
     }
 
     /// Every byte used, and the bits left over in the last one zero.
@@ -184,6 +185,15 @@ impl<'a> BitReader<'a> {
 mod tests {
     use super::super::tables::{tokenise, TOKENS};
     use super::*;
+
+    #[test]
+    fn an_escape_beyond_32_bits_is_refused() {
+        // token 16 + 31 with all 31 raw bits set: 2^32 + 2^31 - 2, beyond u32
+        let raw = [0xff, 0xff, 0xff, 0x7f];
+        assert_eq!(BitReader::new(&raw).escape(DIRECT + 31), None);
+        let raw = [0xf0, 0xff, 0xff, 0x7f];
+        assert_eq!(BitReader::new(&raw).escape(DIRECT + 31), Some(u32::MAX));
+    }
 
     #[test]
     fn tokens_and_raw_bits_round_trip() {

@@ -1,10 +1,11 @@
 //! The grid coding (`HEAD` `coding = 2`, format 1.1, spec `spec/grid.md`): the fast
 //! profile's decode-first frames.
 //!
-//! Every position is quantised once, on its own, to the grid `origin + q * step`
-//! (within `step / 2`); the frames code the integer grid positions `q` losslessly, so
-//! reconstruction is integer arithmetic, the same on every platform. In the order of
-//! the traversal (spec section 5) each vertex is predicted from its coded neighbours:
+//! Positions are integers in sixteenths of a step (`origin + q * step / 16`), coded
+//! closed loop: each residual is a whole number of steps (every coordinate within
+//! `step / 2`), and reconstruction is integer arithmetic, the same on every platform.
+//! In the order of the traversal (spec `spec/README.md` section 5) each vertex is
+//! predicted from its coded neighbours:
 //! in a temporal frame, its position in a reference frame plus its neighbours' mean
 //! motion since then ([`predict_temporal`]); in a spatial frame, its neighbours' mean.
 //! The residuals' tokens go through three interleaved rANS lanes with one static table
@@ -49,7 +50,7 @@ pub struct Stencil {
     pub order: Vec<u32>,
     starts: Vec<u32>,
     neighbours: Vec<u32>,
-    /// `round(65536 / k)` for `k` coded neighbours, 0 for none (spec 3.1).
+    /// `round(65536 / k)` for `k` coded neighbours, 0 for none (spec 1.3).
     inverse: Vec<u32>,
 }
 
@@ -105,7 +106,7 @@ impl Stencil {
     }
 }
 
-/// `(d * inverse + 2^15) >> 16`: the mean of `k` values summing to `d` (spec 3.1).
+/// `(d * inverse + 2^15) >> 16`: the mean of `k` values summing to `d` (spec 2.1).
 #[inline(always)]
 fn mean(d: i32, inverse: i64) -> i32 {
     ((i64::from(d) * inverse + (1 << 15)) >> 16) as i32
@@ -151,7 +152,7 @@ fn predict_temporal(s: &Stencil, i: usize, base: &[P], motion: &[P]) -> P {
     add(base[i], [mean(d[0], inv), mean(d[1], inv), mean(d[2], inv)])
 }
 
-/// The prediction of position `i` in a spatial frame (spec 3.3): the mean of its coded
+/// The prediction of position `i` in a spatial frame (spec 3.1): the mean of its coded
 /// neighbours, or without any the position coded before it (0 for the first).
 #[inline(always)]
 fn predict_spatial(s: &Stencil, i: usize, cur: &[P]) -> P {
@@ -366,8 +367,8 @@ pub fn decode_frame(
         &mut cur,
         &mut counts,
     )
-    .ok_or(DecodeError::Truncated {
-        what: "a grid frame's raw bits",
+    .ok_or(DecodeError::Format {
+        what: "a grid frame's raw bits end early or name a residual beyond 32 bits".into(),
         offset: raw_at,
     })?;
     lanes::check_end(ends, used, words.len(), words_at)?;
@@ -388,11 +389,19 @@ pub fn decode_frame(
     }
     let o = origin.map(f64::from);
     let step = step / f64::from(1u32 << FRACTION_BITS);
+    let mut finite = true;
     for (q, &v) in cur.iter().zip(&s.order) {
         let x = &mut out[v as usize * 3..v as usize * 3 + 3];
         for a in 0..3 {
             x[a] = (o[a] + f64::from(q[a]) * step) as f32;
+            finite &= x[a].is_finite();
         }
+    }
+    if !finite {
+        return Err(bad(
+            "a grid frame decodes to a coordinate beyond the float32 range".into(),
+            mode_at,
+        ));
     }
     let mut c: Box<Counts> = Box::new([[0; TOKENS]; 3]);
     for a in 0..3 {
@@ -653,6 +662,33 @@ mod tests {
             for (a, b) in out.iter().zip(&frame) {
                 let tol = step / 2.0 + f64::from(b.abs()) * 1e-6;
                 assert!(f64::from((a - b).abs()) <= tol, "frame {f}: {a} vs {b}");
+            }
+            // the same frame with every table varint in its longest form decodes alike
+            if payload[0] & MODE_TABLES != 0 {
+                let mut r = ByteReader::new(&payload, 0, "test");
+                let mode = r.u8().unwrap();
+                let mut padded = vec![mode];
+                if mode & 3 == MODE_TEMPORAL {
+                    padded.push(r.u8().unwrap());
+                }
+                let long = |v: u64, out: &mut Vec<u8>| {
+                    for k in 0..9 {
+                        out.push(((v >> (7 * k)) & 0x7f) as u8 | 0x80);
+                    }
+                    out.push((v >> 63) as u8);
+                };
+                for _ in 0..3 {
+                    let n = r.varint().unwrap();
+                    long(n, &mut padded);
+                    for _ in 0..n {
+                        long(r.varint().unwrap(), &mut padded);
+                    }
+                }
+                padded.extend_from_slice(r.rest());
+                let mut st = before.clone();
+                let mut again = vec![0.0f32; 66];
+                decode_frame(&s, &mut st, &padded, 0, ([-2.0; 3], step), &mut again).unwrap();
+                assert_eq!(again, out, "frame {f}: padded tables");
             }
             // every cut is an error, never a panic
             for cut in 0..payload.len() {

@@ -70,7 +70,7 @@ impl Table {
         Table::from_freq(freq)
     }
 
-    /// The table a frame derives from the previous frame's `counts` (spec 4.1): every
+    /// The table a frame derives from the previous frame's `counts` (spec 4.3): every
     /// token `1 + (count + 1) * (SCALE - TOKENS) / total`, where `total` sums `count +
     /// 1` over the tokens, and the most frequent token (the first of equals) takes
     /// what is left.
@@ -127,7 +127,7 @@ impl Table {
         bits
     }
 
-    /// Writes the table as the frame carries it (spec 4.2): the number of tokens `n`
+    /// Writes the table as the frame carries it (spec 4.3): the number of tokens `n`
     /// listed, then the first `n` frequencies, varints.
     pub fn write(&self, w: &mut ByteWriter) {
         let n = self.freq.iter().rposition(|&f| f > 0).map_or(0, |i| i + 1);
