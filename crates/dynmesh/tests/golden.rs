@@ -1,9 +1,9 @@
-//! Golden streams of format 1.0: small `.dmc` files in `testdata/golden/1.0/` whose
-//! decoded output is pinned forever by `testdata/golden/1.0/manifest.json`. A decoder
-//! change that alters what an existing file decodes to breaks these tests: that is a
-//! format change and needs a new format version (a new folder), not new hashes. The
-//! pre-1.0 streams (versions 0.1 to 0.11) are refused by a 1.0 decoder; their golden
-//! files are gone.
+//! Golden streams: small `.dmc` files in `testdata/golden/<version>/` (one folder per
+//! format version: 1.0 and 1.1) whose decoded output is pinned forever by the folder's
+//! `manifest.json`. A decoder change that alters what an existing file decodes to breaks
+//! these tests: that is a format change and needs a new format version (a new folder),
+//! not new hashes. The pre-1.0 streams (versions 0.1 to 0.11) are refused by a 1.0
+//! decoder; their golden files are gone.
 //!
 //! # The hash
 //!
@@ -18,6 +18,13 @@
 //!
 //! It is written in the manifest as 16 lowercase hex digits.
 //!
+//! # External connectivity (format 1.1)
+//!
+//! A stream of external connectivity holds no faces: it decodes only with the faces it
+//! was encoded with. Each such golden file `<name>.dmc` has a sidecar `<name>.faces`
+//! holding them as part 2 of the hash's byte string does (for every face its size, then
+//! its vertex indices, each a `u32` little-endian), and its hash is over those faces.
+//!
 //! # The manifest
 //!
 //! A flat JSON file: `{"files": [{"name": ..., "hash": ..., "comment": ...}, ...]}`,
@@ -26,25 +33,60 @@
 //!
 //! # Adding a golden file
 //!
-//! Add a case to [`cases`] with a new name, then run
+//! Add a case to the cases of its folder ([`cases_1_0`], [`cases_1_1`]) with a new
+//! name, then run
 //! `cargo test -p dynmesh --test golden -- --ignored golden_generate_missing_files`. The
-//! generator writes only files that do not exist yet and appends their manifest
-//! entries; it never rewrites an existing file or entry. Commit both. See
+//! generator writes only files that do not exist yet (in every folder) and appends their
+//! manifest entries; it never rewrites an existing file or entry. Commit both. See
 //! `testdata/README.md`.
 
 use std::fs;
 use std::path::PathBuf;
 
 use dynmesh::{
-    decode, encode, Connectivity, DecodeOptions, Decoder, EncodeOptions, KeyframeInterval, Poll,
+    decode, decode_with_connectivity, encode, Coding, Connectivity, ConnectivityCoding,
+    DecodeError, DecodeOptions, Decoder, EncodeOptions, FrameCoding, KeyframeInterval, Poll,
     Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence, StreamDecoder, Timing,
 };
 
-/// The format version of the golden files, as the folder names it.
-const VERSION: &str = "1.0";
+/// A folder of golden files: one format version.
+struct Folder {
+    /// The version, as the folder names it.
+    version: &'static str,
+    /// The version field its files carry.
+    code: u16,
+    cases: fn() -> Vec<Case>,
+    /// How many files the manifest lists (a sanity bound).
+    files: std::ops::RangeInclusive<usize>,
+    /// Files that today's encoder no longer reproduces byte for byte, with why (the
+    /// encoder improved; the files still decode to their pinned hashes, which
+    /// `golden_streams_decode_to_pinned_hashes` checks). Exactly these: a listed file
+    /// that re-encodes byte for byte again fails the test too.
+    reencoded_differently: &'static [(&'static str, &'static str)],
+}
 
-fn golden_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../testdata/golden/{VERSION}"))
+const FOLDERS: [Folder; 2] = [
+    Folder {
+        version: "1.0",
+        code: 0x0100,
+        cases: cases_1_0,
+        files: 16..=40,
+        reencoded_differently: &[],
+    },
+    Folder {
+        version: "1.1",
+        code: 0x0101,
+        cases: cases_1_1,
+        files: 16..=40,
+        reencoded_differently: &[],
+    },
+];
+
+impl Folder {
+    fn dir(&self) -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("../../testdata/golden/{}", self.version))
+    }
 }
 
 // ---------------------------------------------------------------------------------
@@ -400,8 +442,50 @@ fn wave_input() -> Sequence {
     Sequence::from_frames(Connectivity::from_triangles(&grid_triangles(w, h)), &frames).unwrap()
 }
 
+/// A 7 x 6 grid 100 apart, bumped by up to 8, flying 50 along x a frame with jitter of
+/// up to 4 per coordinate, 8 frames: 958 wide, which at a step of 2^-16 is 93% of the
+/// grid coding's 2^26 steps, with residuals of up to 2^18 steps.
+fn wide_range_input() -> Sequence {
+    let (w, h) = (7u32, 6u32);
+    let mut rng = Rng(0x7717_de00_2a26_0001);
+    let rest: Vec<f32> = (0..w * h)
+        .flat_map(|v| {
+            let (x, y) = ((v % w) as f32 * 100.0, (v / w) as f32 * 100.0);
+            [x, y, rng.coord() * 8.0]
+        })
+        .collect();
+    let jitter: Vec<f32> = (0..rest.len() * 8).map(|_| rng.coord() * 4.0).collect();
+    let frames = frames_of(&rest, 8, |t, v, p| {
+        let j = &jitter[(t * rest.len() + v * 3)..];
+        [p[0] + 50.0 * t as f32 + j[0], p[1] + j[1], p[2] + j[2]]
+    });
+    Sequence::from_frames(Connectivity::from_triangles(&grid_triangles(w, h)), &frames).unwrap()
+}
+
+/// The step of [`wide_range_input`]'s golden file.
+const WIDE_STEP: f64 = 1.0 / 65536.0;
 // ---------------------------------------------------------------------------------
 // the cases
+
+/// What a grid-coded (fast profile) file must hold somewhere (read from each frame
+/// payload's first byte, the mode: bits 0-1 the prediction, 0 spatial, 1 temporal with
+/// a distance (a varint after the byte), 2 second order; bit 2 the frame sends its
+/// tables).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum GridUse {
+    /// A spatial frame that is not its segment's first (which always is).
+    SpatialLater,
+    /// A temporal frame from the previous frame.
+    Temporal,
+    /// A temporal frame from an older one.
+    Older,
+    /// A second-order frame.
+    SecondOrder,
+    /// A frame after its segment's first that sends its tables (the first always does).
+    SentLater,
+    /// A frame that derives its tables from the previous frame's.
+    Derived,
+}
 
 struct Case {
     name: &'static str,
@@ -410,6 +494,21 @@ struct Case {
     options: EncodeOptions,
     /// Predictors that must code at least one frame of the file (what the case is for).
     uses: &'static [Predictor],
+    /// For a grid-coded file: what it must hold.
+    grid: &'static [GridUse],
+}
+
+impl Case {
+    fn is_grid(&self) -> bool {
+        self.options.frame_coding == FrameCoding::Grid
+            && self.options.quantisation != Quantisation::Lossless
+    }
+    /// The faces a decoder needs from outside (external connectivity), else `None`.
+    fn external_faces(&self) -> Option<&Connectivity> {
+        self.options
+            .external_connectivity
+            .then(|| self.seq.connectivity())
+    }
 }
 
 fn case(
@@ -425,6 +524,25 @@ fn case(
         seq,
         options,
         uses,
+        grid: &[],
+    }
+}
+
+fn grid_case(
+    name: &'static str,
+    comment: &'static str,
+    seq: Sequence,
+    options: EncodeOptions,
+    grid: &'static [GridUse],
+) -> Case {
+    assert_eq!(options.frame_coding, FrameCoding::Grid, "{name}");
+    Case {
+        name,
+        comment,
+        seq,
+        options,
+        uses: &[],
+        grid,
     }
 }
 
@@ -437,7 +555,7 @@ fn fixed(q: Quantisation, p: Predictor) -> EncodeOptions {
 }
 
 /// The 1.0 cases.
-fn cases() -> Vec<Case> {
+fn cases_1_0() -> Vec<Case> {
     use Predictor::*;
     let d = EncodeOptions::default;
     let (turning, turning_loop) = rotation_inputs();
@@ -474,6 +592,40 @@ fn cases() -> Vec<Case> {
         case("keyframes_every_frame_drift.dmc", "default_drift.dmc's input, the default encoder with every frame a key frame", drift_input(), EncodeOptions { keyframe_interval: KeyframeInterval::Frames(1), ..d() }, &[MultiParallelogram]),
         // timing and frame rate
         case("timing_24fps_wave.dmc", "12x10 grid, a travelling bump over 30 frames, timing start 1 step 1/24, frame rate 24, the default encoder with key frames every 0.25 s (6 frames)", wave_input().with_timing(Some(Timing { start: 1.0, step: 1.0 / 24.0 })).with_frame_rate(Some(24.0)), EncodeOptions { keyframe_interval: KeyframeInterval::Seconds(0.25), ..d() }, &[]),
+    ]
+}
+
+/// The 1.1 cases: external connectivity, and the fast profile (the grid coding).
+fn cases_1_1() -> Vec<Case> {
+    use GridUse::*;
+    let d = EncodeOptions::default;
+    let fast = EncodeOptions::fast;
+    let external = |o: EncodeOptions| EncodeOptions {
+        external_connectivity: true,
+        ..o
+    };
+    let (turning, turning_loop) = rotation_inputs();
+    vec![
+        // external connectivity: the faces in the sidecar <name>.faces
+        case("external_grid.dmc", "default_grid.dmc's input (triangles), the default encoder with external connectivity", grid_input(), external(d()), &[]),
+        case("external_polygons.dmc", "default_polygons.dmc's input (polygons, duplicate, degenerate and non-manifold faces, unreferenced vertices), the default encoder with external connectivity", polygons_input(), external(d()), &[]),
+        case("external_components.dmc", "default_components.dmc's input (five components), the default encoder with external connectivity and reorder (which it ignores: the input's vertex order)", components_input(), external(EncodeOptions { order: dynmesh::Order::Free, ..d() }), &[]),
+        case("external_lossless_octa.dmc", "lossless_octa.dmc's input, Lossless with external connectivity", octa_input(), external(EncodeOptions { quantisation: Quantisation::Lossless, ..d() }), &[]),
+        // the fast profile
+        grid_case("fast_grid.dmc", "default_grid.dmc's input, the fast profile (EncodeOptions::fast(): grid coding, 12 bits)", grid_input(), fast(), &[Temporal, SecondOrder, Derived]),
+        grid_case("fast_components.dmc", "default_components.dmc's input, the fast profile (lone triangles: positions without coded neighbours; frame 3, unrelated to frame 2, spatial)", components_input(), fast(), &[SpatialLater, SecondOrder, SentLater]),
+        grid_case("fast_loop.dmc", "default_loop.dmc's input, the fast profile (frames from two frames back, alternating with second order)", loop_input(), fast(), &[Older, SecondOrder]),
+        grid_case("fast_turning.dmc", "default_turning.dmc's input, the fast profile (second order)", turning, fast(), &[SecondOrder, SentLater]),
+        grid_case("fast_bending.dmc", "default_bending.dmc's input, the fast profile (second order)", bending_input(), fast(), &[SecondOrder, Derived]),
+        grid_case("fast_drift.dmc", "default_drift.dmc's input, the fast profile", drift_input(), fast(), &[SecondOrder, Derived]),
+        grid_case("fast_polygons.dmc", "default_polygons.dmc's input, the fast profile", polygons_input(), fast(), &[Temporal, SecondOrder]),
+        grid_case("fast_keyframes_4_turning_loop.dmc", "keyframes_4_turning_loop.dmc's input, the fast profile with a key frame every 4 frames and the seek index", turning_loop.clone(), EncodeOptions { keyframe_interval: KeyframeInterval::Frames(4), ..fast() }, &[Older, SentLater]),
+        grid_case("fast_keyframes_4_turning_loop_no_index.dmc", "fast_keyframes_4_turning_loop.dmc's input and options without the seek index", turning_loop, EncodeOptions { keyframe_interval: KeyframeInterval::Frames(4), index: false, ..fast() }, &[Older, SentLater]),
+        grid_case("fast_timing_24fps_wave.dmc", "timing_24fps_wave.dmc's input (timing start 1 step 1/24, frame rate 24), the fast profile with key frames every 0.25 s (6 frames)", wave_input().with_timing(Some(Timing { start: 1.0, step: 1.0 / 24.0 })).with_frame_rate(Some(24.0)), EncodeOptions { keyframe_interval: KeyframeInterval::Seconds(0.25), ..fast() }, &[SecondOrder, SentLater, Derived]),
+        grid_case("fast_bits_8_drift.dmc", "default_drift.dmc's input, the fast profile at 8 bits", drift_input(), EncodeOptions { quantisation: Quantisation::Bits(8), ..fast() }, &[SentLater, Derived]),
+        grid_case("fast_bits_16_bending.dmc", "default_bending.dmc's input, the fast profile at 16 bits", bending_input(), EncodeOptions { quantisation: Quantisation::Bits(16), ..fast() }, &[Derived]),
+        grid_case("fast_wide_range.dmc", "7x6 grid 958 wide at step 2^-16 (93% of the grid coding's 2^26 steps), jumping 50 a frame with jitter of up to 4 (residuals of up to 2^18 steps: raw bits), the fast profile", wide_range_input(), EncodeOptions { quantisation: Quantisation::Step(WIDE_STEP), ..fast() }, &[Temporal, Derived]),
+        grid_case("fast_external_drift.dmc", "default_drift.dmc's input, the fast profile with external connectivity", drift_input(), external(fast()), &[SecondOrder]),
     ]
 }
 
@@ -631,12 +783,12 @@ struct Entry {
     comment: String,
 }
 
-fn read_manifest() -> Vec<Entry> {
-    let path = golden_dir().join("manifest.json");
+fn read_manifest(folder: &Folder) -> Vec<Entry> {
+    let path = folder.dir().join("manifest.json");
     let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let json = parse_json(&text).unwrap_or_else(|e| panic!("manifest.json: {e}"));
+    let json = parse_json(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let Some(Json::Arr(files)) = json.get("files") else {
-        panic!("manifest.json has no \"files\" array");
+        panic!("{} has no \"files\" array", path.display());
     };
     files
         .iter()
@@ -706,45 +858,163 @@ fn manifest_parser_reads_what_the_generator_writes() {
 // ---------------------------------------------------------------------------------
 // reading the files
 
-fn read_golden(name: &str) -> Vec<u8> {
-    fs::read(golden_dir().join(name)).unwrap_or_else(|err| panic!("{name}: {err}"))
+/// The sidecar of a golden file of external connectivity: `<name>.faces`.
+fn sidecar_name(name: &str) -> String {
+    format!("{}.faces", name.strip_suffix(".dmc").unwrap_or(name))
 }
 
-/// Every frame, front to back, through [`Decoder::next_frame_into`], with each frame's
-/// predictor and reference distance.
-fn frames_front_to_back(bytes: &[u8]) -> (Vec<Vec<f32>>, Vec<Option<Predictor>>, Vec<usize>) {
-    let mut dec = Decoder::new(bytes, &DecodeOptions::default()).unwrap();
-    let mut buf = vec![0.0f32; dec.frame_len()];
-    let (mut frames, mut predictors, mut references) = (Vec::new(), Vec::new(), Vec::new());
-    while dec.next_frame_into(&mut buf).unwrap() {
-        frames.push(buf.clone());
-        predictors.push(dec.last_predictor());
-        references.push(dec.last_reference().unwrap_or(1));
+/// Faces as a sidecar holds them: for every face its size, then its vertex indices,
+/// each a `u32` little-endian (part 2 of the hash's byte string).
+fn faces_bytes(c: &Connectivity) -> Vec<u8> {
+    let mut out = Vec::new();
+    for f in c.faces() {
+        out.extend((f.len() as u32).to_le_bytes());
+        for &i in f {
+            out.extend(i.to_le_bytes());
+        }
     }
-    (frames, predictors, references)
+    out
+}
+
+fn parse_faces(bytes: &[u8]) -> Result<Connectivity, String> {
+    if !bytes.len().is_multiple_of(4) {
+        return Err(format!(
+            "{} bytes is not a whole number of u32s",
+            bytes.len()
+        ));
+    }
+    let words: Vec<u32> = bytes
+        .chunks_exact(4)
+        .map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]))
+        .collect();
+    let (mut faces, mut at) = (Vec::new(), 0);
+    while at < words.len() {
+        let size = words[at] as usize;
+        if size == 0 || at + 1 + size > words.len() {
+            return Err(format!("face {} of size {size} at word {at}", faces.len()));
+        }
+        faces.push(words[at + 1..at + 1 + size].to_vec());
+        at += 1 + size;
+    }
+    Ok(Connectivity::from_polygons(&faces))
+}
+
+/// A listed golden file: its bytes, pinned hash, and the faces of its sidecar if it has
+/// one.
+struct Golden {
+    /// `<version>/<name>`, for messages.
+    path: String,
+    name: String,
+    hash: String,
+    comment: String,
+    bytes: Vec<u8>,
+    faces: Option<Connectivity>,
+}
+
+fn goldens(folder: &Folder) -> Vec<Golden> {
+    read_manifest(folder)
+        .into_iter()
+        .map(|e| {
+            let dir = folder.dir();
+            let path = format!("{}/{}", folder.version, e.name);
+            let bytes = fs::read(dir.join(&e.name)).unwrap_or_else(|err| panic!("{path}: {err}"));
+            let sidecar = dir.join(sidecar_name(&e.name));
+            let faces = sidecar.exists().then(|| {
+                let b = fs::read(&sidecar).unwrap();
+                parse_faces(&b).unwrap_or_else(|err| panic!("{}: {err}", sidecar.display()))
+            });
+            Golden {
+                path,
+                name: e.name,
+                hash: e.hash,
+                comment: e.comment,
+                bytes,
+                faces,
+            }
+        })
+        .collect()
+}
+
+/// The golden file of `case` in `folder`, if it has been made.
+fn golden_of(folder: &Folder, case: &Case) -> Option<Golden> {
+    goldens(folder).into_iter().find(|g| g.name == case.name)
+}
+
+fn open<'a>(
+    bytes: &'a [u8],
+    faces: Option<&Connectivity>,
+    options: &DecodeOptions,
+) -> Result<Decoder<'a>, DecodeError> {
+    match faces {
+        Some(f) => Decoder::with_connectivity(bytes, options, f.clone()),
+        None => Decoder::new(bytes, options),
+    }
+}
+
+fn decode_any(
+    bytes: &[u8],
+    faces: Option<&Connectivity>,
+    options: &DecodeOptions,
+) -> Result<Sequence, DecodeError> {
+    match faces {
+        Some(f) => decode_with_connectivity(bytes, options, f.clone()),
+        None => decode(bytes, options),
+    }
+}
+
+impl Golden {
+    fn decoder(&self) -> Decoder<'_> {
+        open(&self.bytes, self.faces.as_ref(), &DecodeOptions::default())
+            .unwrap_or_else(|err| panic!("{}: {err}", self.path))
+    }
+
+    fn decode(&self, options: &DecodeOptions) -> Sequence {
+        decode_any(&self.bytes, self.faces.as_ref(), options)
+            .unwrap_or_else(|err| panic!("{}: no longer decodes: {err}", self.path))
+    }
+
+    /// Every frame, front to back, through [`Decoder::next_frame_into`], with each
+    /// frame's predictor and reference distance.
+    fn frames_front_to_back(&self) -> (Vec<Vec<f32>>, Vec<Option<Predictor>>, Vec<usize>) {
+        let mut dec = self.decoder();
+        let mut buf = vec![0.0f32; dec.frame_len()];
+        let (mut frames, mut predictors, mut references) = (Vec::new(), Vec::new(), Vec::new());
+        while dec.next_frame_into(&mut buf).unwrap() {
+            frames.push(buf.clone());
+            predictors.push(dec.last_predictor());
+            references.push(dec.last_reference().unwrap_or(1));
+        }
+        (frames, predictors, references)
+    }
+
+    /// The push decoder fed the file in pieces of `piece` bytes: the frames, then the
+    /// end.
+    fn pushed(&self, piece: usize) -> Vec<Vec<f32>> {
+        let options = DecodeOptions::default();
+        let mut dec = match &self.faces {
+            Some(f) => StreamDecoder::with_connectivity(&options, f.clone()),
+            None => StreamDecoder::new(&options),
+        };
+        let bytes = &self.bytes;
+        let mut out = Vec::new();
+        let mut pos = 0;
+        loop {
+            match dec.poll().unwrap() {
+                Poll::Frame(f) => out.push(f.to_vec()),
+                Poll::End => return out,
+                Poll::NeedMoreData if pos < bytes.len() => {
+                    let n = piece.min(bytes.len() - pos);
+                    dec.push(&bytes[pos..pos + n]);
+                    pos += n;
+                }
+                Poll::NeedMoreData => dec.finish_input(),
+            }
+        }
+    }
 }
 
 fn bits(frame: &[f32]) -> Vec<u32> {
     frame.iter().map(|x| x.to_bits()).collect()
-}
-
-/// The push decoder fed `bytes` in pieces of `piece` bytes: the frames, then the end.
-fn pushed(bytes: &[u8], piece: usize) -> Vec<Vec<f32>> {
-    let mut dec = StreamDecoder::new(&DecodeOptions::default());
-    let mut out = Vec::new();
-    let mut pos = 0;
-    loop {
-        match dec.poll().unwrap() {
-            Poll::Frame(f) => out.push(f.to_vec()),
-            Poll::End => return out,
-            Poll::NeedMoreData if pos < bytes.len() => {
-                let n = piece.min(bytes.len() - pos);
-                dec.push(&bytes[pos..pos + n]);
-                pos += n;
-            }
-            Poll::NeedMoreData => dec.finish_input(),
-        }
-    }
 }
 
 fn varint(p: &[u8], at: &mut usize) -> usize {
@@ -801,62 +1071,86 @@ fn groups(bytes: &[u8]) -> Vec<(usize, Vec<&[u8]>)> {
 
 #[test]
 fn golden_streams_decode_to_pinned_hashes() {
-    let entries = read_manifest();
-    assert!(
-        (16..=40).contains(&entries.len()),
-        "the manifest lists {} files",
-        entries.len()
-    );
-    for e in &entries {
-        assert_eq!(e.hash.len(), 16, "{}: hash {:?}", e.name, e.hash);
-        assert!(!e.comment.is_empty(), "{}: empty comment", e.name);
-        let bytes = read_golden(&e.name);
-        for threads in [1, 2, 4] {
-            let options = DecodeOptions {
-                threads,
-                ..DecodeOptions::default()
-            };
-            let seq = decode(&bytes, &options)
-                .unwrap_or_else(|err| panic!("{}: no longer decodes: {err}", e.name));
-            assert_eq!(
-                hash_sequence(&seq),
-                e.hash,
-                "{} ({threads} threads): decodes to different data than when it was pinned: a \
-                 decoder change broke format compatibility (do NOT update the hash; fix the \
-                 decoder, or make it a new format version)",
-                e.name
-            );
-        }
-
-        // the frame-by-frame decoder agrees
-        let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-        let (frames, _, _) = frames_front_to_back(&bytes);
-        let refs: Vec<&[f32]> = frames.iter().map(Vec::as_slice).collect();
-        let streamed = hash_parts(
-            dec.header().vertex_count as usize,
-            dec.connectivity(),
-            &refs,
+    for folder in &FOLDERS {
+        let files = goldens(folder);
+        assert!(
+            folder.files.contains(&files.len()),
+            "{}: the manifest lists {} files",
+            folder.version,
+            files.len()
         );
-        assert_eq!(streamed, e.hash, "{}: frame-by-frame decoder", e.name);
-        // and so does the push decoder, whatever the pieces
-        for piece in [1, 7, 100, bytes.len()] {
-            let got = pushed(&bytes, piece);
-            assert_eq!(got, frames, "{}: pushed in pieces of {piece}", e.name);
+        for g in &files {
+            assert_eq!(g.hash.len(), 16, "{}: hash {:?}", g.path, g.hash);
+            assert!(!g.comment.is_empty(), "{}: empty comment", g.path);
+            for threads in [1, 2, 4] {
+                let seq = g.decode(&DecodeOptions {
+                    threads,
+                    ..DecodeOptions::default()
+                });
+                assert_eq!(
+                    hash_sequence(&seq),
+                    g.hash,
+                    "{} ({threads} threads): decodes to different data than when it was \
+                     pinned: a decoder change broke format compatibility (do NOT update the \
+                     hash; fix the decoder, or make it a new format version)",
+                    g.path
+                );
+            }
+
+            // the frame-by-frame decoder agrees
+            let dec = g.decoder();
+            let (frames, _, _) = g.frames_front_to_back();
+            let refs: Vec<&[f32]> = frames.iter().map(Vec::as_slice).collect();
+            let streamed = hash_parts(
+                dec.header().vertex_count as usize,
+                dec.connectivity(),
+                &refs,
+            );
+            assert_eq!(streamed, g.hash, "{}: frame-by-frame decoder", g.path);
+            // and so does the push decoder, whatever the pieces
+            for piece in [1, 7, 100, g.bytes.len()] {
+                let got = g.pushed(piece);
+                assert_eq!(got, frames, "{}: pushed in pieces of {piece}", g.path);
+            }
         }
     }
 }
 
 #[test]
-fn golden_directory_holds_only_listed_files() {
-    let listed: Vec<String> = read_manifest().into_iter().map(|e| e.name).collect();
-    let mut seen = std::collections::HashSet::new();
-    for n in &listed {
-        assert!(seen.insert(n.clone()), "{n} listed twice");
-    }
-    for entry in fs::read_dir(golden_dir()).unwrap() {
-        let name = entry.unwrap().file_name().into_string().unwrap();
-        if name.ends_with(".dmc") {
-            assert!(listed.contains(&name), "{name} is not in manifest.json");
+fn golden_directories_hold_only_listed_files() {
+    for folder in &FOLDERS {
+        let listed: Vec<String> = read_manifest(folder).into_iter().map(|e| e.name).collect();
+        let mut seen = std::collections::HashSet::new();
+        for n in &listed {
+            assert!(
+                seen.insert(n.clone()),
+                "{}/{n} listed twice",
+                folder.version
+            );
+            assert!(n.ends_with(".dmc"), "{}/{n}", folder.version);
+        }
+        let sidecars: Vec<String> = listed.iter().map(|n| sidecar_name(n)).collect();
+        for entry in fs::read_dir(folder.dir()).unwrap() {
+            let name = entry.unwrap().file_name().into_string().unwrap();
+            assert!(
+                name == "manifest.json" || listed.contains(&name) || sidecars.contains(&name),
+                "{}/{name} is neither in manifest.json nor the faces of a file there",
+                folder.version
+            );
+        }
+        // the sidecars are exactly those of the files of external connectivity, and hold
+        // the faces the file was made with
+        for case in (folder.cases)() {
+            let sidecar = folder.dir().join(sidecar_name(case.name));
+            match case.external_faces() {
+                Some(faces) if folder.dir().join(case.name).exists() => {
+                    let stored =
+                        fs::read(&sidecar).unwrap_or_else(|e| panic!("{}: {e}", sidecar.display()));
+                    assert!(stored == faces_bytes(faces), "{}", sidecar.display());
+                }
+                Some(_) => {}
+                None => assert!(!sidecar.exists(), "{}", sidecar.display()),
+            }
         }
     }
 }
@@ -865,126 +1159,132 @@ fn golden_directory_holds_only_listed_files() {
 fn golden_streams_match_their_generated_inputs() {
     // what the files decode to is close to what they were made from: checks the pinned
     // data is right, not only unchanged (independent of the encoder version)
-    let entries = read_manifest();
-    for case in cases() {
-        let Some(e) = entries.iter().find(|e| e.name == case.name) else {
-            continue;
-        };
-        let bytes = read_golden(&e.name);
-        let back = decode(&bytes, &DecodeOptions::default()).unwrap();
-        // with reorder the decoded vertices are renumbered: compare with the input
-        // renumbered the way the encoder reports
-        let input = if case.options.order == dynmesh::Order::Free {
-            let (_, stats) = dynmesh::Encoder::new(&case.options)
-                .encode(&case.seq)
-                .unwrap();
-            dynmesh::reorder_vertices(&case.seq, &stats.vertex_map, back.connectivity().clone())
-                .unwrap()
-        } else {
-            case.seq.clone()
-        };
-        if case.options.order == dynmesh::Order::Vertices {
-            // the same faces, in the coder's order and each from its first slot
-            let sorted = |c: &Connectivity| {
-                let mut f: Vec<Vec<u32>> = c
-                    .faces()
-                    .map(|f| {
-                        let r = (0..f.len()).min_by_key(|&i| f[i]).unwrap_or(0);
-                        f[r..].iter().chain(&f[..r]).copied().collect()
-                    })
-                    .collect();
-                f.sort();
-                f
+    for folder in &FOLDERS {
+        for case in (folder.cases)() {
+            let Some(g) = golden_of(folder, &case) else {
+                continue;
             };
-            assert_eq!(
-                sorted(back.connectivity()),
-                sorted(input.connectivity()),
-                "{}",
-                e.name
-            );
-        } else {
-            assert_eq!(back.connectivity(), input.connectivity(), "{}", e.name);
-        }
-        assert_eq!(back.frame_count(), input.frame_count(), "{}", e.name);
-        assert_eq!(back.timing(), case.seq.timing(), "{}", e.name);
-        assert_eq!(back.frame_rate(), case.seq.frame_rate(), "{}", e.name);
-        let step = Decoder::new(&bytes, &DecodeOptions::default())
-            .unwrap()
-            .header()
-            .step;
-        // half a step, or one with the rate-distortion optimisation
-        let bound = if case.options.rdo && case.options.residual_coding != ResidualCoding::V1 {
-            step
-        } else {
-            step / 2.0
-        };
-        for (&a, &b) in input.positions().iter().zip(back.positions()) {
-            // (the output's rounding to f32 is relative to the decoded value)
-            let tol = bound + 2.0 * f64::from(f32::EPSILON) * f64::from(a.abs().max(b.abs()));
-            assert!(
-                (f64::from(a) - f64::from(b)).abs() <= tol,
-                "{}: {b} vs {a}",
-                e.name
-            );
+            let back = g.decode(&DecodeOptions::default());
+            let external = case.options.external_connectivity;
+            // with reorder the decoded vertices are renumbered: compare with the input
+            // renumbered the way the encoder reports (external connectivity keeps the
+            // input's order)
+            let input = if case.options.order == dynmesh::Order::Free && !external {
+                let (_, stats) = dynmesh::Encoder::new(&case.options)
+                    .encode(&case.seq)
+                    .unwrap();
+                dynmesh::reorder_vertices(&case.seq, &stats.vertex_map, back.connectivity().clone())
+                    .unwrap()
+            } else {
+                case.seq.clone()
+            };
+            if case.options.order == dynmesh::Order::Vertices && !external {
+                // the same faces, in the coder's order and each from its first slot
+                let sorted = |c: &Connectivity| {
+                    let mut f: Vec<Vec<u32>> = c
+                        .faces()
+                        .map(|f| {
+                            let r = (0..f.len()).min_by_key(|&i| f[i]).unwrap_or(0);
+                            f[r..].iter().chain(&f[..r]).copied().collect()
+                        })
+                        .collect();
+                    f.sort();
+                    f
+                };
+                assert_eq!(
+                    sorted(back.connectivity()),
+                    sorted(input.connectivity()),
+                    "{}",
+                    g.path
+                );
+            } else {
+                assert_eq!(back.connectivity(), input.connectivity(), "{}", g.path);
+            }
+            assert_eq!(back.frame_count(), input.frame_count(), "{}", g.path);
+            assert_eq!(back.timing(), case.seq.timing(), "{}", g.path);
+            assert_eq!(back.frame_rate(), case.seq.frame_rate(), "{}", g.path);
+            let step = g.decoder().header().step;
+            // half a step, or one with the rate-distortion optimisation (not in the grid
+            // coding)
+            let bound = if case.options.rdo
+                && case.options.residual_coding != ResidualCoding::V1
+                && !case.is_grid()
+            {
+                step
+            } else {
+                step / 2.0
+            };
+            for (&a, &b) in input.positions().iter().zip(back.positions()) {
+                // (the output's rounding to f32 is relative to the decoded value)
+                let tol = bound + 2.0 * f64::from(f32::EPSILON) * f64::from(a.abs().max(b.abs()));
+                assert!(
+                    (f64::from(a) - f64::from(b)).abs() <= tol,
+                    "{}: {b} vs {a}",
+                    g.path
+                );
+            }
         }
     }
 }
 
 #[test]
 fn golden_every_case_has_a_file() {
-    let listed: Vec<String> = read_manifest().into_iter().map(|e| e.name).collect();
-    for case in cases() {
-        assert!(
-            listed.iter().any(|n| n == case.name),
-            "golden case {} has no file yet: run `cargo test -p dynmesh --test golden -- \
-             --ignored golden_generate_missing_files` and commit the result",
-            case.name
-        );
+    for folder in &FOLDERS {
+        let listed: Vec<String> = read_manifest(folder).into_iter().map(|e| e.name).collect();
+        let mut names = std::collections::HashSet::new();
+        for case in (folder.cases)() {
+            assert!(names.insert(case.name), "{}: two cases named so", case.name);
+            assert!(
+                listed.iter().any(|n| n == case.name),
+                "golden case {}/{} has no file yet: run `cargo test -p dynmesh --test golden \
+                 -- --ignored golden_generate_missing_files` and commit the result",
+                folder.version,
+                case.name
+            );
+        }
     }
 }
-
-/// Golden files that today's encoder no longer reproduces byte for byte, with why
-/// (the encoder improved; the files still decode to their pinned hashes, which
-/// `golden_streams_decode_to_pinned_hashes` checks). Exactly these: a listed file that
-/// re-encodes byte for byte again fails the test too.
-const REENCODED_DIFFERENTLY: &[(&str, &str)] = &[];
 
 #[test]
 fn golden_reencoding_is_byte_identical() {
     let mut changed = Vec::new();
-    for case in cases() {
-        let excused = REENCODED_DIFFERENTLY
-            .iter()
-            .any(|&(name, _)| name == case.name);
-        let Ok(stored) = fs::read(golden_dir().join(case.name)) else {
-            continue;
-        };
-        let now = encode(&case.seq, &case.options).unwrap();
-        if now != stored && !excused {
-            changed.push(format!(
-                "{}/{} ({} bytes stored, {} bytes now)",
-                VERSION,
-                case.name,
-                stored.len(),
-                now.len()
-            ));
+    for folder in &FOLDERS {
+        for case in (folder.cases)() {
+            let excused = folder
+                .reencoded_differently
+                .iter()
+                .any(|&(name, _)| name == case.name);
+            let Ok(stored) = fs::read(folder.dir().join(case.name)) else {
+                continue;
+            };
+            let now = encode(&case.seq, &case.options).unwrap();
+            if now != stored && !excused {
+                changed.push(format!(
+                    "{}/{} ({} bytes stored, {} bytes now)",
+                    folder.version,
+                    case.name,
+                    stored.len(),
+                    now.len()
+                ));
+            }
+            // the list stays exact: a listed file must really have changed
+            assert!(
+                now != stored || !excused,
+                "{}/{} re-encodes byte for byte: remove it from reencoded_differently",
+                folder.version,
+                case.name
+            );
+            // and the encoder's threads do not change the stream
+            let one = encode(
+                &case.seq,
+                &EncodeOptions {
+                    threads: 1,
+                    ..case.options.clone()
+                },
+            )
+            .unwrap();
+            assert_eq!(one, now, "{}/{}: one thread", folder.version, case.name);
         }
-        // the list stays exact: a listed file must really have changed
-        assert!(
-            now != stored || !excused,
-            "{} re-encodes byte for byte: remove it from REENCODED_DIFFERENTLY",
-            case.name
-        );
-        // and the encoder's threads do not change the stream
-        let one = encode(
-            &case.seq,
-            &EncodeOptions {
-                threads: 1,
-                ..case.options.clone()
-            },
-        )
-        .unwrap();
-        assert_eq!(one, now, "{}: one thread", case.name);
     }
     assert!(
         changed.is_empty(),
@@ -994,176 +1294,392 @@ fn golden_reencoding_is_byte_identical() {
          files or their hashes. If the new output should be pinned as well, add new cases \
          under NEW names in tests/golden.rs and run the generator \
          (`cargo test -p dynmesh --test golden -- --ignored golden_generate_missing_files`); \
-         then list the old names in REENCODED_DIFFERENTLY, with why."
+         then list the old names in the folder's reencoded_differently, with why."
     );
 }
 
-/// Writes golden files that do not exist yet and appends their manifest entries. Never
+/// Writes golden files that do not exist yet, in every folder, and appends their
+/// manifest entries (and the faces sidecars of files of external connectivity). Never
 /// rewrites an existing file or entry.
 #[test]
 #[ignore = "generator: run by hand to add new golden files"]
 fn golden_generate_missing_files() {
-    let dir = golden_dir();
-    fs::create_dir_all(&dir).unwrap();
-    let manifest = dir.join("manifest.json");
-    let mut entries = if manifest.exists() {
-        read_manifest()
-    } else {
-        Vec::new()
-    };
-    for case in cases() {
-        let path = dir.join(case.name);
-        let listed = entries.iter().any(|e| e.name == case.name);
-        match (path.exists(), listed) {
-            (true, true) => continue,
-            (true, false) | (false, true) => panic!(
-                "{}: file and manifest disagree (one exists without the other); fix by hand",
-                case.name
-            ),
-            (false, false) => {}
+    for folder in &FOLDERS {
+        let dir = folder.dir();
+        fs::create_dir_all(&dir).unwrap();
+        let manifest = dir.join("manifest.json");
+        let mut entries = if manifest.exists() {
+            read_manifest(folder)
+        } else {
+            Vec::new()
+        };
+        let before = entries.len();
+        for case in (folder.cases)() {
+            let path = dir.join(case.name);
+            let sidecar = dir.join(sidecar_name(case.name));
+            let listed = entries.iter().any(|e| e.name == case.name);
+            match (path.exists(), listed) {
+                (true, true) => continue,
+                (true, false) | (false, true) => panic!(
+                    "{}/{}: file and manifest disagree (one exists without the other); fix \
+                     by hand",
+                    folder.version, case.name
+                ),
+                (false, false) => {}
+            }
+            assert!(
+                !sidecar.exists(),
+                "{}: a sidecar without its file; fix by hand",
+                sidecar.display()
+            );
+            let bytes = encode(&case.seq, &case.options).unwrap();
+            let faces = case.external_faces();
+            let back = decode_any(&bytes, faces, &DecodeOptions::default()).unwrap();
+            fs::write(&path, &bytes).unwrap();
+            if let Some(f) = faces {
+                fs::write(&sidecar, faces_bytes(f)).unwrap();
+                println!("wrote {}", sidecar.display());
+            }
+            entries.push(Entry {
+                name: case.name.to_string(),
+                hash: hash_sequence(&back),
+                comment: case.comment.to_string(),
+            });
+            println!("wrote {} ({} bytes)", path.display(), bytes.len());
         }
-        let bytes = encode(&case.seq, &case.options).unwrap();
-        let back = decode(&bytes, &DecodeOptions::default()).unwrap();
-        fs::write(&path, &bytes).unwrap();
-        entries.push(Entry {
-            name: case.name.to_string(),
-            hash: hash_sequence(&back),
-            comment: case.comment.to_string(),
-        });
-        println!("wrote {} ({} bytes)", path.display(), bytes.len());
+        if entries.len() > before || !manifest.exists() {
+            fs::write(&manifest, write_manifest(&entries)).unwrap();
+        }
     }
-    fs::write(&manifest, write_manifest(&entries)).unwrap();
 }
 
 #[test]
-fn golden_files_are_version_1_0() {
-    for e in read_manifest() {
-        let bytes = read_golden(&e.name);
-        assert_eq!(&bytes[8..10], &[0x00, 0x01], "{}", e.name);
-        let (version, _) = dynmesh::inspect(&bytes).unwrap();
-        assert_eq!(version, 0x0100, "{}", e.name);
+fn golden_files_carry_their_folders_version() {
+    for folder in &FOLDERS {
+        for g in goldens(folder) {
+            assert_eq!(&g.bytes[8..10], &folder.code.to_le_bytes(), "{}", g.path);
+            let (version, _) = dynmesh::inspect(&g.bytes).unwrap();
+            assert_eq!(version, folder.code, "{}", g.path);
+        }
     }
 }
 
 #[test]
-fn golden_streams_use_the_predictors_they_claim() {
-    for case in cases() {
-        let bytes = read_golden(case.name);
-        let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-        let h = dec.header().clone();
-        let (_, predictors, _) = frames_front_to_back(&bytes);
-        if case.options.quantisation == Quantisation::Lossless {
-            assert!(predictors.iter().all(Option::is_none), "{}", case.name);
-            continue;
-        }
-        let used: Vec<Predictor> = predictors.iter().map(|p| p.unwrap()).collect();
-        for (f, &p) in used.iter().enumerate() {
-            let key = h.is_key_frame(f as u32);
-            let after_key = f > 0 && h.is_key_frame(f as u32 - 1);
-            let ok = match &case.options.predictor {
-                // a spatial predictor codes every frame
-                PredictorChoice::Fixed(q) if q.is_spatial() => p == *q,
-                _ if key => p == case.options.spatial_predictor,
-                // a second-order predictor needs two frames of the segment: mvavg first
-                PredictorChoice::Fixed(q) if q.is_second_order() && after_key => {
-                    p == Predictor::Mvavg
-                }
-                PredictorChoice::Fixed(q) => p == *q,
-                PredictorChoice::Auto(set) => {
-                    set.contains(&p) && !(after_key && p.is_second_order())
-                }
+fn golden_streams_use_the_codings_and_predictors_they_claim() {
+    for folder in &FOLDERS {
+        for case in (folder.cases)() {
+            let Some(g) = golden_of(folder, &case) else {
+                continue;
             };
-            assert!(ok, "{}: frame {f} coded with {p:?}: {used:?}", case.name);
-            assert!(
-                h.predictor_set.contains(&p) || key,
-                "{}: frame {f}",
-                case.name
+            let dec = g.decoder();
+            let h = dec.header().clone();
+            let coding = match (case.options.quantisation, case.options.frame_coding) {
+                (Quantisation::Lossless, _) => Coding::Raw,
+                (_, FrameCoding::Grid) => Coding::Grid,
+                (_, FrameCoding::Predictive) => Coding::Predictive,
+            };
+            assert_eq!(h.coding, coding, "{}", g.path);
+            assert_eq!(
+                h.connectivity == ConnectivityCoding::External,
+                case.options.external_connectivity,
+                "{}",
+                g.path
             );
-        }
-        for p in case.uses {
-            assert!(
-                used.contains(p),
-                "{}: no frame uses {p:?}: {used:?}",
-                case.name
-            );
+            assert_eq!(h.version(), folder.code, "{}", g.path);
+            // (the grid coding's modes: golden_grid_files_use_the_modes_they_claim)
+            if coding != Coding::Predictive {
+                continue;
+            }
+            let (_, predictors, _) = g.frames_front_to_back();
+            let used: Vec<Predictor> = predictors.iter().map(|p| p.unwrap()).collect();
+            for (f, &p) in used.iter().enumerate() {
+                let key = h.is_key_frame(f as u32);
+                let after_key = f > 0 && h.is_key_frame(f as u32 - 1);
+                let ok = match &case.options.predictor {
+                    // a spatial predictor codes every frame
+                    PredictorChoice::Fixed(q) if q.is_spatial() => p == *q,
+                    _ if key => p == case.options.spatial_predictor,
+                    // a second-order predictor needs two frames of the segment: mvavg first
+                    PredictorChoice::Fixed(q) if q.is_second_order() && after_key => {
+                        p == Predictor::Mvavg
+                    }
+                    PredictorChoice::Fixed(q) => p == *q,
+                    PredictorChoice::Auto(set) => {
+                        set.contains(&p) && !(after_key && p.is_second_order())
+                    }
+                };
+                assert!(ok, "{}: frame {f} coded with {p:?}: {used:?}", g.path);
+                assert!(h.predictor_set.contains(&p) || key, "{}: frame {f}", g.path);
+            }
+            for p in case.uses {
+                assert!(
+                    used.contains(p),
+                    "{}: no frame uses {p:?}: {used:?}",
+                    g.path
+                );
+            }
         }
     }
+}
+
+/// A grid frame's mode, read from its payload: (prediction, distance, tables sent).
+/// The prediction is 0 spatial, 1 temporal, 2 second order; the distance the frames
+/// back it reads (the temporal's varint, 2 for second order, 0 for spatial).
+fn grid_mode(payload: &[u8]) -> (u8, usize, bool) {
+    let m = payload[0];
+    assert_eq!(m & !7, 0, "mode byte 0x{m:02x}");
+    let distance = match m & 3 {
+        0 => 0,
+        1 => varint(payload, &mut 1),
+        2 => 2,
+        _ => panic!("mode byte 0x{m:02x}"),
+    };
+    (m & 3, distance, m & 4 != 0)
+}
+
+#[test]
+fn golden_grid_files_use_the_modes_they_claim() {
+    let mut everywhere = Vec::new();
+    let mut grid_files = 0;
+    for folder in &FOLDERS {
+        for case in (folder.cases)().into_iter().filter(Case::is_grid) {
+            let Some(g) = golden_of(folder, &case) else {
+                continue;
+            };
+            grid_files += 1;
+            let h = g.decoder().header().clone();
+            let (_, _, references) = g.frames_front_to_back();
+            let mut uses = Vec::new();
+            let mut f = 0;
+            for (first, payloads) in groups(&g.bytes) {
+                for (k, p) in payloads.iter().enumerate() {
+                    let (mode, distance, sent) = grid_mode(p);
+                    let key = k == 0 && h.is_key_frame(first as u32);
+                    if key {
+                        // a segment's first frame is spatial and sends its tables
+                        assert!(
+                            mode == 0 && sent,
+                            "{}: key frame {f}: {mode} {sent}",
+                            g.path
+                        );
+                    }
+                    // the decoder reports the distance the payload names
+                    assert_eq!(references[f], distance.max(1), "{}: frame {f}", g.path);
+                    assert!(
+                        distance <= usize::from(h.reference_window),
+                        "{}: frame {f}",
+                        g.path
+                    );
+                    let found: &[GridUse] = match (mode, distance) {
+                        (0, _) if !key => &[GridUse::SpatialLater],
+                        (1, 1) => &[GridUse::Temporal],
+                        (1, _) => &[GridUse::Older],
+                        (2, _) => &[GridUse::SecondOrder],
+                        _ => &[],
+                    };
+                    uses.extend_from_slice(found);
+                    if !key {
+                        uses.push(if sent {
+                            GridUse::SentLater
+                        } else {
+                            GridUse::Derived
+                        });
+                    }
+                    f += 1;
+                }
+            }
+            assert_eq!(f, case.seq.frame_count(), "{}", g.path);
+            for u in case.grid {
+                assert!(
+                    uses.contains(u),
+                    "{}: no frame shows {u:?}: {uses:?}",
+                    g.path
+                );
+            }
+            everywhere.extend(uses);
+        }
+    }
+    assert!(grid_files >= 12, "{grid_files} grid files");
+    use GridUse::*;
+    for u in [
+        SpatialLater,
+        Temporal,
+        Older,
+        SecondOrder,
+        SentLater,
+        Derived,
+    ] {
+        assert!(everywhere.contains(&u), "no grid golden file shows {u:?}");
+    }
+}
+
+#[test]
+fn golden_wide_range_file_is_near_the_grid_codings_limit() {
+    let folder = &FOLDERS[1];
+    let case = (folder.cases)()
+        .into_iter()
+        .find(|c| c.name == "fast_wide_range.dmc")
+        .unwrap();
+    let Some(g) = golden_of(folder, &case) else {
+        return;
+    };
+    let h = g.decoder().header().clone();
+    assert_eq!(h.step, WIDE_STEP);
+    let (lo, hi) = case.seq.bounding_box();
+    let widest = (0..3)
+        .map(|k| f64::from(hi[k]) - f64::from(lo[k]))
+        .fold(0.0, f64::max);
+    let limit = (1u64 << 26) as f64;
+    assert!(
+        (0.9 * limit..=limit).contains(&(widest / h.step)),
+        "{widest} / {}",
+        h.step
+    );
+    // residuals beyond the tables' tokens: raw bits after the rANS words (read where the
+    // frame derives its tables: mode, distance, three states, the words, the raw bits)
+    let raw: Vec<usize> = groups(&g.bytes)
+        .iter()
+        .flat_map(|g| g.1.iter())
+        .filter(|p| p[0] & 4 == 0)
+        .map(|p| {
+            let mut at = 1;
+            if p[0] & 3 == 1 {
+                varint(p, &mut at);
+            }
+            at += 12;
+            let words = varint(p, &mut at);
+            p.len() - at - 2 * words
+        })
+        .collect();
+    assert!(raw.iter().any(|&n| n > 0), "{raw:?}");
+    // half the step would span more than the grid coding allows
+    let finer = EncodeOptions {
+        quantisation: Quantisation::Step(WIDE_STEP / 2.0),
+        ..case.options.clone()
+    };
+    let err = encode(&case.seq, &finer).unwrap_err().to_string();
+    assert!(err.contains("2^26"), "{err}");
+}
+
+#[test]
+fn golden_external_files_need_their_faces() {
+    let mut external = 0;
+    for folder in &FOLDERS {
+        for g in goldens(folder) {
+            let Some(faces) = &g.faces else {
+                continue;
+            };
+            external += 1;
+            let options = DecodeOptions::default();
+            // without them: an error that says what is needed
+            let err = decode(&g.bytes, &options).unwrap_err().to_string();
+            assert!(err.contains("with_connectivity"), "{}: {err}", g.path);
+            assert!(Decoder::new(&g.bytes, &options).is_err(), "{}", g.path);
+            // other faces: refused by the stream's checksum
+            let mut other: Vec<Vec<u32>> = faces.faces().map(<[u32]>::to_vec).collect();
+            other[0].rotate_left(1);
+            let other = Connectivity::from_polygons(&other);
+            let err = decode_any(&g.bytes, Some(&other), &options)
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("checksum"), "{}: {err}", g.path);
+        }
+    }
+    assert!(external >= 4, "{external} files of external connectivity");
 }
 
 #[test]
 fn golden_seeking_to_every_frame_gives_the_front_to_back_frames() {
-    for e in read_manifest() {
-        let bytes = read_golden(&e.name);
-        let (frames, _, _) = frames_front_to_back(&bytes);
-        let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-        let mut buf = vec![0.0f32; dec.frame_len()];
-        let n = frames.len();
-        // forwards, backwards, and in a scrambled order
-        let order: Vec<usize> = (0..n)
-            .chain((0..n).rev())
-            .chain((0..n).map(|i| (i * 7 + 3) % n))
-            .collect();
-        for f in order {
-            dec.seek(f)
-                .unwrap_or_else(|err| panic!("{}: seek {f}: {err}", e.name));
-            assert!(
-                dec.next_frame_into(&mut buf).unwrap(),
-                "{}: frame {f}",
-                e.name
-            );
-            assert_eq!(bits(&buf), bits(&frames[f]), "{}: frame {f}", e.name);
+    for folder in &FOLDERS {
+        for g in goldens(folder) {
+            let (frames, _, _) = g.frames_front_to_back();
+            let mut dec = g.decoder();
+            let mut buf = vec![0.0f32; dec.frame_len()];
+            let n = frames.len();
+            // forwards, backwards, and in a scrambled order
+            let order: Vec<usize> = (0..n)
+                .chain((0..n).rev())
+                .chain((0..n).map(|i| (i * 7 + 3) % n))
+                .collect();
+            for f in order {
+                dec.seek(f)
+                    .unwrap_or_else(|err| panic!("{}: seek {f}: {err}", g.path));
+                assert!(
+                    dec.next_frame_into(&mut buf).unwrap(),
+                    "{}: frame {f}",
+                    g.path
+                );
+                assert_eq!(bits(&buf), bits(&frames[f]), "{}: frame {f}", g.path);
+            }
+            assert!(dec.seek(n).is_err(), "{}: seek past the end", g.path);
         }
-        assert!(dec.seek(n).is_err(), "{}: seek past the end", e.name);
     }
 }
 
 #[test]
 fn golden_key_frames_open_groups_and_the_index_is_where_asked() {
-    for case in cases() {
-        let bytes = read_golden(case.name);
-        let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-        let h = dec.header().clone();
-        let k = case.options.keyframe_interval.frames(case.seq.frame_rate());
-        assert_eq!(h.keyframe_interval, k, "{}", case.name);
-        // the index where asked for and there is more than one segment
-        let indexed = case.options.index && h.segment_count() > 1;
-        let kinds: Vec<[u8; 4]> = chunks(&bytes).iter().map(|c| c.0).collect();
-        assert_eq!(kinds.contains(b"SIDX"), indexed, "{}: {kinds:?}", case.name);
-        let dend = chunks(&bytes).last().unwrap().1.len();
-        assert_eq!(dend, if indexed { 8 } else { 0 }, "{}", case.name);
-        // every key frame is the first frame of a group, and the groups follow on
-        let gs = groups(&bytes);
-        let mut next = 0;
-        for (first, frames) in &gs {
-            assert_eq!(*first, next, "{}", case.name);
-            next += frames.len();
+    for folder in &FOLDERS {
+        let cases = (folder.cases)();
+        for case in &cases {
+            let Some(g) = golden_of(folder, case) else {
+                continue;
+            };
+            let bytes = &g.bytes;
+            let h = g.decoder().header().clone();
+            let k = case.options.keyframe_interval.frames(case.seq.frame_rate());
+            assert_eq!(h.keyframe_interval, k, "{}", g.path);
+            // the index where asked for and there is more than one segment
+            let indexed = case.options.index && h.segment_count() > 1;
+            let kinds: Vec<[u8; 4]> = chunks(bytes).iter().map(|c| c.0).collect();
+            assert_eq!(kinds.contains(b"SIDX"), indexed, "{}: {kinds:?}", g.path);
+            let dend = chunks(bytes).last().unwrap().1.len();
+            assert_eq!(dend, if indexed { 8 } else { 0 }, "{}", g.path);
+            // every key frame is the first frame of a group, and the groups follow on
+            let gs = groups(bytes);
+            let mut next = 0;
+            for (first, frames) in &gs {
+                assert_eq!(*first, next, "{}", g.path);
+                next += frames.len();
+            }
+            assert_eq!(next, case.seq.frame_count(), "{}", g.path);
+            for f in (0..h.frame_count).filter(|&f| h.is_key_frame(f)) {
+                assert!(
+                    gs.iter().any(|g| g.0 == f as usize),
+                    "{}: key frame {f} starts no group",
+                    g.path
+                );
+            }
         }
-        assert_eq!(next, case.seq.frame_count(), "{}", case.name);
-        for f in (0..h.frame_count).filter(|&f| h.is_key_frame(f)) {
-            assert!(
-                gs.iter().any(|g| g.0 == f as usize),
-                "{}: key frame {f} starts no group",
-                case.name
-            );
-        }
+        // the cases cover several segments, in frames and in seconds
+        let keyed = cases
+            .iter()
+            .filter(|c| {
+                c.options.keyframe_interval.frames(c.seq.frame_rate()) < c.seq.frame_count() as u32
+            })
+            .count();
+        let least = if folder.version == "1.0" { 4 } else { 3 };
+        assert!(
+            keyed >= least,
+            "{}: {keyed} cases with key frames after frame 0",
+            folder.version
+        );
     }
-    // the cases cover several segments, in frames and in seconds
-    let keyed = cases()
-        .iter()
-        .filter(|c| {
-            c.options.keyframe_interval.frames(c.seq.frame_rate()) < c.seq.frame_count() as u32
-        })
-        .count();
-    assert!(keyed >= 4, "{keyed} cases with key frames after frame 0");
+}
+
+/// The 1.0 file of `name`.
+fn golden_1_0(name: &str) -> Golden {
+    goldens(&FOLDERS[0])
+        .into_iter()
+        .find(|g| g.name == name)
+        .unwrap()
 }
 
 #[test]
 fn golden_loop_file_predicts_from_older_frames() {
-    let bytes = read_golden("default_loop.dmc");
-    let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-    let window = usize::from(dec.header().reference_window);
+    let g = golden_1_0("default_loop.dmc");
+    let window = usize::from(g.decoder().header().reference_window);
     assert!(window > 1);
-    let (_, _, references) = frames_front_to_back(&bytes);
+    let (_, _, references) = g.frames_front_to_back();
     assert_eq!(references[0], 1);
     assert!(references.iter().any(|&d| d > 1), "{references:?}");
     assert!(references.iter().all(|&d| d <= window));
@@ -1171,12 +1687,14 @@ fn golden_loop_file_predicts_from_older_frames() {
 
 #[test]
 fn golden_drift_file_uses_temporal_shares() {
-    let bytes = read_golden("default_drift.dmc");
-    let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
-    assert_eq!(dec.header().residual_coding, ResidualCoding::RansTemporal);
+    let g = golden_1_0("default_drift.dmc");
+    assert_eq!(
+        g.decoder().header().residual_coding,
+        ResidualCoding::RansTemporal
+    );
     // after the predictor byte (and the reference byte when its bit 7 is set) comes the
     // shares byte: 9 x temporal + neighbour
-    let shares: Vec<u8> = groups(&bytes)
+    let shares: Vec<u8> = groups(&g.bytes)
         .iter()
         .flat_map(|g| g.1.iter())
         .map(|p| p[if p[0] & 0x80 != 0 { 2 } else { 1 }] / 9)
