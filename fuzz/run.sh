@@ -21,9 +21,10 @@ seed() { # seed DIR FILES...
   mkdir -p "$dir"
   for f in "$@"; do [ -f "$f" ] && cp -n "$f" "$dir/" || true; done
 }
-seed decode testdata/golden/1.0/*.dmc
-seed decode_split testdata/golden/1.0/*.dmc
-seed seek testdata/golden/1.0/*.dmc
+# every version folder's golden streams (1.0, 1.1, ...)
+seed decode testdata/golden/*/*.dmc
+seed decode_split testdata/golden/*/*.dmc
+seed seek testdata/golden/*/*.dmc
 seed read_obj testdata/fixtures/*.obj
 seed read_off testdata/fixtures/*.off
 seed read_ply testdata/fixtures/*.ply
