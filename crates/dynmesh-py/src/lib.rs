@@ -526,7 +526,7 @@ impl PyDecoder {
     fn step(&self) -> f64 {
         self.cell.with_dependent(|_, d| match d.header().coding {
             Coding::Raw => 0.0,
-            Coding::Predictive => d.header().step,
+            Coding::Predictive | Coding::Grid => d.header().step,
         })
     }
 
