@@ -1386,11 +1386,14 @@ fn golden_streams_use_the_codings_and_predictors_they_claim() {
                 g.path
             );
             assert_eq!(h.version(), folder.code, "{}", g.path);
+            let (_, predictors, _) = g.frames_front_to_back();
+            if coding == Coding::Raw {
+                assert!(predictors.iter().all(Option::is_none), "{}", g.path);
+            }
             // (the grid coding's modes: golden_grid_files_use_the_modes_they_claim)
             if coding != Coding::Predictive {
                 continue;
             }
-            let (_, predictors, _) = g.frames_front_to_back();
             let used: Vec<Predictor> = predictors.iter().map(|p| p.unwrap()).collect();
             for (f, &p) in used.iter().enumerate() {
                 let key = h.is_key_frame(f as u32);
