@@ -8,10 +8,10 @@
 //!
 //! Sections (`--only NAME`, repeatable):
 //! - `decode`: in-memory decoding of the chicken (and the other per-frame shared
-//!   sequences with `--all`) with the default and the paper's settings, side by side
-//!   with meshoptimizer + zstd on the same quantisation grid and with a speed-first
-//!   sketch of a predictive decoder (`speed_first.rs`: what decoding at 50 M
-//!   vertex-frames/s would leave of the compression); medians of `--reps` runs.
+//!   sequences with `--all`) with the default, fast and paper profiles, side by side
+//!   with meshoptimizer + zstd on the same quantisation grid (ship-grade, as gltfpack
+//!   codes meshes, and the earlier int32-delta configuration; `peer.rs`); medians of
+//!   `--reps` runs.
 //! - `encode`: encoding with one fixed predictor and with `auto`, and with `mvavg` and
 //!   the encoder's searches off (the fastest settings).
 //! - `scaling`: decode and encode throughput of synthetic grids from 1 thousand to 1
@@ -19,13 +19,15 @@
 //! - `memory`: peak resident memory of the streaming decoder fed from a file, in a child
 //!   process, on the chicken and on the largest shared sequence.
 //!
+//! `--cpu-time` times the decode table's one-thread columns on the thread's CPU clock
+//! (Unix), which other work on a shared machine disturbs far less than the wall clock.
+//!
 //! `dynmesh-bench --decode FILE.dmc` decodes one file nine times and prints the median.
 //!
 //! Throughput is in vertex-frames per second (vertices × frames / seconds), one thread.
 
 mod memory;
 mod peer;
-mod speed_first;
 mod synthetic;
 
 use std::hint::black_box;
@@ -39,6 +41,8 @@ use dynmesh::{
 struct Args {
     data: PathBuf,
     reps: usize,
+    /// One-thread timings of the decode table on the thread's CPU clock.
+    cpu_time: bool,
     only: Vec<String>,
     all: bool,
     max_vertices: usize,
@@ -50,6 +54,7 @@ fn parse_args() -> Result<Args, String> {
     let mut a = Args {
         data: PathBuf::from("../shared/datasets"),
         reps: 7,
+        cpu_time: false,
         only: Vec::new(),
         all: false,
         max_vertices: 1 << 20,
@@ -75,6 +80,7 @@ fn parse_args() -> Result<Args, String> {
                 a.only.push(s);
             }
             "--all" => a.all = true,
+            "--cpu-time" => a.cpu_time = true,
             "--max-vertices" => {
                 a.max_vertices = value("--max-vertices")?
                     .parse()
@@ -111,7 +117,7 @@ fn parse_args() -> Result<Args, String> {
             }
             "-h" | "--help" => {
                 println!(
-                    "dynmesh-bench [--data DIR] [--reps N] [--only {}]... [--all] [--max-vertices N]",
+                    "dynmesh-bench [--data DIR] [--reps N] [--only {}]... [--all] [--cpu-time] [--max-vertices N]",
                     SECTIONS.join("|")
                 );
                 std::process::exit(0);
@@ -253,6 +259,31 @@ pub fn median_secs(reps: usize, mut f: impl FnMut()) -> f64 {
     t[t.len() / 2]
 }
 
+/// Seconds of one call of `f`: on the calling thread's CPU clock when `cpu` (time the
+/// thread spent running, not waiting for a core other work holds; Unix only, wall
+/// clock elsewhere), else on the wall clock.
+fn secs(cpu: bool, f: impl FnOnce()) -> f64 {
+    #[cfg(unix)]
+    if cpu {
+        let clock = || {
+            let mut ts = libc::timespec {
+                tv_sec: 0,
+                tv_nsec: 0,
+            };
+            // SAFETY: `ts` is a valid timespec to write; the clock id is a constant.
+            unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+            ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+        };
+        let s = clock();
+        f();
+        return clock() - s;
+    }
+    let _ = cpu;
+    let s = Instant::now();
+    f();
+    s.elapsed().as_secs_f64()
+}
+
 /// Reads a shared sequence: `DIR/NAME` (a PC2 with its mesh, a glTF file or a frame
 /// directory), or its frames in `DIR/NAME/original/`.
 pub fn load(data: &Path, name: &str) -> Result<Sequence, String> {
@@ -297,9 +328,23 @@ const DECODE_SEQUENCES: [&str; 6] = [
 ];
 
 fn decode_section(args: &Args) -> Result<(), String> {
-    println!("\n## decode (M vertex-frames/s; bytes of the frames, connectivity excluded)\n");
-    println!("| sequence | V × F | dynmesh default | dynmesh paper setting | meshopt+zstd | default / meshopt | default, `decode()` on 2 threads | speed-first sketch | default bpvf | paper setting bpvf | meshopt bpvf | sketch bpvf |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "\n## decode (M vertex-frames/s{}; bytes of the frames, connectivity excluded)\n",
+        if args.cpu_time {
+            ", one thread's CPU time except the 2-thread column"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "meshopt+zstd ship-grade: vertex-cache and fetch order, 16-bit positions in 8 bytes, \
+         16-bit frame deltas, vertex codec v1, zstd -19 (index buffer decoded too); \
+         16-bit output: the same without the conversion to `f32` (what a \
+         `KHR_mesh_quantization` renderer uploads); int32 deltas: the earlier peer. All on \
+         the default's grid; the others output `f32` frames.\n"
+    );
+    println!("| sequence | V × F | dynmesh default | dynmesh fast | meshopt+zstd ship-grade | default / ship-grade | fast / ship-grade | ship-grade, 16-bit output | meshopt+zstd (int32 deltas) | dynmesh paper setting | default, `decode()` on 2 threads | default bpvf | fast bpvf | ship-grade bpvf | int32 deltas bpvf | paper setting bpvf |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let names: &[&str] = if args.all {
         &DECODE_SEQUENCES
     } else {
@@ -315,57 +360,76 @@ fn decode_section(args: &Args) -> Result<(), String> {
             .encode(&seq)
             .map_err(|e| e.to_string())?;
         let (lo, _) = seq.bounding_box();
+        let ship = peer::MeshoptShip::encode(&seq, lo.map(f64::from), stats.step)
+            .map_err(|e| format!("{name}: {e}"))?;
         let peer = peer::MeshoptZstd::encode(&seq, lo.map(f64::from), stats.step)?;
-        let sketch = speed_first::SpeedFirst::encode(&seq, stats.step);
+        let (fast_bytes, fast_stats) = Encoder::new(&EncodeOptions::fast())
+            .encode(&seq)
+            .map_err(|e| e.to_string())?;
         let mut out = Vec::new();
         // interleave the codecs run by run, so that machine load hits them alike
-        let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+        let mut times: [Vec<f64>; 7] = Default::default();
         let pipelined = DecodeOptions {
             threads: 2,
             ..DecodeOptions::default()
         };
         for _ in 0..args.reps {
-            times[0].push(median_secs(1, || {
+            times[0].push(secs(args.cpu_time, || {
                 black_box(decode_all(&default_bytes).ok());
             }));
-            times[1].push(median_secs(1, || {
-                black_box(decode_all(&paper_bytes).ok());
+            times[1].push(secs(args.cpu_time, || {
+                black_box(ship.decode(&mut out, |i, f| {
+                    black_box((i, f));
+                }))
+                .ok();
             }));
-            times[2].push(median_secs(1, || {
+            times[6].push(secs(args.cpu_time, || {
+                black_box(ship.decode_quantised(|i, f| {
+                    black_box((i, f));
+                }))
+                .ok();
+            }));
+            times[2].push(secs(args.cpu_time, || {
                 black_box(peer.decode(&mut out, |f| {
                     black_box(f);
                 }))
                 .ok();
             }));
-            times[3].push(median_secs(1, || {
+            times[3].push(secs(args.cpu_time, || {
+                black_box(decode_all(&paper_bytes).ok());
+            }));
+            // two threads: on the wall clock whatever the option
+            times[4].push(median_secs(1, || {
                 black_box(dynmesh::decode(&default_bytes, &pipelined).ok());
             }));
-            times[4].push(median_secs(1, || {
-                sketch.decode(&mut out, |f| {
-                    black_box(f);
-                });
+            times[5].push(secs(args.cpu_time, || {
+                black_box(decode_all(&fast_bytes).ok());
             }));
         }
         let med = |t: &mut Vec<f64>| {
             t.sort_by(f64::total_cmp);
             t[t.len() / 2]
         };
-        let [d, p, m, t2, sk] = times.each_mut().map(med);
+        let [d, s, m, p, t2, f, sq] = times.each_mut().map(med);
         let bpvf = |bytes: usize| bytes as f64 * 8.0 / vf;
         println!(
-            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
             seq.vertex_count(),
             seq.frame_count(),
             mvf(vf, d),
-            mvf(vf, p),
+            mvf(vf, f),
+            mvf(vf, s),
+            s / d,
+            s / f,
+            mvf(vf, sq),
             mvf(vf, m),
-            m / d,
+            mvf(vf, p),
             mvf(vf, t2),
-            mvf(vf, sk),
             bpvf(stats.bytes_frames),
-            bpvf(paper_stats.bytes_frames),
+            bpvf(fast_stats.bytes_frames),
+            bpvf(ship.len()),
             bpvf(peer.len()),
-            bpvf(sketch.len()),
+            bpvf(paper_stats.bytes_frames),
         );
     }
     Ok(())
