@@ -123,7 +123,7 @@ def test_invalid_options_are_value_errors(grid):
         {"predictor": "mvrot"},
         {"predictors": ["mvavg", "mvrot"]},
         {"residual_coding": "rans-neighbour"},
-        {"profile": "fast"},
+        {"profile": "turbo"},
         {"keyframe_interval": -1},
         {"keyframe_interval": "2x"},
         {"keyframe_interval": "-2s"},

@@ -200,6 +200,23 @@ def test_frame_rate_round_trip():
     )
 
 
+def test_fast_profile_round_trip_within_half_a_step():
+    positions, faces = moving_grid()
+    data = dynmesh.encode(positions, faces, bits=10, profile="fast")
+    # format 1.1 (the grid coding)
+    assert data[8:10] == bytes([0x01, 0x01])
+    back, back_faces = dynmesh.decode(data)
+    step = dynmesh.Decoder(data).step
+    rounding = np.abs(positions).max() * np.finfo(np.float32).eps * 2
+    assert np.abs(back - positions).max() <= step / 2 + rounding
+    r = dynmesh.evaluate(positions, faces, bits=10, profile="fast")
+    assert r["bytes"] == len(data) and r["error_bound"] == step / 2
+    # seeking gives the frames of front-to-back decoding
+    d = dynmesh.Decoder(data)
+    np.testing.assert_array_equal(d[len(back) - 1], back[-1])
+    np.testing.assert_array_equal(d[0], back[0])
+
+
 def test_paper_profile_round_trip_within_half_a_step():
     positions, faces = moving_grid()
     data = dynmesh.encode(positions, faces, bits=10, profile="paper")
