@@ -7,10 +7,15 @@ the test suite. `--render-only` writes the report again from the .json beside it
 measuring nothing. The report's decode-speed section comes from `dynmesh-bench --only
 decode --all` and is kept as it stands when the report is written again.
 
+`--codecs a,b` measures only those codecs (on `--sequences`) and keeps every other
+codec's points and timings from the .json, so that one codec can be added or measured
+again without the whole run. `DYNMESH=path` runs another build of the CLI.
+
 Codecs (all measured on the decoded positions, in numpy, with the same KG error):
 - dynmesh: the release CLI, `encode --bits B` (the default: frame 0 by multi-parallelogram, then
   auto over mvavg, mvavg2, mvrot-fast) and
   `decode` to PC2, read back here; throughput from `eval --json` (in-memory timings).
+- dynmesh fast: the same with `--profile fast` (the grid coding of format 1.1, decoding first).
 - draco: DracoPy, every frame a static mesh (compression level 7, draco_encoder's
   default), positions quantised over the whole sequence's bounding cube (the same grid
   for every frame); connectivity counted once (see CONNECTIVITY below).
@@ -52,6 +57,7 @@ import math
 import os
 import platform
 import re
+import shlex
 import statistics
 import struct
 import subprocess
@@ -66,7 +72,7 @@ import DracoPy
 import meshoptimizer as mo
 
 ROOT = Path(__file__).resolve().parent.parent
-DYNMESH = ROOT / "target" / "release" / "dynmesh"
+DYNMESH = Path(os.environ.get("DYNMESH", ROOT / "target" / "release" / "dynmesh"))
 DATA = ROOT.parent / "shared" / "datasets"
 TARGETS = [0.01, 0.03, 0.1, 0.3]
 REF_BITS = 12  # throughput is measured here
@@ -168,20 +174,24 @@ def from_deltas(d, lo, step):
 # ---- codecs: each returns (bytes_total, bytes_connectivity, decoded) plus timings ----
 
 
-def dynmesh_point(name, rel, bits, tmp):
+def profile_args(profile):
+    return [] if profile is None else ["--profile", profile]
+
+
+def dynmesh_point(name, rel, bits, tmp, profile=None):
     dmc = Path(tmp) / f"{name}-{bits}.dmc"
     out = Path(tmp) / f"{name}-{bits}-dec.pc2"
-    run([DYNMESH, "encode", DATA / rel, "-o", dmc, "--bits", bits])
+    run([DYNMESH, "encode", DATA / rel, "-o", dmc, "--bits", bits, *profile_args(profile)])
     info = json.loads(run([DYNMESH, "info", dmc, "--json"]))
     run([DYNMESH, "decode", dmc, "-o", out])
     dec = read_pc2(out)
     return dmc.stat().st_size, info["dmc"]["bytes_connectivity"], dec
 
 
-def dynmesh_times(rel, bits, runs):
+def dynmesh_times(rel, bits, runs, profile=None):
     enc, dec = [], []
     for _ in range(runs):
-        r = json.loads(run([DYNMESH, "eval", DATA / rel, "--bits", bits, "--json"]))
+        r = json.loads(run([DYNMESH, "eval", DATA / rel, "--bits", bits, "--json", *profile_args(profile)]))
         enc.append(r["encode_seconds"])
         dec.append(r["decode_seconds"])
     return statistics.median(enc), statistics.median(dec)
@@ -399,12 +409,15 @@ def interpolate(points, target):
     return None
 
 
-def bench_sequence(name, rel, args, tmp):
+def bench_sequence(name, rel, args, tmp, previous=None):
+    """Measures the codecs of `args.codecs` on one sequence; every other codec's points
+    and timings come from `previous` (this sequence's entry of the .json), if any."""
     seq, tris = load(rel, tmp, name)
     frames, v, _ = seq.shape
     vf = frames * v
     measure = Measure(seq)
-    log(f"== {name}: {v} vertices, {frames} frames, {len(tris)} triangles")
+    measured = args.codecs
+    log(f"== {name}: {v} vertices, {frames} frames, {len(tris)} triangles; measuring {', '.join(measured)}")
     rows = []  # dicts: codec, bits, bytes, bytes_conn, kg, kg_temporal, max_error
 
     def add(codec, bits, total, conn, dec, extra=None):
@@ -425,18 +438,19 @@ def bench_sequence(name, rel, args, tmp):
             r.update(extra)
         rows.append(r)
         log(f"  {codec:<13} {bits:>2} bits: {r['bpvf']:7.3f} bpvf ({r['bpvf_geometry']:.3f} geometry), kg {kg:.4f}")
+        return r
 
-    # dynmesh first, over a wide range, to find the bits that bracket the targets
-    bits_all = list(range(args.min_bits, args.max_bits + 1))
-    dm = {}
-    for b in bits_all:
-        total, conn, dec = dynmesh_point(name, rel, b, tmp)
-        dm[b] = (total, conn, dec)
-        kg = measure(dec)[0]
-        add("dynmesh", b, total, conn, dec)
-        if kg < min(TARGETS) / 2:
-            break
-    kgs = {r["bits"]: r["kg"] for r in rows}
+    # each dynmesh profile over a wide range of bits, down to half the smallest target KG
+    for codec, profile in (("dynmesh", None), (FAST, "fast")):
+        if codec in measured:
+            for b in range(args.min_bits, args.max_bits + 1):
+                if add(codec, b, *dynmesh_point(name, rel, b, tmp, profile))["kg"] < min(TARGETS) / 2:
+                    break
+    kept = [r for r in (previous or {}).get("rows", []) if r["codec"] not in measured]
+    # the peers' bits: those that bracket the targets for dynmesh's default
+    kgs = {r["bits"]: r["kg"] for r in rows + kept if r["codec"] == "dynmesh"}
+    if not kgs:
+        raise RuntimeError(f"{name}: no dynmesh points: measure dynmesh too (--codecs), or keep them in the .json")
     lo_b = max([b for b in kgs if kgs[b] > max(TARGETS)] or [min(kgs)])
     hi_b = max(kgs)
     window = list(range(lo_b, hi_b + 1))
@@ -447,42 +461,56 @@ def bench_sequence(name, rel, args, tmp):
     c_zstd = generic_connectivity_bytes(tris, "zstd")
     c_xz = generic_connectivity_bytes(tris, "xz")
     # Draco's step (largest extent / (2^B - 1)) is finer than dynmesh's at equal B
-    for b in [window[0] - 1] + window:
-        bufs = draco_encode(seq, tris, b)
-        dec, bad = draco_match(seq, draco_decode(bufs), b)
-        total = sum(len(x) for x in bufs) - (frames - 1) * c_draco
-        add("draco", b, total, c_draco, dec, {"unmatched": bad})
+    if "draco" in measured:
+        for b in [window[0] - 1] + window:
+            bufs = draco_encode(seq, tris, b)
+            dec, bad = draco_match(seq, draco_decode(bufs), b)
+            total = sum(len(x) for x in bufs) - (frames - 1) * c_draco
+            add("draco", b, total, c_draco, dec, {"unmatched": bad})
     for b in window:
-        if b <= 16:
+        if b <= 16 and SHIP in measured:
             z, zi, meta = meshopt_ship_encode(seq, tris, b)
             dec, indices = meshopt_ship_decode(z, zi, meta)
             if not np.array_equal(rotated_to_min(indices), rotated_to_min(ship_order(tris, v)[1])):
                 raise RuntimeError(f"{name}: meshopt's index codec did not round-trip")
             add(SHIP, b, len(z) + len(zi), len(zi), dec)
-        z, meta = meshopt_encode(seq, tris, b)
-        add(INT32, b, len(z) + c_meshopt, c_meshopt, meshopt_decode(z, meta))
+        if INT32 in measured:
+            z, meta = meshopt_encode(seq, tris, b)
+            add(INT32, b, len(z) + c_meshopt, c_meshopt, meshopt_decode(z, meta))
         for which, c in (("zstd", c_zstd), ("xz", c_xz)):
-            z, meta = generic_encode(seq, b, which)
-            add(f"{which}-{'19' if which == 'zstd' else '9'}", b, len(z) + c, c, generic_decode(z, meta, which))
+            label = f"{which}-{'19' if which == 'zstd' else '9'}"
+            if label in measured:
+                z, meta = generic_encode(seq, b, which)
+                add(label, b, len(z) + c, c, generic_decode(z, meta, which))
+    # dynmesh's profiles first, then the peers in the order they were measured in
+    rows = sorted(rows + kept, key=lambda r: min(CODECS.index(r["codec"]), 2))
 
     # throughput at REF_BITS, each codec timed in turn in this run (medians)
     runs = args.runs
-    tput = {}
-    e, d = dynmesh_times(rel, REF_BITS, runs)
-    tput["dynmesh"] = (vf / e, vf / d)
-    bufs, e = timed(lambda: draco_encode(seq, tris, REF_BITS), runs)
-    _, d = timed(lambda: draco_decode(bufs), runs)
-    tput["draco"] = (vf / e, vf / d)
-    (z, zi, meta), e = timed(lambda: meshopt_ship_encode(seq, tris, REF_BITS), runs)
-    _, d = timed(lambda: meshopt_ship_decode(z, zi, meta), runs)
-    tput[SHIP] = (vf / e, vf / d)
-    (z, meta), e = timed(lambda: meshopt_encode(seq, tris, REF_BITS), runs)
-    _, d = timed(lambda: meshopt_decode(z, meta), runs)
-    tput[INT32] = (vf / e, vf / d)
+    tput = {c: t for c, t in (previous or {}).get("throughput", {}).items() if c not in measured}
+    if "dynmesh" in measured:
+        e, d = dynmesh_times(rel, REF_BITS, runs)
+        tput["dynmesh"] = (vf / e, vf / d)
+    if FAST in measured:
+        e, d = dynmesh_times(rel, REF_BITS, runs, "fast")
+        tput[FAST] = (vf / e, vf / d)
+    if "draco" in measured:
+        bufs, e = timed(lambda: draco_encode(seq, tris, REF_BITS), runs)
+        _, d = timed(lambda: draco_decode(bufs), runs)
+        tput["draco"] = (vf / e, vf / d)
+    if SHIP in measured:
+        (z, zi, meta), e = timed(lambda: meshopt_ship_encode(seq, tris, REF_BITS), runs)
+        _, d = timed(lambda: meshopt_ship_decode(z, zi, meta), runs)
+        tput[SHIP] = (vf / e, vf / d)
+    if INT32 in measured:
+        (z, meta), e = timed(lambda: meshopt_encode(seq, tris, REF_BITS), runs)
+        _, d = timed(lambda: meshopt_decode(z, meta), runs)
+        tput[INT32] = (vf / e, vf / d)
     for which, label in (("zstd", "zstd-19"), ("xz", "xz-9")):
-        (z, meta), e = timed(lambda: generic_encode(seq, REF_BITS, which), runs)
-        _, d = timed(lambda: generic_decode(z, meta, which), runs)
-        tput[label] = (vf / e, vf / d)
+        if label in measured:
+            (z, meta), e = timed(lambda: generic_encode(seq, REF_BITS, which), runs)
+            _, d = timed(lambda: generic_decode(z, meta, which), runs)
+            tput[label] = (vf / e, vf / d)
     return dict(name=name, vertices=v, frames=frames, triangles=len(tris), rows=rows, throughput=tput)
 
 
@@ -490,7 +518,9 @@ def bench_sequence(name, rel, args, tmp):
 
 SHIP = "meshopt+zstd"
 INT32 = "meshopt+zstd (int32 deltas)"
-CODECS = ["dynmesh", "draco", SHIP, INT32, "zstd-19", "xz-9"]
+FAST = "dynmesh fast"
+CODECS = ["dynmesh", FAST, "draco", SHIP, INT32, "zstd-19", "xz-9"]
+PEERS = CODECS[2:]
 
 
 def fmt(x, p=2):
@@ -547,6 +577,27 @@ def report(results, args, seconds, decode_section):
         ]
         lines.append(f"| {res['name']} | " + " | ".join(fmt(x) for x in cells) + " |")
     lines.append("")
+    lines.append(
+        "The fast profile (`--profile fast`) at equal KG: its size over ship-grade meshopt+zstd's, "
+        "then over the default's:\n"
+    )
+    lines.append(
+        "| sequence | "
+        + " | ".join(f"fast / ship-grade, KG {t}" for t in TARGETS)
+        + " | "
+        + " | ".join(f"fast / default, KG {t}" for t in TARGETS)
+        + " |"
+    )
+    lines.append("|" + "---|" * (1 + 2 * len(TARGETS)))
+    for res in results:
+        table = interpolated(res, "bpvf")
+        cells = [
+            None if f is None or o is None else f / o
+            for other in (SHIP, "dynmesh")
+            for f, o in zip(table[FAST], table[other])
+        ]
+        lines.append(f"| {res['name']} | " + " | ".join(fmt(x) for x in cells) + " |")
+    lines.append("")
     lines.append(decode_section)
     lines.append("\n## How it was measured\n")
     lines.append(
@@ -563,7 +614,8 @@ def report(results, args, seconds, decode_section):
         "bracket it; n/a when no measured pair brackets it. Connectivity is counted once per "
         "sequence for every codec (see `bench/peers.py`, CONNECTIVITY). dynmesh is the default "
         "encoder (frame 0 by multi-parallelogram, then auto over mvavg, mvavg2 and mvrot-fast per "
-        "frame). meshopt+zstd is ship-grade, as gltfpack codes meshes: vertex-cache and vertex-fetch "
+        "frame); dynmesh fast is `--profile fast` (the grid coding of format 1.1). meshopt+zstd is "
+        "ship-grade, as gltfpack codes meshes: vertex-cache and vertex-fetch "
         "order, 16-bit positions in a stride of 8 bytes, frame deltas wrapped to 16 bits, "
         "meshopt's vertex codec version 1, zstd -19, the index buffer by meshopt's index codec + "
         "zstd -19; meshopt+zstd (int32 deltas) is the earlier configuration (input order, int32 "
@@ -579,19 +631,21 @@ def report(results, args, seconds, decode_section):
             best = {}
             table = interpolated(res, key)
             for i, _ in enumerate(TARGETS):
-                peers = [table[c][i] for c in CODECS[1:] if table[c][i] is not None]
+                peers = [table[c][i] for c in PEERS if table[c][i] is not None]
                 best[i] = min(peers) if peers else None
             for c in CODECS:
                 cells = " | ".join(fmt(x) for x in table[c])
                 lines.append(f"| {res['name']} | {c} | {cells} |")
-            ratio = []
-            for i, _ in enumerate(TARGETS):
-                d = table["dynmesh"][i]
-                ratio.append(None if d is None or not best[i] else d / best[i])
-            lines.append(f"| {res['name']} | **dynmesh / best peer** | " + " | ".join(fmt(x) for x in ratio) + " |")
+            for c in ("dynmesh", FAST):
+                ratio = []
+                for i, _ in enumerate(TARGETS):
+                    d = table[c][i]
+                    ratio.append(None if d is None or not best[i] else d / best[i])
+                lines.append(f"| {res['name']} | **{c} / best peer** | " + " | ".join(fmt(x) for x in ratio) + " |")
     lines.append(f"\n## Throughput at {REF_BITS} bits (million vertex-frames per second, medians of {args.runs} runs)\n")
     lines.append(
-        "dynmesh: in-memory encode / decode timed inside `dynmesh eval` (Rust, one thread). "
+        "dynmesh and dynmesh fast: in-memory encode / decode timed inside `dynmesh eval` (Rust, "
+        "at `eval`'s default `--threads 0`: every core). "
         "Peers: timed in this Python process around the library calls, including the grid "
         "quantisation and frame deltas (numpy), the vertex reordering (ship-grade meshopt: "
         "its encode includes the two optimisers, its decode the index buffer and the inverse "
@@ -605,7 +659,10 @@ def report(results, args, seconds, decode_section):
     for res in results:
         vf = res["vertices"] * res["frames"]
         cells = " | ".join(
-            f"{res['throughput'][c][0] / 1e6:.2f} / {res['throughput'][c][1] / 1e6:.2f}" for c in CODECS
+            f"{res['throughput'][c][0] / 1e6:.2f} / {res['throughput'][c][1] / 1e6:.2f}"
+            if c in res["throughput"]
+            else "n/a"
+            for c in CODECS
         )
         lines.append(f"| {res['name']} | {vf} | {cells} |")
     bad = [(r["sequence"], r["bits"], r["unmatched"]) for res in results for r in res["rows"] if r.get("unmatched")]
@@ -629,6 +686,12 @@ def pkg_version(name):
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--sequences", default=",".join(n for n, _ in SEQUENCES))
+    p.add_argument(
+        "--codecs",
+        default=",".join(CODECS),
+        help="measure only these codecs (comma-separated); the others' points and timings, and "
+        "the sequences not measured, are kept from the .json beside --out",
+    )
     p.add_argument("--runs", type=int, default=3, help="timing runs (median)")
     p.add_argument("--min-bits", type=int, default=6)
     p.add_argument("--max-bits", type=int, default=20)
@@ -643,15 +706,30 @@ def main():
     if args.render_only:
         previous = out.read_text() if out.exists() else ""
         minutes = re.search(r"Whole run: ([0-9.]+) minutes", previous)
-        command = re.search(r"Command: `([^`]*)`", previous)
+        command = re.search(r"^Command: `(.*)`$", previous, re.M)
         args.command_line = command.group(1) if command else "bash bench/peers.sh"
         results = json.loads(out.with_suffix(".json").read_text())
         seconds = 60 * float(minutes.group(1)) if minutes else float("nan")
         out.write_text(report(results, args, seconds, kept_decode_section(out)))
         log(f"wrote {out} from {out.with_suffix('.json')}")
         return
-    args.command_line = "bash bench/peers.sh" + "".join(f" {a}" for a in sys.argv[1:])
+    args.command_line = "bash bench/peers.sh" + "".join(f" {shlex.quote(a)}" for a in sys.argv[1:])
     wanted = args.sequences.split(",")
+    args.codecs = args.codecs.split(",")
+    unknown = [c for c in args.codecs if c not in CODECS]
+    if unknown:
+        p.error(f"--codecs: unknown codec(s) {unknown}; known: {CODECS}")
+    previous, earlier_seconds = {}, 0.0
+    if set(args.codecs) != set(CODECS):
+        # a partial run: the rest comes from the last full one
+        old = out.read_text() if out.exists() else ""
+        minutes = re.search(r"Whole run: ([0-9.]+) minutes", old)
+        command = re.search(r"^Command: `(.*)`$", old, re.M)
+        earlier_seconds = 60 * float(minutes.group(1)) if minutes else 0.0
+        if command:
+            args.command_line = command.group(1) + "`, then `" + args.command_line
+        json_path = out.with_suffix(".json")
+        previous = {r["name"]: r for r in json.loads(json_path.read_text())} if json_path.exists() else {}
     start = time.perf_counter()
     results = []
     with tempfile.TemporaryDirectory(prefix="dynmesh-peers-") as tmp:
@@ -660,8 +738,10 @@ def main():
                 if not (DATA / rel).exists():
                     log(f"{DATA / rel} is absent: skipping {name}")
                     continue
-                results.append(bench_sequence(name, rel, args, tmp))
-    seconds = time.perf_counter() - start
+                results.append(bench_sequence(name, rel, args, tmp, previous.get(name)))
+            elif name in previous:
+                results.append(previous[name])
+    seconds = time.perf_counter() - start + earlier_seconds
     out.write_text(report(results, args, seconds, kept_decode_section(out)))
     with open(out.with_suffix(".json"), "w") as f:
         json.dump(
