@@ -345,7 +345,7 @@ fn encode_gltf(
     Ok(())
 }
 
-fn raw_bytes(seq: &Sequence) -> usize {
+pub fn raw_bytes(seq: &Sequence) -> usize {
     seq.vertex_count() * seq.frame_count() * 12
 }
 
@@ -424,6 +424,30 @@ fn decode_gltf(
     Ok(())
 }
 
+/// Decodes `bytes` (the stream of `seq` with these `stats`) on `threads` threads and
+/// measures its error; returns the input in the stream's vertex order (renumbered as
+/// the decoded vertices are with `--order none`) and the distortion.
+pub fn decoded_distortion(
+    seq: Sequence,
+    bytes: &[u8],
+    stats: &dynmesh::EncodeStats,
+    threads: usize,
+) -> Result<(Sequence, dynmesh::Distortion), String> {
+    let options = DecodeOptions {
+        threads,
+        ..DecodeOptions::default()
+    };
+    let decoded = dynmesh::decode(bytes, &options).map_err(|e| format!("decode: {e}"))?;
+    let seq = if stats.vertex_map.is_empty() {
+        seq
+    } else {
+        dynmesh::reorder_vertices(&seq, &stats.vertex_map, decoded.connectivity().clone())
+            .map_err(|e| e.to_string())?
+    };
+    let d = dynmesh::distortion(&seq, &decoded).ok_or("decoded sequence has other counts")?;
+    Ok((seq, d))
+}
+
 /// `dynmesh eval`.
 pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), String> {
     let mut options = encode_options(codec)?;
@@ -435,17 +459,8 @@ pub fn eval(args: &InputArgs, codec: &CodecArgs, as_json: bool) -> Result<(), St
     let (bytes, stats) = crate::ratecontrol::encode(&seq, &options, codec)?;
     let encode_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let decoded =
-        dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(|e| format!("decode: {e}"))?;
+    let (seq, d) = decoded_distortion(seq, &bytes, &stats, 0)?;
     let decode_seconds = t.elapsed().as_secs_f64();
-    // with --order none the decoded vertices are renumbered: compare with the input renumbered
-    let seq = if stats.vertex_map.is_empty() {
-        seq
-    } else {
-        dynmesh::reorder_vertices(&seq, &stats.vertex_map, decoded.connectivity().clone())
-            .map_err(|e| e.to_string())?
-    };
-    let d = dynmesh::distortion(&seq, &decoded).ok_or("decoded sequence has other counts")?;
     let (v, f) = (seq.vertex_count(), seq.frame_count());
     let vf = (v * f) as f64;
     let mut counts = Map::new();

@@ -41,9 +41,21 @@ pub fn bake_options(input: &InputArgs) -> BakeOptions {
 /// Reads the input; for a glTF also returns the baked clip (to write glTF with the
 /// source's attributes).
 pub fn load_full(input: &InputArgs) -> Result<(Sequence, Option<BakedClip>), String> {
+    load_full_threads(input, 0)
+}
+
+/// [`load_full`] reading frame files and baking glTF on `threads` threads (0: every core).
+pub fn load_full_threads(
+    input: &InputArgs,
+    threads: usize,
+) -> Result<(Sequence, Option<BakedClip>), String> {
     if is_gltf_path(&input.input) {
-        let clip = dynmesh_io::gltf::read_gltf_clip(&input.input, &bake_options(input))
-            .map_err(|e| e.to_string())?;
+        let bake = BakeOptions {
+            threads,
+            ..bake_options(input)
+        };
+        let clip =
+            dynmesh_io::gltf::read_gltf_clip(&input.input, &bake).map_err(|e| e.to_string())?;
         return Ok((clip.sequence.clone(), Some(clip)));
     }
     let g = &input.gltf;
@@ -53,17 +65,17 @@ pub fn load_full(input: &InputArgs) -> Result<(Sequence, Option<BakedClip>), Str
             input.input.display()
         ));
     }
-    load_plain(input).map(|s| (s, None))
+    load_plain(input, threads).map(|s| (s, None))
 }
 
-fn load_plain(input: &InputArgs) -> Result<Sequence, String> {
+fn load_plain(input: &InputArgs, threads: usize) -> Result<Sequence, String> {
     if is_dmc(&input.input) {
         let bytes = read_file(&input.input)?;
         return decode_bytes(&bytes, &input.input);
     }
     let opts = ReadOptions {
         mesh: input.mesh.clone(),
-        ..ReadOptions::default()
+        threads,
     };
     dynmesh_io::read_sequence(&input.input, &opts).map_err(|e| e.to_string())
 }

@@ -10,6 +10,7 @@ macro_rules! outln {
     };
 }
 
+mod batch;
 mod commands;
 mod demo;
 mod input;
@@ -49,14 +50,11 @@ enum Command {
         #[command(flatten)]
         format: FormatArgs,
     },
-    /// Compress an input into a .dmc stream, or into a compressed glTF (.glb, .gltf).
+    /// Compress an input into a .dmc stream, or into a compressed glTF (.glb, .gltf);
+    /// or many inputs (folder trees, a list, several paths) into a folder of streams.
     Encode {
         #[command(flatten)]
-        input: InputArgs,
-        /// The .dmc file to write, or a .glb/.gltf: the glTF with each primitive's frames
-        /// as a stream (extension DYNMESH_vertex_animation) instead of morph targets.
-        #[arg(short, long)]
-        output: PathBuf,
+        job: batch::Job,
         #[command(flatten)]
         codec: CodecArgs,
     },
@@ -100,7 +98,7 @@ enum Command {
 }
 
 /// Where the animated mesh comes from.
-#[derive(Args, Debug)]
+#[derive(Args, Clone, Debug)]
 pub struct InputArgs {
     /// A directory of OBJ/OFF/PLY frames, a folder holding NAME.pc2 + NAME.obj, a .pc2,
     /// an .mdd, a .gltf/.glb, a single mesh file, or a .dmc stream.
@@ -114,7 +112,7 @@ pub struct InputArgs {
 }
 
 /// How a glTF input is baked.
-#[derive(Args, Debug)]
+#[derive(Args, Clone, Debug)]
 pub struct GltfArgs {
     /// glTF: the animation clip to bake, NAME or INDEX (default 0).
     #[arg(long)]
@@ -254,11 +252,7 @@ fn main() -> ExitCode {
             output,
             format,
         } => commands::convert(&input, &output, &format),
-        Command::Encode {
-            input,
-            output,
-            codec,
-        } => commands::encode(&input, &output, &codec),
+        Command::Encode { job, codec } => batch::encode(&job, &codec),
         Command::Decode {
             input,
             output,

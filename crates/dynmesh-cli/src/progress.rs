@@ -2,9 +2,19 @@
 //! a second.
 
 use std::io::IsTerminal;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// Set when several inputs are coded at once (`encode` of a folder): their bars would
+/// overwrite each other, so none is drawn.
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// Draws no bar from now on.
+pub fn quiet() {
+    QUIET.store(true, Ordering::Relaxed);
+}
 
 /// Counts work done; draws a bar on stderr once the work has taken a second.
 pub struct Progress {
@@ -27,7 +37,7 @@ impl Progress {
             bar,
             start: Instant::now(),
             shown: false,
-            enabled: std::io::stderr().is_terminal(),
+            enabled: std::io::stderr().is_terminal() && !QUIET.load(Ordering::Relaxed),
         }
     }
 

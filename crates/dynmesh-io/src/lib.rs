@@ -52,6 +52,7 @@
 )]
 #![deny(missing_docs)]
 
+pub mod batch;
 pub mod detect;
 pub mod error;
 mod floats;
