@@ -49,6 +49,9 @@ pub struct Job {
     /// Many inputs: where the JSON summary goes (default OUTDIR/dynmesh-batch.json).
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,
+    /// Many inputs: print each input, its output and its bytes, and compress nothing.
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 /// True when `-o` names a folder: an existing one, or a path ending in a separator.
@@ -97,6 +100,13 @@ pub fn encode(job: &Job, codec: &CodecArgs) -> Result<(), String> {
                 .collect::<Vec<_>>()
                 .join(", ")
         ));
+    }
+    if job.dry_run {
+        for p in &plan {
+            let out = job.output.join(&p.output);
+            outln!("{}\t{}\t{}", p.input.display(), out.display(), p.bytes);
+        }
+        return Ok(());
     }
     std::fs::create_dir_all(&job.output)
         .map_err(|e| format!("{}: cannot create the folder: {e}", job.output.display()))?;

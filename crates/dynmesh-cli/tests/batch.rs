@@ -258,6 +258,29 @@ fn a_list_and_several_paths_give_the_same_streams_as_single_encodes() {
         .failure();
     let err = String::from_utf8_lossy(&e.get_output().stderr).to_string();
     assert!(err.contains("end -o with /"), "{err}");
+    // --dry-run lists the plan and writes nothing
+    let plan = dynmesh()
+        .arg("encode")
+        .arg(&src)
+        .arg("-o")
+        .arg(root.join("o5"))
+        .arg("--list")
+        .arg(&list)
+        .arg("--dry-run")
+        .assert()
+        .success();
+    let text = String::from_utf8_lossy(&plan.get_output().stdout).to_string();
+    // the tree's four inputs (the list's two are among them), relative to their common folder
+    assert_eq!(text.lines().count(), 4, "{text}");
+    assert!(
+        text.contains(&format!("{}\t", src.join("chars/walk.pc2").display())),
+        "{text}"
+    );
+    assert!(
+        text.contains(&root.join("o5/src/chars/walk.dmc").display().to_string()),
+        "{text}"
+    );
+    assert!(!root.join("o5").exists());
     // a folder with no input in it
     std::fs::create_dir_all(root.join("empty")).unwrap();
     let e = dynmesh()

@@ -23,7 +23,7 @@
 //! root that is walked counts as its own common folder when it is the only root), with
 //! the extension replaced by `.dmc` (a frames directory `walk/` gives `walk.dmc`). When
 //! two inputs would share an output (`walk.pc2` and `walk.glb`), those keep their whole
-//! name: `walk.pc2.dmc`, `walk.glb.dmc`.
+//! name: `walk.pc2.dmc`, `walk.glb.dmc`. An input found under two roots is listed once.
 
 use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
@@ -215,9 +215,14 @@ pub fn find_inputs(roots: &[PathBuf], exclude: Option<&Path>) -> Result<Vec<Batc
     }
     let base = base.unwrap_or_default();
     let mut plan = Vec::new();
+    let mut inputs = std::collections::HashSet::new();
     for (abs, items) in found {
         let root_rel = abs.strip_prefix(&base).unwrap_or(&abs).to_path_buf();
         for f in items {
+            // an input under two roots is compressed once
+            if !inputs.insert(absolute(&f.input)) {
+                continue;
+            }
             let rel = if f.rel.as_os_str().is_empty() {
                 root_rel.clone()
             } else {
@@ -329,7 +334,7 @@ mod tests {
         assert_eq!(plan[1].output, PathBuf::from("frames/sub/x.dmc"));
 
         // several roots: outputs relative to their common folder; the output folder is skipped
-        let roots = [d.join("a/walk.pc2"), d.join("c")];
+        let roots = [d.join("a/walk.pc2"), d.join("c"), d.join("a/./walk.pc2")];
         let plan = find_inputs(&roots, Some(&d.join("c"))).unwrap();
         let outs: Vec<PathBuf> = plan.iter().map(|p| p.output.clone()).collect();
         assert_eq!(outs, [PathBuf::from("a/walk.dmc")]);
