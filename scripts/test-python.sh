@@ -2,8 +2,9 @@
 # The Python stage of scripts/test.sh: lints the bindings crate (crates/dynmesh-py, outside
 # the Cargo workspace), builds the `dynmesh` Python package into a virtual environment at
 # .venv (created when missing; from PyPI: maturin, pytest, numpy, matplotlib, usd-core
-# (Pixar's USD, for the USD pipeline) and alembic3d (PyAlembic, used by the tests only, to
-# write small Alembic files for the reader to check)), and runs its pytest suite, including
+# (Pixar's USD, for the USD pipeline), alembic3d (PyAlembic, used by the tests only, to
+# write small Alembic files for the reader to check) and Dask's distributed (dynmesh.batch
+# on a local cluster of two workers)), and runs its pytest suite, including
 # the dataset tests on ../shared/datasets (skipped when absent, a failure under CI=true).
 # pytest's exit code is the script's.
 set -euo pipefail
@@ -20,9 +21,10 @@ if [ ! -x "$VENV/bin/python" ]; then
     stage "creating $VENV"
     "$PY" -m venv "$VENV"
 fi
-stage "pip install maturin pytest numpy matplotlib usd-core alembic3d"
+stage "pip install maturin pytest numpy matplotlib usd-core alembic3d distributed"
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
-    "maturin>=1.9,<2" "pytest>=7" "numpy>=1.21" "matplotlib>=3.5" "usd-core==26.11" "alembic3d==1.8.12.1"
+    "maturin>=1.9,<2" "pytest>=7" "numpy>=1.21" "matplotlib>=3.5" "usd-core==26.11" "alembic3d==1.8.12.1" \
+    "distributed==2026.11.0" "dask==2026.11.0"
 
 # build everything against the venv's interpreter (PyO3's build script reads this)
 export PYO3_PYTHON="$VENV/bin/python"

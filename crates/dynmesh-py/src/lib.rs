@@ -252,6 +252,24 @@ fn encode_options(a: OptionArgs<'_, '_>) -> PyResult<EncodeOptions> {
     })
 }
 
+/// The `timing=(start, step)` argument of `encode` and `evaluate` (a ValueError unless
+/// both are finite and step is positive).
+fn timing_from(timing: Option<(f64, f64)>) -> PyResult<Option<Timing>> {
+    let Some((start, step)) = timing else {
+        return Ok(None);
+    };
+    let ok = |x: f64| x.is_finite() && (x as f32).is_finite();
+    if !(ok(start) && ok(step) && step > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "timing must be (start, step) with both finite and step positive, not ({start}, {step})"
+        )));
+    }
+    Ok(Some(Timing {
+        start: start as f32,
+        step: step as f32,
+    }))
+}
+
 /// A sequence from positions and faces, with the frame rate attached (a ValueError
 /// when it is not positive and finite).
 fn sequence_with_rate(
@@ -359,7 +377,7 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 /// TypeError for wrong types, EncodeError when the options cannot code this sequence.
 /// The GIL is released while encoding.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None, order="full", timing=None))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None, order="full", timing=None, threads=0))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -381,6 +399,7 @@ fn encode<'py>(
     frame_rate: Option<f64>,
     order: &str,
     timing: Option<(f64, f64)>,
+    threads: usize,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let options = encode_options(OptionArgs {
         bits,
@@ -398,22 +417,9 @@ fn encode<'py>(
         index,
         order,
     })?;
-    let timing = match timing {
-        None => None,
-        Some((start, step)) => {
-            let ok = |x: f64| x.is_finite() && (x as f32).is_finite();
-            if !(ok(start) && ok(step) && step > 0.0) {
-                return Err(PyValueError::new_err(format!(
-                    "timing must be (start, step) with both finite and step positive, not ({start}, {step})"
-                )));
-            }
-            Some(Timing {
-                start: start as f32,
-                step: step as f32,
-            })
-        }
-    };
-    let seq = sequence_with_rate(py, positions, faces, frame_rate)?.with_timing(timing);
+    let options = EncodeOptions { threads, ..options };
+    let seq =
+        sequence_with_rate(py, positions, faces, frame_rate)?.with_timing(timing_from(timing)?);
     let bytes = py
         .detach(|| guard(|| dynmesh::encode(&seq, &options)))
         .map_err(internal)?
@@ -526,7 +532,7 @@ impl PyDecoder {
     fn step(&self) -> f64 {
         self.cell.with_dependent(|_, d| match d.header().coding {
             Coding::Raw => 0.0,
-            Coding::Predictive => d.header().step,
+            Coding::Predictive | Coding::Grid => d.header().step,
         })
     }
 
@@ -712,6 +718,7 @@ fn read_frame(d: &mut StreamDecoder<'_>, out: &mut [f32]) -> Result<(), dynmesh:
 
 /// What `evaluate` measures, computed without the GIL.
 struct Evaluation {
+    stream: Vec<u8>,
     stats: dynmesh::EncodeStats,
     distortion: dynmesh::Distortion,
     encode_seconds: f64,
@@ -725,7 +732,11 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
         .map_err(encode_error)?;
     let encode_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let decoded = dynmesh::decode(&bytes, &DecodeOptions::default()).map_err(decode_error)?;
+    let decode_options = DecodeOptions {
+        threads: options.threads,
+        ..DecodeOptions::default()
+    };
+    let decoded = dynmesh::decode(&bytes, &decode_options).map_err(decode_error)?;
     let decode_seconds = t.elapsed().as_secs_f64();
     // with order="none" the decoded vertices are renumbered: compare with the input
     // renumbered the same way
@@ -741,6 +752,7 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
     let distortion = dynmesh::distortion(input, &decoded)
         .ok_or_else(|| internal("decoded sequence has other counts".into()))?;
     Ok(Evaluation {
+        stream: bytes,
         stats,
         distortion,
         encode_seconds,
@@ -760,10 +772,11 @@ fn run_evaluation(seq: &Sequence, options: &EncodeOptions) -> PyResult<Evaluatio
 /// frames), residual_bits, residual_entropy_bits, coder_overhead, reference_window,
 /// long_term_frames (frames predicted from an older frame than the previous one) and
 /// quantised_trials (whole-frame predictor trials the encoder ran: one a frame with a
-/// fixed predictor, more with auto).
+/// fixed predictor, more with auto); with ``stream=True`` also stream (the encoded
+/// bytes, the same as ``encode`` gives).
 /// Arguments and errors as for ``encode``.
 #[pyfunction]
-#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None, order="full"))]
+#[pyo3(signature = (positions, faces, *, bits=None, step=None, lossless=false, profile="default", predictor="auto", predictors=None, spatial=None, rdo=None, reference_window=None, residual_coding=None, lookahead=None, keyframe_interval=None, index=true, frame_rate=None, order="full", timing=None, threads=0, stream=false))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -784,6 +797,9 @@ fn evaluate<'py>(
     index: bool,
     frame_rate: Option<f64>,
     order: &str,
+    timing: Option<(f64, f64)>,
+    threads: usize,
+    stream: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let options = encode_options(OptionArgs {
         bits,
@@ -801,7 +817,9 @@ fn evaluate<'py>(
         index,
         order,
     })?;
-    let seq = sequence_with_rate(py, positions, faces, frame_rate)?;
+    let options = EncodeOptions { threads, ..options };
+    let seq =
+        sequence_with_rate(py, positions, faces, frame_rate)?.with_timing(timing_from(timing)?);
     let ev = py
         .detach(|| guard(|| run_evaluation(&seq, &options)))
         .map_err(internal)??;
@@ -854,6 +872,9 @@ fn evaluate<'py>(
     out.set_item("residual_bits", s.residual_bits)?;
     out.set_item("residual_entropy_bits", s.residual_entropy_bits)?;
     out.set_item("coder_overhead", overhead)?;
+    if stream {
+        out.set_item("stream", PyBytes::new(py, &ev.stream))?;
+    }
     Ok(out)
 }
 
@@ -873,12 +894,21 @@ fn file_error(path: &Path, e: std::io::Error) -> PyErr {
 /// NAME.pc2 or NAME.mdd with NAME.obj, a .pc2 or .mdd file (faces from ``mesh``, else
 /// NAME.obj beside it), a single .obj/.off/.ply (one frame), or a .dmc stream (decoded).
 ///
-/// Returns ``(positions, faces)`` as ``decode`` does. Raises FormatError (naming the
-/// file and the line, frame or byte) and, for a .dmc, DecodeError. The GIL is released
-/// while reading.
+/// Returns ``(positions, faces)`` as ``decode`` does; with ``with_timing=True``
+/// ``(positions, faces, frame_rate, timing)``, the frame rate (fps) and timing
+/// ``(start, step)`` the input carries (a PC2's timing, a glTF clip's rate) or None.
+/// ``threads`` reads frame files and bakes glTF in parallel (0: every core, at most 8).
+/// Raises FormatError (naming the file and the line, frame or byte) and, for a .dmc,
+/// DecodeError. The GIL is released while reading.
 #[pyfunction]
-#[pyo3(signature = (path, mesh=None))]
-fn read(py: Python<'_>, path: PathBuf, mesh: Option<PathBuf>) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
+#[pyo3(signature = (path, mesh=None, threads=0, with_timing=false))]
+fn read(
+    py: Python<'_>,
+    path: PathBuf,
+    mesh: Option<PathBuf>,
+    threads: usize,
+    with_timing: bool,
+) -> PyResult<Py<PyAny>> {
     let seq = py
         .detach(|| {
             guard(|| -> PyResult<Sequence> {
@@ -888,12 +918,22 @@ fn read(py: Python<'_>, path: PathBuf, mesh: Option<PathBuf>) -> PyResult<(Py<Py
                         errors::DecodeError::new_err(format!("{}: {e}", path.display()))
                     });
                 }
-                let opts = ReadOptions { mesh, threads: 0 };
+                let opts = ReadOptions { mesh, threads };
                 dynmesh_io::read_sequence(&path, &opts).map_err(io_error)
             })
         })
         .map_err(internal)??;
-    sequence_to_py(py, seq)
+    let rate = seq.frame_rate().map(f64::from);
+    let timing = seq.timing().map(|t| (t.start, t.step));
+    let (positions, faces) = sequence_to_py(py, seq)?;
+    let out = if with_timing {
+        (positions, faces, rate, timing)
+            .into_pyobject(py)?
+            .into_any()
+    } else {
+        (positions, faces).into_pyobject(py)?.into_any()
+    };
+    Ok(out.unbind())
 }
 
 /// Writes an animated mesh. ``format`` is one of "obj", "off", "ply" (binary
@@ -1001,6 +1041,27 @@ fn topology<'py>(
     Ok(out)
 }
 
+/// The inputs under ``roots`` (files or folder trees) as ``dynmesh encode SRC -o
+/// OUTDIR/`` finds them (docs/cli.md, "Many inputs"): a list of ``(input, output,
+/// input_bytes)``, ``output`` the stream's path relative to the output folder. The
+/// folder ``exclude`` is not walked. Raises FormatError when a folder cannot be listed
+/// or two inputs would share an output.
+#[pyfunction]
+#[pyo3(signature = (roots, exclude=None))]
+fn find_inputs(
+    roots: Vec<PathBuf>,
+    exclude: Option<PathBuf>,
+) -> PyResult<Vec<(String, String, u64)>> {
+    let plan = dynmesh_io::batch::find_inputs(&roots, exclude.as_deref()).map_err(io_error)?;
+    Ok(plan
+        .into_iter()
+        .map(|b| {
+            let s = |p: &Path| p.to_string_lossy().into_owned();
+            (s(&b.input), s(&b.output), b.bytes)
+        })
+        .collect())
+}
+
 /// The native part of the ``dynmesh`` package; import ``dynmesh`` instead.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -1025,5 +1086,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read, m)?)?;
     m.add_function(wrap_pyfunction!(write, m)?)?;
     m.add_function(wrap_pyfunction!(topology, m)?)?;
+    m.add_function(wrap_pyfunction!(find_inputs, m)?)?;
     Ok(())
 }

@@ -27,7 +27,8 @@ arguments raise ``ValueError`` or ``TypeError``.
 
 Caches of other tools (docs/pipelines.md): :mod:`dynmesh.usd` (USD through usd-core,
 ``dynmesh[usd]``), :mod:`dynmesh.alembic` (Ogawa Alembic, pure Python),
-:mod:`dynmesh.pipelines` (any of them to ``.dmc`` and back) and ``python -m dynmesh``.
+:mod:`dynmesh.pipelines` (any of them to ``.dmc`` and back), :mod:`dynmesh.batch` (folder
+trees of them, on this machine or a Dask cluster: ``dynmesh[dask]``) and ``python -m dynmesh``.
 """
 
 from __future__ import annotations

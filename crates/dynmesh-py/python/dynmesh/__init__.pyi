@@ -68,6 +68,7 @@ def encode(
     frame_rate: Optional[float] = None,
     order: str = "full",
     timing: Optional[tuple[float, float]] = None,
+    threads: int = 0,
 ) -> bytes:
     """Compresses an animated mesh into a dynmesh stream (format 1.0).
 
@@ -85,7 +86,8 @@ def encode(
     each key frame starts a segment that ``Decoder.seek`` jumps to. ``index=False``
     leaves out the seek index (written only when there are several key frames). ``frame_rate`` (frames per second) is stored in the stream, and so is
     ``timing`` = (start, step), frame 0's time and the time between frames in frames
-    of the host application (``Decoder.timing``). Raises
+    of the host application (``Decoder.timing``). ``threads``: the encoder's threads
+    (0: every core; the stream is the same whatever the number). Raises
     ValueError, TypeError or EncodeError.
     """
 
@@ -164,17 +166,29 @@ def evaluate(
     index: bool = True,
     frame_rate: Optional[float] = None,
     order: str = "full",
+    timing: Optional[tuple[float, float]] = None,
+    threads: int = 0,
+    stream: bool = False,
 ) -> dict[str, Any]:
     """Encodes and decodes in memory; the metrics of ``dynmesh eval --json`` as a dict.
 
     Among them ``"error_bound"``: every coordinate decodes within this of its input
     (before float32 rounding): the step with rdo, step/2 with ``rdo=False``, 0 when
     lossless; ``"key_frames"``, ``"keyframe_interval"`` (frames, 0 for none) and
-    ``"bytes_index"`` (the seek index).
+    ``"bytes_index"`` (the seek index); with ``stream=True`` also ``"stream"``, the
+    encoded bytes (those ``encode`` gives for the same arguments).
     """
 
-def read(path: PathLike, mesh: Optional[PathLike] = None) -> tuple[npt.NDArray[np.float32], FacesOut]:
-    """Reads frames directories, .pc2/.mdd (+ mesh), single meshes and .dmc streams."""
+@overload
+def read(
+    path: PathLike, mesh: Optional[PathLike] = None, threads: int = 0, with_timing: Literal[False] = False
+) -> tuple[npt.NDArray[np.float32], FacesOut]: ...
+@overload
+def read(
+    path: PathLike, mesh: Optional[PathLike] = None, threads: int = 0, *, with_timing: Literal[True]
+) -> tuple[npt.NDArray[np.float32], FacesOut, Optional[float], Optional[tuple[float, float]]]:
+    """Reads frames directories, .pc2/.mdd (+ mesh), glTF, single meshes and .dmc
+    streams; with ``with_timing=True`` also the frame rate and (start, step) timing."""
 
 def write(
     path: PathLike,
