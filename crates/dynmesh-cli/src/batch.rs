@@ -399,10 +399,20 @@ fn summarise(rows: &[Value], seconds: f64, jobs: usize, threads: usize) -> Value
     })
 }
 
+/// `text`, or its last `width - 1` characters after an ellipsis when it is longer.
+fn fit(text: &str, width: usize) -> String {
+    let n = text.chars().count();
+    if n <= width {
+        return text.to_string();
+    }
+    let tail: String = text.chars().skip(n + 1 - width).collect();
+    format!("…{tail}")
+}
+
 fn print_table(rows: &[Value], totals: &Value) {
     let width = rows
         .iter()
-        .map(|r| r["input"].as_str().map_or(0, str::len))
+        .map(|r| r["input"].as_str().map_or(0, |s| s.chars().count()))
         .max()
         .unwrap_or(5)
         .clamp(5, 60);
@@ -421,7 +431,7 @@ fn print_table(rows: &[Value], totals: &Value) {
         "seconds"
     );
     for r in rows {
-        let input = r["input"].as_str().unwrap_or("");
+        let input = fit(r["input"].as_str().unwrap_or(""), width);
         let secs = r["seconds"].as_f64().unwrap_or(0.0);
         if r["status"] == "ok" {
             let g = |k: &str| r[k].as_f64().unwrap_or(0.0);
@@ -485,5 +495,7 @@ mod tests {
         assert_eq!(human(1536), "1.5 KiB");
         assert_eq!(clock(75.4), "1:15");
         assert_eq!(clock(3725.0), "1:02:05");
+        assert_eq!(fit("abc", 5), "abc");
+        assert_eq!(fit("/data/shots/walk.pc2", 10), "…/walk.pc2");
     }
 }

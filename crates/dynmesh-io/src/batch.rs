@@ -71,6 +71,17 @@ fn size(p: &Path) -> u64 {
     std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)
 }
 
+/// The bytes of a file input: a point cache with the `NAME.obj` beside it.
+fn file_bytes(p: &Path) -> u64 {
+    let mesh = p.with_extension("obj");
+    size(p)
+        + if is_cache(p) && mesh.is_file() {
+            size(&mesh)
+        } else {
+            0
+        }
+}
+
 /// An input found in a walk: its path, its path relative to the walk's root, whether it
 /// is a directory, its bytes.
 struct Found {
@@ -94,21 +105,16 @@ fn walk(
         .filter(|f| !hidden(f))
         .collect();
     let caches: Vec<&PathBuf> = files.iter().filter(|f| is_cache(f)).collect();
-    for c in &caches {
-        let mesh = c.with_extension("obj");
-        out.push(Found {
-            input: (*c).clone(),
-            rel: rel.join(file_name(c)),
-            dir: false,
-            bytes: size(c) + if mesh.is_file() { size(&mesh) } else { 0 },
-        });
-    }
-    for f in files.iter().filter(|f| is_single_file_input(f)) {
+    for f in caches
+        .iter()
+        .copied()
+        .chain(files.iter().filter(|f| is_single_file_input(f)))
+    {
         out.push(Found {
             input: f.clone(),
             rel: rel.join(file_name(f)),
             dir: false,
-            bytes: size(f),
+            bytes: file_bytes(f),
         });
     }
     if caches.is_empty() {
@@ -187,7 +193,7 @@ pub fn find_inputs(roots: &[PathBuf], exclude: Option<&Path>) -> Result<Vec<Batc
                 input: root.clone(),
                 rel: PathBuf::new(),
                 dir: false,
-                bytes: size(root),
+                bytes: file_bytes(root),
             });
         }
         found.push((abs, items));
@@ -338,6 +344,10 @@ mod tests {
         let plan = find_inputs(&roots, Some(&d.join("c"))).unwrap();
         let outs: Vec<PathBuf> = plan.iter().map(|p| p.output.clone()).collect();
         assert_eq!(outs, [PathBuf::from("a/walk.dmc")]);
+        assert_eq!(
+            plan[0].bytes, 2,
+            "a cache given by name counts its mesh too"
+        );
         std::fs::remove_dir_all(&d).unwrap();
     }
 }

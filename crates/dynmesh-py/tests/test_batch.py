@@ -19,7 +19,7 @@ distributed = pytest.importorskip("distributed")
 @pytest.fixture(scope="module")
 def client():
     cluster = distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
     )
     with distributed.Client(cluster) as c:
         yield c
@@ -113,3 +113,22 @@ def test_find_inputs_is_the_command_line_tools(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(dynmesh.FormatError, match="no inputs"):
         encode_tree(tmp_path / "empty", tmp_path / "o")
+
+
+def test_the_command_line_starts_its_own_cluster(tmp_path, capsys):
+    src = tmp_path / "src"
+    src.mkdir()
+    positions, faces = wave_grid(n=5, frames=6)
+    dynmesh.write(src / "a.pc2", positions, faces)
+    dynmesh.write(src / "b.pc2", positions[::-1].copy(), faces)
+    dst = tmp_path / "out"
+    assert main(["batch", str(src), "-o", str(dst), "--local-workers", "2", "--bits", "11"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[0].split()[:3] == ["input", "frames", "vertices"]
+    assert table[-1].endswith("2 ok, 0 failed")
+    summary = json.loads((dst / "dynmesh-batch.json").read_text())
+    assert summary["jobs"] == 2
+    for name in ("a", "b"):
+        decoded, _ = dynmesh.decode((dst / f"{name}.dmc").read_bytes())
+        want = positions if name == "a" else positions[::-1]
+        assert np.abs(decoded - want).max() <= summary["files"][0]["error_bound"] * 1.0001

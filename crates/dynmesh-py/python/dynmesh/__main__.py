@@ -117,7 +117,10 @@ def _batch(args: argparse.Namespace) -> int:
             client = Client(args.scheduler)
         else:
             cluster = LocalCluster(
-                n_workers=args.local_workers, threads_per_worker=1, processes=True, dashboard_address=None
+                n_workers=args.local_workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
             )
             client = Client(cluster)
         with client:

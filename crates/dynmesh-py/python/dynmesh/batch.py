@@ -253,15 +253,16 @@ def format_table(summary: dict) -> str:
     widths = (7, 8, 10, 10, 10, 7, 7, 10, 10, 7)
     lines = [f"{'input':<{width}} " + " ".join(f"{h:>{w}}" for h, w in zip(head, widths)) + "  status"]
     for r in rows:
+        name = r["input"] if len(r["input"]) <= width else "…" + r["input"][1 - width :]
         if r["status"] == "ok":
             cells = (
                 f"{r['frames']:>7} {r['vertices']:>8} {_human(r['input_bytes']):>10} "
                 f"{_human(r['raw_bytes']):>10} {_human(r['dmc_bytes']):>10} {r['ratio']:>6.1f}x "
                 f"{r['bpvf']:>7.3f} {r['max_error']:>10.3e} {r['error_bound']:>10.3e}"
             )
-            lines.append(f"{r['input']:<{width}} {cells} {r['seconds']:>7.2f}  ok")
+            lines.append(f"{name:<{width}} {cells} {r['seconds']:>7.2f}  ok")
         else:
-            lines.append(f"{r['input']:<{width}} {'':>87} {r['seconds']:>7.2f}  failed: {r['error']}")
+            lines.append(f"{name:<{width}} {'':>87} {r['seconds']:>7.2f}  failed: {r['error']}")
     lines.append(
         f"{'total':<{width}} {'':>7} {'':>8} {_human(t['input_bytes']):>10} {_human(t['raw_bytes']):>10} "
         f"{_human(t['dmc_bytes']):>10} {t['ratio']:>6.1f}x {'':>7} {'':>10} {'':>10} {t['seconds']:>7.2f}  "
