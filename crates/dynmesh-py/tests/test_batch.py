@@ -132,3 +132,15 @@ def test_the_command_line_starts_its_own_cluster(tmp_path, capsys):
         decoded, _ = dynmesh.decode((dst / f"{name}.dmc").read_bytes())
         want = positions if name == "a" else positions[::-1]
         assert np.abs(decoded - want).max() <= summary["files"][0]["error_bound"] * 1.0001
+
+
+def test_a_task_that_dies_is_a_failed_row():
+    from dynmesh.batch import _result
+
+    class Died:
+        def result(self):
+            raise RuntimeError("worker killed")
+
+    row = _result(Died(), ("in/a.pc2", "out/a.dmc", 7))
+    assert row["status"] == "failed" and row["input_bytes"] == 7
+    assert row["error"] == "in/a.pc2: the task failed: RuntimeError: worker killed"

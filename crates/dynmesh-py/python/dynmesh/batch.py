@@ -137,6 +137,22 @@ def _threads_per_task(client: Any) -> int:
     return max(1, min((c // max(n, 1) for n, c in per_host.values()), default=1))
 
 
+def _result(future: Any, task: tuple) -> dict:
+    """A task's row; a task that died with its worker (killed, out of memory) is a
+    failed row too."""
+    try:
+        return future.result()
+    except Exception as e:
+        return {
+            "input": task[0],
+            "output": task[1],
+            "input_bytes": task[2],
+            "status": "failed",
+            "error": f"{task[0]}: the task failed: {type(e).__name__}: {e}",
+            "seconds": 0.0,
+        }
+
+
 def encode_tree(
     sources: Union[PathLike, Iterable[PathLike]],
     dst: PathLike,
@@ -208,7 +224,7 @@ def encode_tree(
         with ThreadPoolExecutor(max_workers=jobs) as pool:
             futures = {pool.submit(encode_one, *tasks[k], **kwargs): k for k in order}
             for f in as_completed(futures):
-                finished(futures[f], f.result())
+                finished(futures[f], _result(f, tasks[futures[f]]))
     else:
         from distributed import as_completed as dask_completed
 
@@ -217,7 +233,8 @@ def encode_tree(
             f = client.submit(encode_one, *tasks[k], pure=False, **kwargs)
             submitted[f.key] = (k, f)
         for f in dask_completed([f for _, f in submitted.values()]):
-            finished(submitted[f.key][0], f.result())
+            k = submitted[f.key][0]
+            finished(k, _result(f, tasks[k]))
     ok = [r for r in rows if r["status"] == "ok"]
     dmc = sum(r["dmc_bytes"] for r in ok)
     raw = sum(r["raw_bytes"] for r in ok)
