@@ -682,6 +682,14 @@ struct SegmentReport {
     counts: Vec<(Predictor, usize)>,
 }
 
+/// The threads `requested` means: 0 is the machine's parallelism.
+fn thread_count(requested: usize) -> usize {
+    match requested {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    }
+}
+
 /// The segments of a predictive stream, each coded by a fresh [`FrameEncoder`]: on up
 /// to `threads` threads when there are several segments (each then runs its trials on
 /// one thread), else one segment with its trials on the threads. The first error in
@@ -695,10 +703,7 @@ fn predictive_segments(
     progress: &mut dyn FnMut(usize),
 ) -> Result<Vec<CodedSegment>, EncodeError> {
     let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
-    let threads = match options.threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        n => n,
-    };
+    let threads = thread_count(options.threads);
     let frames: Vec<&[f32]> = seq.frames().collect();
     let rdo = options.rdo && setup.residual_coding != ResidualCoding::V1;
     stats.error_bound = if rdo { setup.step } else { setup.step / 2.0 };
@@ -762,10 +767,7 @@ fn grid_segments(
 ) -> Result<Vec<CodedSegment>, EncodeError> {
     let stencil =
         crate::grid::Stencil::new(&Traversal::new(seq.connectivity(), seq.vertex_count()));
-    let threads = match options.threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        n => n,
-    };
+    let threads = thread_count(options.threads);
     let window = grid_window(options, seq.vertex_count());
     stats.error_bound = setup.step / 2.0;
     let frames: Vec<&[f32]> = seq.frames().collect();
