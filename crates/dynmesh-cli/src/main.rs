@@ -49,19 +49,20 @@ enum Command {
         #[command(flatten)]
         format: FormatArgs,
     },
-    /// Compress an input into a .dmc stream.
+    /// Compress an input into a .dmc stream, or into a compressed glTF (.glb, .gltf).
     Encode {
         #[command(flatten)]
         input: InputArgs,
-        /// The .dmc file to write.
+        /// The .dmc file to write, or a .glb/.gltf: the glTF with each primitive's frames
+        /// as a stream (extension DYNMESH_vertex_animation) instead of morph targets.
         #[arg(short, long)]
         output: PathBuf,
         #[command(flatten)]
         codec: CodecArgs,
     },
-    /// Decompress a .dmc stream into frames.
+    /// Decompress a .dmc stream, or the streams of a compressed glTF, into frames.
     Decode {
-        /// The .dmc file.
+        /// The .dmc file, or a compressed .glb/.gltf.
         input: PathBuf,
         /// Where to write: a .pc2, .mdd, .glb or .gltf file (geometry only), or a directory for frames.
         #[arg(short, long)]
@@ -170,9 +171,11 @@ pub struct CodecArgs {
 /// The coding tools and their settings, shared by `encode`, `eval` and `sweep`.
 #[derive(Args, Debug)]
 pub struct ToolArgs {
-    /// Profile: default (the smallest files) or paper (Stefanoski and Ostermann's own
+    /// Profile: default (the smallest files), paper (Stefanoski and Ostermann's own
     /// setup: auto over angle and mvavg, parallelogram key frames, order-0 residual
-    /// coding, nearest-index rounding, previous frame only). The flags below override it.
+    /// coding, nearest-index rounding, previous frame only) or fast (decoding first: the
+    /// grid coding of format 1.1, about five times the default's decoding speed in
+    /// files about twice as large). The flags below override it.
     #[arg(long, default_value = "default")]
     pub profile: String,
     /// Spatial predictor of key frames: multi-parallelogram (the default), parallelogram

@@ -22,12 +22,13 @@ use crate::format::chunk::{self, read_chunk, Chunk};
 use crate::format::frame_group::{self, GroupCursor};
 use crate::format::header::{Coding, ConnectivityCoding, Header, ResidualCoding};
 use crate::format::{index, FORMAT_VERSION, SIGNATURE};
+use crate::grid::{SegmentState, Stencil};
 use crate::limits::Limits;
 use crate::predict::Predictor;
 use crate::residual::ResidualState;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
-use frames::{fresh_state, FrameDecoder, FramePayload};
+use frames::{fresh_state, FrameDecoder, FramePayload, GridDecoder};
 use parallel::{decode_pipelined, decode_segments, sequential, PIPELINE_MIN_VERTEX_FRAMES};
 use std::sync::Arc;
 
@@ -159,6 +160,11 @@ impl Parser {
                 // per residual: a 16-bit symbol, a sign, and a Rice code of at most
                 // 24 + 32 + 24 bits, so 97 bits; rounded up to 13 bytes
                 Coding::Predictive => 5 + 39 * u64::from(h.vertex_count) + 16,
+                // mode, distance, three tables of varints, states and word count; per
+                // residual at most one rANS word and 4 bytes of raw bits (spec/grid.md 5)
+                Coding::Grid => {
+                    1 + 10 + 3 * (10 + 48 * 10) + 12 + 10 + 18 * u64::from(h.vertex_count)
+                }
             },
             _ => 0,
         }
@@ -390,14 +396,19 @@ impl Parser {
             Stage::Head => {
                 let header = Header::read(c.payload, c.payload_offset())?;
                 if header.version() > self.version {
+                    // the field that needs the later version
+                    let (field, value, at) = if header.coding == Coding::Grid {
+                        ("coding", header.coding as u8, 16)
+                    } else {
+                        ("conn_coding", header.connectivity as u8, 18)
+                    };
                     return Err(DecodeError::Format {
                         what: format!(
-                            "conn_coding {} needs format {}, the stream says {}",
-                            header.connectivity as u8,
+                            "{field} {value} needs format {}, the stream says {}",
                             crate::format::version_name(header.version()),
                             crate::format::version_name(self.version)
                         ),
-                        offset: c.payload_offset() + 18,
+                        offset: c.payload_offset() + at,
                     });
                 }
                 let limits = self.limits;
@@ -435,9 +446,13 @@ impl Parser {
                 let connectivity =
                     connectivity::read(header.connectivity, p, o, (f, k, n), external)?;
                 let v = header.vertex_count as usize;
-                let traversal = match header.coding {
-                    Coding::Raw => None,
-                    Coding::Predictive => Some(Arc::new(Traversal::new(&connectivity, v))),
+                let (traversal, grid) = match header.coding {
+                    Coding::Raw => (None, None),
+                    Coding::Predictive => (Some(Arc::new(Traversal::new(&connectivity, v))), None),
+                    Coding::Grid => {
+                        let t = Traversal::new(&connectivity, v);
+                        (None, Some(Arc::new(Stencil::new(&t))))
+                    }
                 };
                 let residual = ResidualState::new(
                     header.residual_coding,
@@ -445,6 +460,10 @@ impl Parser {
                 );
                 self.frames = Some(FrameDecoder {
                     state: fresh_state(&header, traversal.is_some()),
+                    grid: grid.map(|stencil| GridDecoder {
+                        segment: SegmentState::new(usize::from(header.reference_window)),
+                        stencil,
+                    }),
                     header,
                     connectivity,
                     traversal,
@@ -1042,6 +1061,8 @@ fn decode_stream(
     // the frames must fit the bytes left, or the output is not allocated
     let min_frame = match h.coding {
         Coding::Raw => 12 * u64::from(h.vertex_count),
+        // mode, three states, a word count
+        Coding::Grid => 14,
         Coding::Predictive => match h.residual_coding {
             ResidualCoding::V1 => MIN_V1_FRAME,
             ResidualCoding::RansTemporal => 2 + crate::entropy::STATE_BYTES as u64,
