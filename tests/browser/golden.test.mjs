@@ -1,12 +1,15 @@
-// In Chromium: every golden stream of format 1.0 decodes through the wasm module in a page
-// (tests/browser/pages/golden.html, served from the repository root) to the hash its manifest
-// pins, which the native decoder and Node give too; a corrupt and a truncated stream throw
-// DynmeshError in the page with the native decoder's message, the one Node gets.
+// In Chromium: every golden stream of every format version (testdata/golden/<version>/)
+// decodes through the wasm module in a page (tests/browser/pages/golden.html, served from the
+// repository root) to the hash its manifest pins, which the native decoder and Node give too;
+// streams of external connectivity with the triangles of their sidecar, as js/test/ does (a
+// sidecar of polygons is skipped there and here: the JS API takes triangles only); a corrupt
+// and a truncated stream throw DynmeshError in the page with the native decoder's message,
+// the one Node gets.
 // Needs: bash scripts/setup-browser.sh, and
 // cargo build -p dynmesh-wasm --target wasm32-unknown-unknown --profile wasm
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { existsSync, readFileSync } from 'node:fs';
+import { existsSync, readFileSync, readdirSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { dirname, join } from 'node:path';
 import { launchChromium, serve } from './browser.mjs';
@@ -14,8 +17,16 @@ import { load } from '../../js/dynmesh-wasm.mjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const wasmPath = join(root, 'target', 'wasm32-unknown-unknown', 'wasm', 'dynmesh_wasm.wasm');
-const goldenDir = join(root, 'testdata', 'golden', '1.0');
-const manifest = JSON.parse(readFileSync(join(goldenDir, 'manifest.json'), 'utf8')).files;
+const goldenRoot = join(root, 'testdata', 'golden');
+const versions = readdirSync(goldenRoot).filter((v) => existsSync(join(goldenRoot, v, 'manifest.json'))).sort();
+// { path: VERSION/NAME.dmc, hash, sidecar }
+const files = versions.flatMap((v) =>
+  JSON.parse(readFileSync(join(goldenRoot, v, 'manifest.json'), 'utf8')).files.map((e) => ({
+    path: `${v}/${e.name}`,
+    hash: e.hash,
+    sidecar: existsSync(join(goldenRoot, v, e.name.replace(/\.dmc$/, '.faces'))),
+  })),
+);
 
 let server;
 let browser;
@@ -40,19 +51,26 @@ after(async () => {
 });
 
 test('every golden stream decodes in Chromium to its pinned hash, streamed and sought', async () => {
-  assert.ok(manifest.length >= 20);
-  const got = await page.evaluate(() => window.golden.hashes());
-  assert.deepEqual(Object.keys(got).sort(), manifest.map((e) => e.name).sort());
-  for (const { name, hash } of manifest) {
-    assert.equal(got[name].streamed, hash, `${name}, decoded as the response arrived`);
-    assert.equal(got[name].sought, hash, `${name}, decoded by seeking from the last frame`);
+  assert.equal(versions[0], '1.0');
+  assert.ok(files.filter((f) => f.path.startsWith('1.0/')).length >= 20);
+  const paths = files.map((f) => f.path);
+  const got = await page.evaluate(([p, s]) => window.golden.hashes(p, s), [paths, files.filter((f) => f.sidecar).map((f) => f.path)]);
+  assert.deepEqual(Object.keys(got).sort(), [...paths].sort());
+  let decoded = 0;
+  for (const { path, hash, sidecar } of files) {
+    if (got[path] === null && sidecar) continue; // faces other than triangles
+    assert.equal(got[path].streamed, hash, `${path}, decoded as the response arrived`);
+    assert.equal(got[path].sought, hash, `${path}, decoded by seeking from the last frame`);
+    decoded++;
   }
+  // at most the sidecars of polygons are skipped
+  assert.ok(decoded >= files.length - files.filter((f) => f.sidecar).length + 3, `${decoded} of ${files.length} decoded`);
 });
 
 test('a truncated and a corrupt stream throw DynmeshError in the page, with the message Node gets', async () => {
   const dm = await load(readFileSync(wasmPath));
-  const name = manifest[0].name;
-  const bytes = readFileSync(join(goldenDir, name));
+  const name = files[0].path;
+  const bytes = readFileSync(join(goldenRoot, name));
   const inNode = (edited) => {
     try {
       dm.decode(edited);
