@@ -4,10 +4,11 @@
 // native decoder's speed on the same .dmc measured in the same run.
 //
 //   bash scripts/setup-browser.sh && node bench/web/run.mjs [--data DIR] [--reps N]
-//        [--sequences a,b] [--warmup SECONDS] [--json FILE]
+//        [--sequences a,b] [--profiles default,fast] [--warmup SECONDS] [--json FILE]
 //
 // For each sequence (default: chicken_crossing and dance_briceno from ../shared/datasets):
-// 1. `dynmesh encode NAME.pc2 -o NAME.dmc --order full` (the default profile at 12 bits);
+// 1. `dynmesh encode NAME.pc2 -o NAME.dmc --profile P --order full` for each profile P
+//    (default: the default and the fast profile, at 12 bits); for each:
 // 2. the .dmc decoded by the wasm module in Node; its KG error against the input;
 // 3. the meshopt step whose grid gives the same KG error (bisection; the grid is lossless
 //    under meshopt, so its error is the rounding's), the ship-grade coding at that step,
@@ -34,7 +35,7 @@ import { load } from '../../js/dynmesh-wasm.mjs';
 import { encodeShipGrade, decodeShipGrade, lowest, checksum } from './shipgrade.mjs';
 
 const root = resolve(dirname(fileURLToPath(import.meta.url)), '..', '..');
-const args = { data: join(root, '..', 'shared', 'datasets'), reps: 9, warmup: 3, sequences: ['chicken_crossing', 'dance_briceno'], json: join(root, 'target', 'web-bench', 'results.json') };
+const args = { data: join(root, '..', 'shared', 'datasets'), reps: 9, warmup: 3, sequences: ['chicken_crossing', 'dance_briceno'], profiles: ['default', 'fast'], json: join(root, 'target', 'web-bench', 'results.json') };
 for (let i = 2; i < process.argv.length; i++) {
   const a = process.argv[i];
   const value = () => {
@@ -44,9 +45,10 @@ for (let i = 2; i < process.argv.length; i++) {
   if (a === '--data') args.data = resolve(value());
   else if (a === '--reps') args.reps = Number(value());
   else if (a === '--sequences') args.sequences = value().split(',');
+  else if (a === '--profiles') args.profiles = value().split(',');
   else if (a === '--json') args.json = resolve(value());
   else if (a === '--warmup') args.warmup = Number(value());
-  else throw new Error(`unknown argument ${a}; usage: node bench/web/run.mjs [--data DIR] [--reps N] [--sequences a,b] [--warmup SECONDS] [--json FILE]`);
+  else throw new Error(`unknown argument ${a}; usage: node bench/web/run.mjs [--data DIR] [--reps N] [--sequences a,b] [--profiles default,fast] [--warmup SECONDS] [--json FILE]`);
 }
 if (!(args.reps >= 1)) throw new Error('--reps needs a positive count');
 const out = join(root, 'target', 'web-bench');
@@ -135,36 +137,39 @@ for (const name of args.sequences) {
   const tris = readObjTriangles(join(dir, `${name}.obj`));
   const n = seq.vertexCount;
   const vf = n * seq.frameCount;
-  const dmc = join(out, `${name}.dmc`);
-  say(`${name}: dynmesh encode --order full`);
-  cargo('run', '--release', '-q', '-p', 'dynmesh-cli', '--', 'encode', pc2, '-o', dmc, '--order', 'full');
-  const dmcBytes = readFileSync(dmc);
-  const decoded = dm.decode(dmcBytes);
-  if (decoded.info.vertexCount !== n || decoded.frames.length !== seq.frameCount) throw new Error(`${dmc}: decodes to ${decoded.info.vertexCount} x ${decoded.frames.length}, not ${n} x ${seq.frameCount}`);
   const spread = spreadOf(seq.positions, n);
-  const dmKg = kg(seq.positions, (i) => decoded.frames[Math.floor(i / (3 * n))][i % (3 * n)], spread);
-  const info = JSON.parse(run(join(root, 'target', 'release', 'dynmesh'), ['info', dmc, '--json'])).dmc;
+  for (const profile of args.profiles) {
+    const label = profile === 'default' ? name : `${name}, ${profile}`;
+    const dmc = join(out, `${name}.${profile}.dmc`);
+    say(`${label}: dynmesh encode --profile ${profile} --order full`);
+    cargo('run', '--release', '-q', '-p', 'dynmesh-cli', '--', 'encode', pc2, '-o', dmc, '--profile', profile, '--order', 'full');
+    const dmcBytes = readFileSync(dmc);
+    const decoded = dm.decode(dmcBytes);
+    if (decoded.info.vertexCount !== n || decoded.frames.length !== seq.frameCount) throw new Error(`${dmc}: decodes to ${decoded.info.vertexCount} x ${decoded.frames.length}, not ${n} x ${seq.frameCount}`);
+    const dmKg = kg(seq.positions, (i) => decoded.frames[Math.floor(i / (3 * n))][i % (3 * n)], spread);
+    const info = JSON.parse(run(join(root, 'target', 'release', 'dynmesh'), ['info', dmc, '--json'])).dmc;
 
-  say(`${name}: meshopt step for KG ${dmKg.toFixed(4)}, ship-grade coding`);
-  const step = matchStep(seq.positions, dmKg, spread);
-  const ship = encodeShipGrade(seq.positions, n, tris, step, { MeshoptEncoder, zstdCompress });
-  const framesPath = join(out, `${name}.meshopt-zstd`);
-  writeFileSync(framesPath, ship.frames);
-  // decoded in Node: the error in the input's vertex order, and the last frame
-  const all = new Float32Array(seq.positions.length);
-  const last = new Float32Array(n * 3);
-  decodeShipGrade(ship.frames, ship.meta, { MeshoptDecoder, zstdDecompress }, last, (t, f) => {
-    for (let v = 0; v < n; v++) for (let k = 0; k < 3; k++) all[(f * n + v) * 3 + k] = t[ship.remap[v] * 3 + k];
-  });
-  const moKg = kg(seq.positions, (i) => all[i], spread);
-  if (Math.abs(moKg - dmKg) > 0.01 * dmKg) throw new Error(`${name}: meshopt's KG ${moKg} is not dynmesh's ${dmKg}`);
-  prepared.push({
-    name, n, frames: seq.frameCount, vf, dmc, framesPath, meta: ship.meta,
-    sizes: { dmc: dmcBytes.length, dmcFrames: info.bytes_frames, meshoptFrames: ship.frames.length, meshoptIndices: ship.indices.length },
-    kg: { dynmesh: dmKg, meshopt: moKg },
-    steps: { dynmesh: info.step, meshopt: step },
-    lastFrame: { dynmesh: checksum(decoded.frames[decoded.frames.length - 1]), meshopt: checksum(last) },
-  });
+    say(`${label}: meshopt step for KG ${dmKg.toFixed(4)}, ship-grade coding`);
+    const step = matchStep(seq.positions, dmKg, spread);
+    const ship = encodeShipGrade(seq.positions, n, tris, step, { MeshoptEncoder, zstdCompress });
+    const framesPath = join(out, `${name}.${profile}.meshopt-zstd`);
+    writeFileSync(framesPath, ship.frames);
+    // decoded in Node: the error in the input's vertex order, and the last frame
+    const all = new Float32Array(seq.positions.length);
+    const last = new Float32Array(n * 3);
+    decodeShipGrade(ship.frames, ship.meta, { MeshoptDecoder, zstdDecompress }, last, (t, f) => {
+      for (let v = 0; v < n; v++) for (let k = 0; k < 3; k++) all[(f * n + v) * 3 + k] = t[ship.remap[v] * 3 + k];
+    });
+    const moKg = kg(seq.positions, (i) => all[i], spread);
+    if (Math.abs(moKg - dmKg) > 0.01 * dmKg) throw new Error(`${label}: meshopt's KG ${moKg} is not dynmesh's ${dmKg}`);
+    prepared.push({
+      name: label, profile, n, frames: seq.frameCount, vf, dmc, framesPath, meta: ship.meta,
+      sizes: { dmc: dmcBytes.length, dmcFrames: info.bytes_frames, meshoptFrames: ship.frames.length, meshoptIndices: ship.indices.length },
+      kg: { dynmesh: dmKg, meshopt: moKg },
+      steps: { dynmesh: info.step, meshopt: step },
+      lastFrame: { dynmesh: checksum(decoded.frames[decoded.frames.length - 1]), meshopt: checksum(last) },
+    });
+  }
 }
 
 say(`Chromium: ${args.reps} decodes of each, alternating`);
@@ -223,7 +228,7 @@ const rows = prepared.map((p) => {
   const moNoZstd = mvf(p.vf, p.browser.meshoptWithoutZstd);
   const moBytes = p.sizes.meshoptFrames + p.sizes.meshoptIndices;
   return {
-    sequence: p.name, vertices: p.n, frames: p.frames,
+    sequence: p.name, profile: p.profile, vertices: p.n, frames: p.frames,
     kg: p.kg, steps: p.steps,
     bytes: { dynmesh: p.sizes.dmc, dynmeshFrames: p.sizes.dmcFrames, meshopt: moBytes, meshoptFrames: p.sizes.meshoptFrames, meshoptIndices: p.sizes.meshoptIndices },
     bpvf: { dynmesh: bpvf(p.sizes.dmc, p.vf), meshopt: bpvf(moBytes, p.vf) },
