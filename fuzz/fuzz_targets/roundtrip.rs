@@ -1,13 +1,15 @@
 //! Arbitrary small meshes and motions encode, and decode within the encoder's error
 //! bound (or are refused with an error, never a panic); both residual codings,
-//! long-term reference windows, key frames with and without the seek index, and a seek
-//! to an arbitrary frame giving the frame that front-to-back decoding gives.
+//! long-term reference windows, key frames with and without the seek index, the fast
+//! profile's grid coding and external connectivity (format 1.1), and a seek to an
+//! arbitrary frame giving the frame that front-to-back decoding gives.
 #![no_main]
 
 use arbitrary::Arbitrary;
 use dynmesh::{
-    decode, Encoder, Connectivity, DecodeOptions, Decoder, EncodeOptions,
-    KeyframeInterval, Predictor, PredictorChoice, Quantisation, ResidualCoding, Sequence,
+    decode_with_connectivity, Encoder, Connectivity, DecodeOptions, Decoder, EncodeOptions,
+    FrameCoding, KeyframeInterval, Predictor, PredictorChoice, Quantisation, ResidualCoding,
+    Sequence,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -25,6 +27,8 @@ struct Input {
     keyframes: u8,
     no_index: bool,
     seek: u8,
+    grid: bool,
+    external: bool,
 }
 
 fuzz_target!(|input: Input| {
@@ -86,12 +90,21 @@ fuzz_target!(|input: Input| {
             k => KeyframeInterval::Frames(u32::from(k)),
         },
         index: !input.no_index,
+        frame_coding: if input.grid {
+            FrameCoding::Grid
+        } else {
+            FrameCoding::Predictive
+        },
+        external_connectivity: input.external,
         ..EncodeOptions::default()
     };
     let Ok((bytes, stats)) = Encoder::new(&options).encode(&seq) else {
         return;
     };
-    let back = decode(&bytes, &DecodeOptions::default()).expect("the encoder's own stream decodes");
+    // (a stream that holds its faces ignores the ones given)
+    let faces = seq.connectivity().clone();
+    let back = decode_with_connectivity(&bytes, &DecodeOptions::default(), faces.clone())
+        .expect("the encoder's own stream decodes");
     assert_eq!(back.connectivity(), seq.connectivity());
     for (&a, &b) in seq.positions().iter().zip(back.positions()) {
         // the encoder's bound (step/2, or one step with the rate-distortion
@@ -108,7 +121,7 @@ fuzz_target!(|input: Input| {
     }
     // a seek gives the frame front-to-back decoding gives
     let f = usize::from(input.seek) % frames;
-    let mut dec = Decoder::new(&bytes, &DecodeOptions::default()).expect("header");
+    let mut dec = Decoder::with_connectivity(&bytes, &DecodeOptions::default(), faces).expect("header");
     dec.seek(f).expect("a seek in the encoder's own stream");
     let mut frame = vec![0.0f32; dec.frame_len()];
     assert!(dec.next_frame_into(&mut frame).expect("the frame sought"));
