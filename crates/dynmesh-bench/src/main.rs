@@ -35,7 +35,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use dynmesh::{
-    DecodeOptions, Decoder, EncodeOptions, Encoder, Predictor, PredictorChoice, Sequence,
+    DecodeOptions, Decoder, EncodeOptions, Encoder, Predictor, PredictorChoice, Profile, Sequence,
 };
 
 struct Args {
@@ -173,21 +173,25 @@ fn run() -> Result<(), String> {
 /// bit for bit.
 fn threads_section(args: &Args) -> Result<(), String> {
     println!();
-    println!("## threads: the default encoder (key frames every 5 s), medians of {} runs, 1 and 2 threads interleaved", args.reps);
+    println!("## threads: the default and fast profiles (key frames every 5 s), medians of {} runs, 1 and 2 threads interleaved", args.reps);
     println!();
-    println!("| sequence | V | F | segments | decode 1 | decode 2 | ratio | encode 1 | encode 2 | ratio |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
-    for name in [
+    println!("| sequence | profile | V | F | segments | decode 1 | decode 2 | ratio | encode 1 | encode 2 | ratio |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    let sequences = [
         "chicken_crossing",
         "cow_elastic_cowheavy",
         "dance_briceno",
         "dembones_bone_alembic",
-    ] {
+    ];
+    for (name, profile) in sequences
+        .iter()
+        .flat_map(|n| [(*n, Profile::Default), (*n, Profile::Fast)])
+    {
         let seq = load(&args.data, name)?;
         let vf = (seq.vertex_count() * seq.frame_count()) as f64;
         let with = |threads| EncodeOptions {
             threads,
-            ..EncodeOptions::default()
+            ..EncodeOptions::from_profile(profile)
         };
         let (bytes, stats) = dynmesh::Encoder::new(&with(1))
             .encode(&seq)
@@ -227,7 +231,7 @@ fn threads_section(args: &Args) -> Result<(), String> {
         let [d1, d2] = d.map(med);
         let [e1, e2] = e.map(med);
         println!(
-            "| {name} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| {name} | {profile} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
             seq.vertex_count(),
             seq.frame_count(),
             stats.key_frames,
