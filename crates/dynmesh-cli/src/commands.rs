@@ -255,16 +255,21 @@ fn dmc_sections(bytes: &[u8], path: &Path) -> Result<Value, String> {
     Ok(Value::Object(m))
 }
 
-/// `dynmesh convert`.
-pub fn convert(args: &InputArgs, output: &Path, format: &FormatArgs) -> Result<(), String> {
-    let (seq, clip) = input::load_full(args)?;
-    input::write_output_with(&seq, clip.as_ref(), output, format)?;
+/// Says on stderr what was written where.
+fn report_written(output: &Path, seq: &Sequence) {
     eprintln!(
         "wrote {} ({} frames of {} vertices)",
         output.display(),
         seq.frame_count(),
         seq.vertex_count()
     );
+}
+
+/// `dynmesh convert`.
+pub fn convert(args: &InputArgs, output: &Path, format: &FormatArgs) -> Result<(), String> {
+    let (seq, clip) = input::load_full(args)?;
+    input::write_output_with(&seq, clip.as_ref(), output, format)?;
+    report_written(output, &seq);
     Ok(())
 }
 
@@ -372,12 +377,7 @@ pub fn decode(
         Some(range) => input::decode_range(&bytes, input, range)?,
     };
     input::write_output(&seq, output, format)?;
-    eprintln!(
-        "wrote {} ({} frames of {} vertices)",
-        output.display(),
-        seq.frame_count(),
-        seq.vertex_count()
-    );
+    report_written(output, &seq);
     Ok(())
 }
 
@@ -415,12 +415,7 @@ fn decode_gltf(
     } else {
         input::write_output_with(&seq, Some(&clip), output, format)?;
     }
-    eprintln!(
-        "wrote {} ({} frames of {} vertices)",
-        output.display(),
-        seq.frame_count(),
-        seq.vertex_count()
-    );
+    report_written(output, &seq);
     Ok(())
 }
 

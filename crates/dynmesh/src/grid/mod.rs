@@ -21,7 +21,7 @@ use crate::error::DecodeError;
 use crate::format::bytes::{ByteReader, ByteWriter};
 use crate::traversal::Traversal;
 use lanes::{BitReader, BitWriter};
-use tables::{tokenise, Counts, Table, DIRECT, TOKENS};
+use tables::{tokenise, Counts, Table, TOKENS};
 
 /// Positions are kept in units of `step / 2^FRACTION_BITS` (spec 2): predictions keep
 /// a sixteenth of a step, residuals are whole steps.
@@ -454,30 +454,19 @@ fn code_closed_loop(
     counts
 }
 
-/// Bits to code `counts` with the tables the frame would use: those derived from the
-/// previous frame's counts, or its own sent (whichever is smaller), plus raw bits.
-/// Also: whether it sends its own, and their bytes.
-fn estimate(counts: &Counts, derived: Option<&[Table; 3]>) -> (f64, Option<Vec<u8>>) {
+/// The tables a frame codes `counts` with: those derived from the previous frame's
+/// counts, or its own, sent (their bytes returned too), whichever takes fewer bits.
+fn choose_tables(counts: &Counts, derived: Option<[Table; 3]>) -> ([Table; 3], Option<Vec<u8>>) {
     let fitted = fitted_tables(counts);
     let mut table_bytes = ByteWriter::default();
     for t in &fitted {
         t.write(&mut table_bytes);
     }
-    let mut raw = 0.0;
-    for c in counts {
-        for (t, &k) in c.iter().enumerate().skip(DIRECT as usize) {
-            raw += f64::from(k) * (t - DIRECT as usize) as f64;
-        }
-    }
     let own: f64 = (0..3).map(|a| fitted[a].cost(&counts[a])).sum::<f64>()
         + 8.0 * (table_bytes.bytes.len() as f64);
-    let inherited = derived.map_or(f64::INFINITY, |d| {
-        (0..3).map(|a| d[a].cost(&counts[a])).sum::<f64>()
-    });
-    if own < inherited {
-        (own + raw, Some(table_bytes.bytes))
-    } else {
-        (inherited + raw, None)
+    match derived {
+        Some(d) if (0..3).map(|a| d[a].cost(&counts[a])).sum::<f64>() <= own => (d, None),
+        _ => (fitted, Some(table_bytes.bytes)),
     }
 }
 
@@ -561,11 +550,7 @@ pub fn encode_frame(
         let base = (mode != MODE_SPATIAL).then(|| state.base(mode, distance, &mut scratch));
         code_closed_loop(s, x, base, &mut recon, &mut motion, &mut z)
     };
-    let (_, send) = estimate(&counts, derived.as_ref());
-    let tables = match (&send, derived) {
-        (None, Some(d)) => d,
-        _ => fitted_tables(&counts),
-    };
+    let (tables, send) = choose_tables(&counts, derived);
     let mut tokens = Vec::with_capacity(z.len());
     let mut raw = BitWriter::default();
     for &v in &z {
