@@ -2,7 +2,7 @@
 //! in three interleaved lanes (one per axis: 32-bit states, 16-bit words, 12-bit
 //! frequencies), and the escapes' raw bits in a stream of their own.
 
-use super::tables::{Table, DIRECT, PROB_BITS, SCALE};
+use super::tables::{Table, DIRECT, PROB_BITS, SCALE, TOKENS};
 use crate::error::DecodeError;
 
 /// The lower bound of a normalised state; every lane starts (encoder) and ends
@@ -50,44 +50,98 @@ pub fn check_end(
     Ok(())
 }
 
-/// Decodes the residuals of `out.len()` positions (tokens x y z per position, lane and
-/// table by axis), each as `r << fraction_bits`, and counts every lane's tokens; the
-/// escapes' raw bits come from `raw`. Returns the lanes' final states and the words
-/// read, or `None` where the raw bits ran out.
-pub fn decode_residuals(
-    tables: &[Table; 3],
-    states: [u32; 3],
-    words: &[u16],
-    raw: &mut BitReader<'_>,
-    fraction_bits: u32,
-    out: &mut [[i32; 3]],
-    counts: &mut [[u32; 256]; 3],
-) -> Option<([u32; 3], usize)> {
-    let [mut x0, mut x1, mut x2] = states;
-    let mut next = 0usize;
-    let (t0, t1, t2) = (&tables[0], &tables[1], &tables[2]);
-    // one rANS step: the token, the state updated and renormalised without a branch
-    macro_rules! step {
-        ($x:ident, $t:ident) => {{
-            let slot = $x & (SCALE - 1);
-            let token = $t.token[slot as usize];
-            let e = $t.interval[usize::from(token)];
-            let y = (e >> 16) * ($x >> PROB_BITS) + slot - (e & 0xffff);
-            let need = y < RANS_L;
-            let w = u32::from(words.get(next).copied().unwrap_or(0));
-            $x = if need { y << 16 | w } else { y };
-            next += usize::from(need);
-            token
-        }};
+#[derive(Clone)]
+pub struct LaneTables {
+    token: [[u8; SCALE as usize]; 3],
+    interval: [[u32; 256]; 3],
+}
+
+impl std::fmt::Debug for LaneTables {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LaneTables").finish_non_exhaustive()
     }
-    for o in out.iter_mut() {
-        let a = step!(x0, t0);
-        let b = step!(x1, t1);
-        let c = step!(x2, t2);
-        counts[0][usize::from(a)] += 1;
-        counts[1][usize::from(b)] += 1;
-        counts[2][usize::from(c)] += 1;
-        let mut z = [u32::from(a), u32::from(b), u32::from(c)];
+}
+
+impl LaneTables {
+    pub fn new() -> Box<LaneTables> {
+        Box::new(LaneTables {
+            token: [[0; SCALE as usize]; 3],
+            interval: [[0; 256]; 3],
+        })
+    }
+    pub fn set(&mut self, a: usize, freq: &[u32; TOKENS]) {
+        let mut cum = 0u32;
+        for (s, &f) in freq.iter().enumerate() {
+            self.interval[a][s] = f << 16 | cum;
+            self.token[a][cum as usize..(cum + f) as usize].fill(s as u8);
+            cum += f;
+        }
+    }
+}
+
+/// The decoder's three lanes over one frame's words: [`Lanes::residuals`] decodes a
+/// position's three residuals and counts their tokens. The states live in a
+/// [`LaneStates`] the caller keeps in a local, so that they stay in registers.
+pub struct Lanes<'a> {
+    tables: &'a LaneTables,
+    words: &'a [u16],
+}
+
+/// The three lanes' rANS states and the next word to read.
+#[derive(Clone, Copy, Debug)]
+pub struct LaneStates {
+    x: [u32; 3],
+    next: usize,
+}
+
+impl LaneStates {
+    /// The lanes at the frame's initial `states`.
+    pub fn new(states: [u32; 3]) -> Self {
+        LaneStates { x: states, next: 0 }
+    }
+
+    /// The lanes' states and the words read: [`check_end`]'s arguments.
+    pub fn end(&self) -> ([u32; 3], usize) {
+        (self.x, self.next)
+    }
+}
+
+/// Token counts per lane, indexed by any `u8` so that counting needs no check.
+pub type LaneCounts = [[u32; 256]; 3];
+
+impl<'a> Lanes<'a> {
+    /// The lanes of a frame with `tables`, reading `words`.
+    pub fn new(tables: &'a LaneTables, words: &'a [u16]) -> Self {
+        Lanes { tables, words }
+    }
+
+    /// The next position's residuals (x y z), the escapes' raw bits read from `raw`;
+    /// `None` where the raw bits run out or name a residual beyond 32 bits.
+    #[inline(always)]
+    pub fn residuals(
+        &self,
+        st: &mut LaneStates,
+        counts: &mut LaneCounts,
+        raw: &mut BitReader<'_>,
+    ) -> Option<[i32; 3]> {
+        let words = self.words;
+        let mut tokens = [0u8; 3];
+        for lane in 0..3 {
+            // one rANS step: the token, the state updated and renormalised without a branch
+            let t = self.tables;
+            let x = st.x[lane];
+            let slot = x & (SCALE - 1);
+            let token = t.token[lane][slot as usize];
+            let e = t.interval[lane][usize::from(token)];
+            let y = (e >> 16) * (x >> PROB_BITS) + slot - (e & 0xffff);
+            let need = y < RANS_L;
+            let w = u32::from(words.get(st.next).copied().unwrap_or(0));
+            st.x[lane] = if need { y << 16 | w } else { y };
+            st.next += usize::from(need);
+            counts[lane][usize::from(token)] += 1;
+            tokens[lane] = token;
+        }
+        let mut z = tokens.map(u32::from);
         if (z[0] | z[1] | z[2]) >= DIRECT {
             for z in &mut z {
                 if *z >= DIRECT {
@@ -95,9 +149,8 @@ pub fn decode_residuals(
                 }
             }
         }
-        *o = z.map(|z| (((z >> 1) as i32) ^ -((z & 1) as i32)) << fraction_bits);
+        Some(z.map(|z| ((z >> 1) as i32) ^ -((z & 1) as i32)))
     }
-    Some(([x0, x1, x2], next))
 }
 
 /// Raw bits, least significant first, packed into bytes.
@@ -221,10 +274,17 @@ mod tests {
         let (states, words) = encode(&tokens, &tables);
         let raw = raw.finish();
         let mut bits = BitReader::new(&raw);
-        let mut out = vec![[0i32; 3]; values.len() / 3];
+        let mut lane_tables = LaneTables::new();
+        for (a, t) in tables.iter().enumerate() {
+            lane_tables.set(a, &t.freq);
+        }
+        let lanes = Lanes::new(&lane_tables, &words);
+        let mut st = LaneStates::new(states);
         let mut c = [[0u32; 256]; 3];
-        let (ends, used) =
-            decode_residuals(&tables, states, &words, &mut bits, 0, &mut out, &mut c).unwrap();
+        let out: Vec<[i32; 3]> = (0..values.len() / 3)
+            .map(|_| lanes.residuals(&mut st, &mut c, &mut bits).unwrap())
+            .collect();
+        let (ends, used) = st.end();
         for (j, &z) in values.iter().enumerate() {
             let r = out[j / 3][j % 3];
             assert_eq!(((r << 1) ^ (r >> 31)) as u32, z, "value {j}");

@@ -20,7 +20,7 @@ use std::collections::VecDeque;
 use crate::error::DecodeError;
 use crate::format::bytes::{ByteReader, ByteWriter};
 use crate::traversal::Traversal;
-use lanes::{BitReader, BitWriter};
+use lanes::{BitReader, BitWriter, LaneCounts, LaneStates, LaneTables, Lanes};
 use tables::{tokenise, Counts, Table, TOKENS};
 
 /// Positions are kept in units of `step / 2^FRACTION_BITS` (spec 2): predictions keep
@@ -52,6 +52,13 @@ pub struct Stencil {
     neighbours: Vec<u32>,
     /// `round(65536 / k)` for `k` coded neighbours, 0 for none (spec 1.3).
     inverse: Vec<u32>,
+    /// The decoder's layout of the same, one stream read front to back: per position
+    /// `inverse | 1 << 31` when the position coded just before it is one of its coded
+    /// neighbours (`inverse` alone otherwise), the number of its other coded
+    /// neighbours, then those. The frame loop keeps the previous position in a
+    /// register instead of reading it back from memory, which breaks its chain
+    /// through a store and a load.
+    code: Vec<u32>,
 }
 
 impl Stencil {
@@ -65,18 +72,33 @@ impl Stencil {
         starts.push(0);
         let mut neighbours = Vec::new();
         let mut inverse = Vec::with_capacity(order.len());
+        let mut code = Vec::with_capacity(order.len() * 5);
         for i in 0..order.len() {
             let coded = t.coded_neighbours(i);
+            let from = neighbours.len();
             neighbours.extend(coded.iter().map(|&n| position[n as usize]));
             starts.push(neighbours.len() as u32);
             let k = coded.len() as u32;
-            inverse.push((65536 + k / 2).checked_div(k).unwrap_or(0));
+            let inv = (65536 + k / 2).checked_div(k).unwrap_or(0);
+            inverse.push(inv);
+            let previous = i.checked_sub(1).map(|p| p as u32);
+            let head = code.len();
+            code.extend([inv, 0]);
+            for &n in &neighbours[from..] {
+                if Some(n) == previous && code[head] == inv {
+                    code[head] = inv | 1 << 31;
+                } else {
+                    code.push(n);
+                }
+            }
+            code[head + 1] = (code.len() - head - 2) as u32;
         }
         Stencil {
             order,
             starts,
             neighbours,
             inverse,
+            code,
         }
     }
 
@@ -177,7 +199,7 @@ pub struct SegmentState {
     motion: Vec<P>,
     scratch: Vec<P>,
     /// The decoder's tables, rebuilt in place frame after frame.
-    tables: Option<Box<[Table; 3]>>,
+    tables: Option<Box<LaneTables>>,
 }
 
 impl SegmentState {
@@ -262,6 +284,113 @@ fn fitted_tables(counts: &Counts) -> [Table; 3] {
 // ---------------------------------------------------------------------------------
 // decoding
 
+/// The output of grid positions (spec 2.3): `f32(origin + q * step / 16)` in binary64.
+struct Output {
+    origin: [f64; 3],
+    scale: f64,
+    /// Every `i32` grid position gives a finite `f32` on every axis, so that no
+    /// coordinate needs checking.
+    always_finite: bool,
+}
+
+impl Output {
+    fn new(origin: [f32; 3], step: f64) -> Output {
+        let origin = origin.map(f64::from);
+        let scale = step / f64::from(1u32 << FRACTION_BITS);
+        let at = |o: f64, q: i32| (o + f64::from(q) * scale) as f32;
+        // (the output is monotonic in q: the extremes bound every coordinate)
+        let always_finite = origin
+            .iter()
+            .all(|&o| at(o, i32::MIN).is_finite() && at(o, i32::MAX).is_finite());
+        Output {
+            origin,
+            scale,
+            always_finite,
+        }
+    }
+
+    #[inline(always)]
+    fn write(&self, q: P, x: &mut [f32; 3]) {
+        for a in 0..3 {
+            x[a] = (self.origin[a] + f64::from(q[a]) * self.scale) as f32;
+        }
+    }
+}
+
+/// The frame loop: for each position in coding order its residuals from the lanes, its
+/// prediction (spec 3.1 with `TEMPORAL` false, 3.2 with `base` otherwise), its grid
+/// position into `cur` (and its motion into `motion`), its output into `out`. Returns
+/// whether every output coordinate is finite, `None` where the raw bits fail.
+///
+/// Both predictions are "the mean of the coded neighbours' `m`, or the previous
+/// position's `m`", with `m` the position itself (spatial) or its motion (temporal),
+/// so the previous position's `m` is carried in a register.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn reconstruct<const TEMPORAL: bool>(
+    s: &Stencil,
+    lanes: &Lanes<'_>,
+    (st, counts): (&mut LaneStates, &mut LaneCounts),
+    raw: &mut BitReader<'_>,
+    base: &[P],
+    cur: &mut [P],
+    motion: &mut [P],
+    output: &Output,
+    out: &mut [[f32; 3]],
+) -> Option<bool> {
+    let n = s.len();
+    let (cur, motion) = (
+        &mut cur[..n],
+        if TEMPORAL { &mut motion[..n] } else { motion },
+    );
+    let base = if TEMPORAL { &base[..n] } else { base };
+    let mut previous = [0i32; 3];
+    let mut states = *st;
+    let mut code = &s.code[..];
+    let mut finite = true;
+    for i in 0..n {
+        let [packed, count, rest @ ..] = code else {
+            return None;
+        };
+        let (others, rest) = rest.split_at_checked(*count as usize)?;
+        code = rest;
+        let packed = *packed;
+        let r = lanes.residuals(&mut states, counts, raw)?;
+        // the previous position's m when it is a coded neighbour, else 0
+        let with = -((packed >> 31) as i32);
+        let mut d = [previous[0] & with, previous[1] & with, previous[2] & with];
+        let coded: &[P] = if TEMPORAL { motion } else { cur };
+        for &j in others {
+            d = add(d, coded[j as usize]);
+        }
+        let inverse = i64::from(packed & 0x7fff_ffff);
+        // without a mean (inverse 0: no neighbour, so d and its mean are 0), the
+        // previous position's m; selected without a branch
+        let alone = -i32::from(inverse == 0);
+        let delta = [
+            mean(d[0], inverse).wrapping_add(previous[0] & alone),
+            mean(d[1], inverse).wrapping_add(previous[1] & alone),
+            mean(d[2], inverse).wrapping_add(previous[2] & alone),
+        ];
+        let m = add(delta, r.map(|r| r << FRACTION_BITS));
+        previous = m;
+        let q = if TEMPORAL {
+            motion[i] = m;
+            add(base[i], m)
+        } else {
+            m
+        };
+        cur[i] = q;
+        let x = &mut out[s.order[i] as usize];
+        output.write(q, x);
+        if !output.always_finite {
+            finite &= x.iter().all(|c| c.is_finite());
+        }
+    }
+    *st = states;
+    Some(finite)
+}
+
 /// Decodes one grid frame payload into `out` (the frame in the input's vertex order):
 /// `origin + q * step / 16` per coordinate. Returns how many frames back it predicted
 /// from (0 for a spatial frame).
@@ -328,12 +457,9 @@ pub fn decode_frame(
         }
     };
     // (rebuilt in place: a frame allocates no table)
-    let mut tables = state
-        .tables
-        .take()
-        .unwrap_or_else(|| Box::new([Table::empty(), Table::empty(), Table::empty()]));
-    for (t, f) in tables.iter_mut().zip(freq) {
-        t.set(f);
+    let mut tables = state.tables.take().unwrap_or_else(LaneTables::new);
+    for (a, f) in freq.iter().enumerate() {
+        tables.set(a, f);
     }
     let states = [r.u32()?, r.u32()?, r.u32()?];
     let word_count = r.varint()?;
@@ -351,52 +477,56 @@ pub fn decode_frame(
         .collect();
     let raw_at = r.offset();
     let mut raw = BitReader::new(r.rest());
-    // counts indexed by any u8, so that the hot loop needs no bounds check
-    let mut counts = [[0u32; 256]; 3];
     let mut cur = state.buffer(n);
     let mut scratch = std::mem::take(&mut state.scratch);
     let mut motion = std::mem::take(&mut state.motion);
     motion.resize(n, [0; 3]);
-    // the entropy stage: every residual into `cur`, then reconstruction in place
-    let (ends, used) = lanes::decode_residuals(
-        &tables,
-        states,
-        &words,
-        &mut raw,
-        FRACTION_BITS,
-        &mut cur,
-        &mut counts,
-    )
-    .ok_or(DecodeError::Format {
+    let lanes = Lanes::new(&tables, &words);
+    let mut lane_states = LaneStates::new(states);
+    let mut counts = [[0u32; 256]; 3];
+    let output = Output::new(origin, step);
+    if out.len() != 3 * n {
+        return Err(DecodeError::Usage(format!(
+            "a grid frame of {n} vertices decodes into {} floats",
+            out.len()
+        )));
+    }
+    let (out, _) = out.as_chunks_mut::<3>();
+    let decoded = {
+        let base = state.base(mode, distance, &mut scratch);
+        if mode == MODE_SPATIAL {
+            reconstruct::<false>(
+                s,
+                &lanes,
+                (&mut lane_states, &mut counts),
+                &mut raw,
+                &[],
+                &mut cur,
+                &mut [],
+                &output,
+                out,
+            )
+        } else {
+            reconstruct::<true>(
+                s,
+                &lanes,
+                (&mut lane_states, &mut counts),
+                &mut raw,
+                base,
+                &mut cur,
+                &mut motion,
+                &output,
+                out,
+            )
+        }
+    };
+    let finite = decoded.ok_or(DecodeError::Format {
         what: "a grid frame's raw bits end early or name a residual beyond 32 bits".into(),
         offset: raw_at,
     })?;
+    let (ends, used) = lane_states.end();
     lanes::check_end(ends, used, words.len(), words_at)?;
     raw.finish(raw_at)?;
-    {
-        let base = state.base(mode, distance, &mut scratch);
-        if mode == MODE_SPATIAL {
-            for i in 0..n {
-                cur[i] = add(predict_spatial(s, i, &cur), cur[i]);
-            }
-        } else {
-            for i in 0..n {
-                let q = add(predict_temporal(s, i, base, &motion), cur[i]);
-                cur[i] = q;
-                motion[i] = sub(q, base[i]);
-            }
-        }
-    }
-    let o = origin.map(f64::from);
-    let step = step / f64::from(1u32 << FRACTION_BITS);
-    let mut finite = true;
-    for (q, &v) in cur.iter().zip(&s.order) {
-        let x = &mut out[v as usize * 3..v as usize * 3 + 3];
-        for a in 0..3 {
-            x[a] = (o[a] + f64::from(q[a]) * step) as f32;
-            finite &= x[a].is_finite();
-        }
-    }
     if !finite {
         return Err(bad(
             "a grid frame decodes to a coordinate beyond the float32 range".into(),

@@ -28,46 +28,26 @@ pub fn tokenise(z: u32) -> (u32, u32, u32) {
     }
 }
 
-/// A static table of one axis for one frame.
+/// A static table of one axis for one frame, as the encoder uses it (the decoder's
+/// tables are [`super::lanes::LaneTables`]).
 #[derive(Clone, Debug)]
 pub struct Table {
     /// The frequencies (0 for a token the table cannot code).
     pub freq: [u32; TOKENS],
-    /// `freq << 16 | cum` of every token, 256 entries so that any `u8` indexes it.
-    pub interval: Box<[u32; 256]>,
-    /// The token of every slot.
-    pub token: Box<[u8; SCALE as usize]>,
+    /// `freq << 16 | cum` of every token.
+    pub interval: [u32; TOKENS],
 }
 
 impl Table {
     /// The table of frequencies `freq` (summing to [`SCALE`]).
     fn from_freq(freq: [u32; TOKENS]) -> Table {
-        let mut t = Table {
-            freq,
-            interval: Box::new([0u32; 256]),
-            token: Box::new([0u8; SCALE as usize]),
-        };
-        t.set(freq);
-        t
-    }
-
-    /// Makes this the table of `freq` (summing to [`SCALE`]) in place: every slot is
-    /// rewritten, so nothing needs clearing first.
-    pub fn set(&mut self, freq: [u32; TOKENS]) {
-        self.freq = freq;
+        let mut interval = [0u32; TOKENS];
         let mut cum = 0u32;
-        for (s, &f) in freq.iter().enumerate() {
-            self.interval[s] = f << 16 | cum;
-            self.token[cum as usize..(cum + f) as usize].fill(s as u8);
+        for (e, &f) in interval.iter_mut().zip(&freq) {
+            *e = f << 16 | cum;
             cum += f;
         }
-    }
-
-    /// A table to [`Table::set`] later.
-    pub fn empty() -> Table {
-        let mut freq = [0u32; TOKENS];
-        freq[0] = SCALE;
-        Table::from_freq(freq)
+        Table { freq, interval }
     }
 
     /// The table a frame derives from the previous frame's `counts` (spec 4.3): every
