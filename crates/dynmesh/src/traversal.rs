@@ -80,23 +80,38 @@ pub struct Traversal {
 
 impl Traversal {
     /// Computes the traversal of `connectivity` over `vertex_count` vertices, in time
-    /// linear in the number of corners (plus a sort of each vertex's neighbours).
+    /// linear in the number of corners.
     ///
     /// The faces must have been validated (indices below `vertex_count`).
     pub fn new(connectivity: &Connectivity, vertex_count: usize) -> Traversal {
-        let triangles: Vec<[u32; 3]> = connectivity
-            .triangles()
-            .into_iter()
-            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
-            .collect();
-        let edges = EdgeTable::new(&triangles, vertex_count);
-        let adjacency = Adjacency::new(&triangles, vertex_count);
+        // the fan triangulation without degenerate triangles, in one pass
+        let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(connectivity.triangle_count());
+        for f in connectivity.faces() {
+            if let Some((&f0, rest)) = f.split_first() {
+                for w in rest.windows(2) {
+                    let t = [f0, w[0], w[1]];
+                    if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                        triangles.push(t);
+                    }
+                }
+            }
+        }
+        let corners = Corners::new(&triangles, vertex_count);
+        let adjacency = Adjacency::new(&corners);
 
         let mut t = Traversal::empty(vertex_count);
+        // every edge gives its later coded end one coded neighbour: the list is
+        // written in place (`Traversal::code`), with room for one whole neighbour list
+        // past its final length
+        t.neighbours = vec![0; adjacency.entries / 2 + adjacency.longest];
+        let mut len = 0;
         let mut coded = vec![false; vertex_count];
         let mut in_region = vec![false; triangles.len()];
-        // FIFO entries: (triangle, side); side k is the edge (corner k, corner k+1)
-        let mut fifo: std::collections::VecDeque<(u32, u8)> = std::collections::VecDeque::new();
+        // FIFO of half-edges `3 t + k`: side k of triangle t, the edge (corner k,
+        // corner k + 1); consumed from `head`, emptied with each region
+        let mut fifo: Vec<u32> = Vec::new();
+        // the triangles on the edge being grown over
+        let mut hits: Vec<u64> = Vec::new();
 
         for seed in 0..triangles.len() {
             if in_region[seed] {
@@ -110,50 +125,86 @@ impl Traversal {
                 if coded[v as usize] {
                     continue;
                 }
-                let before: Vec<u32> = tri[..k]
-                    .iter()
-                    .copied()
-                    .filter(|&u| coded[u as usize])
-                    .collect();
-                let stencil = match before.as_slice() {
-                    [] => Stencil::Start,
-                    [a] => Stencil::Edge { a: *a },
-                    [a, b, ..] => Stencil::Pair { a: *a, b: *b },
+                let mut before = [0u32; 2];
+                let mut m = 0;
+                for &u in &tri[..k] {
+                    if coded[u as usize] {
+                        before[m] = u;
+                        m += 1;
+                    }
+                }
+                let stencil = match m {
+                    0 => Stencil::Start,
+                    1 => Stencil::Edge { a: before[0] },
+                    _ => Stencil::Pair {
+                        a: before[0],
+                        b: before[1],
+                    },
                 };
-                t.code(v, stencil, &adjacency, &mut coded);
+                t.code(v, stencil, &adjacency, &mut coded, &mut len);
             }
-            for k in 0..3u8 {
-                fifo.push_back((seed as u32, k));
-            }
-            while let Some((inner, side)) = fifo.pop_front() {
-                let it = triangles[inner as usize];
-                let a = it[side as usize];
-                let b = it[(side as usize + 1) % 3];
-                let c = it[(side as usize + 2) % 3];
-                for &next in edges.triangles_on(a, b) {
-                    if in_region[next as usize] {
+            fifo.clear();
+            let s3 = 3 * seed as u32;
+            fifo.extend([s3, s3 + 1, s3 + 2]);
+            let mut head = 0;
+            while let Some(&h) = fifo.get(head) {
+                head += 1;
+                let (inner, side) = ((h / 3) as usize, (h % 3) as usize);
+                let it = triangles[inner];
+                let a = it[side];
+                let b = it[NEXT[side]];
+                let c = it[PREV[side]];
+                // the triangles on edge (a, b), in increasing index: those around the
+                // end with fewer triangles (a on a tie) that hold the other end;
+                // collected without a branch per candidate
+                let (ra, rb) = (corners.range(a), corners.range(b));
+                let (short, other) = if rb.len() < ra.len() {
+                    (rb, a)
+                } else {
+                    (ra, b)
+                };
+                if hits.len() < short.len() {
+                    hits.resize(short.len(), 0);
+                }
+                // each hit as `2 * corner id + 1` when `other` is the corner after it
+                let mut m = 0;
+                for &[n, p, cc] in &corners.list[short] {
+                    hits[m] = 2 * u64::from(cc) + u64::from(n == other);
+                    m += usize::from((n == other) | (p == other));
+                }
+                for &hit in &hits[..m] {
+                    let (cc, on_next) = ((hit / 2) as u32, hit % 2 == 1);
+                    let next = (cc / 3) as usize;
+                    if in_region[next] {
                         continue;
                     }
-                    in_region[next as usize] = true;
-                    let nt = triangles[next as usize];
-                    // the corner of `next` that is not on the gate edge
-                    let apex = (0..3).find(|&k| nt[k] != a && nt[k] != b).unwrap_or(0);
-                    let v = nt[apex];
+                    in_region[next] = true;
+                    // the apex is the corner that is neither end of the edge
+                    let k = (cc % 3) as usize;
+                    let apex = if on_next { PREV[k] } else { NEXT[k] };
+                    let v = triangles[next][apex];
                     if !coded[v as usize] {
-                        t.code(v, Stencil::Gate { a, b, c }, &adjacency, &mut coded);
+                        t.code(
+                            v,
+                            Stencil::Gate { a, b, c },
+                            &adjacency,
+                            &mut coded,
+                            &mut len,
+                        );
                     }
                     // the two sides that touch the apex, in corner order
-                    fifo.push_back((next, ((apex + 2) % 3) as u8));
-                    fifo.push_back((next, apex as u8));
+                    let n3 = 3 * next as u32;
+                    fifo.push(n3 + PREV[apex] as u32);
+                    fifo.push(n3 + apex as u32);
                 }
             }
         }
         for v in 0..vertex_count {
             if !coded[v] {
-                t.code(v as u32, Stencil::Start, &adjacency, &mut coded);
+                t.code(v as u32, Stencil::Start, &adjacency, &mut coded, &mut len);
             }
         }
-        drop(edges);
+        t.neighbours.truncate(len);
         t.triangles = triangles;
         t
     }
@@ -174,16 +225,34 @@ impl Traversal {
         }
     }
 
-    fn code(&mut self, v: u32, stencil: Stencil, adjacency: &Adjacency, coded: &mut [bool]) {
-        for &n in adjacency.neighbours(v) {
-            if coded[n as usize] {
-                self.neighbours.push(n);
-            }
+    /// Codes `v` next: its coded neighbours are written at `*len` of `self.neighbours`
+    /// (the coded ones of its neighbours, in increasing index, kept without a branch
+    /// per neighbour: each is written, and the length advances when it is coded).
+    fn code(
+        &mut self,
+        v: u32,
+        stencil: Stencil,
+        adjacency: &Adjacency,
+        coded: &mut [bool],
+        len: &mut usize,
+    ) {
+        let all = adjacency.neighbours(v);
+        let end = *len + all.len();
+        if self.neighbours.len() < end {
+            // (not with the room `Traversal::new` leaves)
+            self.neighbours.resize(end, 0);
         }
+        let out = &mut self.neighbours[*len..end];
+        let mut m = 0;
+        for &n in all {
+            out[m] = n;
+            m += usize::from(coded[n as usize]);
+        }
+        *len += m;
         coded[v as usize] = true;
         self.order.push(v);
         self.stencils.push(stencil);
-        self.neighbour_starts.push(self.neighbours.len() as u32);
+        self.neighbour_starts.push(*len as u32);
     }
 
     /// Vertices in coding order; every vertex appears exactly once.
@@ -262,54 +331,6 @@ pub(crate) fn corner_starts(triangles: &[[u32; 3]], vertex_count: usize) -> Vec<
         starts[v + 1] += starts[v];
     }
     starts
-}
-
-/// The triangles around each vertex, in increasing triangle index (a CSR list built in
-/// one pass, so that finding the triangles on an edge costs the vertex's degree, not a
-/// search of a global table).
-struct EdgeTable<'t> {
-    triangles: &'t [[u32; 3]],
-    starts: Vec<u32>,
-    list: Vec<u32>,
-}
-
-impl<'t> EdgeTable<'t> {
-    fn new(triangles: &'t [[u32; 3]], vertex_count: usize) -> Self {
-        let starts = corner_starts(triangles, vertex_count);
-        let mut fill = starts.clone();
-        let mut list = vec![0u32; starts[vertex_count] as usize];
-        for (i, t) in triangles.iter().enumerate() {
-            for &v in t {
-                list[fill[v as usize] as usize] = i as u32;
-                fill[v as usize] += 1;
-            }
-        }
-        EdgeTable {
-            triangles,
-            starts,
-            list,
-        }
-    }
-
-    /// The triangles around `v`, in increasing index.
-    fn around(&self, v: u32) -> &[u32] {
-        &self.list[self.starts[v as usize] as usize..self.starts[v as usize + 1] as usize]
-    }
-
-    /// Triangles on edge `(a, b)` in increasing index. The triangles are not degenerate,
-    /// so a triangle around `a` that also holds `b` has `(a, b)` as one of its sides.
-    /// The shorter of the two vertices' lists is searched (both are in increasing
-    /// index), so a high-valence hub costs its neighbours nothing.
-    fn triangles_on(&self, a: u32, b: u32) -> impl Iterator<Item = &u32> + '_ {
-        let (short, other) = if self.around(b).len() < self.around(a).len() {
-            (self.around(b), a)
-        } else {
-            (self.around(a), b)
-        };
-        short
-            .iter()
-            .filter(move |&&t| self.triangles[t as usize].contains(&other))
-    }
 }
 
 /// Every coding position's rotation support, as one CSR list.
@@ -420,7 +441,7 @@ impl Parallelograms {
         }
         let coded_before =
             |u: u32, i: usize| rank.get(u as usize).is_some_and(|&r| (r as usize) < i);
-        let edges = EdgeTable::new(&t.triangles, n);
+        let corners = Corners::new(&t.triangles, n);
         // across[3 t + s]: the other triangle on side s of triangle t, when its edge
         // lies on exactly two. Each edge is met once, from its lower end's triangles
         // (two sides of each hold that end), and grouped by its upper end with a stamp:
@@ -433,7 +454,8 @@ impl Parallelograms {
         let mut touched: Vec<u32> = Vec::new();
         for a in 0..n as u32 {
             touched.clear();
-            for &ti in edges.around(a) {
+            for &[_, _, c] in corners.around(a) {
+                let ti = c / 3;
                 let tri = t.triangles[ti as usize];
                 for side in 0..3 {
                     let (p, q) = (tri[side], tri[(side + 1) % 3]);
@@ -478,10 +500,9 @@ impl Parallelograms {
         let mut list = Vec::with_capacity(n * 2);
         for (i, (&v, stencil)) in t.order.iter().zip(&t.stencils).enumerate() {
             if matches!(stencil, Stencil::Gate { .. }) {
-                for &ti in edges.around(v) {
-                    let ti = ti as usize;
+                for &[_, _, c] in corners.around(v) {
+                    let (ti, k) = ((c / 3) as usize, (c % 3) as usize);
                     let tri = t.triangles[ti];
-                    let k = (0..3).find(|&k| tri[k] == v).unwrap_or(0);
                     let (x, y) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
                     if !(coded_before(x, i) && coded_before(y, i)) {
                         continue;
@@ -507,62 +528,108 @@ impl Parallelograms {
     }
 }
 
+/// `(k + 1) % 3` and `(k + 2) % 3`.
+const NEXT: [usize; 3] = [1, 2, 0];
+const PREV: [usize; 3] = [2, 0, 1];
+
+/// The corners around each vertex, in increasing triangle index: a CSR list built in
+/// one pass, each entry the corner's id `3 t + k` (corner k of triangle t) and the
+/// vertices of the two corners after it (`(k + 1) % 3`, then `(k + 2) % 3`), so that
+/// scanning a vertex's corners for an edge or its neighbours reads no triangle.
+struct Corners {
+    starts: Vec<u32>,
+    /// `[next vertex, previous vertex, corner id]` of each entry
+    list: Vec<[u32; 3]>,
+}
+
+impl Corners {
+    fn new(triangles: &[[u32; 3]], vertex_count: usize) -> Self {
+        let starts = corner_starts(triangles, vertex_count);
+        let mut fill = starts.clone();
+        let len = starts[vertex_count] as usize;
+        let mut list = vec![[0u32; 3]; len];
+        for (i, t) in triangles.iter().enumerate() {
+            let c = 3 * i as u32;
+            for (k, entry) in [[t[1], t[2], c], [t[2], t[0], c + 1], [t[0], t[1], c + 2]]
+                .into_iter()
+                .enumerate()
+            {
+                let slot = &mut fill[t[k] as usize];
+                list[*slot as usize] = entry;
+                *slot += 1;
+            }
+        }
+        Corners { starts, list }
+    }
+
+    /// Where the corners of `v` are.
+    #[inline]
+    fn range(&self, v: u32) -> std::ops::Range<usize> {
+        self.starts[v as usize] as usize..self.starts[v as usize + 1] as usize
+    }
+
+    /// The entries of `v`.
+    #[inline]
+    fn around(&self, v: u32) -> &[[u32; 3]] {
+        &self.list[self.range(v)]
+    }
+}
+
 /// Vertex neighbours over triangle edges, sorted and without repeats.
+///
+/// Built without sorting: vertices `u` are visited in increasing index and `u` is
+/// appended to the list of each of its neighbours, so every list fills in increasing
+/// order; a repeat of `u` (an edge on two triangles) can only follow `u` itself, and
+/// overwrites it. Vertex `v`'s list lives at `2 * corner_starts[v]..end[v]` (a vertex
+/// of `d` corners has at most `2 d` neighbours).
 struct Adjacency {
     starts: Vec<u32>,
+    end: Vec<u32>,
     list: Vec<u32>,
+    /// Neighbours in all lists.
+    entries: usize,
+    /// The longest list.
+    longest: usize,
 }
 
 impl Adjacency {
-    fn new(triangles: &[[u32; 3]], vertex_count: usize) -> Self {
-        let mut degree = vec![0u32; vertex_count + 1];
-        for t in triangles {
-            for &v in t {
-                degree[v as usize] += 2;
-            }
-        }
-        let mut starts = vec![0u32; vertex_count + 1];
-        for v in 0..vertex_count {
-            starts[v + 1] = starts[v] + degree[v];
-        }
-        let mut fill = starts.clone();
-        let mut list = vec![0u32; starts[vertex_count] as usize];
-        for t in triangles {
-            for k in 0..3 {
-                let v = t[k] as usize;
-                for n in [t[(k + 1) % 3], t[(k + 2) % 3]] {
-                    list[fill[v] as usize] = n;
-                    fill[v] += 1;
+    fn new(corners: &Corners) -> Self {
+        let vertex_count = corners.starts.len() - 1;
+        let starts: Vec<u32> = corners.starts.iter().map(|&s| 2 * s).collect();
+        let mut end = starts.clone();
+        let mut list = vec![0u32; 2 * corners.list.len()];
+        // the vertex last appended to each list
+        let mut last = vec![u32::MAX; vertex_count];
+        for u in 0..vertex_count as u32 {
+            for &[n, p, _] in corners.around(u) {
+                for w in [n, p] {
+                    let w = w as usize;
+                    let repeat = u32::from(last[w] == u);
+                    let e = end[w] - repeat;
+                    list[e as usize] = u;
+                    end[w] = e + 1;
+                    last[w] = u;
                 }
             }
         }
-        // sort and dedup each vertex's slice, compacting in place
-        let mut out_starts = vec![0u32; vertex_count + 1];
-        let mut w = 0usize;
-        for v in 0..vertex_count {
-            let (s, e) = (starts[v] as usize, starts[v + 1] as usize);
-            list[s..e].sort_unstable();
-            // compact the sorted slice to `w..` (w <= s), dropping repeats
-            let mut last = None;
-            for r in s..e {
-                let n = list[r];
-                if last != Some(n) {
-                    list[w] = n;
-                    w += 1;
-                    last = Some(n);
-                }
-            }
-            out_starts[v + 1] = w as u32;
+        let (mut entries, mut longest) = (0, 0);
+        for (&s, &e) in starts.iter().zip(&end).take(vertex_count) {
+            let n = (e - s) as usize;
+            entries += n;
+            longest = longest.max(n);
         }
-        list.truncate(w);
         Adjacency {
-            starts: out_starts,
+            starts,
+            end,
             list,
+            entries,
+            longest,
         }
     }
 
+    #[inline]
     fn neighbours(&self, v: u32) -> &[u32] {
-        &self.list[self.starts[v as usize] as usize..self.starts[v as usize + 1] as usize]
+        &self.list[self.starts[v as usize] as usize..self.end[v as usize] as usize]
     }
 }
 
