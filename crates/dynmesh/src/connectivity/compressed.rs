@@ -20,7 +20,7 @@
 //!    exactly the intended connectivity.
 
 use super::edge_table::EdgeTable;
-use crate::entropy::{AdaptiveModel, RangeDecoder, RangeEncoder};
+use crate::entropy::{AdaptiveModel, RangeDecoder, RangeEncoder, MODEL_INIT_LIMIT};
 use crate::error::DecodeError;
 use crate::format::bytes::{unzigzag, zigzag, ByteReader, ByteWriter};
 use crate::sequence::Connectivity;
@@ -195,11 +195,12 @@ impl Models {
         self.mix.update(f, k, sym);
     }
 
-    /// Decodes what [`put_symbol`](Self::put_symbol) coded.
+    /// Decodes what [`put_symbol`](Self::put_symbol) coded (with the counts of
+    /// [`Mix::model`], built without the model itself).
     fn get_symbol(&mut self, dec: &mut RangeDecoder<'_>, prev: usize, g: Gate) -> usize {
         let (k, f) = v2_contexts(prev, g);
-        let mut model = self.mix.model(f, k);
-        let sym = dec.decode_symbol(&mut model);
+        let (counts, total) = self.mix.counts(f, k);
+        let sym = dec.decode_with_counts(&counts, total);
         self.mix.update(f, k, sym);
         sym
     }
@@ -339,9 +340,70 @@ impl Mix {
         AdaptiveModel::from_counts(&h)
     }
 
+    /// The counts and total of [`model`](Self::model)`(f, k)`, computed the same way
+    /// with two divisions instead of twelve (`Reciprocal`).
+    #[inline]
+    fn counts(&self, f: usize, k: usize) -> ([u32; SYMBOLS], u32) {
+        let (a, b) = (&self.fine[f], &self.coarse[k]);
+        // (every count is at most COUNT_LIMIT + 1, so the coarse weights are below
+        // 2^12, their sum below 2^15, and the mixed counts below 2^21)
+        let w = b.c.map(|c| u64::from(c * COARSE_WEIGHT + 1));
+        let tot = Reciprocal::new(w.iter().sum());
+        let mut h = [0u64; SYMBOLS];
+        for s in 0..SYMBOLS {
+            let q = tot.div(w[s] * 4096);
+            h[s] = u64::from(a.c[s] * 4096) + u64::from(COARSE_PRIOR) * q;
+        }
+        // AdaptiveModel::from_counts
+        let sum: u64 = h.iter().sum();
+        let limit = u64::from(MODEL_INIT_LIMIT);
+        let mut counts = [0u32; SYMBOLS];
+        let mut total = 0;
+        if sum > limit {
+            let by = Reciprocal::new(sum);
+            for (c, &h) in counts.iter_mut().zip(&h) {
+                *c = (by.div(h * limit) as u32).max(1);
+                total += *c;
+            }
+        } else {
+            for (c, &h) in counts.iter_mut().zip(&h) {
+                *c = (h as u32).max(1);
+                total += *c;
+            }
+        }
+        (counts, total)
+    }
+
     fn update(&mut self, f: usize, k: usize, sym: usize) {
         self.fine[f].add(sym);
         self.coarse[k].add(sym);
+    }
+}
+
+/// Division by a fixed `d >= 2` as a multiplication: `floor(x / d)` is the high word
+/// of `x * m` with `m = ceil(2^64 / d)`, exactly, for every `x` with
+/// `x * (m * d - 2^64) < 2^64` (then `x * m / 2^64 = x / d + delta` with
+/// `0 <= delta < 1 / d`, which cannot reach the next integer). `m * d - 2^64 < d`, so
+/// `x * d < 2^64` suffices: here `x < 2^36` and `d < 2^24`.
+#[derive(Clone, Copy)]
+struct Reciprocal {
+    m: u64,
+}
+
+impl Reciprocal {
+    #[inline]
+    fn new(d: u64) -> Self {
+        // (u64::MAX / d + 1 = ceil(2^64 / d) for every d >= 2; d = 1 gives 0 and is
+        // never asked for)
+        debug_assert!(d >= 2);
+        Reciprocal {
+            m: (u64::MAX / d.max(2)).wrapping_add(1),
+        }
+    }
+
+    #[inline]
+    fn div(self, x: u64) -> u64 {
+        ((u128::from(x) * u128::from(self.m)) >> 64) as u64
     }
 }
 
@@ -1552,6 +1614,49 @@ mod tests {
     /// The cycles as vectors, for comparing.
     fn cycles(c: &Connectivity) -> Vec<Vec<u32>> {
         c.faces().map(<[u32]>::to_vec).collect()
+    }
+
+    #[test]
+    fn reciprocals_divide_exactly() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for d in (2..70_000u64).chain([(1 << 23) - 1, 1 << 23, (1 << 24) - 1]) {
+            let r = Reciprocal::new(d);
+            for x in [0, 1, d - 1, d, d + 1, (1 << 36) - 1, (1 << 36) / d * d] {
+                assert_eq!(r.div(x), x / d, "{x} / {d}");
+            }
+            for _ in 0..8 {
+                let x = next() >> 28;
+                assert_eq!(r.div(x), x / d, "{x} / {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn mixed_counts_are_the_models() {
+        // the decoder's counts equal the encoder's model over many adaptive states
+        let mut mix = Mix::new(4, 2);
+        let mut x = 12345u32;
+        for i in 0..200_000usize {
+            x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            let (f, k) = ((x >> 8) as usize % 4, (x >> 12) as usize % 2);
+            let (counts, total) = mix.counts(f, k);
+            let model = mix.model(f, k);
+            assert_eq!(&counts[..], model.counts(), "step {i}");
+            assert_eq!(total, model.total());
+            // skewed symbols, so that counts reach their limits
+            let sym = if x >> 28 < 12 {
+                (x >> 20) as usize % 2
+            } else {
+                (x >> 20) as usize % SYMBOLS
+            };
+            mix.update(f, k, sym);
+        }
     }
 
     #[test]

@@ -81,6 +81,28 @@ impl<'a> RangeDecoder<'a> {
         symbol
     }
 
+    /// Decodes one symbol with the counts of a model that is used once: the same as
+    /// [`decode_symbol`](Self::decode_symbol) with a model of these counts (each at
+    /// least 1, `total` their sum, at most `2^16`), without updating any model.
+    #[inline]
+    pub(crate) fn decode_with_counts(&mut self, counts: &[u32], total: u32) -> usize {
+        let r = self.range / total;
+        let target = (self.code / r).min(total - 1);
+        // AdaptiveModel::find
+        let last = counts.len() - 1;
+        let mut cum = 0;
+        let mut symbol = last;
+        for (s, &c) in counts[..last].iter().enumerate() {
+            if target < cum + c {
+                symbol = s;
+                break;
+            }
+            cum += c;
+        }
+        self.narrow(r, cum, counts[symbol], total);
+        symbol
+    }
+
     /// Decodes `n` equiprobable bits (`n <= 32`), the inverse of
     /// [`RangeEncoder::encode_bits`](super::RangeEncoder::encode_bits).
     ///
