@@ -219,7 +219,7 @@ pub struct ToolArgs {
     pub no_lookahead: bool,
     /// Key frames, where a player can start decoding (seeking, and segments decoded in
     /// parallel): N frames, Ns seconds (at the clip's frame rate, 30 fps when it has
-    /// none), or none. Default: 2s.
+    /// none), or none. Default: 5s.
     #[arg(long)]
     pub keyframe_interval: Option<String>,
     /// Leave out the seek index (SIDX): a reader then finds key frames by skipping from

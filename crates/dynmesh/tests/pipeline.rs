@@ -1,11 +1,15 @@
 //! `decode` may pipeline the entropy stage and the reconstruction on two threads
-//! (`DecodeOptions::threads`): the frames, and the errors on damaged streams, must be
-//! exactly those of the single-threaded decoder.
+//! (`DecodeOptions::threads`), in the default and the fast profile alike: the frames,
+//! and the errors on damaged streams, must be exactly those of the single-threaded
+//! decoder.
 
 mod common;
 
 use common::{animate, awkward_meshes, grid, Motion, Rng};
-use dynmesh::{decode, DecodeOptions, EncodeOptions, Predictor, PredictorChoice, ResidualCoding};
+use dynmesh::{
+    decode, DecodeOptions, EncodeOptions, KeyframeInterval, Predictor, PredictorChoice,
+    ResidualCoding,
+};
 
 /// What a decode gives, comparable: the faces and every coordinate's bits, or the
 /// error.
@@ -52,6 +56,16 @@ fn streams() -> Vec<(String, Vec<u8>)> {
                 let bytes = dynmesh::encode(&seq, &opts).unwrap();
                 out.push((format!("mesh {m}, {coding:?}, {predictor:?}"), bytes));
             }
+        }
+        // the fast profile's grid coding, in one segment and across a key frame (6
+        // frames in segments of 5 and 1 pipeline rather than decode in parallel)
+        for interval in [None, Some(5)] {
+            let mut opts = EncodeOptions::fast();
+            if let Some(k) = interval {
+                opts.keyframe_interval = KeyframeInterval::Frames(k);
+            }
+            let bytes = dynmesh::encode(&seq, &opts).unwrap();
+            out.push((format!("mesh {m}, fast, key frames {interval:?}"), bytes));
         }
     }
     out

@@ -5,7 +5,7 @@
 use crate::error::DecodeError;
 use crate::format::header::{Coding, Header};
 use crate::frame::{self, FrameParams, FrameState};
-use crate::grid::{SegmentState, Stencil};
+use crate::grid::{GridResiduals, SegmentState, Stencil};
 use crate::predict::Predictor;
 use crate::residual::ResidualState;
 use crate::sequence::Connectivity;
@@ -34,6 +34,10 @@ pub(super) struct FrameDecoder {
     /// residuals in `pending` (the pipelined [`decode`] reconstructs them elsewhere).
     pub(super) defer_reconstruction: bool,
     pub(super) pending: Option<DecodedResiduals>,
+    /// The same for grid frames: the frame after its entropy stage, whether it is a
+    /// key frame, and residual buffers to reuse.
+    pub(super) pending_grid: Option<(bool, GridResiduals)>,
+    pub(super) grid_buffers: Vec<Vec<crate::grid::P>>,
     /// The grid coding's stencil and segment state (grid streams only).
     pub(super) grid: Option<GridDecoder>,
 }
@@ -117,6 +121,19 @@ impl FrameDecoder {
             return Err(DecodeError::Usage("not a grid stream".into()));
         };
         let grid = (self.header.origin, self.header.step);
+        if self.defer_reconstruction {
+            let key = self.frames_decoded == self.segment_start;
+            let buffer = self.grid_buffers.pop().unwrap_or_default();
+            let frame = crate::grid::decode_entropy(
+                g.stencil.len(),
+                &mut g.segment,
+                fram.bytes,
+                fram.offset,
+                buffer,
+            )?;
+            self.pending_grid = Some((key, frame));
+            return Ok(());
+        }
         let back = crate::grid::decode_frame(
             &g.stencil,
             &mut g.segment,

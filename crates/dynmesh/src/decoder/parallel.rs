@@ -5,6 +5,7 @@ use super::frames::{fresh_state, DecodedResiduals};
 use super::Decoder;
 use crate::error::DecodeError;
 use crate::frame::FrameState;
+use crate::grid::{GridResiduals, SegmentState, Stencil};
 use std::sync::Arc;
 
 /// Decodes every frame front to back into `positions`, and the end of the stream.
@@ -116,6 +117,26 @@ pub(super) const PIPELINE_MIN_VERTEX_FRAMES: u64 = 1 << 16;
 /// Frames in flight between the two stages of [`decode_pipelined`].
 const PIPELINE_DEPTH: usize = 4;
 
+/// A frame between the pipeline's two stages.
+enum Deferred {
+    Predictive(DecodedResiduals),
+    /// Whether it is a key frame, and the frame.
+    Grid(bool, GridResiduals),
+}
+
+/// A residual buffer going back to the parser for reuse.
+enum Spent {
+    Predictive(Vec<i32>),
+    Grid(Vec<crate::grid::P>),
+}
+
+/// What the reconstructing thread holds: the traversal and frame state of a predictive
+/// stream, or the stencil and kept frames of a grid stream.
+enum Reconstruction {
+    Predictive(Arc<crate::traversal::Traversal>, Box<FrameState>),
+    Grid(Arc<Stencil>, SegmentState),
+}
+
 /// [`decode`]'s two-stage pipeline: a second thread runs the parser with the
 /// reconstruction deferred (chunks, checksums and the entropy stage of every frame, in
 /// order, as [`Decoder`] would), and this thread reconstructs the frames from their
@@ -128,38 +149,58 @@ pub(super) fn decode_pipelined(
 ) -> Result<(), DecodeError> {
     let n = dec.frame_len();
     // the reconstruction state moves to this thread (the parser no longer needs it);
-    // the traversal is read by both
-    let (header, traversal, mut state) = match dec.parser.frames.as_mut() {
+    // the traversal or stencil is read by both
+    let (header, mut recon) = match dec.parser.frames.as_mut() {
         Some(fd) => {
             fd.defer_reconstruction = true;
-            match &fd.traversal {
-                Some(t) => (
-                    fd.header.clone(),
-                    Arc::clone(t),
-                    std::mem::replace(&mut fd.state, FrameState::new(0)),
-                ),
-                None => return Err(DecodeError::Usage("not a predictive stream".into())),
+            let header = fd.header.clone();
+            match (&fd.grid, &fd.traversal) {
+                (Some(g), _) => {
+                    let window = usize::from(header.reference_window);
+                    let recon =
+                        Reconstruction::Grid(Arc::clone(&g.stencil), SegmentState::new(window));
+                    (header, recon)
+                }
+                (None, Some(t)) => {
+                    let state = std::mem::replace(&mut fd.state, FrameState::new(0));
+                    (
+                        header,
+                        Reconstruction::Predictive(Arc::clone(t), Box::new(state)),
+                    )
+                }
+                (None, None) => return Err(DecodeError::Usage("not a predictive stream".into())),
             }
         }
         None => return Err(DecodeError::Usage("no frames to decode".into())),
     };
+    let grid = (header.origin, header.step);
     std::thread::scope(|s| {
         let (tx, rx) =
-            std::sync::mpsc::sync_channel::<Result<DecodedResiduals, DecodeError>>(PIPELINE_DEPTH);
+            std::sync::mpsc::sync_channel::<Result<Deferred, DecodeError>>(PIPELINE_DEPTH);
         // residual buffers go back to the parser once reconstructed
-        let (back_tx, back_rx) = std::sync::mpsc::channel::<Vec<i32>>();
+        let (back_tx, back_rx) = std::sync::mpsc::channel::<Spent>();
         let producer = s.spawn(move || {
             // the parser writes nothing into this buffer while reconstruction is deferred
             let mut unused = vec![0.0f32; n];
             loop {
                 if let (Ok(buf), Some(fd)) = (back_rx.try_recv(), dec.parser.frames.as_mut()) {
-                    fd.residuals = buf;
+                    match buf {
+                        Spent::Predictive(b) => fd.residuals = b,
+                        Spent::Grid(b) => fd.grid_buffers.push(b),
+                    }
                 }
                 let item = match dec.next_frame_into(&mut unused) {
-                    Ok(true) => match dec.parser.frames.as_mut().and_then(|f| f.pending.take()) {
-                        Some(frame) => Ok(frame),
-                        None => Err(DecodeError::Usage("a frame went missing".into())),
-                    },
+                    Ok(true) => {
+                        let fd = dec.parser.frames.as_mut();
+                        match fd.and_then(|f| {
+                            f.pending.take().map(Deferred::Predictive).or_else(|| {
+                                f.pending_grid.take().map(|(k, g)| Deferred::Grid(k, g))
+                            })
+                        }) {
+                            Some(frame) => Ok(frame),
+                            None => Err(DecodeError::Usage("a frame went missing".into())),
+                        }
+                    }
                     // the end chunk, and nothing after it
                     Ok(false) => return,
                     Err(e) => Err(e),
@@ -179,13 +220,30 @@ pub(super) fn decode_pipelined(
                             "more frames than the header says".into(),
                         ));
                     };
-                    if frame.key && frame.frame > 0 {
-                        state = fresh_state(&header, true);
+                    let spent = match (frame, &mut recon) {
+                        (Deferred::Predictive(frame), Reconstruction::Predictive(t, state)) => {
+                            if frame.key && frame.frame > 0 {
+                                **state = fresh_state(&header, true);
+                            }
+                            frame
+                                .reconstruct(&header, t, state, out)
+                                .map(|()| Spent::Predictive(frame.residuals))
+                        }
+                        (Deferred::Grid(key, frame), Reconstruction::Grid(stencil, state)) => {
+                            if key {
+                                *state = SegmentState::new(usize::from(header.reference_window));
+                            }
+                            crate::grid::reconstruct_frame(stencil, state, frame, grid, out)
+                                .map(|(b, _)| Spent::Grid(b))
+                        }
+                        _ => Err(DecodeError::Usage("a frame of another coding".into())),
+                    };
+                    match spent {
+                        Ok(b) => {
+                            let _ = back_tx.send(b);
+                        }
+                        Err(e) => break Err(e),
                     }
-                    if let Err(e) = frame.reconstruct(&header, &traversal, &mut state, out) {
-                        break Err(e);
-                    }
-                    let _ = back_tx.send(frame.residuals);
                 }
                 Ok(Err(e)) => break Err(e),
                 // the parser reached the end properly

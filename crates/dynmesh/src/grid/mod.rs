@@ -191,6 +191,8 @@ fn predict_spatial(s: &Stencil, i: usize, cur: &[P]) -> P {
 #[derive(Clone, Debug)]
 pub struct SegmentState {
     window: usize,
+    /// Frames of the segment so far.
+    frames: usize,
     kept: VecDeque<Vec<P>>,
     counts: Option<Box<Counts>>,
     spare: Vec<Vec<P>>,
@@ -207,6 +209,7 @@ impl SegmentState {
     pub fn new(window: usize) -> Self {
         SegmentState {
             window: window.max(1),
+            frames: 0,
             kept: VecDeque::new(),
             counts: None,
             spare: Vec::new(),
@@ -216,9 +219,9 @@ impl SegmentState {
         }
     }
 
-    /// Frames a temporal frame may name (1 is the previous one).
+    /// Frames a temporal frame may name (1 is the previous one): `min(g, W)`.
     pub fn references(&self) -> usize {
-        self.kept.len()
+        self.frames.min(self.window)
     }
 
     fn reference(&self, distance: usize) -> &[P] {
@@ -233,13 +236,19 @@ impl SegmentState {
     }
 
     fn keep(&mut self, frame: Vec<P>, counts: Box<Counts>) {
+        self.keep_frame(frame);
+        self.counts = Some(counts);
+    }
+
+    /// The reconstruction's half of [`SegmentState::keep`].
+    fn keep_frame(&mut self, frame: Vec<P>) {
+        self.frames += 1;
         self.kept.push_front(frame);
         if self.kept.len() > self.window {
             if let Some(old) = self.kept.pop_back() {
                 self.spare.push(old);
             }
         }
-        self.counts = Some(counts);
     }
 
     /// The base frame of `mode` (spec 3.2): the reference frame, or the previous two
@@ -317,6 +326,38 @@ impl Output {
     }
 }
 
+/// The next position's entry in [`Stencil`]'s `code`: its packed inverse and its
+/// coded neighbours other than the previous position.
+#[inline(always)]
+fn next_stencil<'c>(code: &mut &'c [u32]) -> Option<(u32, &'c [u32])> {
+    let [packed, count, rest @ ..] = *code else {
+        return None;
+    };
+    let (others, rest) = rest.split_at_checked(*count as usize)?;
+    *code = rest;
+    Some((*packed, others))
+}
+
+/// Spec 3.1 and 3.2 as one rule: the mean of the coded neighbours' `m` (positions or
+/// motions in `coded`, the previous position's `previous` when it is one of them),
+/// or without a mean (inverse 0: no neighbour, so the sum and its mean are 0) the
+/// previous position's; selected without a branch.
+#[inline(always)]
+fn mean_or_previous(packed: u32, others: &[u32], coded: &[P], previous: P) -> P {
+    let with = -((packed >> 31) as i32);
+    let mut d = [previous[0] & with, previous[1] & with, previous[2] & with];
+    for &j in others {
+        d = add(d, coded[j as usize]);
+    }
+    let inverse = i64::from(packed & 0x7fff_ffff);
+    let alone = -i32::from(inverse == 0);
+    [
+        mean(d[0], inverse).wrapping_add(previous[0] & alone),
+        mean(d[1], inverse).wrapping_add(previous[1] & alone),
+        mean(d[2], inverse).wrapping_add(previous[2] & alone),
+    ]
+}
+
 /// The frame loop: for each position in coding order its residuals from the lanes, its
 /// prediction (spec 3.1 with `TEMPORAL` false, 3.2 with `base` otherwise), its grid
 /// position into `cur` (and its motion into `motion`), its output into `out`. Returns
@@ -325,16 +366,15 @@ impl Output {
 /// Both predictions are "the mean of the coded neighbours' `m`, or the previous
 /// position's `m`", with `m` the position itself (spatial) or its motion (temporal),
 /// so the previous position's `m` is carried in a register.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn reconstruct<const TEMPORAL: bool>(
+fn reconstruct<const TEMPORAL: bool, const CHECK: bool>(
     s: &Stencil,
-    lanes: &Lanes<'_>,
-    (st, counts): (&mut LaneStates, &mut LaneCounts),
-    raw: &mut BitReader<'_>,
-    base: &[P],
-    cur: &mut [P],
-    motion: &mut [P],
+    (lanes, (st, counts), raw): (
+        &Lanes<'_>,
+        (&mut LaneStates, &mut LaneCounts),
+        &mut BitReader<'_>,
+    ),
+    (base, cur, motion): (&[P], &mut [P], &mut [P]),
     output: &Output,
     out: &mut [[f32; 3]],
 ) -> Option<bool> {
@@ -349,30 +389,13 @@ fn reconstruct<const TEMPORAL: bool>(
     let mut code = &s.code[..];
     let mut finite = true;
     for i in 0..n {
-        let [packed, count, rest @ ..] = code else {
-            return None;
-        };
-        let (others, rest) = rest.split_at_checked(*count as usize)?;
-        code = rest;
-        let packed = *packed;
+        let (packed, others) = next_stencil(&mut code)?;
         let r = lanes.residuals(&mut states, counts, raw)?;
-        // the previous position's m when it is a coded neighbour, else 0
-        let with = -((packed >> 31) as i32);
-        let mut d = [previous[0] & with, previous[1] & with, previous[2] & with];
         let coded: &[P] = if TEMPORAL { motion } else { cur };
-        for &j in others {
-            d = add(d, coded[j as usize]);
-        }
-        let inverse = i64::from(packed & 0x7fff_ffff);
-        // without a mean (inverse 0: no neighbour, so d and its mean are 0), the
-        // previous position's m; selected without a branch
-        let alone = -i32::from(inverse == 0);
-        let delta = [
-            mean(d[0], inverse).wrapping_add(previous[0] & alone),
-            mean(d[1], inverse).wrapping_add(previous[1] & alone),
-            mean(d[2], inverse).wrapping_add(previous[2] & alone),
-        ];
-        let m = add(delta, r.map(|r| r << FRACTION_BITS));
+        let m = add(
+            mean_or_previous(packed, others, coded, previous),
+            r.map(|r| r << FRACTION_BITS),
+        );
         previous = m;
         let q = if TEMPORAL {
             motion[i] = m;
@@ -383,7 +406,7 @@ fn reconstruct<const TEMPORAL: bool>(
         cur[i] = q;
         let x = &mut out[s.order[i] as usize];
         output.write(q, x);
-        if !output.always_finite {
+        if CHECK {
             finite &= x.iter().all(|c| c.is_finite());
         }
     }
@@ -391,22 +414,32 @@ fn reconstruct<const TEMPORAL: bool>(
     Some(finite)
 }
 
-/// Decodes one grid frame payload into `out` (the frame in the input's vertex order):
-/// `origin + q * step / 16` per coordinate. Returns how many frames back it predicted
-/// from (0 for a spatial frame).
-pub fn decode_frame(
-    s: &Stencil,
+/// A grid frame's fields up to its raw bits (spec 4.1 to 4.3), checked, with its
+/// tables set in `state`'s table block.
+struct FrameHead<'p> {
+    mode: u8,
+    distance: usize,
+    mode_at: usize,
+    states: [u32; 3],
+    words_at: usize,
+    raw_at: usize,
+    raw: BitReader<'p>,
+    words: Vec<u16>,
+    tables: Box<LaneTables>,
+}
+
+fn bad(what: String, offset: usize) -> DecodeError {
+    DecodeError::Format { what, offset }
+}
+
+fn read_head<'p>(
     state: &mut SegmentState,
-    payload: &[u8],
+    payload: &'p [u8],
     offset: usize,
-    (origin, step): ([f32; 3], f64),
-    out: &mut [f32],
-) -> Result<usize, DecodeError> {
-    let n = s.len();
+) -> Result<FrameHead<'p>, DecodeError> {
     let mut r = ByteReader::new(payload, offset, "a grid frame");
     let mode_at = r.offset();
     let mode_byte = r.u8()?;
-    let bad = |what: String, at: usize| DecodeError::Format { what, offset: at };
     let mode = mode_byte & 3;
     if mode_byte & !(3 | MODE_TABLES) != 0 || mode == 3 {
         return Err(bad(
@@ -476,7 +509,75 @@ pub fn decode_frame(
         .map(|w| u16::from_le_bytes([w[0], w[1]]))
         .collect();
     let raw_at = r.offset();
-    let mut raw = BitReader::new(r.rest());
+    Ok(FrameHead {
+        mode,
+        distance,
+        mode_at,
+        states,
+        words_at,
+        raw_at,
+        raw: BitReader::new(r.rest()),
+        words,
+        tables,
+    })
+}
+
+fn raw_bits_error(offset: usize) -> DecodeError {
+    bad(
+        "a grid frame's raw bits end early or name a residual beyond 32 bits".into(),
+        offset,
+    )
+}
+
+fn beyond_f32(offset: usize) -> DecodeError {
+    bad(
+        "a grid frame decodes to a coordinate beyond the float32 range".into(),
+        offset,
+    )
+}
+
+fn token_counts(counts: &LaneCounts) -> Box<Counts> {
+    let mut c: Box<Counts> = Box::new([[0; TOKENS]; 3]);
+    for a in 0..3 {
+        c[a].copy_from_slice(&counts[a][..TOKENS]);
+    }
+    c
+}
+
+fn check_len(n: usize, out: &[f32]) -> Result<(), DecodeError> {
+    if out.len() != 3 * n {
+        return Err(DecodeError::Usage(format!(
+            "a grid frame of {n} vertices decodes into {} floats",
+            out.len()
+        )));
+    }
+    Ok(())
+}
+
+/// Decodes one grid frame payload into `out` (the frame in the input's vertex order):
+/// `origin + q * step / 16` per coordinate, both stages in one loop. Returns how many
+/// frames back it predicted from (0 for a spatial frame).
+pub fn decode_frame(
+    s: &Stencil,
+    state: &mut SegmentState,
+    payload: &[u8],
+    offset: usize,
+    (origin, step): ([f32; 3], f64),
+    out: &mut [f32],
+) -> Result<usize, DecodeError> {
+    let n = s.len();
+    check_len(n, out)?;
+    let FrameHead {
+        mode,
+        distance,
+        mode_at,
+        states,
+        words_at,
+        raw_at,
+        mut raw,
+        words,
+        tables,
+    } = read_head(state, payload, offset)?;
     let mut cur = state.buffer(n);
     let mut scratch = std::mem::take(&mut state.scratch);
     let mut motion = std::mem::take(&mut state.motion);
@@ -485,63 +586,175 @@ pub fn decode_frame(
     let mut lane_states = LaneStates::new(states);
     let mut counts = [[0u32; 256]; 3];
     let output = Output::new(origin, step);
-    if out.len() != 3 * n {
-        return Err(DecodeError::Usage(format!(
-            "a grid frame of {n} vertices decodes into {} floats",
-            out.len()
-        )));
-    }
     let (out, _) = out.as_chunks_mut::<3>();
     let decoded = {
         let base = state.base(mode, distance, &mut scratch);
-        if mode == MODE_SPATIAL {
-            reconstruct::<false>(
-                s,
-                &lanes,
-                (&mut lane_states, &mut counts),
-                &mut raw,
-                &[],
-                &mut cur,
-                &mut [],
-                &output,
-                out,
-            )
-        } else {
-            reconstruct::<true>(
-                s,
-                &lanes,
-                (&mut lane_states, &mut counts),
-                &mut raw,
-                base,
-                &mut cur,
-                &mut motion,
-                &output,
-                out,
-            )
+        let lanes = (&lanes, (&mut lane_states, &mut counts), &mut raw);
+        match (mode == MODE_SPATIAL, output.always_finite) {
+            (true, true) => {
+                reconstruct::<false, false>(s, lanes, (&[], &mut cur, &mut []), &output, out)
+            }
+            (true, false) => {
+                reconstruct::<false, true>(s, lanes, (&[], &mut cur, &mut []), &output, out)
+            }
+            (false, true) => {
+                reconstruct::<true, false>(s, lanes, (base, &mut cur, &mut motion), &output, out)
+            }
+            (false, false) => {
+                reconstruct::<true, true>(s, lanes, (base, &mut cur, &mut motion), &output, out)
+            }
         }
     };
-    let finite = decoded.ok_or(DecodeError::Format {
-        what: "a grid frame's raw bits end early or name a residual beyond 32 bits".into(),
-        offset: raw_at,
-    })?;
+    let finite = decoded.ok_or_else(|| raw_bits_error(raw_at))?;
     let (ends, used) = lane_states.end();
     lanes::check_end(ends, used, words.len(), words_at)?;
     raw.finish(raw_at)?;
     if !finite {
-        return Err(bad(
-            "a grid frame decodes to a coordinate beyond the float32 range".into(),
-            mode_at,
-        ));
-    }
-    let mut c: Box<Counts> = Box::new([[0; TOKENS]; 3]);
-    for a in 0..3 {
-        c[a].copy_from_slice(&counts[a][..TOKENS]);
+        return Err(beyond_f32(mode_at));
     }
     state.scratch = scratch;
     state.motion = motion;
     state.tables = Some(tables);
-    state.keep(cur, c);
+    state.keep(cur, token_counts(&counts));
     Ok(if mode == MODE_SPATIAL { 0 } else { distance })
+}
+
+/// A grid frame after its entropy stage ([`decode_entropy`]): what
+/// [`reconstruct_frame`] needs.
+#[derive(Clone, Debug)]
+pub struct GridResiduals {
+    mode: u8,
+    distance: usize,
+    mode_at: usize,
+    /// Each position's residuals in sixteenths of a step, in coding order.
+    residuals: Vec<P>,
+}
+
+/// The entropy stage of one grid frame: its fields, tokens and raw bits, checked, and
+/// its token counts into `state` for the next frame's tables. `state` keeps no frame:
+/// the reconstruction's own [`SegmentState`] does.
+pub fn decode_entropy(
+    n: usize,
+    state: &mut SegmentState,
+    payload: &[u8],
+    offset: usize,
+    mut residuals: Vec<P>,
+) -> Result<GridResiduals, DecodeError> {
+    let FrameHead {
+        mode,
+        distance,
+        mode_at,
+        states,
+        words_at,
+        raw_at,
+        mut raw,
+        words,
+        tables,
+    } = read_head(state, payload, offset)?;
+    let lanes = Lanes::new(&tables, &words);
+    let mut lane_states = LaneStates::new(states);
+    let mut counts = [[0u32; 256]; 3];
+    residuals.clear();
+    for _ in 0..n {
+        let r = lanes
+            .residuals(&mut lane_states, &mut counts, &mut raw)
+            .ok_or_else(|| raw_bits_error(raw_at))?;
+        residuals.push(r.map(|r| r << FRACTION_BITS));
+    }
+    let (ends, used) = lane_states.end();
+    lanes::check_end(ends, used, words.len(), words_at)?;
+    raw.finish(raw_at)?;
+    state.tables = Some(tables);
+    state.frames += 1;
+    state.counts = Some(token_counts(&counts));
+    Ok(GridResiduals {
+        mode,
+        distance,
+        mode_at,
+        residuals,
+    })
+}
+
+/// The reconstruction stage of a frame [`decode_entropy`] decoded, into `out` as
+/// [`decode_frame`] writes it, with `state` the segment's kept frames. Returns the
+/// residuals' buffer for reuse, and how many frames back the frame predicted from.
+pub fn reconstruct_frame(
+    s: &Stencil,
+    state: &mut SegmentState,
+    frame: GridResiduals,
+    (origin, step): ([f32; 3], f64),
+    out: &mut [f32],
+) -> Result<(Vec<P>, usize), DecodeError> {
+    let n = s.len();
+    check_len(n, out)?;
+    let GridResiduals {
+        mode,
+        distance,
+        mode_at,
+        residuals,
+    } = frame;
+    if residuals.len() != n || state.kept.len() < distance.min(state.window) {
+        return Err(DecodeError::Usage(
+            "a grid frame reconstructed out of order".into(),
+        ));
+    }
+    let mut cur = state.buffer(n);
+    cur.copy_from_slice(&residuals);
+    let mut scratch = std::mem::take(&mut state.scratch);
+    let mut motion = std::mem::take(&mut state.motion);
+    motion.resize(n, [0; 3]);
+    {
+        let base = state.base(mode, distance, &mut scratch);
+        if mode == MODE_SPATIAL {
+            predict_all::<false>(s, &[], &mut cur, &mut []);
+        } else {
+            predict_all::<true>(s, base, &mut cur, &mut motion);
+        }
+    }
+    let output = Output::new(origin, step);
+    let (out, _) = out.as_chunks_mut::<3>();
+    let mut finite = true;
+    for (&q, &v) in cur.iter().zip(&s.order) {
+        let x = &mut out[v as usize];
+        output.write(q, x);
+        if !output.always_finite {
+            finite &= x.iter().all(|c| c.is_finite());
+        }
+    }
+    if !finite {
+        return Err(beyond_f32(mode_at));
+    }
+    state.scratch = scratch;
+    state.motion = motion;
+    state.keep_frame(cur);
+    Ok((residuals, if mode == MODE_SPATIAL { 0 } else { distance }))
+}
+
+/// [`reconstruct`]'s prediction alone: `cur` holds each position's residual in
+/// sixteenths and gets its grid position; `motion` gets its motion (temporal only).
+fn predict_all<const TEMPORAL: bool>(s: &Stencil, base: &[P], cur: &mut [P], motion: &mut [P]) {
+    let n = s.len();
+    let (cur, motion) = (
+        &mut cur[..n],
+        if TEMPORAL { &mut motion[..n] } else { motion },
+    );
+    let base = if TEMPORAL { &base[..n] } else { base };
+    let mut previous = [0i32; 3];
+    let mut code = &s.code[..];
+    for i in 0..n {
+        let Some((packed, others)) = next_stencil(&mut code) else {
+            return;
+        };
+        let coded: &[P] = if TEMPORAL { motion } else { cur };
+        let m = add(mean_or_previous(packed, others, coded, previous), cur[i]);
+        previous = m;
+        if TEMPORAL {
+            motion[i] = m;
+            cur[i] = add(base[i], m);
+        } else {
+            cur[i] = m;
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------
