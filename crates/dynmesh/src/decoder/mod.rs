@@ -39,8 +39,9 @@ pub struct DecodeOptions {
     pub limits: Limits,
     /// Threads for [`decode`]: 0 (the default) uses the machine's parallelism where the
     /// sequence is large enough to pay, 1 decodes on the calling thread, 2 or more use
-    /// that many. A stream whose segments (key frames) share out well over the threads
-    /// decodes them in parallel; any other (one segment, or one long and a short one)
+    /// that many. A stream of several segments (key frames) decodes its segments in
+    /// parallel, a thread that finds none left taking over the entropy stage of a
+    /// segment still being decoded (the two then pipelined); a stream of one segment
     /// pipelines the entropy stage of each frame and the reconstruction of the one
     /// before on two threads. The result (frames or error) is the same bit for bit
     /// whatever the number. The frame-by-frame decoders
@@ -1053,36 +1054,6 @@ pub fn decode_with_connectivity(
     )
 }
 
-/// What the two-stage pipeline typically gives on two threads (on 2 cores, the grid
-/// coding 1.3 to 1.6, the predictive about 1.3; `dynmesh-bench --only threads`):
-/// segments in parallel are chosen where their share-out promises at least this.
-fn pipeline_speedup(coding: Coding) -> f64 {
-    match coding {
-        Coding::Grid => 1.5,
-        _ => 1.3,
-    }
-}
-
-/// The speed-up of decoding `frames` in segments of `interval` frames on `threads`
-/// threads, each taking the next segment when free: frames over the busiest thread's.
-fn segment_speedup(frames: u32, interval: u32, threads: usize) -> f64 {
-    if interval == 0 || threads < 2 {
-        return 1.0;
-    }
-    let mut loads = vec![0u64; threads];
-    let mut left = u64::from(frames);
-    while left > 0 {
-        let len = left.min(u64::from(interval));
-        // (segments in order, each to the thread that is free first)
-        if let Some(t) = loads.iter_mut().min() {
-            *t += len;
-        }
-        left -= len;
-    }
-    let busiest = loads.iter().copied().max().unwrap_or(1).max(1);
-    f64::from(frames) / busiest as f64
-}
-
 fn decode_stream(
     mut dec: Decoder<'_>,
     bytes: &[u8],
@@ -1124,18 +1095,14 @@ fn decode_stream(
         || u64::from(h.vertex_count) * u64::from(h.frame_count) >= PIPELINE_MIN_VERTEX_FRAMES;
     let segments = h.segment_count() as usize;
     let pipelines = h.coding != Coding::Raw && h.frame_count >= 2;
-    // segments in parallel where they share out well, else one segment after the other
-    // with each frame's entropy stage and reconstruction on two threads
-    let by_segments = segments >= 2
-        && (!pipelines
-            || segment_speedup(h.frame_count, h.keyframe_interval, threads)
-                >= pipeline_speedup(h.coding));
-    // on any error or disagreement of the segments the sequential decode below gives
-    // the answer (the same frames, and the error front-to-back decoding meets)
+    // segments in parallel (a thread with no segment left helping another, the two
+    // pipelined); on any error or disagreement of the segments the sequential decode
+    // below gives the answer (the same frames, and the error front-to-back decoding
+    // meets)
     let parallel = threads >= 2
         && worth
-        && by_segments
-        && decode_segments(&dec, &mut positions, threads.min(segments)).is_ok();
+        && segments >= 2
+        && decode_segments(&dec, &mut positions, threads).is_ok();
     if parallel {
     } else if threads >= 2 && worth && pipelines {
         decode_pipelined(&mut dec, &mut positions)?;

@@ -26,9 +26,12 @@ pub(super) fn sequential(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result
 }
 
 /// [`decode`]'s parallel path: `threads` workers take the segments in turn, each
-/// decoded by a copy of `dec` that starts at its key frame. Each segment must end where
-/// the next begins (and the last with the stream's end), so that together they read
-/// exactly what front-to-back decoding reads.
+/// decoded by a copy of `dec` that starts at its key frame. A worker that finds no
+/// segment left helps one still being decoded: it takes over that segment's entropy
+/// stage for the frames left (a copy of the decoder as it stands), and the segment's
+/// worker goes on with the reconstruction alone, the two pipelined. Each segment must
+/// end where the next begins (and the last with the stream's end), so that together
+/// they read exactly what front-to-back decoding reads.
 pub(super) fn decode_segments(
     dec: &Decoder<'_>,
     positions: &mut [f32],
@@ -51,40 +54,35 @@ pub(super) fn decode_segments(
         .map(|c| Mutex::new(Some(c)))
         .collect();
     let next = AtomicUsize::new(0);
+    let help = Help::new(segments);
     let ends: Vec<Result<Vec<(usize, usize)>, DecodeError>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
             .map(|_| {
-                let (slots, next) = (&slots, &next);
+                let (slots, next, help) = (&slots, &next, &help);
                 s.spawn(move || -> Result<Vec<(usize, usize)>, DecodeError> {
                     let mut done = Vec::new();
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         let Some(slot) = slots.get(i) else {
+                            // no segment left: help the others until they are done
+                            while let Some(job) = help.wait_for_job() {
+                                job.run();
+                            }
                             return Ok(done);
                         };
                         let out = slot
                             .lock()
                             .map_err(|_| DecodeError::Usage("a segment's frames are lost".into()))?
                             .take()
-                            .ok_or_else(|| DecodeError::Usage("a segment taken twice".into()))?;
-                        let mut d = dec.clone();
-                        d.parser.restart_at(offsets[i] as usize, (i * k) as u32);
-                        d.pos = offsets[i] as usize;
-                        for f in out.chunks_exact_mut(n) {
-                            if !d.next_frame_into(f)? {
-                                return Err(DecodeError::Usage("a segment ended early".into()));
-                            }
-                        }
-                        if i + 1 == segments {
-                            // the last segment reads the stream's end too
-                            let mut tail = vec![0.0f32; n];
-                            if d.next_frame_into(&mut tail)? {
-                                return Err(DecodeError::Usage(
-                                    "more frames than the header says".into(),
-                                ));
-                            }
-                        }
-                        done.push((i, d.pos));
+                            .ok_or_else(|| DecodeError::Usage("a segment taken twice".into()));
+                        let result = out.and_then(|out| {
+                            let mut d = dec.clone();
+                            d.parser.restart_at(offsets[i] as usize, (i * k) as u32);
+                            d.pos = offsets[i] as usize;
+                            decode_segment(d, out, i + 1 == segments, help)
+                        });
+                        help.segment_done();
+                        done.push((i, result?));
                     }
                 })
             })
@@ -111,6 +109,137 @@ pub(super) fn decode_segments(
     Ok(())
 }
 
+/// Frames a segment must have left for a helper to take over its entropy stage.
+const HELP_MIN_FRAMES: usize = 4;
+
+/// Decodes one segment, `d` at its key frame, into `out` (and the stream's end after
+/// it when `last`); returns where `d` ended. Between frames, when a worker is idle, it
+/// hands the entropy stage of the frames left to that worker.
+fn decode_segment<'a>(
+    mut d: Decoder<'a>,
+    out: &mut [f32],
+    last: bool,
+    help: &Help<'a>,
+) -> Result<usize, DecodeError> {
+    let n = d.frame_len();
+    let frames = out.len() / n.max(1);
+    let mut chunks = out.chunks_exact_mut(n).enumerate();
+    while let Some((f, frame)) = chunks.next() {
+        if frames - f >= HELP_MIN_FRAMES && d.parser.frames.is_some() && help.reserve() {
+            // the copy parses on; this worker reconstructs what it sends
+            let mut parser = d.clone();
+            let (header, recon) = defer(&mut parser)?;
+            let (tx, rx) = std::sync::mpsc::sync_channel(PIPELINE_DEPTH);
+            let (back_tx, back_rx) = std::sync::mpsc::channel();
+            help.offer(Job {
+                parser,
+                frames: Some((frames - f, last)),
+                tx,
+                back: back_rx,
+            });
+            let rest = std::iter::once(frame).chain(chunks.map(|(_, c)| c));
+            return consume(&header, recon, rest, &rx, &back_tx);
+        }
+        if !d.next_frame_into(frame)? {
+            return Err(DecodeError::Usage("a segment ended early".into()));
+        }
+    }
+    if last {
+        // the last segment reads the stream's end too
+        let mut tail = vec![0.0f32; n];
+        if d.next_frame_into(&mut tail)? {
+            return Err(DecodeError::Usage(
+                "more frames than the header says".into(),
+            ));
+        }
+    }
+    Ok(d.pos)
+}
+
+/// The entropy stage of frames left in a segment (or to the stream's end), offered by
+/// a segment's worker to an idle one.
+struct Job<'a> {
+    parser: Decoder<'a>,
+    /// Frames to parse and whether the stream's end follows them; `None`: to the end.
+    frames: Option<(usize, bool)>,
+    tx: std::sync::mpsc::SyncSender<Message>,
+    back: std::sync::mpsc::Receiver<Spent>,
+}
+
+impl Job<'_> {
+    fn run(mut self) {
+        produce(&mut self.parser, self.frames, &self.tx, &self.back);
+    }
+}
+
+/// Idle workers and the jobs offered to them.
+struct Help<'a> {
+    state: std::sync::Mutex<HelpState<'a>>,
+    wake: std::sync::Condvar,
+}
+
+struct HelpState<'a> {
+    /// Idle workers not yet promised to a job.
+    idle: usize,
+    jobs: Vec<Job<'a>>,
+    /// Segments not yet decoded (jobs can come only from these).
+    segments_left: usize,
+}
+
+impl<'a> Help<'a> {
+    fn new(segments: usize) -> Self {
+        Help {
+            state: std::sync::Mutex::new(HelpState {
+                idle: 0,
+                jobs: Vec::new(),
+                segments_left: segments,
+            }),
+            wake: std::sync::Condvar::new(),
+        }
+    }
+
+    /// Promises an idle worker to the caller's job, if one is idle.
+    fn reserve(&self) -> bool {
+        match self.state.lock() {
+            Ok(mut s) if s.idle > 0 => {
+                s.idle -= 1;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Gives a reserved worker its job.
+    fn offer(&self, job: Job<'a>) {
+        if let Ok(mut s) = self.state.lock() {
+            s.jobs.push(job);
+        }
+        self.wake.notify_all();
+    }
+
+    fn segment_done(&self) {
+        if let Ok(mut s) = self.state.lock() {
+            s.segments_left -= 1;
+        }
+        self.wake.notify_all();
+    }
+
+    /// An idle worker's next job, or `None` once every segment is decoded.
+    fn wait_for_job(&self) -> Option<Job<'a>> {
+        let mut s = self.state.lock().ok()?;
+        s.idle += 1;
+        loop {
+            if let Some(job) = s.jobs.pop() {
+                return Some(job);
+            }
+            if s.segments_left == 0 {
+                return None;
+            }
+            s = self.wake.wait(s).ok()?;
+        }
+    }
+}
+
 /// Below this many vertex-frames [`decode`] does not start a second thread.
 pub(super) const PIPELINE_MIN_VERTEX_FRAMES: u64 = 1 << 16;
 
@@ -122,6 +251,13 @@ enum Deferred {
     Predictive(DecodedResiduals),
     /// Whether it is a key frame, and the frame.
     Grid(bool, GridResiduals),
+}
+
+/// What the parsing side sends: a frame (or the error it met), or, done, where it
+/// ended in the stream.
+enum Message {
+    Frame(Result<Deferred, DecodeError>),
+    End(usize),
 }
 
 /// A residual buffer going back to the parser for reuse.
@@ -137,6 +273,128 @@ enum Reconstruction {
     Grid(Arc<Stencil>, SegmentState),
 }
 
+/// Sets `dec` to stop each frame after its entropy stage, and takes out what the
+/// reconstruction needs (the parser no longer does); the traversal or stencil is
+/// shared.
+fn defer(dec: &mut Decoder<'_>) -> Result<(crate::Header, Reconstruction), DecodeError> {
+    let Some(fd) = dec.parser.frames.as_mut() else {
+        return Err(DecodeError::Usage("no frames to decode".into()));
+    };
+    fd.defer_reconstruction = true;
+    let header = fd.header.clone();
+    let recon = match (&fd.grid, &fd.traversal) {
+        (Some(g), _) => {
+            // (the segment's kept frames so far; the parser keeps only its counts
+            // from now on)
+            Reconstruction::Grid(Arc::clone(&g.stencil), g.segment.clone())
+        }
+        (None, Some(t)) => {
+            let state = std::mem::replace(&mut fd.state, FrameState::new(0));
+            Reconstruction::Predictive(Arc::clone(t), Box::new(state))
+        }
+        (None, None) => return Err(DecodeError::Usage("not a predictive stream".into())),
+    };
+    Ok((header, recon))
+}
+
+/// The parsing side: the entropy stage of `frames` frames (then the stream's end when
+/// told so), or of every frame to the stream's end, each sent as it is done.
+fn produce(
+    dec: &mut Decoder<'_>,
+    frames: Option<(usize, bool)>,
+    tx: &std::sync::mpsc::SyncSender<Message>,
+    back: &std::sync::mpsc::Receiver<Spent>,
+) {
+    // the parser writes nothing into this buffer while reconstruction is deferred
+    let mut unused = vec![0.0f32; dec.frame_len()];
+    let mut sent = 0usize;
+    loop {
+        if let (Ok(buf), Some(fd)) = (back.try_recv(), dec.parser.frames.as_mut()) {
+            match buf {
+                Spent::Predictive(b) => fd.residuals = b,
+                Spent::Grid(b) => fd.grid_buffers.push(b),
+            }
+        }
+        let at_limit = frames.is_some_and(|(count, _)| sent == count);
+        if at_limit && !frames.is_some_and(|(_, last)| last) {
+            let _ = tx.send(Message::End(dec.pos));
+            return;
+        }
+        let item = match dec.next_frame_into(&mut unused) {
+            Ok(true) if at_limit => Err(DecodeError::Usage(
+                "more frames than the header says".into(),
+            )),
+            Ok(true) => {
+                let fd = dec.parser.frames.as_mut();
+                match fd.and_then(|f| {
+                    f.pending
+                        .take()
+                        .map(Deferred::Predictive)
+                        .or_else(|| f.pending_grid.take().map(|(key, g)| Deferred::Grid(key, g)))
+                }) {
+                    Some(frame) => Ok(frame),
+                    None => Err(DecodeError::Usage("a frame went missing".into())),
+                }
+            }
+            // the end chunk, and nothing after it
+            Ok(false) => {
+                let _ = tx.send(Message::End(dec.pos));
+                return;
+            }
+            Err(e) => Err(e),
+        };
+        let failed = item.is_err();
+        sent += 1;
+        if tx.send(Message::Frame(item)).is_err() || failed {
+            return;
+        }
+    }
+}
+
+/// The reconstructing side: each frame `rx` brings into the next of `out`; where the
+/// parser ended.
+fn consume<'o>(
+    header: &crate::Header,
+    mut recon: Reconstruction,
+    mut out: impl Iterator<Item = &'o mut [f32]>,
+    rx: &std::sync::mpsc::Receiver<Message>,
+    back: &std::sync::mpsc::Sender<Spent>,
+) -> Result<usize, DecodeError> {
+    let grid = (header.origin, header.step);
+    loop {
+        let frame = match rx.recv() {
+            Ok(Message::Frame(Ok(frame))) => frame,
+            Ok(Message::Frame(Err(e))) => return Err(e),
+            Ok(Message::End(pos)) => return Ok(pos),
+            Err(_) => return Err(DecodeError::Usage("the decoding thread failed".into())),
+        };
+        let Some(out) = out.next() else {
+            return Err(DecodeError::Usage(
+                "more frames than the header says".into(),
+            ));
+        };
+        let spent = match (frame, &mut recon) {
+            (Deferred::Predictive(frame), Reconstruction::Predictive(t, state)) => {
+                if frame.key && frame.frame > 0 {
+                    **state = fresh_state(header, true);
+                }
+                frame
+                    .reconstruct(header, t, state, out)
+                    .map(|()| Spent::Predictive(frame.residuals))
+            }
+            (Deferred::Grid(key, frame), Reconstruction::Grid(stencil, state)) => {
+                if key {
+                    *state = SegmentState::new(usize::from(header.reference_window));
+                }
+                crate::grid::reconstruct_frame(stencil, state, frame, grid, out)
+                    .map(|(b, _)| Spent::Grid(b))
+            }
+            _ => Err(DecodeError::Usage("a frame of another coding".into())),
+        };
+        let _ = back.send(spent?);
+    }
+}
+
 /// [`decode`]'s two-stage pipeline: a second thread runs the parser with the
 /// reconstruction deferred (chunks, checksums and the entropy stage of every frame, in
 /// order, as [`Decoder`] would), and this thread reconstructs the frames from their
@@ -148,113 +406,18 @@ pub(super) fn decode_pipelined(
     positions: &mut [f32],
 ) -> Result<(), DecodeError> {
     let n = dec.frame_len();
-    // the reconstruction state moves to this thread (the parser no longer needs it);
-    // the traversal or stencil is read by both
-    let (header, mut recon) = match dec.parser.frames.as_mut() {
-        Some(fd) => {
-            fd.defer_reconstruction = true;
-            let header = fd.header.clone();
-            match (&fd.grid, &fd.traversal) {
-                (Some(g), _) => {
-                    let window = usize::from(header.reference_window);
-                    let recon =
-                        Reconstruction::Grid(Arc::clone(&g.stencil), SegmentState::new(window));
-                    (header, recon)
-                }
-                (None, Some(t)) => {
-                    let state = std::mem::replace(&mut fd.state, FrameState::new(0));
-                    (
-                        header,
-                        Reconstruction::Predictive(Arc::clone(t), Box::new(state)),
-                    )
-                }
-                (None, None) => return Err(DecodeError::Usage("not a predictive stream".into())),
-            }
-        }
-        None => return Err(DecodeError::Usage("no frames to decode".into())),
-    };
-    let grid = (header.origin, header.step);
+    let (header, recon) = defer(dec)?;
     std::thread::scope(|s| {
-        let (tx, rx) =
-            std::sync::mpsc::sync_channel::<Result<Deferred, DecodeError>>(PIPELINE_DEPTH);
+        let (tx, rx) = std::sync::mpsc::sync_channel(PIPELINE_DEPTH);
         // residual buffers go back to the parser once reconstructed
-        let (back_tx, back_rx) = std::sync::mpsc::channel::<Spent>();
-        let producer = s.spawn(move || {
-            // the parser writes nothing into this buffer while reconstruction is deferred
-            let mut unused = vec![0.0f32; n];
-            loop {
-                if let (Ok(buf), Some(fd)) = (back_rx.try_recv(), dec.parser.frames.as_mut()) {
-                    match buf {
-                        Spent::Predictive(b) => fd.residuals = b,
-                        Spent::Grid(b) => fd.grid_buffers.push(b),
-                    }
-                }
-                let item = match dec.next_frame_into(&mut unused) {
-                    Ok(true) => {
-                        let fd = dec.parser.frames.as_mut();
-                        match fd.and_then(|f| {
-                            f.pending.take().map(Deferred::Predictive).or_else(|| {
-                                f.pending_grid.take().map(|(k, g)| Deferred::Grid(k, g))
-                            })
-                        }) {
-                            Some(frame) => Ok(frame),
-                            None => Err(DecodeError::Usage("a frame went missing".into())),
-                        }
-                    }
-                    // the end chunk, and nothing after it
-                    Ok(false) => return,
-                    Err(e) => Err(e),
-                };
-                let last = item.is_err();
-                if tx.send(item).is_err() || last {
-                    return;
-                }
-            }
-        });
-        let mut frames = positions.chunks_exact_mut(n);
-        let result = loop {
-            match rx.recv() {
-                Ok(Ok(frame)) => {
-                    let Some(out) = frames.next() else {
-                        break Err(DecodeError::Usage(
-                            "more frames than the header says".into(),
-                        ));
-                    };
-                    let spent = match (frame, &mut recon) {
-                        (Deferred::Predictive(frame), Reconstruction::Predictive(t, state)) => {
-                            if frame.key && frame.frame > 0 {
-                                **state = fresh_state(&header, true);
-                            }
-                            frame
-                                .reconstruct(&header, t, state, out)
-                                .map(|()| Spent::Predictive(frame.residuals))
-                        }
-                        (Deferred::Grid(key, frame), Reconstruction::Grid(stencil, state)) => {
-                            if key {
-                                *state = SegmentState::new(usize::from(header.reference_window));
-                            }
-                            crate::grid::reconstruct_frame(stencil, state, frame, grid, out)
-                                .map(|(b, _)| Spent::Grid(b))
-                        }
-                        _ => Err(DecodeError::Usage("a frame of another coding".into())),
-                    };
-                    match spent {
-                        Ok(b) => {
-                            let _ = back_tx.send(b);
-                        }
-                        Err(e) => break Err(e),
-                    }
-                }
-                Ok(Err(e)) => break Err(e),
-                // the parser reached the end properly
-                Err(_) => break Ok(()),
-            }
-        };
+        let (back_tx, back_rx) = std::sync::mpsc::channel();
+        let producer = s.spawn(move || produce(dec, None, &tx, &back_rx));
+        let result = consume(&header, recon, positions.chunks_exact_mut(n), &rx, &back_tx);
         drop(rx);
         if producer.join().is_err() {
             return Err(DecodeError::Usage("the decoding thread failed".into()));
         }
-        result
+        result.map(|_| ())
     })
 }
 
@@ -265,7 +428,8 @@ mod tests {
 
     /// The parallel path itself (not [`super::super::decode`], which falls back to front
     /// to back on any error): it succeeds on streams with and without the seek index,
-    /// and gives the front-to-back frames bit for bit.
+    /// in both profiles, with idle threads helping (5 segments on 2 and 3 threads) or
+    /// not, and gives the front-to-back frames bit for bit.
     #[test]
     fn segments_decode_on_threads_with_and_without_the_index() {
         let n = 6u32;
@@ -287,11 +451,15 @@ mod tests {
             })
             .collect();
         let seq = Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap();
-        for index in [true, false] {
+        for (index, fast) in [(true, false), (false, false), (true, true), (false, true)] {
             let options = EncodeOptions {
                 keyframe_interval: KeyframeInterval::Frames(5),
                 index,
-                ..EncodeOptions::default()
+                ..if fast {
+                    EncodeOptions::fast()
+                } else {
+                    EncodeOptions::default()
+                }
             };
             let bytes = encode(&seq, &options).unwrap();
             let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
