@@ -250,6 +250,29 @@ impl Sequence {
         connectivity: Connectivity,
         positions: Vec<f32>,
     ) -> Result<Self, SequenceError> {
+        let seq = Sequence::with_finite_positions(vertex_count, connectivity, positions)?;
+        // one test for the whole buffer (the loop vectorises), then find the culprit
+        if !seq.positions.iter().fold(true, |ok, c| ok & c.is_finite()) {
+            let i = seq
+                .positions
+                .iter()
+                .position(|c| !c.is_finite())
+                .unwrap_or(0);
+            return Err(SequenceError::NonFinite {
+                frame: i / (vertex_count * 3),
+                vertex: (i / 3) % vertex_count,
+            });
+        }
+        Ok(seq)
+    }
+
+    /// [`Sequence::new`] for positions known to be finite (the decoder's, which checks
+    /// every frame as it decodes it): the same checks but that one.
+    pub(crate) fn with_finite_positions(
+        vertex_count: usize,
+        connectivity: Connectivity,
+        positions: Vec<f32>,
+    ) -> Result<Self, SequenceError> {
         if vertex_count == 0 {
             return Err(SequenceError::NoVertices);
         }
@@ -266,14 +289,6 @@ impl Sequence {
             });
         }
         validate_faces(&connectivity, vertex_count)?;
-        // one test for the whole buffer (the loop vectorises), then find the culprit
-        if !positions.iter().fold(true, |ok, c| ok & c.is_finite()) {
-            let i = positions.iter().position(|c| !c.is_finite()).unwrap_or(0);
-            return Err(SequenceError::NonFinite {
-                frame: i / (vertex_count * 3),
-                vertex: (i / 3) % vertex_count,
-            });
-        }
         Ok(Sequence {
             vertex_count,
             connectivity,

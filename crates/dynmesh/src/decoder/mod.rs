@@ -1110,7 +1110,7 @@ fn decode_stream(
         sequential(&mut dec, &mut positions)?;
     }
     let connectivity = dec.connectivity().clone();
-    Sequence::new(h.vertex_count as usize, connectivity, positions)
+    Sequence::with_finite_positions(h.vertex_count as usize, connectivity, positions)
         .map(|s| s.with_timing(h.timing).with_frame_rate(h.frame_rate))
         .map_err(|e| DecodeError::Format {
             what: format!("decoded sequence is invalid: {e}"),

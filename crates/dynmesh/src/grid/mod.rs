@@ -698,41 +698,43 @@ pub fn reconstruct_frame(
             "a grid frame reconstructed out of order".into(),
         ));
     }
-    let mut cur = state.buffer(n);
-    cur.copy_from_slice(&residuals);
+    // (the residuals become the frame's positions in place)
+    let mut cur = residuals;
     let mut scratch = std::mem::take(&mut state.scratch);
     let mut motion = std::mem::take(&mut state.motion);
     motion.resize(n, [0; 3]);
-    {
-        let base = state.base(mode, distance, &mut scratch);
-        if mode == MODE_SPATIAL {
-            predict_all::<false>(s, &[], &mut cur, &mut []);
-        } else {
-            predict_all::<true>(s, base, &mut cur, &mut motion);
-        }
-    }
     let output = Output::new(origin, step);
     let (out, _) = out.as_chunks_mut::<3>();
-    let mut finite = true;
-    for (&q, &v) in cur.iter().zip(&s.order) {
-        let x = &mut out[v as usize];
-        output.write(q, x);
-        if !output.always_finite {
-            finite &= x.iter().all(|c| c.is_finite());
+    let finite = {
+        let base = state.base(mode, distance, &mut scratch);
+        let output = (&output, out);
+        match (mode == MODE_SPATIAL, output.0.always_finite) {
+            (true, true) => predict_all::<false, false>(s, &[], &mut cur, &mut [], output),
+            (true, false) => predict_all::<false, true>(s, &[], &mut cur, &mut [], output),
+            (false, true) => predict_all::<true, false>(s, base, &mut cur, &mut motion, output),
+            (false, false) => predict_all::<true, true>(s, base, &mut cur, &mut motion, output),
         }
-    }
+    };
     if !finite {
         return Err(beyond_f32(mode_at));
     }
     state.scratch = scratch;
     state.motion = motion;
     state.keep_frame(cur);
-    Ok((residuals, if mode == MODE_SPATIAL { 0 } else { distance }))
+    let spent = state.spare.pop().unwrap_or_default();
+    Ok((spent, if mode == MODE_SPATIAL { 0 } else { distance }))
 }
 
-/// [`reconstruct`]'s prediction alone: `cur` holds each position's residual in
-/// sixteenths and gets its grid position; `motion` gets its motion (temporal only).
-fn predict_all<const TEMPORAL: bool>(s: &Stencil, base: &[P], cur: &mut [P], motion: &mut [P]) {
+/// [`reconstruct`] without the entropy stage: `cur` holds each position's residual in
+/// sixteenths and gets its grid position, `motion` its motion (temporal only), `out`
+/// its output; whether every output coordinate is finite (checked only with `CHECK`).
+fn predict_all<const TEMPORAL: bool, const CHECK: bool>(
+    s: &Stencil,
+    base: &[P],
+    cur: &mut [P],
+    motion: &mut [P],
+    (output, out): (&Output, &mut [[f32; 3]]),
+) -> bool {
     let n = s.len();
     let (cur, motion) = (
         &mut cur[..n],
@@ -741,20 +743,28 @@ fn predict_all<const TEMPORAL: bool>(s: &Stencil, base: &[P], cur: &mut [P], mot
     let base = if TEMPORAL { &base[..n] } else { base };
     let mut previous = [0i32; 3];
     let mut code = &s.code[..];
+    let mut finite = true;
     for i in 0..n {
         let Some((packed, others)) = next_stencil(&mut code) else {
-            return;
+            return false;
         };
         let coded: &[P] = if TEMPORAL { motion } else { cur };
         let m = add(mean_or_previous(packed, others, coded, previous), cur[i]);
         previous = m;
-        if TEMPORAL {
+        let q = if TEMPORAL {
             motion[i] = m;
-            cur[i] = add(base[i], m);
+            add(base[i], m)
         } else {
-            cur[i] = m;
+            m
+        };
+        cur[i] = q;
+        let x = &mut out[s.order[i] as usize];
+        output.write(q, x);
+        if CHECK {
+            finite &= x.iter().all(|c| c.is_finite());
         }
     }
+    finite
 }
 
 // ---------------------------------------------------------------------------------
