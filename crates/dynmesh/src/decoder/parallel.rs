@@ -126,9 +126,10 @@ fn decode_segment<'a>(
     let mut chunks = out.chunks_exact_mut(n).enumerate();
     while let Some((f, frame)) = chunks.next() {
         if frames - f >= HELP_MIN_FRAMES && d.parser.frames.is_some() && help.reserve() {
-            // the copy parses on; this worker reconstructs what it sends
-            let mut parser = d.clone();
-            let (header, recon) = defer(&mut parser)?;
+            // the decoder parses on in the helper; this worker keeps what reconstruction
+            // needs and reconstructs what it sends
+            let (header, recon) = defer(&mut d)?;
+            let parser = d;
             let (tx, rx) = std::sync::mpsc::sync_channel(PIPELINE_DEPTH);
             let (back_tx, back_rx) = std::sync::mpsc::channel();
             help.offer(Job {
@@ -273,9 +274,9 @@ enum Reconstruction {
     Grid(Arc<Stencil>, SegmentState),
 }
 
-/// Sets `dec` to stop each frame after its entropy stage, and takes out what the
-/// reconstruction needs (the parser no longer does); the traversal or stencil is
-/// shared.
+/// Sets `dec` to stop each frame after its entropy stage, and moves out what the
+/// reconstruction needs (the parser no longer does: no frame is copied); the traversal
+/// or stencil is shared.
 fn defer(dec: &mut Decoder<'_>) -> Result<(crate::Header, Reconstruction), DecodeError> {
     let Some(fd) = dec.parser.frames.as_mut() else {
         return Err(DecodeError::Usage("no frames to decode".into()));
@@ -283,10 +284,12 @@ fn defer(dec: &mut Decoder<'_>) -> Result<(crate::Header, Reconstruction), Decod
     fd.defer_reconstruction = true;
     let header = fd.header.clone();
     let recon = match (&fd.grid, &fd.traversal) {
-        (Some(g), _) => {
-            // (the segment's kept frames so far; the parser keeps only its counts
-            // from now on)
-            Reconstruction::Grid(Arc::clone(&g.stencil), g.segment.clone())
+        (Some(_), _) => {
+            // the segment's kept frames so far; the parser keeps only its counts
+            let Some(g) = fd.grid.as_mut() else {
+                return Err(DecodeError::Usage("not a grid stream".into()));
+            };
+            Reconstruction::Grid(Arc::clone(&g.stencil), g.segment.take_kept())
         }
         (None, Some(t)) => {
             let state = std::mem::replace(&mut fd.state, FrameState::new(0));

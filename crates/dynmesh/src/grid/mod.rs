@@ -240,6 +240,22 @@ impl SegmentState {
         self.counts = Some(counts);
     }
 
+    /// Moves the kept frames (and the buffers that go with them) into a state of their
+    /// own for a reconstruction that continues elsewhere; this one keeps the counts
+    /// and the frame count, what the entropy stage needs.
+    pub fn take_kept(&mut self) -> SegmentState {
+        SegmentState {
+            window: self.window,
+            frames: self.frames,
+            kept: std::mem::take(&mut self.kept),
+            counts: None,
+            spare: std::mem::take(&mut self.spare),
+            motion: std::mem::take(&mut self.motion),
+            scratch: std::mem::take(&mut self.scratch),
+            tables: None,
+        }
+    }
+
     /// The reconstruction's half of [`SegmentState::keep`].
     fn keep_frame(&mut self, frame: Vec<P>) {
         self.frames += 1;
@@ -654,12 +670,12 @@ pub fn decode_entropy(
     let lanes = Lanes::new(&tables, &words);
     let mut lane_states = LaneStates::new(states);
     let mut counts = [[0u32; 256]; 3];
-    residuals.clear();
-    for _ in 0..n {
-        let r = lanes
-            .residuals(&mut lane_states, &mut counts, &mut raw)
-            .ok_or_else(|| raw_bits_error(raw_at))?;
-        residuals.push(r.map(|r| r << FRACTION_BITS));
+    residuals.resize(n, [0; 3]);
+    for r in residuals.iter_mut() {
+        let Some(x) = lanes.residuals(&mut lane_states, &mut counts, &mut raw) else {
+            return Err(raw_bits_error(raw_at));
+        };
+        *r = x.map(|x| x << FRACTION_BITS);
     }
     let (ends, used) = lane_states.end();
     lanes::check_end(ends, used, words.len(), words_at)?;
