@@ -139,7 +139,12 @@ fn decode_segment<'a>(
                 back: back_rx,
             });
             let rest = std::iter::once(frame).chain(chunks.map(|(_, c)| c));
-            return consume(&header, recon, rest, &rx, &back_tx);
+            let left = frames - f;
+            let (end, received) = consume(&header, recon, rest, &rx, &back_tx)?;
+            if received != left {
+                return Err(DecodeError::Usage("a segment ended early".into()));
+            }
+            return Ok(end);
         }
         if !d.next_frame_into(frame)? {
             return Err(DecodeError::Usage("a segment ended early".into()));
@@ -355,20 +360,21 @@ fn produce(
 }
 
 /// The reconstructing side: each frame `rx` brings into the next of `out`; where the
-/// parser ended.
+/// parser ended, and how many frames came.
 fn consume<'o>(
     header: &crate::Header,
     mut recon: Reconstruction,
     mut out: impl Iterator<Item = &'o mut [f32]>,
     rx: &std::sync::mpsc::Receiver<Message>,
     back: &std::sync::mpsc::Sender<Spent>,
-) -> Result<usize, DecodeError> {
+) -> Result<(usize, usize), DecodeError> {
     let grid = (header.origin, header.step);
+    let mut received = 0;
     loop {
         let frame = match rx.recv() {
             Ok(Message::Frame(Ok(frame))) => frame,
             Ok(Message::Frame(Err(e))) => return Err(e),
-            Ok(Message::End(pos)) => return Ok(pos),
+            Ok(Message::End(pos)) => return Ok((pos, received)),
             Err(_) => return Err(DecodeError::Usage("the decoding thread failed".into())),
         };
         let Some(out) = out.next() else {
@@ -395,6 +401,7 @@ fn consume<'o>(
             _ => Err(DecodeError::Usage("a frame of another coding".into())),
         };
         let _ = back.send(spent?);
+        received += 1;
     }
 }
 
