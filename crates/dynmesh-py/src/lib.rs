@@ -325,7 +325,10 @@ fn stream_bytes<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> 
 ///     key frames, rANS residuals with temporal and neighbour shifts, rate-distortion
 ///     optimised quantisation, long-term references, look-ahead) or "paper" (the
 ///     paper's setup: auto over angle and mvavg, parallelogram key frames, the order-0
-///     "v1" residual coding, rounding to the nearest index, the previous frame only).
+///     "v1" residual coding, rounding to the nearest index, the previous frame only)
+///     or "fast" (decoding first: format 1.1's grid coding, with the default's
+///     quantisation and rate-distortion optimisation; predictor, spatial and residual
+///     options do not apply to it).
 ///     The options below that default to None take the profile's value; any other
 ///     value overrides it.
 /// predictor: "auto" (per frame, the cheapest of ``predictors``) or one of

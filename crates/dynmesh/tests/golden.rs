@@ -599,7 +599,13 @@ fn cases_1_0() -> Vec<Case> {
 fn cases_1_1() -> Vec<Case> {
     use GridUse::*;
     let d = EncodeOptions::default;
-    let fast = EncodeOptions::fast;
+    // the grid files were made before the grid coding's encoder had its rate-distortion
+    // choice: the fast profile with the nearest residuals, which `rdo: false` still
+    // gives; fast_rdo_drift.dmc is the fast profile as it is now
+    let fast = || EncodeOptions {
+        rdo: false,
+        ..EncodeOptions::fast()
+    };
     let external = |o: EncodeOptions| EncodeOptions {
         external_connectivity: true,
         ..o
@@ -626,6 +632,7 @@ fn cases_1_1() -> Vec<Case> {
         grid_case("fast_bits_16_bending.dmc", "default_bending.dmc's input, the fast profile at 16 bits", bending_input(), EncodeOptions { quantisation: Quantisation::Bits(16), ..fast() }, &[Derived]),
         grid_case("fast_wide_range.dmc", "7x6 grid 958 wide at step 2^-16 (93% of the grid coding's 2^26 steps), jumping 50 a frame with jitter of up to 4 (residuals of up to 2^18 steps: raw bits), the fast profile", wide_range_input(), EncodeOptions { quantisation: Quantisation::Step(WIDE_STEP), ..fast() }, &[Temporal, Derived]),
         grid_case("fast_external_drift.dmc", "default_drift.dmc's input, the fast profile with external connectivity", drift_input(), external(fast()), &[SecondOrder]),
+        grid_case("fast_rdo_drift.dmc", "default_drift.dmc's input, the fast profile with its rate-distortion choice (EncodeOptions::fast() since the encoder has it: residuals within one step)", drift_input(), EncodeOptions::fast(), &[SecondOrder, Derived]),
     ]
 }
 
@@ -1204,11 +1211,10 @@ fn golden_streams_match_their_generated_inputs() {
             assert_eq!(back.timing(), case.seq.timing(), "{}", g.path);
             assert_eq!(back.frame_rate(), case.seq.frame_rate(), "{}", g.path);
             let step = g.decoder().header().step;
-            // half a step, or one with the rate-distortion optimisation (not in the grid
-            // coding)
+            // half a step, or one with the rate-distortion optimisation (which the
+            // predictive frames' v1 residual coding does not have)
             let bound = if case.options.rdo
-                && case.options.residual_coding != ResidualCoding::V1
-                && !case.is_grid()
+                && (case.options.residual_coding != ResidualCoding::V1 || case.is_grid())
             {
                 step
             } else {

@@ -198,9 +198,10 @@ pub struct EncodeOptions {
     pub threads: usize,
     /// Rate-distortion optimised quantisation (the default: on): where the nearest
     /// index costs more in bits than it saves in squared error, a residual takes the
-    /// index one step towards zero (see `crate::quantise::rdo`). Every coordinate decodes within
-    /// one step of its input instead of half a step. Not with [`ResidualCoding::V1`]
-    /// (the paper's), which always rounds to the nearest index.
+    /// index one step towards zero (see `crate::quantise::rdo`; the grid coding prices it
+    /// with its frame's tables). Every coordinate decodes within one step of its input
+    /// instead of half a step. Not with [`ResidualCoding::V1`] (the paper's), which
+    /// always rounds to the nearest index.
     pub rdo: bool,
     /// Long-term references: how many previous frames (of its segment) a frame may
     /// predict from. 0 (the default) lets the encoder choose: it looks up to 64 frames
@@ -230,7 +231,7 @@ pub struct EncodeOptions {
     pub external_connectivity: bool,
     /// How frames are coded: [`FrameCoding::Predictive`] (the default and the paper's)
     /// or [`FrameCoding::Grid`] (the fast profile's; the predictor, spatial predictor,
-    /// residual coding, `rdo` and `lookahead` options do not apply to it).
+    /// residual coding and `lookahead` options do not apply to it, `rdo` does).
     pub frame_coding: FrameCoding,
 }
 
@@ -240,10 +241,10 @@ pub enum FrameCoding {
     /// Closed-loop prediction with the predictors and residual codings of format 1.0.
     #[default]
     Predictive,
-    /// The grid coding (format 1.1, `spec/grid.md`): positions quantised once to the
-    /// grid, then integer prediction from the coded neighbours' motion and static
-    /// per-frame tables through three rANS lanes. Decodes several times faster, in
-    /// larger files; every coordinate within half a step.
+    /// The grid coding (format 1.1, `spec/grid.md`): positions in sixteenths of a step,
+    /// integer prediction from the coded neighbours' motion and static per-frame tables
+    /// through three rANS lanes. Decodes several times faster, in larger files; every
+    /// coordinate within one step (half a step without `rdo`).
     Grid,
 }
 
@@ -769,7 +770,18 @@ fn grid_segments(
         crate::grid::Stencil::new(&Traversal::new(seq.connectivity(), seq.vertex_count()));
     let threads = thread_count(options.threads);
     let window = grid_window(options, seq.vertex_count());
-    stats.error_bound = setup.step / 2.0;
+    // the rate-distortion choice, as the predictive frames' (every coordinate within a
+    // step), or the nearest residuals (within half a step)
+    let lambda = if options.rdo {
+        crate::quantise::rdo::GRID_RDO_LAMBDA
+    } else {
+        0.0
+    };
+    stats.error_bound = if options.rdo {
+        setup.step
+    } else {
+        setup.step / 2.0
+    };
     let frames: Vec<&[f32]> = seq.frames().collect();
     let code = |r: &Range<usize>, tick: &mut dyn FnMut()| {
         let mut state = crate::grid::SegmentState::new(window);
@@ -778,7 +790,8 @@ fn grid_segments(
         let mut farthest = 1;
         for (k, frame) in frames[r.clone()].iter().enumerate() {
             crate::grid::to_steps(&stencil, frame, setup.origin, setup.step, &mut q);
-            let (payload, distance) = crate::grid::encode_frame(&stencil, &mut state, &q, k == 0);
+            let (payload, distance) =
+                crate::grid::encode_frame(&stencil, &mut state, &q, k == 0, lambda);
             farthest = farthest.max(distance);
             payloads.push(payload);
             tick();

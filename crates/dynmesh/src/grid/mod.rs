@@ -2,8 +2,9 @@
 //! profile's decode-first frames.
 //!
 //! Positions are integers in sixteenths of a step (`origin + q * step / 16`), coded
-//! closed loop: each residual is a whole number of steps (every coordinate within
-//! `step / 2`), and reconstruction is integer arithmetic, the same on every platform.
+//! closed loop: each residual is a whole number of steps (the nearest, every coordinate
+//! within `step / 2`, or the encoder's rate-distortion choice, within one step), and
+//! reconstruction is integer arithmetic, the same on every platform.
 //! In the order of the traversal (spec `spec/README.md` section 5) each vertex is
 //! predicted from its coded neighbours:
 //! in a temporal frame, its position in a reference frame plus its neighbours' mean
@@ -786,14 +787,56 @@ fn predict_all<const TEMPORAL: bool, const CHECK: bool>(
 // ---------------------------------------------------------------------------------
 // encoding
 
-/// Codes frame `x` (positions in steps from the origin, coding order) closed loop in
+/// The rate-distortion choice of a frame's residuals (encoder only; spec section 4 is
+/// unchanged): `lambda`, in squared steps per bit, and the bits of each token per axis
+/// ([`Table::token_bits`]) of the tables the frame is expected to code with.
+struct Rate {
+    lambda: f64,
+    bits: [[f64; TOKENS]; 3],
+}
+
+impl Rate {
+    fn of(lambda: f64, tables: &[Table; 3]) -> Rate {
+        Rate {
+            lambda,
+            bits: [0, 1, 2].map(|a| tables[a].token_bits()),
+        }
+    }
+
+    /// Of `r`, the whole number of steps nearest `e` (the input less the prediction, in
+    /// steps), and the one a step towards 0, the residual of axis `a` with the smaller
+    /// `(e - r)^2 + lambda * bits(r)`, the other only while it stays within one step
+    /// of `e` (as the default's `crate::quantise::rdo` chooses).
+    #[inline]
+    fn choose(&self, a: usize, e: f64, r: i32) -> i32 {
+        if r == 0 {
+            return r;
+        }
+        let toward = r - r.signum();
+        let far = e - f64::from(toward);
+        if far.abs() > 1.0 {
+            return r;
+        }
+        let near = e - f64::from(r);
+        let bits = |r: i32| self.bits[a][tokenise(zigzag(r)).0 as usize];
+        if far * far + self.lambda * bits(toward) < near * near + self.lambda * bits(r) {
+            toward
+        } else {
+            r
+        }
+    }
+}
+
+/// Codes the positions `x` (in steps, coding order) closed loop with the prediction of
 /// `mode` from `base`: each residual is the whole number of steps nearest the input
-/// minus the prediction; `recon` gets the positions the decoder reconstructs. Returns
-/// the zigzag residuals' token counts.
+/// minus the prediction (every coordinate within half a step) or, with `rate`, the
+/// rate-distortion choice of [`Rate::choose`] (within one step); `recon` gets the
+/// positions the decoder reconstructs. Returns the zigzag residuals' token counts.
 fn code_closed_loop(
     s: &Stencil,
     x: &[[f64; 3]],
     base: Option<&[P]>,
+    rate: Option<&Rate>,
     recon: &mut [P],
     motion: &mut [P],
     out: &mut Vec<u32>,
@@ -808,8 +851,12 @@ fn code_closed_loop(
         };
         let mut q = [0; 3];
         for a in 0..3 {
-            let r = (x[i][a] - f64::from(p[a]) * scale + 0.5).floor();
-            let r = r.clamp(-MAX_STEPS * 4.0, MAX_STEPS * 4.0) as i32;
+            let e = x[i][a] - f64::from(p[a]) * scale;
+            let r = (e + 0.5).floor();
+            let mut r = r.clamp(-MAX_STEPS * 4.0, MAX_STEPS * 4.0) as i32;
+            if let Some(rate) = rate {
+                r = rate.choose(a, e, r);
+            }
             q[a] = p[a].wrapping_add(r << FRACTION_BITS);
             let z = zigzag(r);
             counts[a][tokenise(z).0 as usize] += 1;
@@ -878,12 +925,17 @@ fn guess(s: &Stencil, x: &[[f64; 3]], base: Option<&[P]>) -> f64 {
 
 /// Encodes frame `x` (positions in steps from the origin, coding order; see
 /// [`to_steps`]): its payload, and how many frames back it predicts from (0:
-/// spatial). `key`: the first frame of a segment (always spatial).
+/// spatial). `key`: the first frame of a segment (always spatial). `lambda` (squared
+/// steps per bit) above 0 chooses the residuals by rate and distortion (every
+/// coordinate within one step), priced with the tables derived from the previous
+/// frame's counts, or in a frame without them with the tables of its own nearest
+/// residuals (a first pass); 0 takes the nearest (within half a step).
 pub fn encode_frame(
     s: &Stencil,
     state: &mut SegmentState,
     x: &[[f64; 3]],
     key: bool,
+    lambda: f64,
 ) -> (Vec<u8>, usize) {
     let n = s.len();
     let kept = state.references();
@@ -917,7 +969,15 @@ pub fn encode_frame(
     motion.resize(n, [0; 3]);
     let counts = {
         let base = (mode != MODE_SPATIAL).then(|| state.base(mode, distance, &mut scratch));
-        code_closed_loop(s, x, base, &mut recon, &mut motion, &mut z)
+        let rate = match &derived {
+            _ if lambda <= 0.0 => None,
+            Some(tables) => Some(Rate::of(lambda, tables)),
+            None => {
+                let nearest = code_closed_loop(s, x, base, None, &mut recon, &mut motion, &mut z);
+                Some(Rate::of(lambda, &fitted_tables(&nearest)))
+            }
+        };
+        code_closed_loop(s, x, base, rate.as_ref(), &mut recon, &mut motion, &mut z)
     };
     let (tables, send) = choose_tables(&counts, derived);
     let mut tokens = Vec::with_capacity(z.len());
@@ -988,6 +1048,60 @@ mod tests {
 
     #[test]
     fn frames_round_trip_exactly() {
+        // the nearest residuals (within half a step), then the rate-distortion choice
+        // (within one step)
+        round_trip(0.0, 0.5);
+        round_trip(crate::quantise::rdo::GRID_RDO_LAMBDA, 1.0);
+    }
+
+    #[test]
+    fn rate_distortion_choice_trades_error_for_bits() {
+        // a 12 x 12 grid drifting with noise of about half a step: the choice codes the
+        // frames in fewer bytes than the nearest residuals, each coordinate within one
+        // step, at a mean squared error of at most 1/4 step^2
+        let s = Stencil::new(&crate::residual::rans::tests::grid(12));
+        let n = s.len();
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut noise = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let frames: Vec<Vec<[f64; 3]>> = (0..10)
+            .map(|f| {
+                (0..n)
+                    .map(|i| [0, 1, 2].map(|a| (i * 3 + a) as f64 * 0.7 + f as f64 * 2.3 + noise()))
+                    .collect()
+            })
+            .collect();
+        let code = |lambda: f64| {
+            let mut state = SegmentState::new(2);
+            let (mut bytes, mut squared) = (0, 0.0);
+            for (f, x) in frames.iter().enumerate() {
+                bytes += encode_frame(&s, &mut state, x, f == 0, lambda).0.len();
+                for (q, x) in state.latest().unwrap().iter().zip(x) {
+                    for a in 0..3 {
+                        let e = f64::from(q[a]) / 16.0 - x[a];
+                        assert!(e.abs() <= if lambda > 0.0 { 1.0 } else { 0.5 }, "{e}");
+                        squared += e * e;
+                    }
+                }
+            }
+            (bytes, squared / (frames.len() * n * 3) as f64)
+        };
+        let (nearest, nearest_error) = code(0.0);
+        let (chosen, chosen_error) = code(crate::quantise::rdo::GRID_RDO_LAMBDA);
+        assert!(chosen < nearest, "{chosen} bytes against {nearest}");
+        assert!(
+            chosen_error > nearest_error && chosen_error <= 0.25,
+            "{chosen_error}"
+        );
+    }
+
+    /// Frames coded with `lambda` decode to what the encoder reconstructed, within
+    /// `bound` steps of the input.
+    fn round_trip(lambda: f64, bound: f64) {
         let mut tris = Vec::new();
         for i in 0..10u32 {
             tris.push([2 * i, 2 * i + 1, 2 * i + 3]);
@@ -1008,13 +1122,13 @@ mod tests {
                 })
                 .collect();
             to_steps(&s, &frame, [-2.0; 3], step, &mut x);
-            let (payload, _) = encode_frame(&s, &mut enc, &x, f == 0);
+            let (payload, _) = encode_frame(&s, &mut enc, &x, f == 0, lambda);
             let mut out = vec![0.0f32; 66];
             let before = dec.clone();
             decode_frame(&s, &mut dec, &payload, 0, ([-2.0; 3], step), &mut out).unwrap();
             assert_eq!(dec.latest(), enc.latest(), "frame {f}");
             for (a, b) in out.iter().zip(&frame) {
-                let tol = step / 2.0 + f64::from(b.abs()) * 1e-6;
+                let tol = step * bound + f64::from(b.abs()) * 1e-6;
                 assert!(f64::from((a - b).abs()) <= tol, "frame {f}: {a} vs {b}");
             }
             // the same frame with every table varint in its longest form decodes alike

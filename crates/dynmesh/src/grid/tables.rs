@@ -92,6 +92,16 @@ impl Table {
         Table::from_freq(freq)
     }
 
+    /// What each token costs with this table, in bits: `12 - log2(f)` (a token of
+    /// frequency 0 as one of frequency 1) plus its raw bits (section 4.4): the rate
+    /// the encoder's rate-distortion choice prices a residual at.
+    pub fn token_bits(&self) -> [f64; TOKENS] {
+        std::array::from_fn(|t| {
+            let raw = (t as u32).saturating_sub(DIRECT);
+            f64::from(PROB_BITS) - f64::from(self.freq[t].max(1)).log2() + f64::from(raw)
+        })
+    }
+
     /// Bits to code `counts` with this table (infinite where a counted token has no
     /// frequency).
     pub fn cost(&self, counts: &[u32; TOKENS]) -> f64 {

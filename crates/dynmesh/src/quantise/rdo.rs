@@ -36,6 +36,10 @@ use crate::traversal::Traversal;
 /// measured optimum reflects (`docs/results/beyond-the-paper.md`, "Idea 3").
 pub const RDO_LAMBDA: f64 = 0.1;
 
+/// The grid coding's (the fast profile's) `lambda`, in squared steps per bit: its
+/// residuals are priced by the frame's static tables ([`crate::grid`]).
+pub const GRID_RDO_LAMBDA: f64 = 0.1;
+
 /// Bits per magnitude token, per token model, and of the escape's first bucket, per
 /// bucket model, as the residual coder's models stand at the start of a frame.
 #[derive(Clone, Debug)]
