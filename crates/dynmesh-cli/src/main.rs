@@ -218,8 +218,8 @@ pub struct ToolArgs {
     #[arg(long)]
     pub no_lookahead: bool,
     /// Key frames, where a player can start decoding (seeking, and segments decoded in
-    /// parallel): N frames, Ns seconds (at the clip's frame rate, 30 fps when it has
-    /// none), or none. Default: 5s.
+    /// parallel): every N frames, at most Ns seconds apart (at the clip's frame rate, 30
+    /// fps when it has none; spread evenly over the clip), or none. Default: 5s.
     #[arg(long)]
     pub keyframe_interval: Option<String>,
     /// Leave out the seek index (SIDX): a reader then finds key frames by skipping from

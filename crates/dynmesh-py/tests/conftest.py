@@ -31,8 +31,10 @@ def wave_grid(n=12, frames=10, dtype=np.float32):
     return positions.astype(dtype), faces.astype(np.int64)
 
 
-def default_interval(frame_rate=None):
-    """The default key-frame interval in frames at ``frame_rate`` (0: frame 0 only)."""
+def default_interval(frame_rate=None, frames=None):
+    """The default key-frame interval in frames at ``frame_rate`` (0: frame 0 only), for
+    a clip of ``frames`` frames: seconds are a longest interval, spread evenly (the
+    fewest segments of at most that many frames, of equal length but the last)."""
     import dynmesh
 
     text = dynmesh.DEFAULT_KEYFRAME_INTERVAL
@@ -40,7 +42,10 @@ def default_interval(frame_rate=None):
         return 0
     if text.endswith("s"):
         fps = dynmesh.DEFAULT_FRAME_RATE if frame_rate is None else frame_rate
-        return max(1, round(float(text[:-1]) * fps))
+        most = max(1, round(float(text[:-1]) * fps))
+        if frames is None or frames <= most:
+            return most
+        return -(-frames // -(-frames // most))
     return int(text)
 
 

@@ -28,7 +28,7 @@ def test_chicken_crossing_bits_12():
     r = dynmesh.evaluate(positions, faces, bits=12)
     assert r["bytes"] == len(data)
     assert r["max_error"] == err and r["error_bound"] == step
-    k = default_interval()
+    k = default_interval(frames=400)
     assert r["keyframe_interval"] == dynmesh.Decoder(data).keyframe_interval == k
     assert r["key_frames"] == -(-400 // k) == r["predictor_counts"]["multi-parallelogram"]
     # the README's "Results so far" row for the default (frame 0 by multi-parallelogram,
@@ -46,12 +46,15 @@ def test_chicken_crossing_bits_12():
     assert none["predictor_counts"]["multi-parallelogram"] == 1
     assert round(none["kg"], 3) == 0.407 and round(none["kg_temporal"], 4) == 0.0652
     assert none["reference_window"] == 8 and none["long_term_frames"] == 11
-    # a key frame every 5 s (150 frames at 30 fps): 3 segments, 0.10 bpvf more
+    # key frames at most 5 s apart (150 frames at 30 fps), spread evenly: 3 segments of
+    # 134, 134 and 132 frames, 0.08 bpvf more (0.10 with segments of 150, 150 and 100)
     five = dynmesh.evaluate(positions, faces, bits=12, keyframe_interval="5s")
-    assert five["bytes"] == dynmesh.evaluate(positions, faces, bits=12, keyframe_interval=150)["bytes"]
-    assert (five["key_frames"], five["keyframe_interval"], five["bytes_index"]) == (3, 150, 29)
-    assert round(five["bpvf"], 2) == 1.83 and round(five["bpvf_geometry"], 2) == 1.76
-    assert round(five["kg"], 3) == 0.407
+    assert five["bytes"] == dynmesh.evaluate(positions, faces, bits=12, keyframe_interval=134)["bytes"]
+    assert (five["key_frames"], five["keyframe_interval"], five["bytes_index"]) == (3, 134, 29)
+    assert round(five["bpvf"], 2) == 1.81 and round(five["bpvf_geometry"], 2) == 1.75
+    every_150 = dynmesh.evaluate(positions, faces, bits=12, keyframe_interval=150)
+    assert round(every_150["bpvf"], 2) == 1.83 and round(every_150["bpvf_geometry"], 2) == 1.76
+    assert round(five["kg"], 3) == 0.406
     assert five["predictor_counts"]["multi-parallelogram"] == 3
     # rdo=False rounds every residual to the nearest index (within step/2): the
     # `--no-rdo` figures (the default residual coding, rounding to the nearest index)

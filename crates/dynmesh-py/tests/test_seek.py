@@ -152,16 +152,18 @@ def test_keyframes_cost_bytes():
 
 def test_keyframe_interval_in_seconds_uses_the_frame_rate():
     positions, faces = moving_grid()
-    # 30 fps without a frame rate: 0.2 s is 6 frames
+    # 30 fps without a frame rate: 0.2 s is at most 6 frames (the 23 in 6, 6, 6 and 5)
     r = dynmesh.evaluate(positions, faces, keyframe_interval="0.2s")
     assert (r["keyframe_interval"], r["key_frames"]) == (6, 4)
+    # at 50 fps at most 10, spread evenly: 8, 8 and 7
     r = dynmesh.evaluate(positions, faces, keyframe_interval="0.2s", frame_rate=50.0)
-    assert (r["keyframe_interval"], r["key_frames"]) == (10, 3)
+    assert (r["keyframe_interval"], r["key_frames"]) == (8, 3)
     # the default (a number of seconds) at 2 fps and at 30 fps
     assert dynmesh.DEFAULT_KEYFRAME_INTERVAL.endswith("s") and dynmesh.DEFAULT_FRAME_RATE == 30.0
     r = dynmesh.evaluate(positions, faces, frame_rate=2)
-    k = default_interval(2)
-    assert (r["keyframe_interval"], r["key_frames"]) == (k, -(-23 // k))
+    # (at most 10 frames at 2 fps: the 23 frames in segments of 8, 8 and 7)
+    k = default_interval(2, frames=23)
+    assert (r["keyframe_interval"], r["key_frames"]) == (k, -(-23 // k)) == (8, 3)
     assert r["key_frames"] > 1
     assert dynmesh.Decoder(dynmesh.encode(positions, faces)).keyframe_interval == default_interval()
     one_second = dynmesh.encode(positions, faces, keyframe_interval="1s", frame_rate=24)
@@ -200,7 +202,7 @@ def test_frame_rate_round_trip():
     )
 
 
-def test_fast_profile_round_trip_within_half_a_step():
+def test_fast_profile_round_trip_within_a_step():
     positions, faces = moving_grid()
     data = dynmesh.encode(positions, faces, bits=10, profile="fast")
     # format 1.1 (the grid coding)
@@ -208,9 +210,15 @@ def test_fast_profile_round_trip_within_half_a_step():
     back, back_faces = dynmesh.decode(data)
     step = dynmesh.Decoder(data).step
     rounding = np.abs(positions).max() * np.finfo(np.float32).eps * 2
-    assert np.abs(back - positions).max() <= step / 2 + rounding
+    # rate-distortion optimised (the default): within one step
+    assert np.abs(back - positions).max() <= step + rounding
     r = dynmesh.evaluate(positions, faces, bits=10, profile="fast")
-    assert r["bytes"] == len(data) and r["error_bound"] == step / 2
+    assert r["bytes"] == len(data) and r["error_bound"] == step
+    # rdo=False: the nearest residuals, within half a step
+    nearest = dynmesh.encode(positions, faces, bits=10, profile="fast", rdo=False)
+    assert np.abs(dynmesh.decode(nearest)[0] - positions).max() <= step / 2 + rounding
+    off = dynmesh.evaluate(positions, faces, bits=10, profile="fast", rdo=False)
+    assert off["bytes"] == len(nearest) and off["error_bound"] == step / 2
     # seeking gives the frames of front-to-back decoding
     d = dynmesh.Decoder(data)
     np.testing.assert_array_equal(d[len(back) - 1], back[-1])

@@ -1635,7 +1635,10 @@ fn golden_key_frames_open_groups_and_the_index_is_where_asked() {
             };
             let bytes = &g.bytes;
             let h = g.decoder().header().clone();
-            let k = case.options.keyframe_interval.frames(case.seq.frame_rate());
+            let k = case
+                .options
+                .keyframe_interval
+                .for_sequence(case.seq.frame_rate(), case.seq.frame_count());
             assert_eq!(h.keyframe_interval, k, "{}", g.path);
             // the index where asked for and there is more than one segment
             let indexed = case.options.index && h.segment_count() > 1;

@@ -251,11 +251,30 @@ fn the_default_interval_is_in_seconds_at_the_sequences_frame_rate() {
     let KeyframeInterval::Seconds(s) = dynmesh::encoder::DEFAULT_KEYFRAME_INTERVAL else {
         panic!("the default interval is not in seconds")
     };
-    // 30 fps where the sequence has no frame rate
-    assert_eq!(at(None), (s * 30.0).round() as u32);
-    assert_eq!(at(Some(24.0)), (s * 24.0).round() as u32);
-    assert_eq!(at(Some(50.0)), (s * 50.0).round() as u32);
+    // at most 5 s (30 fps where the sequence has no frame rate), spread evenly: the 200
+    // frames in two segments of 100 at 30 and 24 fps (at most 150 and 120), one at 50
+    assert_eq!(s, 5.0);
+    assert_eq!(at(None), 100);
+    assert_eq!(at(Some(24.0)), 100);
+    assert_eq!(at(Some(50.0)), 250);
     assert_eq!(dynmesh::encoder::DEFAULT_FRAME_RATE, 30.0);
+    let five = KeyframeInterval::Seconds(5.0);
+    for (frames, k) in [
+        (400, 134),
+        (204, 102),
+        (201, 101),
+        (300, 150),
+        (301, 101),
+        (151, 76),
+        (150, 150),
+        (48, 150),
+    ] {
+        assert_eq!(five.for_sequence(None, frames), k, "{frames} frames");
+    }
+    // frames and none are taken as they are
+    assert_eq!(KeyframeInterval::Frames(150).for_sequence(None, 400), 150);
+    assert_eq!(KeyframeInterval::Frames(0).for_sequence(None, 400), 0);
+    assert_eq!(KeyframeInterval::None.for_sequence(None, 400), 0);
     assert_eq!(KeyframeInterval::Seconds(0.5).frames(Some(25.0)), 13);
     assert_eq!(KeyframeInterval::Seconds(0.001).frames(Some(25.0)), 1);
     assert_eq!(

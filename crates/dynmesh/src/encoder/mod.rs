@@ -55,14 +55,35 @@ pub enum KeyframeInterval {
     None,
     /// Every this many frames (0 means [`KeyframeInterval::None`]).
     Frames(u32),
-    /// Every this many seconds at the sequence's frame rate
+    /// At most this many seconds apart at the sequence's frame rate
     /// ([`Sequence::frame_rate`], 30 fps where it has none), rounded to whole frames
-    /// (at least 1).
+    /// (at least 1), and spread evenly over the sequence: the fewest segments of at
+    /// most that length, all of the same length but the last, up to one frame a
+    /// segment shorter ([`KeyframeInterval::for_sequence`]). Segments of equal length
+    /// keep every thread of a decoder busy until the end.
     Seconds(f64),
 }
 
 impl KeyframeInterval {
-    /// The interval in frames for a sequence played at `fps` (0: frame 0 only).
+    /// The interval the encoder uses for a sequence of `frame_count` frames played at
+    /// `fps` (0: frame 0 only): [`KeyframeInterval::frames`], except that `Seconds`
+    /// spreads the key frames evenly: with `m` that many frames, `ceil(F / n)` for the
+    /// `n = ceil(F / m)` segments of at most `m` frames that `F` frames need (400 frames
+    /// at 5 s and 30 fps: 134, 134 and 132 frames instead of 150, 150 and 100).
+    pub fn for_sequence(self, fps: Option<f32>, frame_count: usize) -> u32 {
+        let most = self.frames(fps);
+        let f = frame_count as u64;
+        match self {
+            KeyframeInterval::Seconds(_) if most > 0 && f > u64::from(most) => {
+                // at most `most`, as ceil(F / ceil(F / m)) <= m
+                f.div_ceil(f.div_ceil(u64::from(most))) as u32
+            }
+            _ => most,
+        }
+    }
+
+    /// The longest interval in frames for a sequence played at `fps` (0: frame 0
+    /// only): `Seconds` rounded to whole frames, at least 1.
     pub fn frames(self, fps: Option<f32>) -> u32 {
         match self {
             KeyframeInterval::None => 0,
@@ -159,7 +180,8 @@ impl std::str::FromStr for Profile {
 /// The frame rate key-frame intervals in seconds assume for a sequence without one.
 pub const DEFAULT_FRAME_RATE: f32 = 30.0;
 
-/// The default key-frame interval: every 5 seconds. A seek then decodes at most 149
+/// The default key-frame interval: at most 5 seconds, spread evenly over the clip
+/// ([`KeyframeInterval::Seconds`]). A seek then decodes at most 149
 /// frames after a key frame (about 50 ms for the chicken's 3,030 vertices here), for at most
 /// 5.8% more bytes on the shared sequences (median 0: most clips are shorter);
 /// every 2 seconds costs the chicken 13.8% (`docs/results/keyframes.md`).
@@ -170,7 +192,7 @@ pub const DEFAULT_KEYFRAME_INTERVAL: KeyframeInterval = KeyframeInterval::Second
 /// chosen per frame, long-term references where the input repeats, the rANS residual
 /// coding with temporal and neighbour shifts, the input's vertex and face order,
 /// multi-parallelogram for key frames, rate-distortion optimised quantisation (every
-/// coordinate within one step) and a key frame every 5 seconds.
+/// coordinate within one step) and key frames at most 5 seconds apart.
 /// [`EncodeOptions::paper`] is the paper's own setup.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EncodeOptions {
@@ -429,7 +451,9 @@ fn encode_stages(
     };
     let seq = conn.reordered.as_ref().unwrap_or(seq);
     // the segments
-    let interval = options.keyframe_interval.frames(seq.frame_rate());
+    let interval = options
+        .keyframe_interval
+        .for_sequence(seq.frame_rate(), seq.frame_count());
     let segments = segments(seq.frame_count(), interval);
     stats.keyframe_interval = interval;
     stats.key_frames = segments.len();
