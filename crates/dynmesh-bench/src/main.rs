@@ -173,10 +173,17 @@ fn run() -> Result<(), String> {
 /// bit for bit.
 fn threads_section(args: &Args) -> Result<(), String> {
     println!();
-    println!("## threads: the default and fast profiles (key frames every 5 s), medians of {} runs, 1 and 2 threads interleaved", args.reps);
+    println!("## threads: the default and fast profiles (key frames at most 5 s apart, spread evenly), medians of {} runs, 1 and 2 threads interleaved", args.reps);
     println!();
-    println!("| sequence | profile | V | F | segments | decode 1 | decode 2 | ratio | encode 1 | encode 2 | ratio |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "M vertex-frames/s, wall clock. decode: `decode_into` one reused buffer (as the one-thread \
+         decode table and the peers decode); capacity: two one-thread such decodes at once \
+         against one alone (what the machine gives two threads at that time: 2 on two idle \
+         cores); of capacity: the 2-thread ratio over it; `decode()`: a new `Sequence` each \
+         time (its fresh pages first written by the decoding threads).\n"
+    );
+    println!("| sequence | profile | V | F | segments | decode 1 | decode 2 | ratio | capacity | of capacity | `decode()` 1 | `decode()` 2 | ratio | encode 1 | encode 2 | ratio |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let sequences = [
         "chicken_crossing",
         "cow_elastic_cowheavy",
@@ -209,10 +216,34 @@ fn threads_section(args: &Args) -> Result<(), String> {
         if a != b {
             return Err(format!("{name}: two decoder threads decoded other frames"));
         }
-        let (mut d, mut e) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
+        let (mut d, mut w, mut e) = (
+            [Vec::new(), Vec::new()],
+            [Vec::new(), Vec::new()],
+            [Vec::new(), Vec::new()],
+        );
+        let mut pair = Vec::new();
+        // the reused buffers: one per thread count, and one per decode of the pair
+        let mut out: [Vec<f32>; 2] = Default::default();
+        let mut outs: [Vec<f32>; 2] = Default::default();
+        for o in out.iter_mut().chain(outs.iter_mut()) {
+            dynmesh::decode_into(&bytes, &dec(1), o).map_err(|e| e.to_string())?;
+        }
         for _ in 0..args.reps {
             for (t, threads) in [1, 2].into_iter().enumerate() {
                 d[t].push(median_secs(1, || {
+                    black_box(dynmesh::decode_into(&bytes, &dec(threads), &mut out[t]).ok());
+                }));
+            }
+            // two independent one-thread decodes at once
+            pair.push(median_secs(1, || {
+                std::thread::scope(|s| {
+                    for o in outs.iter_mut() {
+                        s.spawn(|| black_box(dynmesh::decode_into(&bytes, &dec(1), o).ok()));
+                    }
+                });
+            }));
+            for (t, threads) in [1, 2].into_iter().enumerate() {
+                w[t].push(median_secs(1, || {
                     black_box(dynmesh::decode(&bytes, &dec(threads)).ok());
                 }));
             }
@@ -229,15 +260,31 @@ fn threads_section(args: &Args) -> Result<(), String> {
             v[v.len() / 2]
         };
         let [d1, d2] = d.map(med);
+        let [w1, w2] = w.map(med);
         let [e1, e2] = e.map(med);
+        let capacity = 2.0 * d1 / med(pair);
+        // the segments' lengths
+        let (f, k) = (seq.frame_count(), stats.keyframe_interval as usize);
+        let lengths: Vec<String> = match k {
+            0 => vec![f.to_string()],
+            k => (0..f)
+                .step_by(k)
+                .map(|s| (f - s).min(k).to_string())
+                .collect(),
+        };
         println!(
-            "| {name} | {profile} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| {name} | {profile} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
             seq.vertex_count(),
-            seq.frame_count(),
-            stats.key_frames,
+            f,
+            lengths.join(" + "),
             mvf(vf, d1),
             mvf(vf, d2),
             d1 / d2,
+            capacity,
+            d1 / d2 / capacity,
+            mvf(vf, w1),
+            mvf(vf, w2),
+            w1 / w2,
             mvf(vf, e1),
             mvf(vf, e2),
             e1 / e2

@@ -72,8 +72,8 @@ pub mod internals {
 }
 
 pub use decoder::{
-    decode, decode_with_connectivity, inspect, ChunkInfo, DecodeOptions, Decoder, Poll,
-    StreamDecoder,
+    decode, decode_into, decode_with_connectivity, inspect, ChunkInfo, DecodeOptions, Decoder,
+    Poll, StreamDecoder,
 };
 pub use encoder::{
     encode, reorder_vertices, ConnectivityCoding, EncodeOptions, EncodeStats, Encoder, FrameCoding,

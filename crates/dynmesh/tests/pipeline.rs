@@ -105,3 +105,37 @@ fn pipelined_decoding_fails_like_sequential() {
         }
     }
 }
+
+#[test]
+fn decoding_into_a_buffer_gives_the_frames_of_decode() {
+    // one buffer for every stream, on one and two threads, whatever it held before
+    // (shorter, longer, the same length with other values)
+    let mut out = vec![f32::NAN; 7];
+    for (what, bytes) in streams() {
+        let want = decode(&bytes, &DecodeOptions::default()).unwrap();
+        for threads in [1, 2] {
+            let options = DecodeOptions {
+                threads,
+                ..DecodeOptions::default()
+            };
+            out.iter_mut().for_each(|x| *x = f32::NAN);
+            let header = dynmesh::decode_into(&bytes, &options, &mut out).unwrap();
+            let bits = |p: &[f32]| p.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+            assert_eq!(
+                bits(&out),
+                bits(want.positions()),
+                "{what}, {threads} threads"
+            );
+            assert_eq!(header.frame_count as usize, want.frame_count(), "{what}");
+            assert_eq!(header.vertex_count as usize, want.vertex_count(), "{what}");
+        }
+    }
+    // and a damaged stream is the error decode gives
+    let (_, bytes) = streams().swap_remove(0);
+    let cut = &bytes[..bytes.len() - 3];
+    let err = dynmesh::decode_into(cut, &DecodeOptions::default(), &mut out).unwrap_err();
+    assert_eq!(
+        format!("{err:?}"),
+        format!("{:?}", decode(cut, &DecodeOptions::default()).unwrap_err())
+    );
+}

@@ -1054,11 +1054,33 @@ pub fn decode_with_connectivity(
     )
 }
 
-fn decode_stream(
-    mut dec: Decoder<'_>,
+/// [`decode`] into `out` instead of a new [`Sequence`]: every frame, one after the
+/// other (`vertex_count * 3` floats each, `x y z` per vertex), on the threads of
+/// `options`, with the same checks and the same floats; returns the header (the faces
+/// are [`Decoder::connectivity`]'s). `out` is resized to the frames' length only when
+/// it differs, so decoding clip after clip into one buffer allocates nothing and
+/// touches no fresh memory (on several threads that is most of what a new output
+/// costs: the first write to each of its pages). On an error `out` holds what was
+/// decoded so far.
+pub fn decode_into(
     bytes: &[u8],
     options: &DecodeOptions,
-) -> Result<Sequence, DecodeError> {
+    out: &mut Vec<f32>,
+) -> Result<Header, DecodeError> {
+    let mut dec = Decoder::new(bytes, options)?;
+    let total = decode_frames(&mut dec, bytes, options, out)?;
+    debug_assert_eq!(total, out.len());
+    Ok(dec.header().clone())
+}
+
+/// Checks the output's size, sizes `positions` for it (only when its length differs)
+/// and decodes every frame into it, on `options`' threads; returns the length.
+fn decode_frames(
+    dec: &mut Decoder<'_>,
+    bytes: &[u8],
+    options: &DecodeOptions,
+    positions: &mut Vec<f32>,
+) -> Result<usize, DecodeError> {
     let h = dec.header().clone();
     let total = u64::from(h.vertex_count) * u64::from(h.frame_count) * 12;
     check_limit("decoded bytes", total, options.limits.max_output_bytes)?;
@@ -1085,7 +1107,11 @@ fn decode_stream(
         });
     }
     let n = dec.frame_len();
-    let mut positions = vec![0.0f32; n * h.frame_count as usize];
+    let len = n * h.frame_count as usize;
+    if positions.len() != len {
+        positions.clear();
+        positions.resize(len, 0.0);
+    }
     let threads = match options.threads {
         0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
         t => t,
@@ -1099,16 +1125,25 @@ fn decode_stream(
     // pipelined); on any error or disagreement of the segments the sequential decode
     // below gives the answer (the same frames, and the error front-to-back decoding
     // meets)
-    let parallel = threads >= 2
-        && worth
-        && segments >= 2
-        && decode_segments(&dec, &mut positions, threads).is_ok();
+    let parallel =
+        threads >= 2 && worth && segments >= 2 && decode_segments(dec, positions, threads).is_ok();
     if parallel {
     } else if threads >= 2 && worth && pipelines {
-        decode_pipelined(&mut dec, &mut positions)?;
+        decode_pipelined(dec, positions)?;
     } else {
-        sequential(&mut dec, &mut positions)?;
+        sequential(dec, positions)?;
     }
+    Ok(len)
+}
+
+fn decode_stream(
+    mut dec: Decoder<'_>,
+    bytes: &[u8],
+    options: &DecodeOptions,
+) -> Result<Sequence, DecodeError> {
+    let h = dec.header().clone();
+    let mut positions = Vec::new();
+    decode_frames(&mut dec, bytes, options, &mut positions)?;
     let connectivity = dec.connectivity().clone();
     Sequence::with_finite_positions(h.vertex_count as usize, connectivity, positions)
         .map(|s| s.with_timing(h.timing).with_frame_rate(h.frame_rate))
