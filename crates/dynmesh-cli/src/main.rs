@@ -180,8 +180,10 @@ pub struct ToolArgs {
     /// (the paper's) or average.
     #[arg(long)]
     pub spatial: Option<String>,
-    /// How much of the input's order the stream restores: full (the default: vertex
-    /// order, face order and each face's first corner), vertices (the vertex order
+    /// How much of the input's order the stream restores: full (the default for frame
+    /// files and single meshes in the default and paper profiles: vertex order, face
+    /// order and each face's first corner), vertices (the default for point caches,
+    /// glTF and the fast profile: the vertex order
     /// only: the faces come in the codec's order; enough for a point cache applied to
     /// your own mesh) or none (the codec's own order: the decoded vertices are
     /// renumbered; not for data that relies on vertex indices).

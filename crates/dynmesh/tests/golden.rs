@@ -599,11 +599,13 @@ fn cases_1_0() -> Vec<Case> {
 fn cases_1_1() -> Vec<Case> {
     use GridUse::*;
     let d = EncodeOptions::default;
-    // the grid files were made before the grid coding's encoder had its rate-distortion
-    // choice: the fast profile with the nearest residuals, which `rdo: false` still
-    // gives; fast_rdo_drift.dmc is the fast profile as it is now
+    // the grid files were made before the fast profile had its rate-distortion choice
+    // and kept the vertex order only: the nearest residuals (`rdo: false`) and the
+    // whole order (`Order::Full`); fast_rdo_drift.dmc has the choice, and
+    // fast_vertices_drift.dmc is the fast profile as it is now
     let fast = || EncodeOptions {
         rdo: false,
+        order: dynmesh::Order::Full,
         ..EncodeOptions::fast()
     };
     let external = |o: EncodeOptions| EncodeOptions {
@@ -632,7 +634,8 @@ fn cases_1_1() -> Vec<Case> {
         grid_case("fast_bits_16_bending.dmc", "default_bending.dmc's input, the fast profile at 16 bits", bending_input(), EncodeOptions { quantisation: Quantisation::Bits(16), ..fast() }, &[Derived]),
         grid_case("fast_wide_range.dmc", "7x6 grid 958 wide at step 2^-16 (93% of the grid coding's 2^26 steps), jumping 50 a frame with jitter of up to 4 (residuals of up to 2^18 steps: raw bits), the fast profile", wide_range_input(), EncodeOptions { quantisation: Quantisation::Step(WIDE_STEP), ..fast() }, &[Temporal, Derived]),
         grid_case("fast_external_drift.dmc", "default_drift.dmc's input, the fast profile with external connectivity", drift_input(), external(fast()), &[SecondOrder]),
-        grid_case("fast_rdo_drift.dmc", "default_drift.dmc's input, the fast profile with its rate-distortion choice (EncodeOptions::fast() since the encoder has it: residuals within one step)", drift_input(), EncodeOptions::fast(), &[SecondOrder, Derived]),
+        grid_case("fast_rdo_drift.dmc", "default_drift.dmc's input, the fast profile with its rate-distortion choice (EncodeOptions::fast() since the encoder has it: residuals within one step)", drift_input(), EncodeOptions { order: dynmesh::Order::Full, ..EncodeOptions::fast() }, &[SecondOrder, Derived]),
+        grid_case("fast_vertices_drift.dmc", "default_drift.dmc's input, EncodeOptions::fast() with the vertex order only (its default since session 19: the faces in the coder's order) and the rate-distortion choice", drift_input(), EncodeOptions::fast(), &[SecondOrder, Derived]),
     ]
 }
 

@@ -281,11 +281,17 @@ impl EncodeOptions {
     }
 
     /// The fast profile: the grid coding ([`FrameCoding::Grid`]) at the default's 12
-    /// bits, key frames and index; frames may predict from up to 32 frames back (fewer
-    /// where keeping them would cost a decoder more than 64 MiB).
+    /// bits, rate-distortion optimisation, key frames and index; frames may predict from
+    /// up to 32 frames back (fewer where keeping them would cost a decoder more than 64
+    /// MiB). It keeps the vertex order only ([`Order::Vertices`]): what a player needs
+    /// (the vertices stay aligned with their attributes; the faces come in the coder's
+    /// order, as a renderer takes them and as gltfpack writes them), in a smaller
+    /// stream that decodes faster (on the 48-frame horse 7% smaller and 6–10% faster
+    /// than with [`Order::Full`], which restores the face order too).
     pub fn fast() -> Self {
         EncodeOptions {
             frame_coding: FrameCoding::Grid,
+            order: Order::Vertices,
             ..EncodeOptions::default()
         }
     }
