@@ -832,6 +832,7 @@ impl Rate {
 /// minus the prediction (every coordinate within half a step) or, with `rate`, the
 /// rate-distortion choice of [`Rate::choose`] (within one step); `recon` gets the
 /// positions the decoder reconstructs. Returns the zigzag residuals' token counts.
+#[inline(always)]
 fn code_closed_loop(
     s: &Stencil,
     x: &[[f64; 3]],
