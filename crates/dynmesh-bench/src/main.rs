@@ -179,11 +179,15 @@ fn threads_section(args: &Args) -> Result<(), String> {
         "M vertex-frames/s, wall clock. decode: `decode_into` one reused buffer (as the one-thread \
          decode table and the peers decode); capacity: two one-thread such decodes at once \
          against one alone (what the machine gives two threads at that time: 2 on two idle \
-         cores); of capacity: the 2-thread ratio over it; `decode()`: a new `Sequence` each \
-         time (its fresh pages first written by the decoding threads).\n"
+         cores); of capacity: the 2-thread ratio over it; busy: the process's CPU time in the \
+         2-thread decode over twice its wall clock (1: neither thread ever waits for the \
+         other; the scheduling's share of the ratio, steadier than the ratio on a shared \
+         host); work: that CPU time over the 1-thread decode's (above 1: what the second \
+         thread costs in work, contention for the core included); `decode()`: a new \
+         `Sequence` each time (its fresh pages first written by the decoding threads).\n"
     );
-    println!("| sequence | profile | V | F | segments | decode 1 | decode 2 | ratio | capacity | of capacity | `decode()` 1 | `decode()` 2 | ratio | encode 1 | encode 2 | ratio |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| sequence | profile | V | F | segments | decode 1 | decode 2 | ratio | capacity | of capacity | busy | work | `decode()` 1 | `decode()` 2 | ratio | encode 1 | encode 2 | ratio |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let sequences = [
         "chicken_crossing",
         "cow_elastic_cowheavy",
@@ -228,11 +232,15 @@ fn threads_section(args: &Args) -> Result<(), String> {
         for o in out.iter_mut().chain(outs.iter_mut()) {
             dynmesh::decode_into(&bytes, &dec(1), o).map_err(|e| e.to_string())?;
         }
+        // the process's CPU time of each decode, for the busy and work columns
+        let mut cpu: [Vec<f64>; 2] = Default::default();
         for _ in 0..args.reps {
             for (t, threads) in [1, 2].into_iter().enumerate() {
+                let c = process_cpu_secs();
                 d[t].push(median_secs(1, || {
                     black_box(dynmesh::decode_into(&bytes, &dec(threads), &mut out[t]).ok());
                 }));
+                cpu[t].push(process_cpu_secs() - c);
             }
             // two independent one-thread decodes at once
             pair.push(median_secs(1, || {
@@ -259,6 +267,14 @@ fn threads_section(args: &Args) -> Result<(), String> {
             v.sort_by(f64::total_cmp);
             v[v.len() / 2]
         };
+        // busy: the two threads' CPU time over twice the wall clock (1: neither ever
+        // waits); work: the CPU time of two threads over one's
+        let busy = med(d[1]
+            .iter()
+            .zip(&cpu[1])
+            .map(|(w, c)| c / (2.0 * w))
+            .collect());
+        let work = med(cpu[1].iter().zip(&cpu[0]).map(|(b, a)| b / a).collect());
         let [d1, d2] = d.map(med);
         let [w1, w2] = w.map(med);
         let [e1, e2] = e.map(med);
@@ -273,7 +289,7 @@ fn threads_section(args: &Args) -> Result<(), String> {
                 .collect(),
         };
         println!(
-            "| {name} | {profile} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| {name} | {profile} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
             seq.vertex_count(),
             f,
             lengths.join(" + "),
@@ -282,6 +298,8 @@ fn threads_section(args: &Args) -> Result<(), String> {
             d1 / d2,
             capacity,
             d1 / d2 / capacity,
+            busy,
+            work,
             mvf(vf, w1),
             mvf(vf, w2),
             w1 / w2,
@@ -308,6 +326,22 @@ pub fn median_secs(reps: usize, mut f: impl FnMut()) -> f64 {
         .collect();
     t.sort_by(f64::total_cmp);
     t[t.len() / 2]
+}
+
+/// The CPU time of the whole process so far, every thread's (Unix only; 0 elsewhere).
+fn process_cpu_secs() -> f64 {
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid timespec to write; the clock id is a constant.
+        unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+        ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+    }
+    #[cfg(not(unix))]
+    0.0
 }
 
 /// Seconds of one call of `f`: on the calling thread's CPU clock when `cpu` (time the

@@ -19,8 +19,9 @@ enum Outcome {
     Error(String),
 }
 
-fn both(bytes: &[u8]) -> (Outcome, Outcome) {
-    let run = |threads| match decode(
+/// What `decode` on `threads` gives.
+fn run(bytes: &[u8], threads: usize) -> Outcome {
+    match decode(
         bytes,
         &DecodeOptions {
             threads,
@@ -32,8 +33,11 @@ fn both(bytes: &[u8]) -> (Outcome, Outcome) {
             s.positions().iter().map(|x| x.to_bits()).collect(),
         ),
         Err(e) => Outcome::Error(format!("{e:?}")),
-    };
-    (run(1), run(2))
+    }
+}
+
+fn both(bytes: &[u8]) -> (Outcome, Outcome) {
+    (run(bytes, 1), run(bytes, 2))
 }
 
 fn streams() -> Vec<(String, Vec<u8>)> {
@@ -102,6 +106,46 @@ fn pipelined_decoding_fails_like_sequential() {
         for (k, b) in cases.iter().enumerate() {
             let (one, two) = both(b);
             assert_eq!(one, two, "{what}, case {k}");
+        }
+    }
+}
+
+/// Streams of three segments with a seek index, on two and three threads: a grid
+/// stream starts its segments' entropy stage before the connectivity is decoded, and a
+/// predictive one pipelines its third segment on two workers first. Damage to the
+/// connectivity, to any segment or to the index fails as on one thread.
+#[test]
+fn segments_on_threads_fail_like_sequential() {
+    let mut rng = Rng::new(17);
+    let mesh = grid(12, 9, 0.05, &mut Rng::new(4));
+    let seq = animate(&mesh, Motion::Wobble, 9, 2);
+    for profile in [EncodeOptions::fast(), EncodeOptions::default()] {
+        let opts = EncodeOptions {
+            keyframe_interval: KeyframeInterval::Frames(3),
+            ..profile
+        };
+        let bytes = dynmesh::encode(&seq, &opts).unwrap();
+        let (_, chunks) = dynmesh::inspect(&bytes).unwrap();
+        assert!(chunks.iter().any(|c| c.kind == "SIDX"));
+        assert!(matches!(run(&bytes, 2), Outcome::Frames(..)));
+        assert_eq!(run(&bytes, 1), run(&bytes, 2));
+        // bit flips in every chunk, the connectivity's above all
+        for c in &chunks {
+            let flips = if c.kind == "CONN" { 24 } else { 4 };
+            for _ in 0..flips {
+                let mut b = bytes.clone();
+                let i = c.offset + (rng.range(0.0, 1.0) * c.bytes as f64) as usize % c.bytes;
+                b[i] ^= 1 << (i % 8);
+                let one = run(&b, 1);
+                for threads in [2, 3] {
+                    assert_eq!(
+                        one,
+                        run(&b, threads),
+                        "{} at byte {i}, {threads} threads",
+                        c.kind
+                    );
+                }
+            }
         }
     }
 }

@@ -45,8 +45,11 @@ pub(super) struct FrameDecoder {
 /// What a grid stream's frames need (spec `spec/grid.md`).
 #[derive(Clone, Debug)]
 pub(super) struct GridDecoder {
-    /// Shared by the copies that decode segments on other threads.
-    pub(super) stencil: Arc<Stencil>,
+    /// Shared by the copies that decode segments on other threads; `None` in a parser
+    /// that starts a segment's entropy stage while another thread still decodes the
+    /// connectivity (`parallel::decode_with_early_start`): the entropy stage needs only
+    /// the vertex count.
+    pub(super) stencil: Option<Arc<Stencil>>,
     pub(super) segment: SegmentState,
 }
 
@@ -75,6 +78,40 @@ pub(super) fn fresh_state(header: &Header, predictive: bool) -> FrameState {
 }
 
 impl FrameDecoder {
+    /// The frames' state after `CONN`: `grid` is `Some` for a grid stream (with its
+    /// stencil, or `None` for the entropy stage alone), `traversal` for a predictive one.
+    pub(super) fn new(
+        header: Header,
+        connectivity: Connectivity,
+        traversal: Option<Arc<Traversal>>,
+        grid: Option<Option<Arc<Stencil>>>,
+    ) -> Self {
+        let residual = ResidualState::new(
+            header.residual_coding,
+            traversal.as_ref().map_or(0, |t| t.order().len()),
+        );
+        FrameDecoder {
+            state: fresh_state(&header, traversal.is_some()),
+            grid: grid.map(|stencil| GridDecoder {
+                segment: SegmentState::new(usize::from(header.reference_window)),
+                stencil,
+            }),
+            header,
+            connectivity,
+            traversal,
+            residual,
+            residuals: Vec::new(),
+            frames_decoded: 0,
+            segment_start: 0,
+            last_predictor: None,
+            last_reference: None,
+            defer_reconstruction: false,
+            pending: None,
+            pending_grid: None,
+            grid_buffers: Vec::new(),
+        }
+    }
+
     pub(super) fn frame_len(&self) -> usize {
         self.header.vertex_count as usize * 3
     }
@@ -125,7 +162,7 @@ impl FrameDecoder {
             let key = self.frames_decoded == self.segment_start;
             let buffer = self.grid_buffers.pop().unwrap_or_default();
             let frame = crate::grid::decode_entropy(
-                g.stencil.len(),
+                self.header.vertex_count as usize,
                 &mut g.segment,
                 fram.bytes,
                 fram.offset,
@@ -134,14 +171,13 @@ impl FrameDecoder {
             self.pending_grid = Some((key, frame));
             return Ok(());
         }
-        let back = crate::grid::decode_frame(
-            &g.stencil,
-            &mut g.segment,
-            fram.bytes,
-            fram.offset,
-            grid,
-            out,
-        )?;
+        let Some(stencil) = &g.stencil else {
+            return Err(DecodeError::Usage(
+                "a grid frame before its connectivity".into(),
+            ));
+        };
+        let back =
+            crate::grid::decode_frame(stencil, &mut g.segment, fram.bytes, fram.offset, grid, out)?;
         self.last_reference = Some(back.max(1));
         Ok(())
     }

@@ -22,13 +22,12 @@ use crate::format::chunk::{self, read_chunk, Chunk};
 use crate::format::frame_group::{self, GroupCursor};
 use crate::format::header::{Coding, ConnectivityCoding, Header, ResidualCoding};
 use crate::format::{index, FORMAT_VERSION, SIGNATURE};
-use crate::grid::{SegmentState, Stencil};
+use crate::grid::Stencil;
 use crate::limits::Limits;
 use crate::predict::Predictor;
-use crate::residual::ResidualState;
 use crate::sequence::{Connectivity, Sequence};
 use crate::traversal::Traversal;
-use frames::{fresh_state, FrameDecoder, FramePayload, GridDecoder};
+use frames::{FrameDecoder, FramePayload};
 use parallel::{decode_pipelined, decode_segments, sequential, PIPELINE_MIN_VERTEX_FRAMES};
 use std::sync::Arc;
 
@@ -456,30 +455,12 @@ impl Parser {
                         (None, Some(Arc::new(Stencil::new(&t))))
                     }
                 };
-                let residual = ResidualState::new(
-                    header.residual_coding,
-                    traversal.as_ref().map_or(0, |t| t.order().len()),
-                );
-                self.frames = Some(FrameDecoder {
-                    state: fresh_state(&header, traversal.is_some()),
-                    grid: grid.map(|stencil| GridDecoder {
-                        segment: SegmentState::new(usize::from(header.reference_window)),
-                        stencil,
-                    }),
+                self.frames = Some(FrameDecoder::new(
                     header,
                     connectivity,
                     traversal,
-                    residual,
-                    residuals: Vec::new(),
-                    frames_decoded: 0,
-                    segment_start: 0,
-                    last_predictor: None,
-                    last_reference: None,
-                    defer_reconstruction: false,
-                    pending: None,
-                    pending_grid: None,
-                    grid_buffers: Vec::new(),
-                });
+                    grid.map(Some),
+                ));
                 self.stage = Stage::Frames;
                 self.frames_at = self.offset + c.payload.len() + chunk::OVERHEAD;
                 Ok(Event::Progress)
@@ -648,14 +629,43 @@ impl<'a> Decoder<'a> {
             Some(f) => f.header.clone(),
             None => return Err(DecodeError::Usage("no header".into())),
         };
-        Ok(Decoder {
+        Ok(Decoder::at(bytes, pos, parser, header))
+    }
+
+    /// A decoder of a grid stream's entropy stage alone, ready once `HEAD` is read: it
+    /// skips nothing but waits for nothing, since the entropy stage needs only the
+    /// vertex count, while another copy decodes the connectivity and builds the
+    /// stencil, which reconstruction needs ([`parallel::decode_with_early_start`]).
+    /// `None` for a stream of another coding.
+    fn open_entropy_only(
+        bytes: &'a [u8],
+        options: &DecodeOptions,
+    ) -> Result<Option<Self>, DecodeError> {
+        let mut parser = Parser::new(options, None);
+        let mut pos = 0;
+        while matches!(parser.stage, Stage::Preamble | Stage::Head) {
+            let (_, used) = parser.step(&bytes[pos..], true, None)?;
+            pos += used;
+        }
+        let Some(header) = parser.header.clone().filter(|h| h.coding == Coding::Grid) else {
+            return Ok(None);
+        };
+        let mut frames = FrameDecoder::new(header.clone(), Connectivity::new(), None, Some(None));
+        frames.defer_reconstruction = true;
+        parser.frames = Some(frames);
+        Ok(Some(Decoder::at(bytes, pos, parser, header)))
+    }
+
+    /// A decoder of `bytes` whose `parser` has read up to `pos`.
+    fn at(bytes: &'a [u8], pos: usize, parser: Parser, header: Header) -> Self {
+        Decoder {
             data: bytes,
             pos,
             parser,
             header,
             no_faces: Connectivity::new(),
             segments: std::sync::OnceLock::new(),
-        })
+        }
     }
 
     /// The stream's header.
@@ -1037,7 +1047,7 @@ impl StreamDecoder {
 /// Decodes a whole stream into a [`Sequence`]. The output size is checked against
 /// `options.limits.max_output_bytes`, and against what the bytes can hold, first.
 pub fn decode(bytes: &[u8], options: &DecodeOptions) -> Result<Sequence, DecodeError> {
-    decode_stream(Decoder::new(bytes, options)?, bytes, options)
+    decode_stream(bytes, options, None)
 }
 
 /// [`decode`] for a stream whose faces its container holds (external connectivity,
@@ -1047,11 +1057,7 @@ pub fn decode_with_connectivity(
     options: &DecodeOptions,
     faces: Connectivity,
 ) -> Result<Sequence, DecodeError> {
-    decode_stream(
-        Decoder::with_connectivity(bytes, options, faces)?,
-        bytes,
-        options,
-    )
+    decode_stream(bytes, options, Some(faces))
 }
 
 /// [`decode`] into `out` instead of a new [`Sequence`]: every frame, one after the
@@ -1067,21 +1073,76 @@ pub fn decode_into(
     options: &DecodeOptions,
     out: &mut Vec<f32>,
 ) -> Result<Header, DecodeError> {
-    let mut dec = Decoder::new(bytes, options)?;
-    let total = decode_frames(&mut dec, bytes, options, out)?;
-    debug_assert_eq!(total, out.len());
+    let dec = open_and_decode(bytes, options, None, out)?;
     Ok(dec.header().clone())
 }
 
-/// Checks the output's size, sizes `positions` for it (only when its length differs)
-/// and decodes every frame into it, on `options`' threads; returns the length.
-fn decode_frames(
-    dec: &mut Decoder<'_>,
-    bytes: &[u8],
+/// Opens `bytes` and decodes every frame into `positions` (sized by
+/// [`size_output`]) on `options`' threads; returns the decoder, after the stream's end.
+fn open_and_decode<'a>(
+    bytes: &'a [u8],
+    options: &DecodeOptions,
+    external: Option<Connectivity>,
+    positions: &mut Vec<f32>,
+) -> Result<Decoder<'a>, DecodeError> {
+    if let Some(dec) = early_start(bytes, options, &external, positions) {
+        return Ok(dec);
+    }
+    let mut dec = Decoder::open(bytes, options, external)?;
+    decode_frames(&mut dec, bytes, options, positions)?;
+    Ok(dec)
+}
+
+/// The threads `options` asks for (0: as many as the machine has).
+fn thread_count(options: &DecodeOptions) -> usize {
+    match options.threads {
+        0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
+        t => t,
+    }
+}
+
+/// Whether a second thread is used: always where asked for, and else only where it
+/// pays.
+fn second_thread_pays(options: &DecodeOptions, h: &Header) -> bool {
+    options.threads >= 2
+        || u64::from(h.vertex_count) * u64::from(h.frame_count) >= PIPELINE_MIN_VERTEX_FRAMES
+}
+
+/// [`parallel::decode_with_early_start`] where it applies: a grid stream of two segments
+/// or more with a seek index, on two threads or more where a second thread pays. `None`
+/// where it does not apply, and on any error: the caller then decodes the usual way,
+/// which gives the same frames, or the error front-to-back decoding meets.
+fn early_start<'a>(
+    bytes: &'a [u8],
+    options: &DecodeOptions,
+    external: &Option<Connectivity>,
+    positions: &mut Vec<f32>,
+) -> Option<Decoder<'a>> {
+    let threads = thread_count(options);
+    if threads < 2 {
+        return None;
+    }
+    let head = Decoder::open_entropy_only(bytes, options).ok()??;
+    let h = head.header();
+    if h.segment_count() < 2 || !second_thread_pays(options, h) {
+        return None;
+    }
+    size_output(h, head.remaining(), bytes.len(), options, positions).ok()?;
+    let (options, external) = (*options, external.clone());
+    let open: parallel::Opener<'a> = Box::new(move || Decoder::open(bytes, &options, external));
+    parallel::decode_with_early_start(head, open, positions, threads).ok()
+}
+
+/// Checks the output's size, against the limits and against what the `remaining`
+/// bytes of the stream (of `len`) can hold, and sizes `positions` for it (only when its
+/// length differs); returns the length.
+fn size_output(
+    h: &Header,
+    remaining: usize,
+    len: usize,
     options: &DecodeOptions,
     positions: &mut Vec<f32>,
 ) -> Result<usize, DecodeError> {
-    let h = dec.header().clone();
     let total = u64::from(h.vertex_count) * u64::from(h.frame_count) * 12;
     check_limit("decoded bytes", total, options.limits.max_output_bytes)?;
     // the frames must fit the bytes left, or the output is not allocated
@@ -1100,25 +1161,33 @@ fn decode_frames(
         .saturating_mul(h.frame_count.into())
         .saturating_add((chunk::OVERHEAD as u64 + 2).saturating_mul(h.segment_count().into()))
         .saturating_add(chunk::OVERHEAD as u64);
-    if needed > dec.remaining() as u64 {
+    if needed > remaining as u64 {
         return Err(DecodeError::Truncated {
             what: "the frames the header announces",
-            offset: bytes.len(),
+            offset: len,
         });
     }
-    let n = dec.frame_len();
+    let n = h.vertex_count as usize * 3;
     let len = n * h.frame_count as usize;
     if positions.len() != len {
         positions.clear();
         positions.resize(len, 0.0);
     }
-    let threads = match options.threads {
-        0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
-        t => t,
-    };
-    // automatic: only where a second thread pays; asked for: always
-    let worth = options.threads >= 2
-        || u64::from(h.vertex_count) * u64::from(h.frame_count) >= PIPELINE_MIN_VERTEX_FRAMES;
+    Ok(len)
+}
+
+/// Sizes `positions` ([`size_output`]) and decodes every frame into it, on `options`'
+/// threads; returns the length.
+fn decode_frames(
+    dec: &mut Decoder<'_>,
+    bytes: &[u8],
+    options: &DecodeOptions,
+    positions: &mut Vec<f32>,
+) -> Result<usize, DecodeError> {
+    let h = dec.header().clone();
+    let len = size_output(&h, dec.remaining(), bytes.len(), options, positions)?;
+    let threads = thread_count(options);
+    let worth = second_thread_pays(options, &h);
     let segments = h.segment_count() as usize;
     let pipelines = h.coding != Coding::Raw && h.frame_count >= 2;
     // segments in parallel (a thread with no segment left helping another, the two
@@ -1137,13 +1206,13 @@ fn decode_frames(
 }
 
 fn decode_stream(
-    mut dec: Decoder<'_>,
     bytes: &[u8],
     options: &DecodeOptions,
+    external: Option<Connectivity>,
 ) -> Result<Sequence, DecodeError> {
-    let h = dec.header().clone();
     let mut positions = Vec::new();
-    decode_frames(&mut dec, bytes, options, &mut positions)?;
+    let dec = open_and_decode(bytes, options, external, &mut positions)?;
+    let h = dec.header().clone();
     let connectivity = dec.connectivity().clone();
     Sequence::with_finite_positions(h.vertex_count as usize, connectivity, positions)
         .map(|s| s.with_timing(h.timing).with_frame_rate(h.frame_rate))

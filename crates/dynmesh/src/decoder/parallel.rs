@@ -6,7 +6,7 @@ use super::Decoder;
 use crate::error::DecodeError;
 use crate::frame::FrameState;
 use crate::grid::{GridResiduals, SegmentState, Stencil};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// Decodes every frame front to back into `positions`, and the end of the stream.
 pub(super) fn sequential(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result<(), DecodeError> {
@@ -37,14 +37,81 @@ pub(super) fn decode_segments(
     positions: &mut [f32],
     threads: usize,
 ) -> Result<(), DecodeError> {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    use std::sync::Mutex;
-    let h = dec.header();
-    let (n, k) = (dec.frame_len(), h.keyframe_interval as usize);
-    let segments = h.segment_count() as usize;
     let Some(offsets) = dec.segment_offsets() else {
         return Err(DecodeError::Usage("segments went missing".into()));
     };
+    let ready = OnceLock::new();
+    let _ = ready.set(Ok(dec.clone()));
+    run_segments(&ready, None, offsets, positions, threads)
+}
+
+/// How a grid stream's decoder with its connectivity and stencil is opened on one
+/// worker while the others start their segments ([`decode_with_early_start`]).
+pub(super) type Opener<'a> = Box<dyn FnOnce() -> Result<Decoder<'a>, DecodeError> + Send + 'a>;
+
+/// [`decode_segments`] for a grid stream with a seek index, started before the
+/// connectivity is decoded: worker 0 runs `open` (the connectivity, the traversal and
+/// the stencil: the setup every segment's reconstruction needs, 10-13% of one thread's
+/// time on the shared sequences) and then decodes segment 0, while each other worker
+/// takes a segment of its own at once and runs the frames' entropy stage alone, from
+/// `head` ([`Decoder::open_entropy_only`]: the entropy stage needs only the vertex
+/// count), until the stencil is there. It then reconstructs the frames it holds and goes
+/// on decoding both stages in one pass. The frames are the same bits as front to back;
+/// held frames take at most the memory of their output. Returns `open`'s decoder.
+pub(super) fn decode_with_early_start<'a>(
+    head: Decoder<'a>,
+    open: Opener<'a>,
+    positions: &mut [f32],
+    threads: usize,
+) -> Result<Decoder<'a>, DecodeError> {
+    let segments = head.header().segment_count() as usize;
+    let Some(offsets) = head.index().filter(|o| o.len() == segments) else {
+        return Err(DecodeError::Usage("no seek index".into()));
+    };
+    let ready = OnceLock::new();
+    run_segments(&ready, Some((&head, open)), &offsets, positions, threads)?;
+    match ready.into_inner() {
+        Some(dec) => dec,
+        None => Err(DecodeError::Usage(
+            "the connectivity was not decoded".into(),
+        )),
+    }
+}
+
+/// Sets the opened decoder, or an error if its worker stops without one, so that no
+/// worker waits for it forever.
+struct SetOnDrop<'r, 'a>(&'r OnceLock<Result<Decoder<'a>, DecodeError>>);
+
+impl Drop for SetOnDrop<'_, '_> {
+    fn drop(&mut self) {
+        let _ = self.0.set(Err(DecodeError::Usage(
+            "the connectivity was not decoded".into(),
+        )));
+    }
+}
+
+/// The workers of [`decode_segments`] and [`decode_with_early_start`]: `ready` holds the
+/// decoder every segment starts from, or (with `early`) is set by worker 0 once it has
+/// opened it.
+fn run_segments<'a>(
+    ready: &OnceLock<Result<Decoder<'a>, DecodeError>>,
+    early: Option<(&Decoder<'a>, Opener<'a>)>,
+    offsets: &[u64],
+    positions: &mut [f32],
+    threads: usize,
+) -> Result<(), DecodeError> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let (head, open) = match early {
+        Some((head, open)) => (Some(head), Some(open)),
+        None => (None, None),
+    };
+    let h = match (head, ready.get()) {
+        (Some(d), _) | (None, Some(Ok(d))) => d.header().clone(),
+        _ => return Err(DecodeError::Usage("no decoder".into())),
+    };
+    let (n, k) = (h.vertex_count as usize * 3, h.keyframe_interval as usize);
+    let segments = h.segment_count() as usize;
     if offsets.len() != segments || k == 0 {
         return Err(DecodeError::Usage("segments went missing".into()));
     }
@@ -53,33 +120,112 @@ pub(super) fn decode_segments(
         .chunks_mut(k * n)
         .map(|c| Mutex::new(Some(c)))
         .collect();
-    let next = AtomicUsize::new(0);
+    let take = |i: usize| {
+        slots[i]
+            .lock()
+            .map_err(|_| DecodeError::Usage("a segment's frames are lost".into()))?
+            .take()
+            .ok_or_else(|| DecodeError::Usage("a segment taken twice".into()))
+    };
+    // with an early start, segment 0 waits for worker 0
+    // Segments left over after the rounds of one segment per worker (the third of three
+    // on two threads) are decoded first, each by two workers pipelined: the entropy
+    // stage runs ahead (the frames it holds take at most their output's memory), and
+    // both workers go on to whole segments as their stage ends. At the end the workers
+    // then finish whole segments together instead of one waiting on the last
+    // segment's slower stage. (Not with an early start, whose setup unbalances the
+    // rounds anyway.)
+    let paired = match open {
+        None if threads >= 2 && segments > threads => (segments % threads).min(threads / 2),
+        _ => 0,
+    };
+    let whole = segments - paired;
+    let pairs: Vec<_> = (0..paired)
+        .map(|_| std::sync::mpsc::channel::<Handoff<'_>>())
+        .collect();
+    let (handoffs, pickups): (Vec<_>, Vec<_>) = pairs
+        .into_iter()
+        .map(|(tx, rx)| (Mutex::new(Some(tx)), Mutex::new(rx)))
+        .unzip();
+    let next = AtomicUsize::new(usize::from(open.is_some()));
+    let opener = Mutex::new(open);
     let help = Help::new(segments);
     let ends: Vec<Result<Vec<(usize, usize)>, DecodeError>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
-            .map(|_| {
-                let (slots, next, help) = (&slots, &next, &help);
+            .map(|w| {
+                let (next, help, take, opener) = (&next, &help, &take, &opener);
+                let (handoffs, pickups) = (&handoffs, &pickups);
                 s.spawn(move || -> Result<Vec<(usize, usize)>, DecodeError> {
                     let mut done = Vec::new();
+                    if let (Some(Ok(dec)), true) = (ready.get(), w < 2 * paired) {
+                        let (p, i) = (w / 2, whole + w / 2);
+                        if w % 2 == 1 {
+                            // the entropy stage, handed to the pair's other worker
+                            let handoff = handoffs[p].lock().ok().and_then(|mut h| h.take());
+                            if let Some(handoff) = handoff {
+                                let out = take(i)?;
+                                produce_for(
+                                    dec.at_segment(offsets, i, k),
+                                    out,
+                                    i + 1 == segments,
+                                    handoff,
+                                )?;
+                            }
+                        } else {
+                            let result = match pickups[p].lock().map(|rx| rx.recv()) {
+                                Ok(Ok(h)) => h.reconstruct(n),
+                                _ => Err(DecodeError::Usage(
+                                    "a segment's entropy stage did not start".into(),
+                                )),
+                            };
+                            help.segment_done();
+                            done.push((i, result?));
+                        }
+                    }
+                    let open = match opener.lock() {
+                        Ok(mut o) if w == 0 => o.take(),
+                        _ => None,
+                    };
+                    if let Some(open) = open {
+                        let guard = SetOnDrop(ready);
+                        let _ = ready.set(open());
+                        drop(guard);
+                        let result = match ready.get() {
+                            Some(Ok(dec)) => take(0).and_then(|out| {
+                                decode_segment(
+                                    dec.at_segment(offsets, 0, k),
+                                    out,
+                                    segments == 1,
+                                    help,
+                                )
+                            }),
+                            _ => Err(DecodeError::Usage("the connectivity did not decode".into())),
+                        };
+                        help.segment_done();
+                        done.push((0, result?));
+                    }
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(slot) = slots.get(i) else {
+                        if i >= whole {
                             // no segment left: help the others until they are done
                             while let Some(job) = help.wait_for_job() {
                                 job.run();
                             }
                             return Ok(done);
-                        };
-                        let out = slot
-                            .lock()
-                            .map_err(|_| DecodeError::Usage("a segment's frames are lost".into()))?
-                            .take()
-                            .ok_or_else(|| DecodeError::Usage("a segment taken twice".into()));
-                        let result = out.and_then(|out| {
-                            let mut d = dec.clone();
-                            d.parser.restart_at(offsets[i] as usize, (i * k) as u32);
-                            d.pos = offsets[i] as usize;
-                            decode_segment(d, out, i + 1 == segments, help)
+                        }
+                        let last = i + 1 == segments;
+                        let result = take(i).and_then(|out| match (ready.get(), head) {
+                            (Some(Ok(dec)), _) => {
+                                decode_segment(dec.at_segment(offsets, i, k), out, last, help)
+                            }
+                            (None, Some(head)) => decode_segment_early(
+                                head.at_segment(offsets, i, k),
+                                ready,
+                                out,
+                                last,
+                                help,
+                            ),
+                            _ => Err(DecodeError::Usage("the connectivity did not decode".into())),
                         });
                         help.segment_done();
                         done.push((i, result?));
@@ -107,6 +253,135 @@ pub(super) fn decode_segments(
         }
     }
     Ok(())
+}
+
+/// A segment whose entropy stage runs on one worker of a pair, handed to the other
+/// for the reconstruction ([`run_segments`]).
+struct Handoff<'o> {
+    header: crate::Header,
+    recon: Reconstruction,
+    out: &'o mut [f32],
+    rx: std::sync::mpsc::Receiver<Message>,
+    back: std::sync::mpsc::Sender<Spent>,
+}
+
+impl Handoff<'_> {
+    /// Reconstructs every frame of the segment as the entropy stage sends it; where the
+    /// segment ended in the stream.
+    fn reconstruct(self, n: usize) -> Result<usize, DecodeError> {
+        let frames = self.out.len() / n.max(1);
+        let (end, received) = consume(
+            &self.header,
+            self.recon,
+            self.out.chunks_exact_mut(n),
+            &self.rx,
+            &self.back,
+        )?;
+        if received != frames {
+            return Err(DecodeError::Usage("a segment ended early".into()));
+        }
+        Ok(end)
+    }
+}
+
+/// The entropy stage of the segment `d` starts (into `out`, the stream's end after it
+/// when `last`), its reconstruction sent through `to` to the pair's other worker; the
+/// channel holds every frame of the segment, so that this worker runs ahead and goes
+/// on to other segments as soon as its stage is done.
+fn produce_for<'a, 'o>(
+    mut d: Decoder<'a>,
+    out: &'o mut [f32],
+    last: bool,
+    to: std::sync::mpsc::Sender<Handoff<'o>>,
+) -> Result<(), DecodeError> {
+    let frames = out.len() / d.frame_len().max(1);
+    let (header, recon) = defer(&mut d)?;
+    let (tx, rx) = std::sync::mpsc::sync_channel(frames + 1);
+    let (back, back_rx) = std::sync::mpsc::channel();
+    let handoff = Handoff {
+        header,
+        recon,
+        out,
+        rx,
+        back,
+    };
+    if to.send(handoff).is_err() {
+        return Err(DecodeError::Usage(
+            "a segment's reconstruction did not start".into(),
+        ));
+    }
+    produce(&mut d, Some((frames, last)), &tx, &back_rx);
+    Ok(())
+}
+
+impl<'a> Decoder<'a> {
+    /// A copy of this decoder at the start of segment `i` (key frame `i * k`).
+    fn at_segment(&self, offsets: &[u64], i: usize, k: usize) -> Decoder<'a> {
+        let mut d = self.clone();
+        d.parser.restart_at(offsets[i] as usize, (i * k) as u32);
+        d.pos = offsets[i] as usize;
+        d
+    }
+}
+
+/// A segment started before the stencil is there ([`decode_with_early_start`]): `d`, an
+/// entropy-stage-only decoder at its key frame, decodes the frames' entropy stage until
+/// `ready` holds the full decoder; then those frames are reconstructed, and the rest of
+/// the segment is decoded by [`decode_segment`] with `d` made whole.
+fn decode_segment_early<'a>(
+    mut d: Decoder<'a>,
+    ready: &OnceLock<Result<Decoder<'a>, DecodeError>>,
+    out: &mut [f32],
+    last: bool,
+    help: &Help<'a>,
+) -> Result<usize, DecodeError> {
+    let n = d.frame_len();
+    let frames = out.len() / n.max(1);
+    let mut unused = vec![0.0f32; n];
+    let mut held = Vec::new();
+    while held.len() < frames && ready.get().is_none() {
+        if !d.next_frame_into(&mut unused)? {
+            return Err(DecodeError::Usage("a segment ended early".into()));
+        }
+        match d.parser.frames.as_mut().and_then(|f| f.pending_grid.take()) {
+            Some((_, frame)) => held.push(frame),
+            None => return Err(DecodeError::Usage("a frame went missing".into())),
+        }
+    }
+    let stencil = match ready.wait() {
+        Ok(full) => full
+            .parser
+            .frames
+            .as_ref()
+            .and_then(|f| f.grid.as_ref())
+            .and_then(|g| g.stencil.clone()),
+        Err(_) => None,
+    };
+    let (Some(stencil), Some(fd)) = (stencil, d.parser.frames.as_mut()) else {
+        return Err(DecodeError::Usage("the connectivity did not decode".into()));
+    };
+    let header = fd.header.clone();
+    let mut recon = SegmentState::new(usize::from(header.reference_window));
+    let held_frames = held.len();
+    for (frame, o) in held.into_iter().zip(out.chunks_exact_mut(n)) {
+        crate::grid::reconstruct_frame(
+            &stencil,
+            &mut recon,
+            frame,
+            (header.origin, header.step),
+            o,
+        )?;
+    }
+    // both stages in one pass from here on
+    let Some(g) = fd.grid.as_mut() else {
+        return Err(DecodeError::Usage("not a grid stream".into()));
+    };
+    if held_frames > 0 && !g.segment.put_kept(recon) {
+        return Err(DecodeError::Usage("a segment's stages disagree".into()));
+    }
+    g.stencil = Some(stencil);
+    fd.defer_reconstruction = false;
+    decode_segment(d, &mut out[held_frames * n..], last, help)
 }
 
 /// Frames a segment must have left for a helper to take over its entropy stage.
@@ -294,7 +569,10 @@ fn defer(dec: &mut Decoder<'_>) -> Result<(crate::Header, Reconstruction), Decod
             let Some(g) = fd.grid.as_mut() else {
                 return Err(DecodeError::Usage("not a grid stream".into()));
             };
-            Reconstruction::Grid(Arc::clone(&g.stencil), g.segment.take_kept())
+            let Some(stencil) = &g.stencil else {
+                return Err(DecodeError::Usage("no stencil yet".into()));
+            };
+            Reconstruction::Grid(Arc::clone(stencil), g.segment.take_kept())
         }
         (None, Some(t)) => {
             let state = std::mem::replace(&mut fd.state, FrameState::new(0));
@@ -440,8 +718,8 @@ mod tests {
     /// to back on any error): it succeeds on streams with and without the seek index,
     /// in both profiles, with idle threads helping (5 segments on 2 and 3 threads) or
     /// not, and gives the front-to-back frames bit for bit.
-    #[test]
-    fn segments_decode_on_threads_with_and_without_the_index() {
+    /// A 6 x 6 grid of 23 frames, its z a moving sine.
+    fn waves() -> (Sequence, usize) {
         let n = 6u32;
         let tris: Vec<[u32; 3]> = (0..n - 1)
             .flat_map(|y| (0..n - 1).map(move |x| (x, y)))
@@ -461,6 +739,12 @@ mod tests {
             })
             .collect();
         let seq = Sequence::from_frames(Connectivity::from_triangles(&tris), &frames).unwrap();
+        (seq, frames.len())
+    }
+
+    #[test]
+    fn segments_decode_on_threads_with_and_without_the_index() {
+        let (seq, frame_count) = waves();
         for (index, fast) in [(true, false), (false, false), (true, true), (false, true)] {
             let options = EncodeOptions {
                 keyframe_interval: KeyframeInterval::Frames(5),
@@ -474,7 +758,7 @@ mod tests {
             let bytes = encode(&seq, &options).unwrap();
             let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
             assert_eq!(dec.index().is_some(), index);
-            let len = dec.frame_len() * frames.len();
+            let len = dec.frame_len() * frame_count;
             let (mut front, mut threaded) = (vec![0.0f32; len], vec![0.0f32; len]);
             sequential(&mut dec.clone(), &mut front).unwrap();
             for threads in [2, 3, 5] {
@@ -485,5 +769,51 @@ mod tests {
                     .all(|(a, b)| a.to_bits() == b.to_bits()));
             }
         }
+    }
+
+    /// The early start of a grid stream: the segments' entropy stage begins before the
+    /// connectivity is decoded, with a setup slower than the segments (every frame held,
+    /// then reconstructed) or immediate; the frames are front to back's bit for bit,
+    /// and a setup that fails fails the whole decode.
+    #[test]
+    fn grid_segments_start_before_the_connectivity() {
+        let (seq, frame_count) = waves();
+        let options = EncodeOptions {
+            keyframe_interval: KeyframeInterval::Frames(5),
+            ..EncodeOptions::fast()
+        };
+        let bytes = encode(&seq, &options).unwrap();
+        let opts = DecodeOptions::default();
+        let dec = Decoder::new(&bytes, &opts).unwrap();
+        let len = dec.frame_len() * frame_count;
+        let mut front = vec![0.0f32; len];
+        sequential(&mut dec.clone(), &mut front).unwrap();
+        for (threads, delay) in [(2, 0), (2, 30), (3, 30), (5, 0), (5, 30)] {
+            let head = Decoder::open_entropy_only(&bytes, &opts).unwrap().unwrap();
+            let bytes = &bytes;
+            let open: Opener<'_> = Box::new(move || {
+                std::thread::sleep(std::time::Duration::from_millis(delay));
+                Decoder::new(bytes, &opts)
+            });
+            let mut threaded = vec![f32::NAN; len];
+            let opened = decode_with_early_start(head, open, &mut threaded, threads).unwrap();
+            assert_eq!(opened.connectivity(), dec.connectivity());
+            assert!(
+                front
+                    .iter()
+                    .zip(&threaded)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{threads} threads, setup {delay} ms"
+            );
+        }
+        let head = Decoder::open_entropy_only(&bytes, &opts).unwrap().unwrap();
+        let open: Opener<'_> = Box::new(|| Err(DecodeError::Usage("no faces".into())));
+        let mut threaded = vec![0.0f32; len];
+        assert!(decode_with_early_start(head, open, &mut threaded, 2).is_err());
+        // the predictive coding does not start early
+        let predictive = encode(&seq, &EncodeOptions::default()).unwrap();
+        assert!(Decoder::open_entropy_only(&predictive, &opts)
+            .unwrap()
+            .is_none());
     }
 }

@@ -257,6 +257,21 @@ impl SegmentState {
         }
     }
 
+    /// [`SegmentState::take_kept`] undone: `recon`, the reconstruction that went on
+    /// elsewhere, hands its kept frames (and buffers) back to this state, which kept the
+    /// entropy stage's counts; false (nothing moved) when the two are not at the same
+    /// frame of the same segment.
+    pub fn put_kept(&mut self, recon: SegmentState) -> bool {
+        if recon.frames != self.frames || recon.window != self.window {
+            return false;
+        }
+        self.kept = recon.kept;
+        self.spare = recon.spare;
+        self.motion = recon.motion;
+        self.scratch = recon.scratch;
+        true
+    }
+
     /// The reconstruction's half of [`SegmentState::keep`].
     fn keep_frame(&mut self, frame: Vec<P>) {
         self.frames += 1;
