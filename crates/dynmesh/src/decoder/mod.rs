@@ -42,7 +42,11 @@ pub struct DecodeOptions {
     /// parallel, a thread that finds none left taking over the entropy stage of a
     /// segment still being decoded (the two then pipelined); a stream of one segment
     /// pipelines the entropy stage of each frame and the reconstruction of the one
-    /// before on two threads. The result (frames or error) is the same bit for bit
+    /// before on two threads. A segment left over after the rounds of whole segments
+    /// is pipelined first, and a fast-profile stream with a seek index starts its
+    /// segments' entropy stage while one thread decodes the connectivity; the frames
+    /// held between the two stages take at most the memory of their output (so at most
+    /// twice the output in all). The result (frames or error) is the same bit for bit
     /// whatever the number. The frame-by-frame decoders
     /// ([`Decoder`], [`StreamDecoder`]) always use the calling thread.
     pub threads: usize,
