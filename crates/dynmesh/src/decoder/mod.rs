@@ -1138,12 +1138,12 @@ fn early_start<'a>(
 }
 
 /// Checks the output's size, against the limits and against what the `remaining`
-/// bytes of the stream (of `len`) can hold, and sizes `positions` for it (only when its
-/// length differs); returns the length.
+/// bytes of the stream (of `stream_len`) can hold, and sizes `positions` for it (only
+/// when its length differs); returns the length.
 fn size_output(
     h: &Header,
     remaining: usize,
-    len: usize,
+    stream_len: usize,
     options: &DecodeOptions,
     positions: &mut Vec<f32>,
 ) -> Result<usize, DecodeError> {
@@ -1168,7 +1168,7 @@ fn size_output(
     if needed > remaining as u64 {
         return Err(DecodeError::Truncated {
             what: "the frames the header announces",
-            offset: len,
+            offset: stream_len,
         });
     }
     let n = h.vertex_count as usize * 3;

@@ -127,7 +127,6 @@ fn run_segments<'a>(
             .take()
             .ok_or_else(|| DecodeError::Usage("a segment taken twice".into()))
     };
-    // with an early start, segment 0 waits for worker 0
     // Segments left over after the rounds of one segment per worker (the third of three
     // on two threads) are decoded first, each by two workers pipelined: the entropy
     // stage runs ahead (the frames it holds take at most their output's memory), and
@@ -147,6 +146,7 @@ fn run_segments<'a>(
         .into_iter()
         .map(|(tx, rx)| (Mutex::new(Some(tx)), Mutex::new(rx)))
         .unzip();
+    // with an early start, segment 0 waits for worker 0
     let next = AtomicUsize::new(usize::from(open.is_some()));
     let opener = Mutex::new(open);
     let help = Help::new(segments);
@@ -714,10 +714,6 @@ mod tests {
     use super::*;
     use crate::{encode, Connectivity, DecodeOptions, EncodeOptions, KeyframeInterval, Sequence};
 
-    /// The parallel path itself (not [`super::super::decode`], which falls back to front
-    /// to back on any error): it succeeds on streams with and without the seek index,
-    /// in both profiles, with idle threads helping (5 segments on 2 and 3 threads) or
-    /// not, and gives the front-to-back frames bit for bit.
     /// A 6 x 6 grid of 23 frames, its z a moving sine.
     fn waves() -> (Sequence, usize) {
         let n = 6u32;
@@ -742,6 +738,11 @@ mod tests {
         (seq, frames.len())
     }
 
+    /// The parallel path itself (not [`super::super::decode`], which falls back to front
+    /// to back on any error): it succeeds on streams with and without the seek index,
+    /// in both profiles, with idle threads helping and a leftover segment pipelined
+    /// first (5 segments on 2 and 3 threads) or not, and gives the front-to-back frames
+    /// bit for bit.
     #[test]
     fn segments_decode_on_threads_with_and_without_the_index() {
         let (seq, frame_count) = waves();
