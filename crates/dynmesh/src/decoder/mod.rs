@@ -14,6 +14,7 @@
 
 mod frames;
 mod parallel;
+mod schedule;
 
 use crate::connectivity;
 use crate::error::DecodeError;
@@ -42,8 +43,10 @@ pub struct DecodeOptions {
     /// parallel, a thread that finds none left taking over the entropy stage of a
     /// segment still being decoded (the two then pipelined); a stream of one segment
     /// pipelines the entropy stage of each frame and the reconstruction of the one
-    /// before on two threads. A segment left over after the rounds of whole segments
-    /// is pipelined first, and a fast-profile stream with a seek index starts its
+    /// before on two threads. The segments are shared out by their estimated cost (each
+    /// frame's predictor), at most one segment split between two threads where they do
+    /// not divide evenly (one decodes its first frames first, the other the rest last).
+    /// A fast-profile stream with a seek index starts its
     /// segments' entropy stage while one thread decodes the connectivity; the frames
     /// held between the two stages take at most the memory of their output (so at most
     /// twice the output in all). The result (frames or error) is the same bit for bit

@@ -1,7 +1,9 @@
 //! [`super::decode`]'s paths: front to back on one thread, the segments on several
-//! threads, or one segment's entropy stage and reconstruction pipelined on two.
+//! threads as [`super::schedule`] plans them, or one segment's entropy stage and
+//! reconstruction pipelined on two.
 
 use super::frames::{fresh_state, DecodedResiduals};
+use super::schedule::{self, Piece};
 use super::Decoder;
 use crate::error::DecodeError;
 use crate::frame::FrameState;
@@ -25,11 +27,13 @@ pub(super) fn sequential(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result
     Ok(())
 }
 
-/// [`decode`]'s parallel path: `threads` workers take the segments in turn, each
-/// decoded by a copy of `dec` that starts at its key frame. A worker that finds no
-/// segment left helps one still being decoded: it takes over that segment's entropy
-/// stage for the frames left (a copy of the decoder as it stands), and the segment's
-/// worker goes on with the reconstruction alone, the two pipelined. Each segment must
+/// [`decode`]'s parallel path: `threads` workers decode the segments as planned
+/// ([`super::schedule::plan`]), each segment by a copy of `dec` that starts at its key
+/// frame, at most one segment split between two workers (the first frames decoded
+/// first by one, then parked; the rest resumed by another). A worker whose plan is done
+/// resumes a parked segment, or helps one still being decoded: it takes over that
+/// segment's entropy stage for the frames left (a copy of the decoder as it stands),
+/// and the segment's worker goes on with the reconstruction alone, the two pipelined. Each segment must
 /// end where the next begins (and the last with the stream's end), so that together
 /// they read exactly what front-to-back decoding reads.
 pub(super) fn decode_segments(
@@ -52,11 +56,11 @@ pub(super) type Opener<'a> = Box<dyn FnOnce() -> Result<Decoder<'a>, DecodeError
 /// [`decode_segments`] for a grid stream with a seek index, started before the
 /// connectivity is decoded: worker 0 runs `open` (the connectivity, the traversal and
 /// the stencil: the setup every segment's reconstruction needs, 10-13% of one thread's
-/// time on the shared sequences) and then decodes segment 0, while each other worker
-/// takes a segment of its own at once and runs the frames' entropy stage alone, from
-/// `head` ([`Decoder::open_entropy_only`]: the entropy stage needs only the vertex
-/// count), until the stencil is there. It then reconstructs the frames it holds and goes
-/// on decoding both stages in one pass. The frames are the same bits as front to back;
+/// time on the shared sequences) and then goes on with its plan, while each other
+/// worker starts the first segment of its plan at once and runs the frames' entropy
+/// stage alone, from `head` ([`Decoder::open_entropy_only`]: the entropy stage needs
+/// only the vertex count), until the stencil is there. It then reconstructs the frames
+/// it holds and goes on decoding both stages in one pass. The frames are the same bits as front to back;
 /// held frames take at most the memory of their output. Returns `open`'s decoder.
 pub(super) fn decode_with_early_start<'a>(
     head: Decoder<'a>,
@@ -93,21 +97,20 @@ impl Drop for SetOnDrop<'_, '_> {
 /// The workers of [`decode_segments`] and [`decode_with_early_start`]: `ready` holds the
 /// decoder every segment starts from, or (with `early`) is set by worker 0 once it has
 /// opened it.
-fn run_segments<'a>(
+fn run_segments<'a: 'p, 'p>(
     ready: &OnceLock<Result<Decoder<'a>, DecodeError>>,
     early: Option<(&Decoder<'a>, Opener<'a>)>,
     offsets: &[u64],
-    positions: &mut [f32],
+    positions: &'p mut [f32],
     threads: usize,
 ) -> Result<(), DecodeError> {
-    use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
     let (head, open) = match early {
         Some((head, open)) => (Some(head), Some(open)),
         None => (None, None),
     };
-    let h = match (head, ready.get()) {
-        (Some(d), _) | (None, Some(Ok(d))) => d.header().clone(),
+    let (h, data) = match (head, ready.get()) {
+        (Some(d), _) | (None, Some(Ok(d))) => (d.header().clone(), d.data),
         _ => return Err(DecodeError::Usage("no decoder".into())),
     };
     let (n, k) = (h.vertex_count as usize * 3, h.keyframe_interval as usize);
@@ -115,8 +118,9 @@ fn run_segments<'a>(
     if offsets.len() != segments || k == 0 {
         return Err(DecodeError::Usage("segments went missing".into()));
     }
+    let total_frames = positions.len() / n.max(1);
     // each segment's frames, taken by one worker
-    let slots: Vec<Mutex<Option<&mut [f32]>>> = positions
+    let slots: Vec<Mutex<Option<&'p mut [f32]>>> = positions
         .chunks_mut(k * n)
         .map(|c| Mutex::new(Some(c)))
         .collect();
@@ -127,61 +131,54 @@ fn run_segments<'a>(
             .take()
             .ok_or_else(|| DecodeError::Usage("a segment taken twice".into()))
     };
-    // Segments left over after the rounds of one segment per worker (the third of three
-    // on two threads) are decoded first, each by two workers pipelined: the entropy
-    // stage runs ahead (the frames it holds take at most their output's memory), and
-    // both workers go on to whole segments as their stage ends. At the end the workers
-    // then finish whole segments together instead of one waiting on the last
-    // segment's slower stage. (Not with an early start, whose setup unbalances the
-    // rounds anyway.)
-    let paired = match open {
-        None if threads >= 2 && segments > threads => (segments % threads).min(threads / 2),
-        _ => 0,
-    };
-    let whole = segments - paired;
-    let pairs: Vec<_> = (0..paired)
-        .map(|_| std::sync::mpsc::channel::<Handoff<'_>>())
+    // Who decodes what: each segment's cost estimated from its frames and shared out so
+    // that the workers finish together (`schedule::plan`), at most one segment split
+    // between two workers (its first frames decoded first by one, parked, and the rest
+    // resumed last by the other). Every worker decodes both stages of a frame in one
+    // pass, as one thread does; where the estimate is off, the first to finish help.
+    let frames: Vec<usize> = (0..segments)
+        .map(|i| total_frames.saturating_sub(i * k).min(k))
         .collect();
-    let (handoffs, pickups): (Vec<_>, Vec<_>) = pairs
-        .into_iter()
-        .map(|(tx, rx)| (Mutex::new(Some(tx)), Mutex::new(rx)))
-        .unzip();
-    // with an early start, segment 0 waits for worker 0
-    let next = AtomicUsize::new(usize::from(open.is_some()));
+    let costs = schedule::frame_costs(
+        data,
+        offsets,
+        &frames,
+        h.coding == crate::format::header::Coding::Predictive,
+        h.reference_window,
+    );
+    // (with an early start worker 0 first opens the decoder; the plan leaves that out:
+    // meanwhile the others run their first frames' entropy stage, frames which then
+    // cost them about a quarter more, their two stages run apart, so the setup takes
+    // worker 0 about twice what it costs each of the others, and helping evens it out;
+    // counting it on worker 0 alone gave the others a prefix they must wait on)
+    let plans = schedule::plan(&costs, threads);
     let opener = Mutex::new(open);
     let help = Help::new(segments);
     let ends: Vec<Result<Vec<(usize, usize)>, DecodeError>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
             .map(|w| {
-                let (next, help, take, opener) = (&next, &help, &take, &opener);
-                let (handoffs, pickups) = (&handoffs, &pickups);
+                let (help, take, opener) = (&help, &take, &opener);
+                let plan = plans.get(w).cloned().unwrap_or_default();
                 s.spawn(move || -> Result<Vec<(usize, usize)>, DecodeError> {
                     let mut done = Vec::new();
-                    if let (Some(Ok(dec)), true) = (ready.get(), w < 2 * paired) {
-                        let (p, i) = (w / 2, whole + w / 2);
-                        if w % 2 == 1 {
-                            // the entropy stage, handed to the pair's other worker
-                            let handoff = handoffs[p].lock().ok().and_then(|mut h| h.take());
-                            if let Some(handoff) = handoff {
-                                let out = take(i)?;
-                                produce_for(
-                                    dec.at_segment(offsets, i, k),
-                                    out,
-                                    i + 1 == segments,
-                                    handoff,
-                                )?;
+                    let mut finish = |i: usize, outcome: Result<Outcome<'p>, DecodeError>| {
+                        match outcome {
+                            Ok(Outcome::Parked(job)) => {
+                                help.offer(*job);
+                                Ok(())
                             }
-                        } else {
-                            let result = match pickups[p].lock().map(|rx| rx.recv()) {
-                                Ok(Ok(h)) => h.reconstruct(n),
-                                _ => Err(DecodeError::Usage(
-                                    "a segment's entropy stage did not start".into(),
-                                )),
-                            };
-                            help.segment_done();
-                            done.push((i, result?));
+                            Ok(Outcome::Ended(end)) => {
+                                help.segment_done();
+                                done.push((i, end));
+                                Ok(())
+                            }
+                            Err(e) => {
+                                // (the others stop too: this worker's plan is left undone)
+                                help.fail();
+                                Err(e)
+                            }
                         }
-                    }
+                    };
                     let open = match opener.lock() {
                         Ok(mut o) if w == 0 => o.take(),
                         _ => None,
@@ -190,46 +187,45 @@ fn run_segments<'a>(
                         let guard = SetOnDrop(ready);
                         let _ = ready.set(open());
                         drop(guard);
-                        let result = match ready.get() {
-                            Some(Ok(dec)) => take(0).and_then(|out| {
-                                decode_segment(
-                                    dec.at_segment(offsets, 0, k),
-                                    out,
-                                    segments == 1,
-                                    help,
-                                )
-                            }),
-                            _ => Err(DecodeError::Usage("the connectivity did not decode".into())),
-                        };
-                        help.segment_done();
-                        done.push((0, result?));
                     }
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= whole {
-                            // no segment left: help the others until they are done
-                            while let Some(job) = help.wait_for_job() {
-                                job.run();
-                            }
+                    for piece in plan {
+                        if help.failed() {
                             return Ok(done);
                         }
+                        let (i, park_at) = match piece {
+                            Piece::Whole(i) => (i, None),
+                            Piece::Prefix(i, f) => (i, Some(f)),
+                        };
                         let last = i + 1 == segments;
-                        let result = take(i).and_then(|out| match (ready.get(), head) {
-                            (Some(Ok(dec)), _) => {
-                                decode_segment(dec.at_segment(offsets, i, k), out, last, help)
-                            }
+                        let outcome = take(i).and_then(|out| match (ready.get(), head) {
+                            (Some(Ok(dec)), _) => decode_segment(
+                                dec.at_segment(offsets, i, k),
+                                (i, out, last),
+                                help,
+                                park_at,
+                            ),
                             (None, Some(head)) => decode_segment_early(
                                 head.at_segment(offsets, i, k),
                                 ready,
-                                out,
-                                last,
+                                (i, out, last),
                                 help,
+                                park_at,
                             ),
                             _ => Err(DecodeError::Usage("the connectivity did not decode".into())),
                         });
-                        help.segment_done();
-                        done.push((i, result?));
+                        finish(i, outcome)?;
                     }
+                    // the plan done: resume a parked segment, or help the others, until
+                    // every segment is decoded
+                    while let Some(job) = help.wait_for_job() {
+                        match job {
+                            Job::Entropy(job) => job.run(),
+                            Job::Resume(d, (i, out, last)) => {
+                                finish(i, decode_segment(d, (i, out, last), help, None))?
+                            }
+                        }
+                    }
+                    Ok(done)
                 })
             })
             .collect();
@@ -255,63 +251,15 @@ fn run_segments<'a>(
     Ok(())
 }
 
-/// A segment whose entropy stage runs on one worker of a pair, handed to the other
-/// for the reconstruction ([`run_segments`]).
-struct Handoff<'o> {
-    header: crate::Header,
-    recon: Reconstruction,
-    out: &'o mut [f32],
-    rx: std::sync::mpsc::Receiver<Message>,
-    back: std::sync::mpsc::Sender<Spent>,
-}
+/// A segment's frames and where they go: its index, its output, and whether the
+/// stream's end follows it.
+type SegmentOut<'o> = (usize, &'o mut [f32], bool);
 
-impl Handoff<'_> {
-    /// Reconstructs every frame of the segment as the entropy stage sends it; where the
-    /// segment ended in the stream.
-    fn reconstruct(self, n: usize) -> Result<usize, DecodeError> {
-        let frames = self.out.len() / n.max(1);
-        let (end, received) = consume(
-            &self.header,
-            self.recon,
-            self.out.chunks_exact_mut(n),
-            &self.rx,
-            &self.back,
-        )?;
-        if received != frames {
-            return Err(DecodeError::Usage("a segment ended early".into()));
-        }
-        Ok(end)
-    }
-}
-
-/// The entropy stage of the segment `d` starts (into `out`, the stream's end after it
-/// when `last`), its reconstruction sent through `to` to the pair's other worker; the
-/// channel holds every frame of the segment, so that this worker runs ahead and goes
-/// on to other segments as soon as its stage is done.
-fn produce_for<'a, 'o>(
-    mut d: Decoder<'a>,
-    out: &'o mut [f32],
-    last: bool,
-    to: std::sync::mpsc::Sender<Handoff<'o>>,
-) -> Result<(), DecodeError> {
-    let frames = out.len() / d.frame_len().max(1);
-    let (header, recon) = defer(&mut d)?;
-    let (tx, rx) = std::sync::mpsc::sync_channel(frames + 1);
-    let (back, back_rx) = std::sync::mpsc::channel();
-    let handoff = Handoff {
-        header,
-        recon,
-        out,
-        rx,
-        back,
-    };
-    if to.send(handoff).is_err() {
-        return Err(DecodeError::Usage(
-            "a segment's reconstruction did not start".into(),
-        ));
-    }
-    produce(&mut d, Some((frames, last)), &tx, &back_rx);
-    Ok(())
+/// How a call of [`decode_segment`] ended: the segment decoded to its end (where it
+/// ended in the stream), or parked to be resumed by another worker.
+enum Outcome<'a> {
+    Ended(usize),
+    Parked(Box<Job<'a>>),
 }
 
 impl<'a> Decoder<'a> {
@@ -327,19 +275,22 @@ impl<'a> Decoder<'a> {
 /// A segment started before the stencil is there ([`decode_with_early_start`]): `d`, an
 /// entropy-stage-only decoder at its key frame, decodes the frames' entropy stage until
 /// `ready` holds the full decoder; then those frames are reconstructed, and the rest of
-/// the segment is decoded by [`decode_segment`] with `d` made whole.
-fn decode_segment_early<'a>(
+/// the segment is decoded by [`decode_segment`] with `d` made whole (and parked as
+/// `park_at` says).
+fn decode_segment_early<'a: 'o, 'o>(
     mut d: Decoder<'a>,
     ready: &OnceLock<Result<Decoder<'a>, DecodeError>>,
-    out: &mut [f32],
-    last: bool,
-    help: &Help<'a>,
-) -> Result<usize, DecodeError> {
+    (i, out, last): SegmentOut<'o>,
+    help: &Help<'o>,
+    park_at: Option<usize>,
+) -> Result<Outcome<'o>, DecodeError> {
     let n = d.frame_len();
     let frames = out.len() / n.max(1);
     let mut unused = vec![0.0f32; n];
     let mut held = Vec::new();
-    while held.len() < frames && ready.get().is_none() {
+    // (a prefix to park holds no more than its frames)
+    let hold = park_at.map_or(frames, |at| at.min(frames));
+    while held.len() < hold && ready.get().is_none() {
         if !d.next_frame_into(&mut unused)? {
             return Err(DecodeError::Usage("a segment ended early".into()));
         }
@@ -381,25 +332,32 @@ fn decode_segment_early<'a>(
     }
     g.stencil = Some(stencil);
     fd.defer_reconstruction = false;
-    decode_segment(d, &mut out[held_frames * n..], last, help)
+    let rest = out.split_at_mut(held_frames * n).1;
+    let park_at = park_at.map(|at| at.saturating_sub(held_frames));
+    decode_segment(d, (i, rest, last), help, park_at)
 }
 
 /// Frames a segment must have left for a helper to take over its entropy stage.
 const HELP_MIN_FRAMES: usize = 4;
 
-/// Decodes one segment, `d` at its key frame, into `out` (and the stream's end after
-/// it when `last`); returns where `d` ended. Between frames, when a worker is idle, it
-/// hands the entropy stage of the frames left to that worker.
+/// Decodes one segment, `d` at its key frame or where it was parked, into `out` (and
+/// the stream's end after it when `last`); returns where `d` ended. Between frames,
+/// when a worker is idle, it hands the entropy stage of the frames left to that worker.
+/// With `park_at`, it parks the frames left once it has decoded that many (at least
+/// one, and one left): a split segment's prefix ([`Piece::Prefix`]).
 fn decode_segment<'a>(
     mut d: Decoder<'a>,
-    out: &mut [f32],
-    last: bool,
+    (i, out, last): SegmentOut<'a>,
     help: &Help<'a>,
-) -> Result<usize, DecodeError> {
+    park_at: Option<usize>,
+) -> Result<Outcome<'a>, DecodeError> {
     let n = d.frame_len();
     let frames = out.len() / n.max(1);
-    let mut chunks = out.chunks_exact_mut(n).enumerate();
-    while let Some((f, frame)) = chunks.next() {
+    for f in 0..frames {
+        if f > 0 && park_at.is_some_and(|at| f >= at) {
+            let rest = out.split_at_mut(f * n).1;
+            return Ok(Outcome::Parked(Box::new(Job::Resume(d, (i, rest, last)))));
+        }
         if frames - f >= HELP_MIN_FRAMES && d.parser.frames.is_some() && help.reserve() {
             // the decoder parses on in the helper; this worker keeps what reconstruction
             // needs and reconstructs what it sends
@@ -407,21 +365,20 @@ fn decode_segment<'a>(
             let parser = d;
             let (tx, rx) = std::sync::mpsc::sync_channel(PIPELINE_DEPTH);
             let (back_tx, back_rx) = std::sync::mpsc::channel();
-            help.offer(Job {
+            help.offer(Job::Entropy(EntropyJob {
                 parser,
                 frames: Some((frames - f, last)),
                 tx,
                 back: back_rx,
-            });
-            let rest = std::iter::once(frame).chain(chunks.map(|(_, c)| c));
-            let left = frames - f;
+            }));
+            let rest = out[f * n..].chunks_exact_mut(n);
             let (end, received) = consume(&header, recon, rest, &rx, &back_tx)?;
-            if received != left {
+            if received != frames - f {
                 return Err(DecodeError::Usage("a segment ended early".into()));
             }
-            return Ok(end);
+            return Ok(Outcome::Ended(end));
         }
-        if !d.next_frame_into(frame)? {
+        if !d.next_frame_into(&mut out[f * n..(f + 1) * n])? {
             return Err(DecodeError::Usage("a segment ended early".into()));
         }
     }
@@ -434,12 +391,20 @@ fn decode_segment<'a>(
             ));
         }
     }
-    Ok(d.pos)
+    Ok(Outcome::Ended(d.pos))
+}
+
+/// Work an idle worker takes.
+enum Job<'a> {
+    /// The entropy stage of frames left in a segment, offered by its worker.
+    Entropy(EntropyJob<'a>),
+    /// A parked segment's frames left, its decoder where it stopped.
+    Resume(Decoder<'a>, SegmentOut<'a>),
 }
 
 /// The entropy stage of frames left in a segment (or to the stream's end), offered by
 /// a segment's worker to an idle one.
-struct Job<'a> {
+struct EntropyJob<'a> {
     parser: Decoder<'a>,
     /// Frames to parse and whether the stream's end follows them; `None`: to the end.
     frames: Option<(usize, bool)>,
@@ -447,7 +412,7 @@ struct Job<'a> {
     back: std::sync::mpsc::Receiver<Spent>,
 }
 
-impl Job<'_> {
+impl EntropyJob<'_> {
     fn run(mut self) {
         produce(&mut self.parser, self.frames, &self.tx, &self.back);
     }
@@ -462,9 +427,14 @@ struct Help<'a> {
 struct HelpState<'a> {
     /// Idle workers not yet promised to a job.
     idle: usize,
-    jobs: Vec<Job<'a>>,
+    /// Entropy jobs, each for a promised worker.
+    jobs: Vec<EntropyJob<'a>>,
+    /// Parked segments, for any idle worker.
+    parked: Vec<Job<'a>>,
     /// Segments not yet decoded (jobs can come only from these).
     segments_left: usize,
+    /// A worker met an error: the others stop.
+    failed: bool,
 }
 
 impl<'a> Help<'a> {
@@ -473,7 +443,9 @@ impl<'a> Help<'a> {
             state: std::sync::Mutex::new(HelpState {
                 idle: 0,
                 jobs: Vec::new(),
+                parked: Vec::new(),
                 segments_left: segments,
+                failed: false,
             }),
             wake: std::sync::Condvar::new(),
         }
@@ -490,12 +462,28 @@ impl<'a> Help<'a> {
         }
     }
 
-    /// Gives a reserved worker its job.
+    /// Gives a reserved worker its job, or queues a parked segment for any.
     fn offer(&self, job: Job<'a>) {
         if let Ok(mut s) = self.state.lock() {
-            s.jobs.push(job);
+            match job {
+                Job::Entropy(job) => s.jobs.push(job),
+                parked => s.parked.push(parked),
+            }
         }
         self.wake.notify_all();
+    }
+
+    /// Stops every worker at its next segment: one met an error, which the decode
+    /// returns (after decoding front to back for the error one thread meets).
+    fn fail(&self) {
+        if let Ok(mut s) = self.state.lock() {
+            s.failed = true;
+        }
+        self.wake.notify_all();
+    }
+
+    fn failed(&self) -> bool {
+        self.state.lock().map_or(true, |s| s.failed)
     }
 
     fn segment_done(&self) {
@@ -505,15 +493,23 @@ impl<'a> Help<'a> {
         self.wake.notify_all();
     }
 
-    /// An idle worker's next job, or `None` once every segment is decoded.
+    /// An idle worker's next job, or `None` once every segment is decoded: its promised
+    /// entropy job, else a parked segment (when it is not promised: some idle worker is
+    /// not).
     fn wait_for_job(&self) -> Option<Job<'a>> {
         let mut s = self.state.lock().ok()?;
         s.idle += 1;
         loop {
             if let Some(job) = s.jobs.pop() {
-                return Some(job);
+                return Some(Job::Entropy(job));
             }
-            if s.segments_left == 0 {
+            if s.idle > 0 {
+                if let Some(job) = s.parked.pop() {
+                    s.idle -= 1;
+                    return Some(job);
+                }
+            }
+            if s.segments_left == 0 || s.failed {
                 return None;
             }
             s = self.wake.wait(s).ok()?;
@@ -738,25 +734,32 @@ mod tests {
         (seq, frames.len())
     }
 
+    /// `seq` in segments of 5 frames, in the fast profile or the default, with or
+    /// without the seek index.
+    fn segments_of_five(seq: &Sequence, fast: bool, index: bool) -> Vec<u8> {
+        let profile = if fast {
+            EncodeOptions::fast()
+        } else {
+            EncodeOptions::default()
+        };
+        let options = EncodeOptions {
+            keyframe_interval: KeyframeInterval::Frames(5),
+            index,
+            ..profile
+        };
+        encode(seq, &options).unwrap()
+    }
+
     /// The parallel path itself (not [`super::super::decode`], which falls back to front
     /// to back on any error): it succeeds on streams with and without the seek index,
-    /// in both profiles, with idle threads helping and a leftover segment pipelined
-    /// first (5 segments on 2 and 3 threads) or not, and gives the front-to-back frames
-    /// bit for bit.
+    /// in both profiles, with idle threads helping and a segment split between two
+    /// workers (5 segments on 2 and 3 threads) or not, and gives the front-to-back
+    /// frames bit for bit.
     #[test]
     fn segments_decode_on_threads_with_and_without_the_index() {
         let (seq, frame_count) = waves();
         for (index, fast) in [(true, false), (false, false), (true, true), (false, true)] {
-            let options = EncodeOptions {
-                keyframe_interval: KeyframeInterval::Frames(5),
-                index,
-                ..if fast {
-                    EncodeOptions::fast()
-                } else {
-                    EncodeOptions::default()
-                }
-            };
-            let bytes = encode(&seq, &options).unwrap();
+            let bytes = segments_of_five(&seq, fast, index);
             let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
             assert_eq!(dec.index().is_some(), index);
             let len = dec.frame_len() * frame_count;
@@ -772,6 +775,54 @@ mod tests {
         }
     }
 
+    /// A segment parked after its first frame and resumed on another thread decodes the
+    /// front-to-back frames bit for bit and ends where the next segment starts, in both
+    /// profiles: what a segment split between two workers does.
+    #[test]
+    fn a_parked_segment_resumes_on_another_thread() {
+        let (seq, frame_count) = waves();
+        for fast in [false, true] {
+            let bytes = segments_of_five(&seq, fast, true);
+            let dec = Decoder::new(&bytes, &DecodeOptions::default()).unwrap();
+            let n = dec.frame_len();
+            let mut front = vec![0.0f32; n * frame_count];
+            sequential(&mut dec.clone(), &mut front).unwrap();
+            let offsets = dec.segment_offsets().unwrap();
+            // segment 1, frames 5 to 9, parked as soon as one frame is decoded
+            let mut out = vec![f32::NAN; n * 5];
+            let help = Help::new(1);
+            let first = decode_segment(
+                dec.at_segment(offsets, 1, 5),
+                (1, &mut out, false),
+                &help,
+                Some(1),
+            );
+            let Ok(Outcome::Parked(job)) = first else {
+                panic!("segment 1 was not parked");
+            };
+            let Job::Resume(d, rest) = *job else {
+                panic!("segment 1 was not parked to be resumed");
+            };
+            assert_eq!((rest.0, rest.1.len(), rest.2), (1, n * 4, false));
+            let resumed = std::thread::scope(|s| {
+                s.spawn(|| decode_segment(d, rest, &help, None))
+                    .join()
+                    .unwrap()
+            });
+            let Ok(Outcome::Ended(end)) = resumed else {
+                panic!("segment 1 did not end");
+            };
+            assert_eq!(end as u64, offsets[2], "fast {fast}");
+            assert!(
+                front[5 * n..10 * n]
+                    .iter()
+                    .zip(&out)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "fast {fast}"
+            );
+        }
+    }
+
     /// The early start of a grid stream: the segments' entropy stage begins before the
     /// connectivity is decoded, with a setup slower than the segments (every frame held,
     /// then reconstructed) or immediate; the frames are front to back's bit for bit,
@@ -779,11 +830,7 @@ mod tests {
     #[test]
     fn grid_segments_start_before_the_connectivity() {
         let (seq, frame_count) = waves();
-        let options = EncodeOptions {
-            keyframe_interval: KeyframeInterval::Frames(5),
-            ..EncodeOptions::fast()
-        };
-        let bytes = encode(&seq, &options).unwrap();
+        let bytes = segments_of_five(&seq, true, true);
         let opts = DecodeOptions::default();
         let dec = Decoder::new(&bytes, &opts).unwrap();
         let len = dec.frame_len() * frame_count;
