@@ -361,7 +361,13 @@ fn decode_segment<'a>(
         if frames - f >= HELP_MIN_FRAMES && d.parser.frames.is_some() && help.reserve() {
             // the decoder parses on in the helper; this worker keeps what reconstruction
             // needs and reconstructs what it sends
-            let (header, recon) = defer(&mut d)?;
+            let (header, recon) = match defer(&mut d) {
+                Ok(stages) => stages,
+                Err(e) => {
+                    help.unreserve();
+                    return Err(e);
+                }
+            };
             let parser = d;
             let (tx, rx) = std::sync::mpsc::sync_channel(PIPELINE_DEPTH);
             let (back_tx, back_rx) = std::sync::mpsc::channel();
@@ -427,6 +433,9 @@ struct Help<'a> {
 struct HelpState<'a> {
     /// Idle workers not yet promised to a job.
     idle: usize,
+    /// Workers promised to an entropy job not yet offered: none may leave while one
+    /// is, or the job's segment would wait for it forever.
+    promised: usize,
     /// Entropy jobs, each for a promised worker.
     jobs: Vec<EntropyJob<'a>>,
     /// Parked segments, for any idle worker.
@@ -442,6 +451,7 @@ impl<'a> Help<'a> {
         Help {
             state: std::sync::Mutex::new(HelpState {
                 idle: 0,
+                promised: 0,
                 jobs: Vec::new(),
                 parked: Vec::new(),
                 segments_left: segments,
@@ -454,8 +464,9 @@ impl<'a> Help<'a> {
     /// Promises an idle worker to the caller's job, if one is idle.
     fn reserve(&self) -> bool {
         match self.state.lock() {
-            Ok(mut s) if s.idle > 0 => {
+            Ok(mut s) if s.idle > 0 && !s.failed => {
                 s.idle -= 1;
+                s.promised += 1;
                 true
             }
             _ => false,
@@ -466,9 +477,21 @@ impl<'a> Help<'a> {
     fn offer(&self, job: Job<'a>) {
         if let Ok(mut s) = self.state.lock() {
             match job {
-                Job::Entropy(job) => s.jobs.push(job),
+                Job::Entropy(job) => {
+                    s.promised = s.promised.saturating_sub(1);
+                    s.jobs.push(job);
+                }
                 parked => s.parked.push(parked),
             }
+        }
+        self.wake.notify_all();
+    }
+
+    /// Takes back a promise whose job will not come.
+    fn unreserve(&self) {
+        if let Ok(mut s) = self.state.lock() {
+            s.promised = s.promised.saturating_sub(1);
+            s.idle += 1;
         }
         self.wake.notify_all();
     }
@@ -509,7 +532,9 @@ impl<'a> Help<'a> {
                     return Some(job);
                 }
             }
-            if s.segments_left == 0 || s.failed {
+            if (s.segments_left == 0 || s.failed) && s.promised == 0 {
+                // (no longer idle: no job may be promised to it)
+                s.idle = s.idle.saturating_sub(1);
                 return None;
             }
             s = self.wake.wait(s).ok()?;
