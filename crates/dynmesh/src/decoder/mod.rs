@@ -46,10 +46,9 @@ pub struct DecodeOptions {
     /// before on two threads. The segments are shared out by their estimated cost (each
     /// frame's predictor), at most one segment split between two threads where they do
     /// not divide evenly (one decodes its first frames first, the other the rest last).
-    /// A fast-profile stream with a seek index starts its
-    /// segments' entropy stage while one thread decodes the connectivity; the frames
-    /// held between the two stages take at most the memory of their output (so at most
-    /// twice the output in all). The result (frames or error) is the same bit for bit
+    /// A fast-profile stream with a seek index starts its segments' entropy stage while
+    /// one thread decodes the connectivity; the frames held between the two stages take
+    /// at most the memory of their output (so at most twice the output in all). The result (frames or error) is the same bit for bit
     /// whatever the number. The frame-by-frame decoders
     /// ([`Decoder`], [`StreamDecoder`]) always use the calling thread.
     pub threads: usize,

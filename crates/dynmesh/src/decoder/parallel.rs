@@ -33,9 +33,9 @@ pub(super) fn sequential(dec: &mut Decoder<'_>, positions: &mut [f32]) -> Result
 /// first by one, then parked; the rest resumed by another). A worker whose plan is done
 /// resumes a parked segment, or helps one still being decoded: it takes over that
 /// segment's entropy stage for the frames left (a copy of the decoder as it stands),
-/// and the segment's worker goes on with the reconstruction alone, the two pipelined. Each segment must
-/// end where the next begins (and the last with the stream's end), so that together
-/// they read exactly what front-to-back decoding reads.
+/// and the segment's worker goes on with the reconstruction alone, the two pipelined.
+/// Each segment must end where the next begins (and the last with the stream's end),
+/// so that together they read exactly what front-to-back decoding reads.
 pub(super) fn decode_segments(
     dec: &Decoder<'_>,
     positions: &mut [f32],
@@ -60,8 +60,9 @@ pub(super) type Opener<'a> = Box<dyn FnOnce() -> Result<Decoder<'a>, DecodeError
 /// worker starts the first segment of its plan at once and runs the frames' entropy
 /// stage alone, from `head` ([`Decoder::open_entropy_only`]: the entropy stage needs
 /// only the vertex count), until the stencil is there. It then reconstructs the frames
-/// it holds and goes on decoding both stages in one pass. The frames are the same bits as front to back;
-/// held frames take at most the memory of their output. Returns `open`'s decoder.
+/// it holds and goes on decoding both stages in one pass. The frames are the same bits
+/// as front to back; held frames take at most the memory of their output. Returns
+/// `open`'s decoder.
 pub(super) fn decode_with_early_start<'a>(
     head: Decoder<'a>,
     open: Opener<'a>,

@@ -8,6 +8,7 @@
 
 use crate::format::bytes::ByteReader;
 use crate::format::chunk::FGRP;
+use crate::format::frame_group::GroupCursor;
 use crate::predict::Predictor;
 
 /// One step of a thread's plan.
@@ -71,11 +72,14 @@ pub(super) fn frame_costs(
 }
 
 /// The first byte of each of the `n` frames from stream offset `at`, skipping other
-/// chunks, without checking checksums; `None` where the chunks do not read so.
+/// chunks; `None` where the chunks do not read so. Checksums are not checked (the
+/// decoder does, frame by frame): the groups' frames are walked by the decoder's
+/// [`GroupCursor`], the chunks' framing skipped by hand.
 fn predictors(data: &[u8], at: usize, n: usize) -> Option<Vec<u8>> {
     let mut r = ByteReader::new(data.get(at..)?, at, "a chunk");
     let mut ids = Vec::with_capacity(n);
     while ids.len() < n {
+        let start = r.offset();
         let kind = r.take(4).ok()?;
         let len = r.u32().ok()? as usize;
         let payload = r.take(len).ok()?;
@@ -83,16 +87,15 @@ fn predictors(data: &[u8], at: usize, n: usize) -> Option<Vec<u8>> {
         if kind != FGRP {
             continue;
         }
-        let mut g = ByteReader::new(payload, 0, "an FGRP chunk");
-        g.varint().ok()?;
-        let count = g.varint().ok()?;
-        for _ in 0..count {
-            let len = usize::try_from(g.varint().ok()?).ok()?;
-            let frame = g.take(len).ok()?;
-            ids.push(*frame.first()?);
+        let left = (n - ids.len()) as u64;
+        let mut group =
+            GroupCursor::open(payload, start + 8, r.offset() - start, None, left).ok()?;
+        while !group.done() {
+            let (from, len) = group.next_frame(payload, start + 8, u64::MAX).ok()?;
+            ids.push(*payload.get(from..from + len)?.first()?);
         }
     }
-    (ids.len() == n).then_some(ids)
+    Some(ids)
 }
 
 /// A segment is split only where both pieces take at least `1 / MIN_PIECE` of it.
