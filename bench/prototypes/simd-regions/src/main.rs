@@ -21,7 +21,7 @@
 //!
 //! usage: cargo run --release -- DATASET_DIR [REPS]   (x86-64; the SIMD rows need AVX2)
 
-#![allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#![allow(clippy::needless_range_loop)]
 
 use std::arch::x86_64::*;
 use std::path::Path;
@@ -185,11 +185,11 @@ struct Frame {
     words: Vec<u16>,
     raw: Vec<u8>,
     word_count: usize,
+    /// Tokens that escaped (raw bits follow).
+    escapes: usize,
 }
 
 /// Codes frame `q` (grid positions, in position order) after `base`.
-static ESCAPES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-
 fn encode_frame(l: &Layout, base: &[P], q: &[P], motion: &mut Vec<P>) -> Frame {
     let (runs, steps) = (l.runs, l.steps);
     motion.clear();
@@ -197,6 +197,7 @@ fn encode_frame(l: &Layout, base: &[P], q: &[P], motion: &mut Vec<P>) -> Frame {
     let mut tokens = vec![0u8; l.len() * 3];
     let mut raw_items = vec![(0u32, 0u32); l.len() * 3];
     let mut counts = [[0u32; TOKENS]; 3];
+    let mut escapes = 0;
     let mut prev = vec![[0i32; 4]; runs];
     for s in 0..steps {
         for k in 0..runs {
@@ -218,9 +219,7 @@ fn encode_frame(l: &Layout, base: &[P], q: &[P], motion: &mut Vec<P>) -> Frame {
                 tokens[j] = t as u8;
                 raw_items[j] = (v, bits);
                 counts[a][t as usize] += 1;
-                if t >= DIRECT {
-                    ESCAPES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                }
+                escapes += usize::from(t >= DIRECT);
             }
             motion[p] = m;
             prev[k] = m;
@@ -279,6 +278,7 @@ fn encode_frame(l: &Layout, base: &[P], q: &[P], motion: &mut Vec<P>) -> Frame {
         words,
         raw,
         word_count,
+        escapes,
     }
 }
 
@@ -336,18 +336,37 @@ struct Output {
     scale: f64,
 }
 
+/// A frame to decode: its stream, and the decoder's tables and token counts.
+struct Stream<'a> {
+    layout: &'a Layout,
+    frame: &'a Frame,
+    tables: &'a mut LaneTables,
+    counts: &'a mut [[u32; 64]; 3],
+}
+
+/// What a frame decodes from and into: the base frame, the frame's positions and
+/// motion (position order), and the output (vertex order).
+struct Buffers<'a> {
+    base: &'a [P],
+    cur: &'a mut [P],
+    motion: &'a mut [P],
+    out: &'a mut [[f32; 3]],
+}
+
 /// Scalar decoder of any `R`: writes frame positions into `cur`, `f32` into `out`.
-fn decode_scalar(
-    l: &Layout,
-    fr: &Frame,
-    tab: &mut LaneTables,
-    counts: &mut [[u32; 64]; 3],
-    base: &[P],
-    cur: &mut [P],
-    motion: &mut [P],
-    o: &Output,
-    out: &mut [[f32; 3]],
-) {
+fn decode_scalar(stream: Stream<'_>, buffers: Buffers<'_>, o: &Output) {
+    let Stream {
+        layout: l,
+        frame: fr,
+        tables: tab,
+        counts,
+    } = stream;
+    let Buffers {
+        base,
+        cur,
+        motion,
+        out,
+    } = buffers;
     let runs = l.runs;
     tab.set(&fr.tables);
     let mut x = fr.states.clone();
@@ -358,8 +377,9 @@ fn decode_scalar(
         acc: 0,
         left: 0,
     };
-    let mut prev = [[0i32; 4]; 8];
-    let mut r = [[0i32; 4]; 8];
+    // (at most 4 runs)
+    let mut prev = [[0i32; 4]; 4];
+    let mut r = [[0i32; 4]; 4];
     for s in 0..l.steps {
         for a in 0..3 {
             for k in 0..runs {
@@ -426,17 +446,23 @@ macro_rules! simd_decoder {
         /// The same streams for `R = 4`, the four runs in the four lanes.
         #[target_feature(enable = $features)]
         unsafe fn $name<const GATHER: bool, const INT_MEAN: bool, const AVX: bool>(
-            l: &Layout,
-            fr: &Frame,
-            tab: &mut LaneTables,
+            stream: Stream<'_>,
             shuffles: &[[u8; 16]; 16],
-            counts: &mut [[u32; 64]; 3],
-            base: &[P],
-            cur: &mut [P],
-            motion: &mut [P],
+            buffers: Buffers<'_>,
             o: &Output,
-            out: &mut [[f32; 3]],
         ) {
+            let Stream {
+                layout: l,
+                frame: fr,
+                tables: tab,
+                counts,
+            } = stream;
+            let Buffers {
+                base,
+                cur,
+                motion,
+                out,
+            } = buffers;
             assert_eq!(l.runs, 4);
             tab.set(&fr.tables);
             let steps = l.steps;
@@ -741,20 +767,19 @@ fn main() {
         .iter()
         .map(|&runs| code(&seq, &t, runs, &grid))
         .collect();
-    println!(
-        "escapes: {:.2}% of tokens",
-        ESCAPES.load(std::sync::atomic::Ordering::Relaxed) as f64 / (2.0 * 3.0 * vf) * 100.0
-    );
     for c in &codings {
         let bits: usize = c
             .frames
             .iter()
             .map(|fr| fr.word_count * 16 + (fr.raw.len() - 8) * 8)
             .sum();
+        let escapes: usize = c.frames.iter().map(|fr| fr.escapes).sum();
         println!(
-            "R = {}: {:.3} bpvf of tokens and raw bits (tables and states not counted)",
+            "R = {}: {:.3} bpvf of tokens and raw bits (tables and states not counted), \
+             escapes {:.2}% of tokens",
             c.layout.runs,
-            bits as f64 / vf
+            bits as f64 / vf,
+            escapes as f64 / (3.0 * vf) * 100.0
         );
     }
     let mut variants: Vec<(&str, usize)> = vec![
@@ -801,22 +826,21 @@ fn main() {
                 let l = &c.layout;
                 // SAFETY: AVX2 and SSE4.1 were detected above (`simd`); the layout's
                 // indices are in range by construction.
+                let stream = Stream {
+                    layout: l,
+                    frame: fr,
+                    tables: &mut tab,
+                    counts: &mut counts,
+                };
+                let buffers = Buffers {
+                    base: &base,
+                    cur: &mut cur,
+                    motion: &mut motion,
+                    out: &mut out,
+                };
                 macro_rules! vector {
                     ($f:ident, $gather:expr, $int_mean:expr, $avx:expr) => {
-                        unsafe {
-                            $f::<$gather, $int_mean, $avx>(
-                                l,
-                                fr,
-                                &mut tab,
-                                &shuffles,
-                                &mut counts,
-                                &base,
-                                &mut cur,
-                                &mut motion,
-                                &o,
-                                &mut out,
-                            )
-                        }
+                        unsafe { $f::<$gather, $int_mean, $avx>(stream, &shuffles, buffers, &o) }
                     };
                 }
                 match id {
@@ -824,17 +848,7 @@ fn main() {
                     4 => vector!(decode_simd, false, false, true),
                     5 => vector!(decode_simd, false, true, true),
                     6 => vector!(decode_sse, false, true, false),
-                    _ => decode_scalar(
-                        l,
-                        fr,
-                        &mut tab,
-                        &mut counts,
-                        &base,
-                        &mut cur,
-                        &mut motion,
-                        &o,
-                        &mut out,
-                    ),
+                    _ => decode_scalar(stream, buffers, &o),
                 }
                 std::hint::black_box(&out);
                 if rep == 0 {
