@@ -450,12 +450,15 @@ fn encode_stages(
         CodedConnectivity {
             coding: coded.coding,
             payload: coded.payload,
+            faces: None,
             reordered: None,
         }
     } else {
         code_connectivity(seq, options.order, &mut stats)?
     };
     let seq = conn.reordered.as_ref().unwrap_or(seq);
+    // the faces as they decode, over `seq`'s vertices
+    let faces = conn.faces.as_ref().unwrap_or(seq.connectivity());
     // the segments
     let interval = options
         .keyframe_interval
@@ -465,10 +468,20 @@ fn encode_stages(
     stats.key_frames = segments.len();
     let coded = match setup.coding {
         Coding::Raw => raw_segments(seq, &segments, progress),
-        Coding::Predictive => {
-            predictive_segments(seq, &setup, options, &segments, &mut stats, progress)?
+        Coding::Predictive | Coding::Grid => {
+            let code = match setup.coding {
+                Coding::Grid => grid_segments,
+                _ => predictive_segments,
+            };
+            code(
+                (seq, faces),
+                &setup,
+                options,
+                &segments,
+                &mut stats,
+                progress,
+            )?
         }
-        Coding::Grid => grid_segments(seq, &setup, options, &segments, &mut stats, progress)?,
     };
     // the container
     let header = Header {
@@ -622,15 +635,20 @@ impl Setup {
     }
 }
 
-/// The coded connectivity, and the sequence in its order (unless the order is kept).
+/// The coded connectivity, with the faces as they decode where the coder chose their
+/// order: on the input's vertices (`faces`, where the vertex order is kept), or with the
+/// whole sequence renumbered to the coder's order (`reordered`).
 struct CodedConnectivity {
     coding: ConnectivityCoding,
     payload: Vec<u8>,
+    faces: Option<Connectivity>,
     reordered: Option<Sequence>,
 }
 
-/// The connectivity stage ([`connectivity::write`]), with the sequence renumbered to
-/// the coder's order where `order` lets it choose.
+/// The connectivity stage ([`connectivity::write`]): the faces in the coder's order
+/// where `order` lets it choose, and the sequence renumbered to the coder's vertex
+/// order where `order` lets it choose that too. Where the vertices keep their order
+/// the frames are not copied: only the faces change.
 fn code_connectivity(
     seq: &Sequence,
     order: Order,
@@ -638,22 +656,33 @@ fn code_connectivity(
 ) -> Result<CodedConnectivity, EncodeError> {
     let coded = connectivity::write(seq.connectivity(), seq.vertex_count(), order);
     stats.connectivity = coded.coding;
-    let mut reordered = None;
+    let (mut faces, mut reordered) = (None, None);
     if let Some(c) = coded.compressed {
         stats.bytes_connectivity_order = c.stats.order_bytes;
         stats.connectivity_fallback_faces = c.stats.fallback_faces;
-        if order != Order::Full {
-            let r = reorder_vertices(seq, &c.new_index, c.connectivity)
-                .map_err(|e| EncodeError::InvalidOption(format!("order: {e}")))?;
-            if order == Order::Free {
-                stats.vertex_map = c.new_index;
+        let identity = c
+            .new_index
+            .iter()
+            .enumerate()
+            .all(|(i, &j)| j as usize == i);
+        match order {
+            Order::Full => {}
+            // (the coder's faces over the input's vertices, checked by decoding them)
+            Order::Vertices if identity => faces = Some(c.connectivity),
+            Order::Vertices | Order::Free => {
+                let r = reorder_vertices(seq, &c.new_index, c.connectivity)
+                    .map_err(|e| EncodeError::InvalidOption(format!("order: {e}")))?;
+                if order == Order::Free {
+                    stats.vertex_map = c.new_index;
+                }
+                reordered = Some(r);
             }
-            reordered = Some(r);
         }
     }
     Ok(CodedConnectivity {
         coding: coded.coding,
         payload: coded.payload,
+        faces,
         reordered,
     })
 }
@@ -726,14 +755,14 @@ fn thread_count(requested: usize) -> usize {
 /// one thread), else one segment with its trials on the threads. The first error in
 /// frame order wins, whatever the threads.
 fn predictive_segments(
-    seq: &Sequence,
+    (seq, faces): (&Sequence, &Connectivity),
     setup: &Setup,
     options: &EncodeOptions,
     segments: &[Range<usize>],
     stats: &mut EncodeStats,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Vec<CodedSegment>, EncodeError> {
-    let traversal = Traversal::new(seq.connectivity(), seq.vertex_count());
+    let traversal = Traversal::new(faces, seq.vertex_count());
     let threads = thread_count(options.threads);
     let frames: Vec<&[f32]> = seq.frames().collect();
     let rdo = options.rdo && setup.residual_coding != ResidualCoding::V1;
@@ -789,15 +818,14 @@ fn grid_window(options: &EncodeOptions, vertices: usize) -> usize {
 
 /// The segments of a grid stream, each coded afresh (on up to `threads` threads).
 fn grid_segments(
-    seq: &Sequence,
+    (seq, faces): (&Sequence, &Connectivity),
     setup: &Setup,
     options: &EncodeOptions,
     segments: &[Range<usize>],
     stats: &mut EncodeStats,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Vec<CodedSegment>, EncodeError> {
-    let stencil =
-        crate::grid::Stencil::new(&Traversal::new(seq.connectivity(), seq.vertex_count()));
+    let stencil = crate::grid::Stencil::new(&Traversal::new(faces, seq.vertex_count()));
     let threads = thread_count(options.threads);
     let window = grid_window(options, seq.vertex_count());
     // the rate-distortion choice, as the predictive frames' (every coordinate within a
