@@ -1,11 +1,18 @@
 //! Arrays of 32-bit floats in binary files: the bodies of the point caches (PC2, MDD)
-//! and binary PLY's positions.
+//! and binary PLY's positions. The point caches' bodies are read and written a piece at
+//! a time ([`BodyReader`], [`write_body`]), so that a cache never needs its bytes and
+//! its floats in memory at once.
 //!
 //! Written as copy loops over fixed-size words and a check without an early exit,
 //! which compile to a `memcpy` (a vector byte swap for big-endian words) and a vector
 //! loop: reading the chicken's PC2 file took 62 M instructions with a collected map
 //! and a search for the first non-finite value, 9 M now; writing took 14 instructions
 //! a word when each word's bytes were pushed.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use crate::error::{ErrorKind, IoError};
 
 /// The words of `bytes` as floats by `word` (a trailing partial word is ignored).
 #[inline]
@@ -54,6 +61,109 @@ pub(crate) fn first_non_finite(xs: &[f32]) -> Option<usize> {
         return None;
     }
     xs.iter().position(|x| !x.is_finite())
+}
+
+/// A binary file read in pieces: its first bytes, then a body of `f32` words converted
+/// piece by piece, so that a body of N bytes needs N bytes of memory (its floats), not
+/// 2N. A file that changes length while it is read is refused, as a whole file of that
+/// length would be.
+pub(crate) struct BodyReader<'p> {
+    path: &'p Path,
+    file: std::io::BufReader<std::fs::File>,
+    len: u64,
+    read: u64,
+}
+
+/// The words converted at a time.
+const PIECE_WORDS: usize = 1 << 16;
+
+impl<'p> BodyReader<'p> {
+    pub(crate) fn open(path: &'p Path) -> Result<Self, IoError> {
+        let file = std::fs::File::open(path).map_err(|e| IoError::io(path, "cannot read", e))?;
+        let len = file
+            .metadata()
+            .map_err(|e| IoError::io(path, "cannot read", e))?
+            .len();
+        Ok(BodyReader {
+            path,
+            file: std::io::BufReader::with_capacity(4 * PIECE_WORDS, file),
+            len,
+            read: 0,
+        })
+    }
+
+    /// The file's length when it was opened.
+    pub(crate) fn len(&self) -> u64 {
+        self.len
+    }
+
+    /// The next `n` bytes, or fewer where the file ends first.
+    pub(crate) fn head(&mut self, n: usize) -> Result<Vec<u8>, IoError> {
+        let mut out = Vec::with_capacity(n);
+        (&mut self.file)
+            .take(n as u64)
+            .read_to_end(&mut out)
+            .map_err(|e| IoError::io(self.path, "cannot read", e))?;
+        self.read += out.len() as u64;
+        Ok(out)
+    }
+
+    /// The next `count` words as floats by `word`, then the end of the file (the
+    /// caller has checked that `count` words are what is left of its length).
+    pub(crate) fn f32s(
+        &mut self,
+        count: usize,
+        word: fn([u8; 4]) -> f32,
+    ) -> Result<Vec<f32>, IoError> {
+        let changed = |what: &str| {
+            IoError::new(
+                ErrorKind::Truncated,
+                self.path,
+                format!(
+                    "the file {what} while it was read (it was {} bytes)",
+                    self.len
+                ),
+            )
+        };
+        let mut out = Vec::with_capacity(count);
+        let mut piece = vec![0u8; 4 * PIECE_WORDS.min(count)];
+        while out.len() < count {
+            let n = (count - out.len()).min(PIECE_WORDS);
+            let bytes = &mut piece[..4 * n];
+            self.file.read_exact(bytes).map_err(|e| match e.kind() {
+                std::io::ErrorKind::UnexpectedEof => changed("got shorter"),
+                _ => IoError::io(self.path, "cannot read", e),
+            })?;
+            out.extend(bytes.as_chunks::<4>().0.iter().map(|&w| word(w)));
+        }
+        self.read += 4 * count as u64;
+        let mut more = [0u8; 1];
+        match self.file.read(&mut more) {
+            Ok(0) if self.read == self.len => Ok(out),
+            Ok(_) => Err(changed("got longer")),
+            Err(e) => Err(IoError::io(self.path, "cannot read", e)),
+        }
+    }
+}
+
+/// Writes `head` then the words of `xs` by `word` to `path`, piece by piece, so that no
+/// copy of the whole body is made.
+pub(crate) fn write_body(
+    path: &Path,
+    head: &[u8],
+    xs: &[f32],
+    word: fn(f32) -> [u8; 4],
+) -> Result<(), IoError> {
+    let fail = |e| IoError::io(path, "cannot write", e);
+    let mut file = std::fs::File::create(path).map_err(fail)?;
+    file.write_all(head).map_err(fail)?;
+    let mut piece = Vec::with_capacity(4 * PIECE_WORDS.min(xs.len()));
+    for part in xs.chunks(PIECE_WORDS) {
+        piece.clear();
+        extend(&mut piece, part, word);
+        file.write_all(&piece).map_err(fail)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 
 use dynmesh::{Sequence, Timing};
 
-use crate::error::{read_file, write_file, ErrorKind, IoError};
+use crate::error::{ErrorKind, IoError};
 use crate::pc2::PointCache;
 
 /// Frames per second assumed when writing a sequence without timing.
@@ -73,18 +73,24 @@ pub fn timing_from_times(times: &[f32]) -> Option<Timing> {
 /// [`timing_from_times`] (`{0, 1}` when the times are not uniform; see also
 /// [`parse_mdd_times`]).
 pub fn parse_mdd(bytes: &[u8], path: &Path) -> Result<(PointCache, Option<Timing>), IoError> {
+    let (frames, points) = parse_header(bytes, bytes.len() as u64, path)?;
+    let times = crate::floats::f32s_be(&bytes[8..8 + frames * 4]);
+    let positions = crate::floats::f32s_be(&bytes[8 + frames * 4..]);
+    point_cache((frames, points), &times, positions, path)
+}
+
+/// The header's frame and point counts, checked against a file of `len` bytes whose
+/// first bytes are `head` (all of them, or the first 8).
+fn parse_header(head: &[u8], len: u64, path: &Path) -> Result<(usize, usize), IoError> {
     let err = |kind, msg: String| IoError::new(kind, path, msg);
-    if bytes.len() < 8 {
+    if len < 8 || head.len() < 8 {
         return Err(err(
             ErrorKind::Truncated,
-            format!(
-                "truncated: {} bytes, shorter than the 8-byte MDD header",
-                bytes.len()
-            ),
+            format!("truncated: {len} bytes, shorter than the 8-byte MDD header"),
         ));
     }
-    let frames = be_i32(bytes, 0);
-    let points = be_i32(bytes, 4);
+    let frames = be_i32(head, 0);
+    let points = be_i32(head, 4);
     if frames < 0 {
         return Err(err(
             ErrorKind::BadHeader,
@@ -102,7 +108,7 @@ pub fn parse_mdd(bytes: &[u8], path: &Path) -> Result<(PointCache, Option<Timing
     let (frames, points) = (frames as usize, points as usize);
     // u128: 2^31 frames x 2^31 points x 12 overflows u64.
     let need = 8 + frames as u128 * 4 + frames as u128 * points as u128 * 12;
-    let have = bytes.len() as u128;
+    let have = u128::from(len);
     if need > have {
         return Err(err(
             ErrorKind::Truncated,
@@ -120,11 +126,21 @@ pub fn parse_mdd(bytes: &[u8], path: &Path) -> Result<(PointCache, Option<Timing
             ),
         ));
     }
-    let times = crate::floats::f32s_be(&bytes[8..8 + frames * 4]);
-    let positions = crate::floats::f32s_be(&bytes[8 + frames * 4..]);
+    Ok((frames, points))
+}
+
+/// The point cache of `positions` (checked finite, errors naming the frame and byte)
+/// and the timing of `times`.
+fn point_cache(
+    (frames, points): (usize, usize),
+    times: &[f32],
+    positions: Vec<f32>,
+    path: &Path,
+) -> Result<(PointCache, Option<Timing>), IoError> {
     if let Some(i) = crate::floats::first_non_finite(&positions) {
-        return Err(err(
+        return Err(IoError::new(
             ErrorKind::NonFinite,
+            path,
             format!(
                 "vertex {}: coordinate is not a finite number (byte {})",
                 (i / 3) % points.max(1),
@@ -133,7 +149,7 @@ pub fn parse_mdd(bytes: &[u8], path: &Path) -> Result<(PointCache, Option<Timing
         )
         .at_frame(i / (points * 3).max(1)));
     }
-    let timing = timing_from_times(&times);
+    let timing = timing_from_times(times);
     Ok((
         PointCache {
             points,
@@ -146,6 +162,17 @@ pub fn parse_mdd(bytes: &[u8], path: &Path) -> Result<(PointCache, Option<Timing
         },
         timing,
     ))
+}
+
+/// Reads an MDD file: the header first, checked against the file's length, then the
+/// body straight into the positions (a cache of N bytes takes N of memory, not 2N).
+fn read_mdd_positions(path: &Path) -> Result<(PointCache, Option<Timing>), IoError> {
+    let mut file = crate::floats::BodyReader::open(path)?;
+    let head = file.head(8)?;
+    let (frames, points) = parse_header(&head, file.len(), path)?;
+    let times = crate::floats::f32s_be(&file.head(4 * frames)?);
+    let positions = file.f32s(frames * points * 3, f32::from_be_bytes)?;
+    point_cache((frames, points), &times, positions, path)
 }
 
 /// The frame times stored in an MDD file (without checking the rest of it).
@@ -163,7 +190,7 @@ pub fn read_mdd(path: &Path, mesh: Option<&Path>) -> Result<Sequence, IoError> {
         None => crate::detect::mesh_beside(path)?,
     };
     let m = crate::detect::read_mesh(&mesh_path)?;
-    let (pc, timing) = parse_mdd(&read_file(path)?, path)?;
+    let (pc, timing) = read_mdd_positions(path)?;
     let v = m.vertex_count();
     crate::pc2::combine(
         path,
@@ -178,27 +205,35 @@ pub fn read_mdd(path: &Path, mesh: Option<&Path>) -> Result<Sequence, IoError> {
 
 /// The bytes of an MDD file for `seq`.
 pub fn mdd_bytes(seq: &Sequence) -> Result<Vec<u8>, String> {
+    let mut out = mdd_head(seq)?;
+    out.reserve(seq.positions().len() * 4);
+    crate::floats::extend_be(&mut out, seq.positions());
+    Ok(out)
+}
+
+/// The header and frame times of an MDD file for `seq`.
+fn mdd_head(seq: &Sequence) -> Result<Vec<u8>, String> {
     let points = i32::try_from(seq.vertex_count()).map_err(|_| "too many vertices for MDD")?;
     let frames = i32::try_from(seq.frame_count()).map_err(|_| "too many frames for MDD")?;
     let t = seq.timing().unwrap_or(Timing {
         start: 0.0,
         step: 1.0 / DEFAULT_FPS,
     });
-    let mut out = Vec::with_capacity(8 + seq.frame_count() * 4 + seq.positions().len() * 4);
+    let mut out = Vec::with_capacity(8 + seq.frame_count() * 4);
     out.extend_from_slice(&frames.to_be_bytes());
     out.extend_from_slice(&points.to_be_bytes());
     for i in 0..seq.frame_count() {
         let ti = (f64::from(t.start) + i as f64 * f64::from(t.step)) as f32;
         out.extend_from_slice(&ti.to_be_bytes());
     }
-    crate::floats::extend_be(&mut out, seq.positions());
     Ok(out)
 }
 
-/// Writes `seq` to `path` as MDD, and `NAME.obj` beside it (frame 0 and the faces).
+/// Writes `seq` to `path` as MDD (the positions piece by piece, not copied whole), and
+/// `NAME.obj` beside it (frame 0 and the faces).
 pub fn write_mdd(path: &Path, seq: &Sequence) -> Result<(), IoError> {
-    let bytes = mdd_bytes(seq).map_err(|m| IoError::new(ErrorKind::BadHeader, path, m))?;
-    write_file(path, &bytes)?;
+    let head = mdd_head(seq).map_err(|m| IoError::new(ErrorKind::BadHeader, path, m))?;
+    crate::floats::write_body(path, &head, seq.positions(), f32::to_be_bytes)?;
     crate::obj::write_obj(
         &path.with_extension("obj"),
         seq.frame(0),
@@ -210,6 +245,51 @@ pub fn write_mdd(path: &Path, seq: &Sequence) -> Result<(), IoError> {
 mod tests {
     use super::*;
     use crate::test_util::*;
+
+    #[test]
+    fn a_file_read_in_pieces_gives_what_its_bytes_parse_to() {
+        let d = temp_dir("mdd-pieces");
+        let p = d.join("big.mdd");
+        // 3 frames of 30,000 points: 270,000 words, five pieces
+        let (frames, points) = (3i32, 30_000i32);
+        let mut good = frames.to_be_bytes().to_vec();
+        good.extend_from_slice(&points.to_be_bytes());
+        for f in 0..frames {
+            good.extend_from_slice(&(f as f32 / 24.0).to_be_bytes());
+        }
+        for i in 0..frames * points * 3 {
+            good.extend_from_slice(&(i as f32 * 0.5 - 3.0).to_be_bytes());
+        }
+        std::fs::write(&p, &good).unwrap();
+        let read = read_mdd_positions(&p).unwrap();
+        assert_eq!(read, parse_mdd(&good, &p).unwrap());
+        assert_eq!(read.0.positions[269_999], 269_999.0 * 0.5 - 3.0);
+        // and written in pieces, the same bytes back
+        let seq = Sequence::new(30_000, tricky_connectivity(), read.0.positions.clone())
+            .unwrap()
+            .with_timing(read.1);
+        write_mdd(&p, &seq).unwrap();
+        assert!(std::fs::read(&p).unwrap() == good);
+        let mut nan = good.clone();
+        let o = 8 + 12 + 4 * 123_456;
+        nan[o..o + 4].copy_from_slice(&f32::NAN.to_be_bytes());
+        let mut long = good.clone();
+        long.push(1);
+        for bytes in [
+            good[..good.len() - 3].to_vec(),
+            long,
+            good[..6].to_vec(),
+            nan,
+        ] {
+            std::fs::write(&p, &bytes).unwrap();
+            let e = read_mdd_positions(&p).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                parse_mdd(&bytes, &p).unwrap_err().to_string()
+            );
+        }
+        std::fs::remove_dir_all(&d).unwrap();
+    }
 
     #[test]
     fn round_trip_with_timing() {

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 
 use dynmesh::{Connectivity, Sequence, Timing};
 
-use crate::error::{read_file, write_file, ErrorKind, IoError};
+use crate::error::{ErrorKind, IoError};
 
 /// The 12-byte magic at the start of a PC2 file.
 pub const MAGIC: &[u8; 12] = b"POINTCACHE2\0";
@@ -45,25 +45,24 @@ fn f32_at(b: &[u8], o: usize) -> f32 {
 }
 
 /// Parses the bytes of a PC2 file; errors name `path`.
-pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<PointCache, IoError> {
+/// The header's fields (points, frames, timing), checked against a file of `len` bytes
+/// whose first bytes are `head` (all of them, or the first [`HEADER_LEN`]).
+fn parse_header(head: &[u8], len: u64, path: &Path) -> Result<(usize, usize, Timing), IoError> {
     let err = |kind, msg: String| IoError::new(kind, path, msg);
-    if bytes.len() < HEADER_LEN {
+    if len < HEADER_LEN as u64 || head.len() < HEADER_LEN {
         return Err(err(
             ErrorKind::Truncated,
-            format!(
-                "truncated: {} bytes, shorter than the {HEADER_LEN}-byte PC2 header",
-                bytes.len()
-            ),
+            format!("truncated: {len} bytes, shorter than the {HEADER_LEN}-byte PC2 header"),
         ));
     }
-    if &bytes[..12] != MAGIC {
+    if &head[..12] != MAGIC {
         return Err(err(
             ErrorKind::Syntax,
             "not a PC2 file (no POINTCACHE2 magic)".to_string(),
         )
         .at_byte(0));
     }
-    let version = i32_at(bytes, 12);
+    let version = i32_at(head, 12);
     if version != 1 {
         return Err(err(
             ErrorKind::Unsupported,
@@ -71,10 +70,10 @@ pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<PointCache, IoError> {
         )
         .at_byte(12));
     }
-    let points = i32_at(bytes, 16);
-    let start = f32_at(bytes, 20);
-    let rate = f32_at(bytes, 24);
-    let samples = i32_at(bytes, 28);
+    let points = i32_at(head, 16);
+    let start = f32_at(head, 20);
+    let rate = f32_at(head, 24);
+    let samples = i32_at(head, 28);
     if points < 0 {
         return Err(err(
             ErrorKind::BadHeader,
@@ -90,9 +89,8 @@ pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<PointCache, IoError> {
         .at_byte(28));
     }
     let (points, frames) = (points as usize, samples as usize);
-    // u128: 2^31 points x 2^31 samples x 12 overflows u64.
     let data = (points as u128) * (frames as u128) * 12;
-    let have = (bytes.len() - HEADER_LEN) as u128;
+    let have = u128::from(len) - HEADER_LEN as u128;
     if data > have {
         return Err(err(
             ErrorKind::Truncated,
@@ -110,12 +108,20 @@ pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<PointCache, IoError> {
             ),
         ));
     }
-    let body = &bytes[HEADER_LEN..];
-    let positions = crate::floats::f32s_le(body);
+    Ok((points, frames, Timing { start, step: rate }))
+}
+
+/// The point cache of `positions` (checked finite, errors naming the frame and byte).
+fn point_cache(
+    (points, frames, timing): (usize, usize, Timing),
+    positions: Vec<f32>,
+    path: &Path,
+) -> Result<PointCache, IoError> {
     if let Some(i) = crate::floats::first_non_finite(&positions) {
         let frame = i / (points * 3).max(1);
-        return Err(err(
+        return Err(IoError::new(
             ErrorKind::NonFinite,
+            path,
             format!(
                 "vertex {}: coordinate is not a finite number (byte {})",
                 (i / 3) % points.max(1),
@@ -127,14 +133,27 @@ pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<PointCache, IoError> {
     Ok(PointCache {
         points,
         frames,
-        timing: Timing { start, step: rate },
+        timing,
         positions,
     })
 }
 
-/// Reads the positions of a PC2 file.
+/// Parses the bytes of a PC2 file; errors name `path`.
+pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<PointCache, IoError> {
+    let header = parse_header(bytes, bytes.len() as u64, path)?;
+    let positions = crate::floats::f32s_le(&bytes[HEADER_LEN..]);
+    point_cache(header, positions, path)
+}
+
+/// Reads the positions of a PC2 file: the header first, checked against the file's
+/// length, then the body straight into the positions (the file's bytes are never all
+/// in memory at once, so a cache of N bytes takes N, not 2N).
 pub fn read_pc2_positions(path: &Path) -> Result<PointCache, IoError> {
-    parse_pc2(&read_file(path)?, path)
+    let mut file = crate::floats::BodyReader::open(path)?;
+    let head = file.head(HEADER_LEN)?;
+    let header = parse_header(&head, file.len(), path)?;
+    let positions = file.f32s(header.0 * header.1 * 3, f32::from_le_bytes)?;
+    point_cache(header, positions, path)
 }
 
 /// Combines a point cache read from `cache_path` with faces from a mesh of
@@ -186,27 +205,35 @@ pub fn read_pc2(path: &Path, mesh: Option<&Path>) -> Result<Sequence, IoError> {
 
 /// The bytes of a PC2 file for `seq` (timing `{start: 0, step: 1}` when it has none).
 pub fn pc2_bytes(seq: &Sequence) -> Result<Vec<u8>, String> {
+    let mut out = pc2_head(seq)?;
+    out.reserve(seq.positions().len() * 4);
+    crate::floats::extend_le(&mut out, seq.positions());
+    Ok(out)
+}
+
+/// The header of a PC2 file for `seq`.
+fn pc2_head(seq: &Sequence) -> Result<Vec<u8>, String> {
     let points = i32::try_from(seq.vertex_count()).map_err(|_| "too many vertices for PC2")?;
     let samples = i32::try_from(seq.frame_count()).map_err(|_| "too many frames for PC2")?;
     let t = seq.timing().unwrap_or(Timing {
         start: 0.0,
         step: 1.0,
     });
-    let mut out = Vec::with_capacity(HEADER_LEN + seq.positions().len() * 4);
+    let mut out = Vec::with_capacity(HEADER_LEN);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&1i32.to_le_bytes());
     out.extend_from_slice(&points.to_le_bytes());
     out.extend_from_slice(&t.start.to_le_bytes());
     out.extend_from_slice(&t.step.to_le_bytes());
     out.extend_from_slice(&samples.to_le_bytes());
-    crate::floats::extend_le(&mut out, seq.positions());
     Ok(out)
 }
 
-/// Writes `seq` to `path` as PC2, and `NAME.obj` beside it (frame 0 and the faces).
+/// Writes `seq` to `path` as PC2 (the positions piece by piece, not copied whole), and
+/// `NAME.obj` beside it (frame 0 and the faces).
 pub fn write_pc2(path: &Path, seq: &Sequence) -> Result<(), IoError> {
-    let bytes = pc2_bytes(seq).map_err(|m| IoError::new(ErrorKind::BadHeader, path, m))?;
-    write_file(path, &bytes)?;
+    let head = pc2_head(seq).map_err(|m| IoError::new(ErrorKind::BadHeader, path, m))?;
+    crate::floats::write_body(path, &head, seq.positions(), f32::to_le_bytes)?;
     crate::obj::write_obj(
         &path.with_extension("obj"),
         seq.frame(0),
@@ -240,6 +267,63 @@ mod tests {
                 step: 1.0
             })
         );
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    /// The bytes of a PC2 file of `frames` frames of `points` points, every coordinate
+    /// different.
+    fn pc2_of(points: i32, frames: i32) -> Vec<u8> {
+        let mut b = MAGIC.to_vec();
+        for w in [1i32.to_le_bytes(), points.to_le_bytes()] {
+            b.extend_from_slice(&w);
+        }
+        b.extend_from_slice(&2.0f32.to_le_bytes());
+        b.extend_from_slice(&0.5f32.to_le_bytes());
+        b.extend_from_slice(&frames.to_le_bytes());
+        for i in 0..points * frames * 3 {
+            b.extend_from_slice(&(i as f32 * 0.25 - 7.0).to_le_bytes());
+        }
+        b
+    }
+
+    #[test]
+    fn a_file_read_in_pieces_gives_what_its_bytes_parse_to() {
+        let d = temp_dir("pc2-pieces");
+        let p = d.join("big.pc2");
+        // 270,000 words: five pieces, the last one partly filled
+        let good = pc2_of(30_000, 3);
+        std::fs::write(&p, &good).unwrap();
+        let read = read_pc2_positions(&p).unwrap();
+        assert_eq!(read, parse_pc2(&good, &p).unwrap());
+        assert_eq!(read.positions.len(), 270_000);
+        assert_eq!(read.positions[269_999], 269_999.0 * 0.25 - 7.0);
+        // and written in pieces, the same bytes back
+        let seq = Sequence::new(30_000, tricky_connectivity(), read.positions.clone())
+            .unwrap()
+            .with_timing(Some(read.timing));
+        write_pc2(&p, &seq).unwrap();
+        assert!(std::fs::read(&p).unwrap() == good);
+        // a file of the wrong length, or damaged, fails as its bytes do
+        let mut nan = good.clone();
+        let o = HEADER_LEN + 4 * 200_001;
+        nan[o..o + 4].copy_from_slice(&f32::INFINITY.to_le_bytes());
+        let mut long = good.clone();
+        long.extend_from_slice(&[0; 4]);
+        let cases = [
+            good[..good.len() - 1].to_vec(),
+            long,
+            good[..20].to_vec(),
+            nan,
+            Vec::new(),
+        ];
+        for bytes in cases {
+            std::fs::write(&p, &bytes).unwrap();
+            let e = read_pc2_positions(&p).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                parse_pc2(&bytes, &p).unwrap_err().to_string()
+            );
+        }
         std::fs::remove_dir_all(&d).unwrap();
     }
 
