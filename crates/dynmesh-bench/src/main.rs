@@ -184,10 +184,12 @@ fn threads_section(args: &Args) -> Result<(), String> {
          other; the scheduling's share of the ratio, steadier than the ratio on a shared \
          host); work: that CPU time over the 1-thread decode's (above 1: what the second \
          thread costs in work, contention for the core included); `decode()`: a new \
-         `Sequence` each time (its fresh pages first written by the decoding threads).\n"
+         `Sequence` each time (its fresh pages first written by the decoding threads); \
+         encode: the whole `encode` in memory, its capacity two one-thread encodes at once \
+         against one alone.\n"
     );
-    println!("| sequence | profile | V | F | segments | decode 1 | decode 2 | ratio | capacity | of capacity | busy | work | `decode()` 1 | `decode()` 2 | ratio | encode 1 | encode 2 | ratio |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| sequence | profile | V | F | segments | decode 1 | decode 2 | ratio | capacity | of capacity | busy | work | `decode()` 1 | `decode()` 2 | ratio | encode 1 | encode 2 | ratio | encode capacity | of capacity |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let sequences = [
         "chicken_crossing",
         "cow_elastic_cowheavy",
@@ -256,12 +258,21 @@ fn threads_section(args: &Args) -> Result<(), String> {
                 }));
             }
         }
+        let mut encode_pair = Vec::new();
         for _ in 0..encode_reps(args.reps) {
             for (t, threads) in [1, 2].into_iter().enumerate() {
                 e[t].push(median_secs(1, || {
                     black_box(dynmesh::encode(&seq, &with(threads)).ok());
                 }));
             }
+            // two independent one-thread encodes at once
+            encode_pair.push(median_secs(1, || {
+                std::thread::scope(|s| {
+                    for _ in 0..2 {
+                        s.spawn(|| black_box(dynmesh::encode(&seq, &with(1)).ok()));
+                    }
+                });
+            }));
         }
         let med = |mut v: Vec<f64>| {
             v.sort_by(f64::total_cmp);
@@ -279,6 +290,7 @@ fn threads_section(args: &Args) -> Result<(), String> {
         let [w1, w2] = w.map(med);
         let [e1, e2] = e.map(med);
         let capacity = 2.0 * d1 / med(pair);
+        let encode_capacity = 2.0 * e1 / med(encode_pair);
         // the segments' lengths
         let (f, k) = (seq.frame_count(), stats.keyframe_interval as usize);
         let lengths: Vec<String> = match k {
@@ -289,7 +301,7 @@ fn threads_section(args: &Args) -> Result<(), String> {
                 .collect(),
         };
         println!(
-            "| {name} | {profile} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| {name} | {profile} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
             seq.vertex_count(),
             f,
             lengths.join(" + "),
@@ -305,7 +317,9 @@ fn threads_section(args: &Args) -> Result<(), String> {
             w1 / w2,
             mvf(vf, e1),
             mvf(vf, e2),
-            e1 / e2
+            e1 / e2,
+            encode_capacity,
+            e1 / e2 / encode_capacity
         );
     }
     Ok(())
