@@ -440,10 +440,11 @@ fn decode_section(args: &Args) -> Result<(), String> {
          16-bit frame deltas, vertex codec v1, zstd -19 (index buffer decoded too); \
          16-bit output: the same without the conversion to `f32` (what a \
          `KHR_mesh_quantization` renderer uploads); int32 deltas: the earlier peer. All on \
-         the default's grid; the others output `f32` frames.\n"
+         the default's grid; the others output `f32` frames. Fast setup: its `Decoder::new` \
+         (connectivity and traversal) alone; frames alone: the whole decode less that.\n"
     );
-    println!("| sequence | V × F | dynmesh default | dynmesh fast | meshopt+zstd ship-grade | default / ship-grade | fast / ship-grade | ship-grade, 16-bit output | meshopt+zstd (int32 deltas) | dynmesh paper setting | default, `decode()` on 2 threads | default bpvf | fast bpvf | ship-grade bpvf | int32 deltas bpvf | paper setting bpvf |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| sequence | V × F | dynmesh default | dynmesh fast | meshopt+zstd ship-grade | default / ship-grade | fast / ship-grade | fast setup, ms | fast frames alone / ship-grade | ship-grade, 16-bit output | meshopt+zstd (int32 deltas) | dynmesh paper setting | default, `decode()` on 2 threads | default bpvf | fast bpvf | ship-grade bpvf | int32 deltas bpvf | paper setting bpvf |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let names: &[&str] = if args.all {
         &DECODE_SEQUENCES
     } else {
@@ -467,7 +468,7 @@ fn decode_section(args: &Args) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
         let mut out = Vec::new();
         // interleave the codecs run by run, so that machine load hits them alike
-        let mut times: [Vec<f64>; 7] = Default::default();
+        let mut times: [Vec<f64>; 8] = Default::default();
         let pipelined = DecodeOptions {
             threads: 2,
             ..DecodeOptions::default()
@@ -504,15 +505,19 @@ fn decode_section(args: &Args) -> Result<(), String> {
             times[5].push(secs(args.cpu_time, || {
                 black_box(decode_all(&fast_bytes).ok());
             }));
+            // the fast decode's setup alone (connectivity and traversal)
+            times[7].push(secs(args.cpu_time, || {
+                black_box(Decoder::new(&fast_bytes, &DecodeOptions::default()).ok());
+            }));
         }
         let med = |t: &mut Vec<f64>| {
             t.sort_by(f64::total_cmp);
             t[t.len() / 2]
         };
-        let [d, s, m, p, t2, f, sq] = times.each_mut().map(med);
+        let [d, s, m, p, t2, f, sq, setup] = times.each_mut().map(med);
         let bpvf = |bytes: usize| bytes as f64 * 8.0 / vf;
         println!(
-            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {name} | {} × {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
             seq.vertex_count(),
             seq.frame_count(),
             mvf(vf, d),
@@ -520,6 +525,8 @@ fn decode_section(args: &Args) -> Result<(), String> {
             mvf(vf, s),
             s / d,
             s / f,
+            setup * 1e3,
+            s / (f - setup),
             mvf(vf, sq),
             mvf(vf, m),
             mvf(vf, p),
