@@ -10,7 +10,7 @@
 //!   else from `NAME.obj` beside it ([`ErrorKind::MissingMesh`] when there is neither);
 //! - a single `.obj`, `.off` or `.ply` file: a one-frame sequence;
 //! - a `.gltf` or `.glb` file: animation clip 0 baked at its key rate, all meshes of the
-//!   default scene merged, vertices welded ([`crate::gltf::bake`] with default
+//!   default scene merged, vertices welded ([`crate::gltf::bake()`] with default
 //!   [`crate::gltf::BakeOptions`]; call it directly for other clips, meshes or rates, and
 //!   to keep what is needed to write glTF with the source's UVs and materials).
 //!

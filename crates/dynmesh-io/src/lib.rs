@@ -12,7 +12,7 @@
 //! | Point Cache 2 `.pc2` + mesh (`NAME.obj` beside it) | yes | yes, writes the OBJ too ([`OutputFormat::Pc2`]) | [`pc2`] |
 //! | LightWave MDD `.mdd` + mesh | yes | yes, writes the OBJ too ([`OutputFormat::Mdd`]) | [`mdd`] |
 //! | a single `.obj`/`.off`/`.ply` (one frame) | yes | no | [`obj`], [`off`], [`ply`] |
-//! | glTF 2.0 `.gltf` / `.glb` (skinned, morph-target and node animation) | yes, one clip baked ([`gltf::bake`]) | yes, frames as morph targets ([`OutputFormat::Gltf`], [`gltf::write_gltf`]) | [`mod@gltf`] |
+//! | glTF 2.0 `.gltf` / `.glb` (skinned, morph-target and node animation) | yes, one clip baked ([`gltf::bake()`]) | yes, frames as morph targets ([`OutputFormat::Gltf`], [`gltf::write_gltf`]) | [`mod@gltf`] |
 //! | compressed glTF (`DYNMESH_vertex_animation`) | yes, the streams decoded ([`gltf::bake()`]) | yes ([`gltf::compressed::compress_clip`]) | [`gltf::compressed`] |
 //!
 //! [`read_sequence`] detects the input kind (see [`detect`]); [`write_sequence`] writes

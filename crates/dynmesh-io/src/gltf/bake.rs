@@ -25,7 +25,7 @@ use gltf::mesh::{Mode, Semantic};
 use super::load::{components, GltfFile};
 use crate::error::{ErrorKind, IoError};
 
-/// Options of [`super::bake`].
+/// Options of [`super::bake()`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct BakeOptions {
     /// The animation: its index or its name; `None` is animation 0.

@@ -1,14 +1,14 @@
 //! glTF 2.0 (`.gltf`, `.glb`): baking skinned and morph-target animation clips into a
 //! [`Sequence`], and writing sequences back as glTF that plays in any viewer.
 //!
-//! # Reading: [`bake`]
+//! # Reading: [`bake()`]
 //! [`GltfFile::open`] parses the file (the `gltf` crate validates the document; buffers
-//! come from the GLB binary chunk, base64 `data:` URIs or files beside it). [`bake`]
+//! come from the GLB binary chunk, base64 `data:` URIs or files beside it). [`bake()`]
 //! samples one animation clip ([`BakeOptions::clip`], default 0) at
 //! [`BakeOptions::fps`] (default: the clip's key rate, i.e. the distinct key times when
 //! they are uniform, else 30 fps) or at the key times, and computes world-space
 //! positions of one mesh ([`BakeOptions::mesh`]) or of every primitive of every mesh
-//! node of the default scene, merged in scene order (see [`bake`](mod@bake) for the exact
+//! node of the default scene, merged in scene order (see [`bake()`](mod@bake) for the exact
 //! rules: TRS with LINEAR/STEP/CUBICSPLINE, skinning over every `JOINTS_n`/`WEIGHTS_n`,
 //! morph targets, sparse and normalized accessors).
 //!

@@ -7,7 +7,7 @@
 //! and face order. `spec/README.md` section 4.2 is the normative description; this file
 //! follows it step by step.
 //!
-//! Encoder outline ([`write`]):
+//! Encoder outline ([`write()`]):
 //! 1. Faces are split: a face joins the *manifold part* when it repeats no vertex and
 //!    none of its fan triangles' directed edges is used by an earlier manifold face;
 //!    every other face is a *fallback face*.
