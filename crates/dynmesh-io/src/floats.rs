@@ -74,22 +74,36 @@ pub(crate) struct BodyReader<'p> {
     read: u64,
 }
 
+/// A file opened by [`BodyReader::open`].
+pub(crate) enum Opened<'p> {
+    /// A regular file, to read in pieces.
+    Pieces(BodyReader<'p>),
+    /// Anything else, read whole.
+    Whole(Vec<u8>),
+}
+
 /// The words converted at a time.
 const PIECE_WORDS: usize = 1 << 16;
 
 impl<'p> BodyReader<'p> {
-    pub(crate) fn open(path: &'p Path) -> Result<Self, IoError> {
-        let file = std::fs::File::open(path).map_err(|e| IoError::io(path, "cannot read", e))?;
-        let len = file
-            .metadata()
-            .map_err(|e| IoError::io(path, "cannot read", e))?
-            .len();
-        Ok(BodyReader {
+    /// Opens `path`: a reader of its pieces where it is a regular file of a known length,
+    /// else all its bytes (a pipe, or a file that reports no length, such as those of
+    /// `/proc`: their length is not known before they are read).
+    pub(crate) fn open(path: &'p Path) -> Result<Opened<'p>, IoError> {
+        let fail = |e| IoError::io(path, "cannot read", e);
+        let mut file = std::fs::File::open(path).map_err(fail)?;
+        let meta = file.metadata().map_err(fail)?;
+        if !meta.is_file() || meta.len() == 0 {
+            let mut bytes = Vec::new();
+            file.read_to_end(&mut bytes).map_err(fail)?;
+            return Ok(Opened::Whole(bytes));
+        }
+        Ok(Opened::Pieces(BodyReader {
             path,
             file: std::io::BufReader::with_capacity(4 * PIECE_WORDS, file),
-            len,
+            len: meta.len(),
             read: 0,
-        })
+        }))
     }
 
     /// The file's length when it was opened.

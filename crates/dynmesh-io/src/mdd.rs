@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 use dynmesh::{Sequence, Timing};
 
 use crate::error::{ErrorKind, IoError};
+use crate::floats::Opened;
 use crate::pc2::PointCache;
 
 /// Frames per second assumed when writing a sequence without timing.
@@ -167,7 +168,10 @@ fn point_cache(
 /// Reads an MDD file: the header first, checked against the file's length, then the
 /// body straight into the positions (a cache of N bytes takes N of memory, not 2N).
 fn read_mdd_positions(path: &Path) -> Result<(PointCache, Option<Timing>), IoError> {
-    let mut file = crate::floats::BodyReader::open(path)?;
+    let mut file = match crate::floats::BodyReader::open(path)? {
+        Opened::Pieces(file) => file,
+        Opened::Whole(bytes) => return parse_mdd(&bytes, path),
+    };
     let head = file.head(8)?;
     let (frames, points) = parse_header(&head, file.len(), path)?;
     let times = crate::floats::f32s_be(&file.head(4 * frames)?);

@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use dynmesh::{Connectivity, Sequence, Timing};
 
 use crate::error::{ErrorKind, IoError};
+use crate::floats::Opened;
 
 /// The 12-byte magic at the start of a PC2 file.
 pub const MAGIC: &[u8; 12] = b"POINTCACHE2\0";
@@ -149,7 +150,10 @@ pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<PointCache, IoError> {
 /// length, then the body straight into the positions (the file's bytes are never all
 /// in memory at once, so a cache of N bytes takes N, not 2N).
 pub fn read_pc2_positions(path: &Path) -> Result<PointCache, IoError> {
-    let mut file = crate::floats::BodyReader::open(path)?;
+    let mut file = match crate::floats::BodyReader::open(path)? {
+        Opened::Pieces(file) => file,
+        Opened::Whole(bytes) => return parse_pc2(&bytes, path),
+    };
     let head = file.head(HEADER_LEN)?;
     let header = parse_header(&head, file.len(), path)?;
     let positions = file.f32s(header.0 * header.1 * 3, f32::from_le_bytes)?;
