@@ -816,7 +816,9 @@ fn grid_window(options: &EncodeOptions, vertices: usize) -> usize {
     .clamp(1, 32.max(options.reference_window))
 }
 
-/// The segments of a grid stream, each coded afresh (on up to `threads` threads).
+/// The segments of a grid stream, each coded afresh (on up to `threads` threads; with
+/// a thread to spare for every segment, each segment's payloads are written on a second
+/// thread while its next frame is coded closed loop).
 fn grid_segments(
     (seq, faces): (&Sequence, &Connectivity),
     setup: &Setup,
@@ -841,22 +843,52 @@ fn grid_segments(
         setup.step / 2.0
     };
     let frames: Vec<&[f32]> = seq.frames().collect();
+    let segment_threads = threads.min(segments.len()).max(1);
+    // with a thread to spare for each segment's, the frames' entropy coding runs on it
+    // while the next frame is coded closed loop (the same payloads: they depend only on
+    // what the closed loop hands over)
+    let pipelined = threads >= 2 * segment_threads;
     let code = |r: &Range<usize>, tick: &mut dyn FnMut()| {
         let mut state = crate::grid::SegmentState::new(window);
         let mut q = Vec::new();
-        let mut payloads = Vec::with_capacity(r.len());
         let mut farthest = 1;
-        for (k, frame) in frames[r.clone()].iter().enumerate() {
+        let mut coded = |k: usize, frame: &[f32]| {
             crate::grid::to_steps(&stencil, frame, setup.origin, setup.step, &mut q);
-            let (payload, distance) =
-                crate::grid::encode_frame(&stencil, &mut state, &q, k == 0, lambda);
-            farthest = farthest.max(distance);
-            payloads.push(payload);
-            tick();
-        }
+            let coded = crate::grid::code_frame(&stencil, &mut state, &q, k == 0, lambda);
+            farthest = farthest.max(coded.distance());
+            coded
+        };
+        let frames = &frames[r.clone()];
+        let payloads = if pipelined {
+            std::thread::scope(|s| {
+                // (a few frames in flight at most)
+                let (tx, rx) = std::sync::mpsc::sync_channel::<crate::grid::CodedFrame>(2);
+                let writer = s.spawn(move || {
+                    rx.into_iter()
+                        .map(crate::grid::CodedFrame::payload)
+                        .collect::<Vec<_>>()
+                });
+                for (k, frame) in frames.iter().enumerate() {
+                    if tx.send(coded(k, frame)).is_err() {
+                        break;
+                    }
+                    tick();
+                }
+                drop(tx);
+                writer.join().ok()
+            })
+            .filter(|p| p.len() == frames.len())
+            .ok_or_else(|| EncodeError::InvalidOption("an encoder thread failed".into()))?
+        } else {
+            let mut payloads = Vec::with_capacity(frames.len());
+            for (k, frame) in frames.iter().enumerate() {
+                payloads.push(coded(k, frame).payload());
+                tick();
+            }
+            payloads
+        };
         Ok((CodedSegment { payloads }, farthest))
     };
-    let segment_threads = threads.min(segments.len()).max(1);
     let results = on_threads(segments, segment_threads, &code, progress);
     let mut coded = Vec::with_capacity(results.len());
     stats.reference_window = 1;

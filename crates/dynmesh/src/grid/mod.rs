@@ -939,20 +939,75 @@ fn guess(s: &Stencil, x: &[[f64; 3]], base: Option<&[P]>) -> f64 {
     bits
 }
 
-/// Encodes frame `x` (positions in steps from the origin, coding order; see
-/// [`to_steps`]): its payload, and how many frames back it predicts from (0:
-/// spatial). `key`: the first frame of a segment (always spatial). `lambda` (squared
-/// steps per bit) above 0 chooses the residuals by rate and distortion (every
-/// coordinate within one step), priced with the tables derived from the previous
-/// frame's counts, or in a frame without them with the tables of its own nearest
-/// residuals (a first pass); 0 takes the nearest (within half a step).
-pub fn encode_frame(
+/// A frame coded closed loop, before its entropy coding ([`CodedFrame::payload`]): all
+/// that the payload needs, owned, so that it can be written on another thread while
+/// the next frame is coded.
+pub struct CodedFrame {
+    mode: u8,
+    distance: usize,
+    /// The zigzag residuals, three a position in coding order.
+    residuals: Vec<u32>,
+    counts: Counts,
+    derived: Option<[Table; 3]>,
+}
+
+impl CodedFrame {
+    /// How many frames back the frame predicts from (0: spatial).
+    pub fn distance(&self) -> usize {
+        if self.mode == MODE_SPATIAL {
+            0
+        } else {
+            self.distance
+        }
+    }
+
+    /// The frame's payload: its tables (derived or sent, whichever is smaller), the
+    /// tokens through the rANS lanes and the escapes' raw bits (spec section 4).
+    pub fn payload(self) -> Vec<u8> {
+        let (tables, send) = choose_tables(&self.counts, self.derived);
+        let mut tokens = Vec::with_capacity(self.residuals.len());
+        let mut raw = BitWriter::default();
+        for &v in &self.residuals {
+            let (t, bits, value) = tokenise(v);
+            tokens.push(t as u8);
+            raw.put(value, bits);
+        }
+        let (states, words) = lanes::encode(&tokens, &tables);
+        let mut w = ByteWriter::default();
+        w.u8(self.mode | if send.is_some() { MODE_TABLES } else { 0 });
+        if self.mode == MODE_TEMPORAL {
+            w.varint(self.distance as u64);
+        }
+        if let Some(t) = &send {
+            w.bytes.extend_from_slice(t);
+        }
+        for st in states {
+            w.u32(st);
+        }
+        w.varint(words.len() as u64);
+        for word in &words {
+            w.u16(*word);
+        }
+        w.bytes.extend_from_slice(&raw.finish());
+        w.bytes
+    }
+}
+
+/// Codes frame `x` (positions in steps from the origin, coding order; see
+/// [`to_steps`]) closed loop: its mode and residuals, its reconstruction kept in
+/// `state` for the next frame; [`CodedFrame::payload`] then writes it. `key`: the
+/// first frame of a segment (always spatial). `lambda` (squared steps per bit) above 0
+/// chooses the residuals by rate and distortion (every coordinate within one step),
+/// priced with the tables derived from the previous frame's counts, or in a frame
+/// without them with the tables of its own nearest residuals (a first pass); 0 takes
+/// the nearest (within half a step).
+pub fn code_frame(
     s: &Stencil,
     state: &mut SegmentState,
     x: &[[f64; 3]],
     key: bool,
     lambda: f64,
-) -> (Vec<u8>, usize) {
+) -> CodedFrame {
     let n = s.len();
     let kept = state.references();
     // the candidates: (mode, distance)
@@ -995,35 +1050,16 @@ pub fn encode_frame(
         };
         code_closed_loop(s, x, base, rate.as_ref(), &mut recon, &mut motion, &mut z)
     };
-    let (tables, send) = choose_tables(&counts, derived);
-    let mut tokens = Vec::with_capacity(z.len());
-    let mut raw = BitWriter::default();
-    for &v in &z {
-        let (t, bits, value) = tokenise(v);
-        tokens.push(t as u8);
-        raw.put(value, bits);
-    }
-    let (states, words) = lanes::encode(&tokens, &tables);
-    let mut w = ByteWriter::default();
-    w.u8(mode | if send.is_some() { MODE_TABLES } else { 0 });
-    if mode == MODE_TEMPORAL {
-        w.varint(distance as u64);
-    }
-    if let Some(t) = &send {
-        w.bytes.extend_from_slice(t);
-    }
-    for st in states {
-        w.u32(st);
-    }
-    w.varint(words.len() as u64);
-    for word in &words {
-        w.u16(*word);
-    }
-    w.bytes.extend_from_slice(&raw.finish());
     state.scratch = scratch;
     state.motion = motion;
     state.keep(recon, Box::new(counts));
-    (w.bytes, if mode == MODE_SPATIAL { 0 } else { distance })
+    CodedFrame {
+        mode,
+        distance,
+        residuals: z,
+        counts,
+        derived,
+    }
 }
 
 /// The older frame worth a trial: the kept frame (2 back or more) nearest `x` on a
@@ -1095,7 +1131,9 @@ mod tests {
             let mut state = SegmentState::new(2);
             let (mut bytes, mut squared) = (0, 0.0);
             for (f, x) in frames.iter().enumerate() {
-                bytes += encode_frame(&s, &mut state, x, f == 0, lambda).0.len();
+                bytes += code_frame(&s, &mut state, x, f == 0, lambda)
+                    .payload()
+                    .len();
                 for (q, x) in state.latest().unwrap().iter().zip(x) {
                     for a in 0..3 {
                         let e = f64::from(q[a]) / 16.0 - x[a];
@@ -1138,7 +1176,7 @@ mod tests {
                 })
                 .collect();
             to_steps(&s, &frame, [-2.0; 3], step, &mut x);
-            let (payload, _) = encode_frame(&s, &mut enc, &x, f == 0, lambda);
+            let payload = code_frame(&s, &mut enc, &x, f == 0, lambda).payload();
             let mut out = vec![0.0f32; 66];
             let before = dec.clone();
             decode_frame(&s, &mut dec, &payload, 0, ([-2.0; 3], step), &mut out).unwrap();
