@@ -45,7 +45,6 @@ fn f32_at(b: &[u8], o: usize) -> f32 {
     f32::from_le_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]])
 }
 
-/// Parses the bytes of a PC2 file; errors name `path`.
 /// The header's fields (points, frames, timing), checked against a file of `len` bytes
 /// whose first bytes are `head` (all of them, or the first [`HEADER_LEN`]).
 fn parse_header(head: &[u8], len: u64, path: &Path) -> Result<(usize, usize, Timing), IoError> {
@@ -90,6 +89,7 @@ fn parse_header(head: &[u8], len: u64, path: &Path) -> Result<(usize, usize, Tim
         .at_byte(28));
     }
     let (points, frames) = (points as usize, samples as usize);
+    // u128: 2^31 points x 2^31 samples x 12 overflows u64.
     let data = (points as u128) * (frames as u128) * 12;
     let have = u128::from(len) - HEADER_LEN as u128;
     if data > have {

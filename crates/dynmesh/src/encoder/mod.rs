@@ -660,15 +660,11 @@ fn code_connectivity(
     if let Some(c) = coded.compressed {
         stats.bytes_connectivity_order = c.stats.order_bytes;
         stats.connectivity_fallback_faces = c.stats.fallback_faces;
-        let identity = c
-            .new_index
-            .iter()
-            .enumerate()
-            .all(|(i, &j)| j as usize == i);
+        let identity = |map: &[u32]| map.iter().enumerate().all(|(i, &j)| j as usize == i);
         match order {
             Order::Full => {}
             // (the coder's faces over the input's vertices, checked by decoding them)
-            Order::Vertices if identity => faces = Some(c.connectivity),
+            Order::Vertices if identity(&c.new_index) => faces = Some(c.connectivity),
             Order::Vertices | Order::Free => {
                 let r = reorder_vertices(seq, &c.new_index, c.connectivity)
                     .map_err(|e| EncodeError::InvalidOption(format!("order: {e}")))?;
@@ -844,8 +840,8 @@ fn grid_segments(
     };
     let frames: Vec<&[f32]> = seq.frames().collect();
     let segment_threads = threads.min(segments.len()).max(1);
-    // with a thread to spare for each segment's, the frames' entropy coding runs on it
-    // while the next frame is coded closed loop (the same payloads: they depend only on
+    // with a second thread for every segment, a segment's entropy coding runs on it
+    // while its next frame is coded closed loop (the same payloads: they depend only on
     // what the closed loop hands over)
     let pipelined = threads >= 2 * segment_threads;
     let code = |r: &Range<usize>, tick: &mut dyn FnMut()| {
